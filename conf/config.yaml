@@ -1,0 +1,23 @@
+# tdrg: one Hydra job = one training run = one MLflow run.
+# Compose: env × method × setting × scale (+ gamma, seed). The preset for
+# (setting, env, scale) holds the hyper-parameters; see docs/presets.md.
+defaults:
+  - tdrg_schema
+  - env: gridworld
+  - method: td
+  - setting: offline
+  - scale: quick
+  - preset: ${setting}_${env}_${scale}
+  - _self_
+
+hydra:
+  run:
+    dir: multirun/single/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
+  callbacks:
+    tracking_store:
+      _target_: tdrg.tracking.StoreCallback

@@ -1,0 +1,2 @@
+# Backward-semi gradient: RG - TD, (0, 1).
+name: bsg

@@ -1,0 +1,2 @@
+# Residual Gradient: the true gradient of the Bellman loss, (1, 1).
+name: rg

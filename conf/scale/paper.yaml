@@ -1,0 +1,2 @@
+# The paper's hyper-parameters (meant for a GPU).
+name: paper

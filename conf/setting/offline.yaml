@@ -1,0 +1,2 @@
+# Offline: full-batch training on a fixed dataset (the paper's main setting).
+name: offline

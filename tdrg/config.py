@@ -1,0 +1,209 @@
+"""Typed run configuration (Hydra structured configs) and the checks Hydra cannot make."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from hydra.errors import CompactHydraException
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+ENVS = ("gridworld", "cartpole", "mountaincar", "acrobot")
+METHODS = ("td", "rg", "bsg", "residual")
+SETTINGS = ("offline",)
+SCALES = ("quick", "paper")
+DEVICES = ("auto", "cpu", "cuda")
+DTYPES = ("float32", "float64")
+
+
+class ConfigError(CompactHydraException):
+    """A config value is out of range; Hydra prints it as one line, without a traceback."""
+
+
+@dataclass
+class EnvConfig:
+    """Which environment and how the network sees its states."""
+
+    name: str = MISSING
+    """gridworld | cartpole | mountaincar | acrobot."""
+    gamma: float = MISSING
+    """The paper's discount for this env (the top-level `gamma` overrides it)."""
+    obs_scale: bool = False
+    """Scale classic-control features to about [-1, 1] (fixed per-env factors; not in the paper)."""
+    encoding: str = "onehot"
+    """Grid World state encoding: onehot | coords."""
+    layout: list[str] = field(default_factory=lambda: [".....", ".....", "STTTG"])
+    """Grid World map: rows of . (empty) S (start) T (trap) G (goal)."""
+
+
+@dataclass
+class DataConfig:
+    """Which offline dataset: Grid World's full product, or the paper's random play."""
+
+    seed: int = 0
+    """Random-play seed (resets and actions); the paper's per env. Not the trial seed."""
+    episodes: int = 0
+    """Random-play episodes; the paper's per env."""
+    exact_math: bool = False
+    """Acrobot: correctly rounded sin/cos/squares (gives the paper's 13771 samples)."""
+    cache_dir: str = "${oc.env:TDRG_CACHE_DIR,'~/.cache/tdrg'}"
+    """Where built datasets are kept, keyed by a hash of what defines them."""
+
+
+@dataclass
+class MethodConfig:
+    """One member of the TD/RG family: where the stop-gradients go."""
+
+    name: str = "td"
+    """td | rg | bsg (backward-semi) | residual (Baird, weight phi on the bootstrap gradient)."""
+    phi: float = 0.5
+    """Residual weight in [0, 1]: 0 is TD, 1 is RG (used by `residual` only)."""
+    terminal: str = "bootstrap"
+    """bootstrap: gamma * max Q(s') even at terminal s' (the paper) | mask: no bootstrap there."""
+
+
+@dataclass
+class TrainConfig:
+    """Optimiser, schedule and network of one run."""
+
+    steps: int = MISSING
+    """Gradient steps (full batch offline)."""
+    lr: float = MISSING
+    """Initial Adam learning rate."""
+    lr_decay: float = MISSING
+    """Multiply the learning rate by this every `lr_decay_every` steps."""
+    lr_decay_every: int = MISSING
+    hidden: list[int] = field(default_factory=lambda: [512, 1024, 1024])
+    """Hidden widths of the ReLU MLP (the paper: 512, 1024, 1024)."""
+    log_every: int = 100
+    """Log loss and lr every this many steps (batched into few MLflow calls)."""
+    dtype: str = "float32"
+    flush_denormal: bool = True
+    """Flush denormals: RG drives residuals to ~1e-15 where denormal arithmetic is slow."""
+    fused_adam: bool = True
+    """torch's fused Adam kernel (same numbers up to rounding, several times faster on CPU)."""
+    progress: bool = True
+    """Show a progress bar with loss and steps/s."""
+
+
+@dataclass
+class SettingConfig:
+    name: str = "offline"
+    """offline: full-batch training on a fixed dataset."""
+
+
+@dataclass
+class ScaleConfig:
+    name: str = "quick"
+    """quick: minutes on a laptop CPU, still showing the paper's phenomena | paper: as published."""
+    note: str = ""
+    """What this scale changes for the env, and what it still shows (from the preset)."""
+
+
+@dataclass
+class TrackingConfig:
+    """Where runs go (see docs/mlflow.md)."""
+
+    uri: str = "sqlite:///mlruns/mlflow.db"
+    """MLflow tracking URI; a SQLite store inside mlruns/ by default."""
+    artifact_root: str = "mlruns/artifacts"
+    """Artifact root for experiments this store creates (local path or URI)."""
+    experiment: str = "tdrg-${env.name}"
+
+
+@dataclass
+class Config:
+    """One Hydra job = one training run = one MLflow run."""
+
+    env: EnvConfig = field(default_factory=EnvConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    method: MethodConfig = field(default_factory=MethodConfig)
+    setting: SettingConfig = field(default_factory=SettingConfig)
+    scale: ScaleConfig = field(default_factory=ScaleConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    seed: int = 0
+    """Trial seed: the network initialisation only (the dataset stays the paper's)."""
+    gamma: float = "${env.gamma}"  # type: ignore[assignment]
+    """Discount factor in [0, 1); defaults to the env's."""
+    device: str = "auto"
+    """auto (cuda when present) | cpu | cuda."""
+    threads: int = 1
+    """torch CPU threads for this job (results are bitwise reproducible for a given value)."""
+
+
+def register() -> None:
+    """Make the schema available to Hydra as `tdrg_schema` (config.yaml builds on it)."""
+    ConfigStore.instance().store(name="tdrg_schema", node=Config)
+
+
+def _choice(what: str, value: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ConfigError(f"unknown {what} {value!r}; choose one of: {', '.join(choices)}")
+
+
+def _check(ok: bool, message: str) -> None:
+    if not ok:
+        raise ConfigError(message)
+
+
+def validate(cfg: Config) -> Config:
+    """Range checks Hydra's type checks cannot do; raise ConfigError with a one-line reason."""
+    _choice("env", cfg.env.name, ENVS)
+    _choice("method", cfg.method.name, METHODS)
+    _choice("setting", cfg.setting.name, SETTINGS)
+    _choice("scale", cfg.scale.name, SCALES)
+    _choice("device", cfg.device, DEVICES)
+    _choice("train.dtype", cfg.train.dtype, DTYPES)
+    _choice("method.terminal", cfg.method.terminal, ("bootstrap", "mask"))
+    _choice("env.encoding", cfg.env.encoding, ("onehot", "coords"))
+    _check(
+        math.isfinite(cfg.gamma) and 0.0 <= cfg.gamma < 1.0,
+        f"gamma must be in [0, 1), got {cfg.gamma}",
+    )
+    _check(0.0 <= cfg.method.phi <= 1.0, f"method.phi must be in [0, 1], got {cfg.method.phi}")
+    _check(cfg.train.steps > 0, f"train.steps must be positive, got {cfg.train.steps}")
+    _check(cfg.train.lr > 0, f"train.lr must be positive, got {cfg.train.lr}")
+    _check(
+        0 < cfg.train.lr_decay <= 1, f"train.lr_decay must be in (0, 1], got {cfg.train.lr_decay}"
+    )
+    _check(
+        cfg.train.lr_decay_every > 0,
+        f"train.lr_decay_every must be positive, got {cfg.train.lr_decay_every}",
+    )
+    _check(cfg.train.log_every > 0, f"train.log_every must be positive, got {cfg.train.log_every}")
+    _check(
+        len(cfg.train.hidden) > 0 and all(w > 0 for w in cfg.train.hidden),
+        f"train.hidden must be positive widths, got {list(cfg.train.hidden)}",
+    )
+    _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
+    _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
+    if cfg.env.name != "gridworld":
+        _check(cfg.data.episodes > 0, f"data.episodes must be positive, got {cfg.data.episodes}")
+        _check(cfg.data.seed >= 0, f"data.seed must be non-negative, got {cfg.data.seed}")
+    return cfg
+
+
+def to_config(cfg: DictConfig) -> Config:
+    """Resolve a composed DictConfig into a validated `Config` object."""
+    obj: Any = OmegaConf.to_object(cfg)
+    if not isinstance(obj, Config):  # composed without the schema (e.g. a bare yaml)
+        obj = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(Config), cfg))
+    return validate(obj)
+
+
+def flatten(cfg: Config) -> dict[str, str]:
+    """The resolved config as dotted keys → strings (MLflow params)."""
+    out: dict[str, str] = {}
+
+    def walk(node: Any, prefix: str) -> None:
+        if isinstance(node, dict):
+            for k, v in node.items():
+                walk(v, f"{prefix}{k}.")
+        else:
+            out[prefix[:-1]] = str(node)
+
+    walk(OmegaConf.to_container(OmegaConf.structured(cfg), resolve=True), "")
+    return out

@@ -1,0 +1,1 @@
+"""The paper's environments: Grid World from a text map and gymnasium classic control."""

@@ -1,0 +1,161 @@
+"""Accumulated reward of the greedy policy, all evaluation episodes advanced together.
+
+Episodes run on `env.simulate` (the deterministic model, the paper's rewards) from fixed start
+states, so an evaluation depends only on the network and the evaluation seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from tdrg.envs.base import PaperEnv
+
+HORIZONS: dict[str, int] = {
+    "gridworld": 100,  # a cap: the default map's optimal episode takes 6 steps
+    "cartpole": 500,  # CartPole-v1's time limit; a good policy never terminates
+    "mountaincar": 1000,  # gymnasium's 200 leaves almost every policy at -200
+    "acrobot": 500,  # Acrobot-v1's time limit
+}
+"""Steps per evaluation episode; an episode still running at the horizon is cut there."""
+
+
+def _net_dtype_device(net: nn.Module) -> tuple[torch.dtype, torch.device]:
+    """dtype and device of the first parameter (or buffer); float32 on the CPU for none."""
+    for t in (*net.parameters(), *net.buffers()):
+        return t.dtype, t.device
+    return torch.float32, torch.device("cpu")
+
+
+def q_values(
+    net: nn.Module,
+    env: PaperEnv,
+    states: np.ndarray,
+    device: torch.device | str | None = None,
+) -> np.ndarray:
+    """Q of (M, state_dim) states as an (M, n_actions) float64 array, without autograd.
+
+    The features are cast to the net's dtype and put on `device` (default: the net's).
+    """
+    dtype, net_device = _net_dtype_device(net)
+    x = torch.as_tensor(env.features(states), dtype=dtype, device=device or net_device)
+    with torch.no_grad():
+        q = net(x)
+    return q.detach().to("cpu", torch.float64).numpy()
+
+
+def greedy_actions(
+    net: nn.Module, env: PaperEnv, states: np.ndarray, device: torch.device | str | None = None
+) -> np.ndarray:
+    """argmax_a Q(s, a) per state, (M,) int64; ties go to the lowest action index."""
+    return np.argmax(q_values(net, env, states, device), axis=1).astype(np.int64)
+
+
+def eval_starts(env: PaperEnv, n_episodes: int, seed: int) -> np.ndarray:
+    """Fixed evaluation start states, (n_episodes, state_dim) float64.
+
+    Grid World: its start cell every time. Classic control: the state gymnasium's own
+    `reset(seed=seed + i)` draws, i = 0..n_episodes-1 (pass a seed other than the dataset's).
+    """
+    if env.name == "gridworld":
+        start = float(env.start)  # type: ignore[attr-defined]
+        return np.full((n_episodes, 1), start, dtype=np.float64)
+    gym_env = env.make()
+    try:
+        rows = []
+        for i in range(n_episodes):
+            gym_env.reset(seed=seed + i)
+            rows.append(np.asarray(gym_env.unwrapped.state, dtype=np.float64).copy())
+    finally:
+        gym_env.close()
+    return np.asarray(rows, dtype=np.float64).reshape(n_episodes, env.state_dim)
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Greedy episodes from given starts; per episode (E,) arrays."""
+
+    returns: np.ndarray  # float64: undiscounted sum of the paper's rewards
+    lengths: np.ndarray  # int64: steps taken (≤ horizon)
+    terminated: np.ndarray  # bool: ended in a terminal state within the horizon
+    success: np.ndarray  # bool: see `episode_success`
+    final_states: np.ndarray  # (E, state_dim) float64: the state each episode ended in
+
+    @property
+    def mean_return(self) -> float:
+        return float(np.mean(self.returns))
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.success))
+
+
+def episode_success(
+    env: PaperEnv,
+    final_states: np.ndarray,
+    terminated: np.ndarray,
+    lengths: np.ndarray,
+    horizon: int,
+) -> np.ndarray:
+    """Per-episode success, by env: the goal reached, or (Cart Pole) the horizon survived.
+
+    Grid World: ended in a goal cell (a trap is a failure). Mountain Car / Acrobot: terminated
+    within the horizon (their only terminal states are the goal). Cart Pole: never terminated
+    and ran all `horizon` steps.
+    """
+    if env.name == "gridworld":
+        cells = final_states[:, 0].astype(np.int64)
+        return terminated & np.isin(cells, env.layout.goals)  # type: ignore[attr-defined]
+    if env.name in ("mountaincar", "acrobot"):
+        return terminated.copy()
+    if env.name == "cartpole":
+        return ~terminated & (lengths >= horizon)
+    raise ValueError(f"no success rule for env {env.name!r}")
+
+
+def rollout(
+    net: nn.Module,
+    env: PaperEnv,
+    starts: np.ndarray,
+    horizon: int,
+    device: torch.device | str | None = None,
+) -> Rollout:
+    """Run the greedy policy of `net` from each start for at most `horizon` steps, batched.
+
+    Every step is one forward pass over the still-running episodes and one `env.simulate`;
+    an episode stops at its first terminal state.
+    """
+    states = np.array(starts, dtype=np.float64).reshape(len(starts), env.state_dim)
+    n = len(states)
+    returns = np.zeros(n)
+    lengths = np.zeros(n, dtype=np.int64)
+    terminated = np.zeros(n, dtype=bool)
+    running = np.ones(n, dtype=bool)
+    for _ in range(horizon):
+        idx = np.flatnonzero(running)
+        if len(idx) == 0:
+            break
+        actions = greedy_actions(net, env, states[idx], device)
+        nxt, rewards, term = env.simulate(states[idx], actions)
+        states[idx] = nxt
+        returns[idx] += rewards
+        lengths[idx] += 1
+        terminated[idx] = term
+        running[idx] = ~term
+    success = episode_success(env, states, terminated, lengths, horizon)
+    return Rollout(returns, lengths, terminated, success, states)
+
+
+def greedy_return(
+    net: nn.Module,
+    env: PaperEnv,
+    starts: np.ndarray,
+    horizon: int | None = None,
+    device: torch.device | str | None = None,
+) -> float:
+    """Mean accumulated reward of the greedy policy from `starts` (horizon: `HORIZONS`)."""
+    h = HORIZONS[env.name] if horizon is None else horizon
+    return rollout(net, env, starts, h, device).mean_return

@@ -1,0 +1,1 @@
+"""Figures of the report, drawn off-screen (Agg) and returned as matplotlib Figures."""

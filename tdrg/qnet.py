@@ -1,0 +1,42 @@
+"""The Q-network: a ReLU MLP with one output per action, and its init fingerprint."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+
+def mlp(in_dim: int, hidden: Sequence[int], n_actions: int) -> nn.Sequential:
+    """Fully connected ReLU network in_dim -> hidden... -> n_actions (the paper: 512-1024-1024)."""
+    layers: list[nn.Module] = []
+    width = in_dim
+    for h in hidden:
+        layers += [nn.Linear(width, h), nn.ReLU()]
+        width = h
+    layers.append(nn.Linear(width, n_actions))
+    return nn.Sequential(*layers)
+
+
+def build_qnet(
+    in_dim: int, hidden: Sequence[int], n_actions: int, seed: int, dtype: torch.dtype
+) -> nn.Sequential:
+    """The trial's network: its initial parameters depend on `seed` alone (not on the method)."""
+    gen_state = torch.random.get_rng_state()
+    torch.manual_seed(seed)
+    try:
+        net = mlp(in_dim, hidden, n_actions)
+    finally:
+        torch.random.set_rng_state(gen_state)
+    return net.to(dtype)
+
+
+def fingerprint(module: nn.Module) -> str:
+    """A short hash of the parameters' bytes: equal fingerprints mean identical parameters."""
+    h = hashlib.sha256()
+    for name, p in module.state_dict().items():
+        h.update(name.encode())
+        h.update(p.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()[:16]

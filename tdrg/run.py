@@ -1,0 +1,138 @@
+"""One training run from a validated Config: env -> data -> trainer -> MLflow run."""
+
+from __future__ import annotations
+
+import json
+import logging
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from omegaconf import OmegaConf
+
+from tdrg import tracking
+from tdrg.config import Config, ConfigError, flatten
+from tdrg.data.offline import load_transitions
+from tdrg.data.transitions import distinct
+from tdrg.envs.registry import make_env
+from tdrg.gradients import method_weights
+from tdrg.qnet import build_qnet, fingerprint
+from tdrg.trainers.offline import OfflineProblem, train_offline
+
+log = logging.getLogger(__name__)
+
+
+def setup_torch(cfg: Config) -> tuple[torch.device, torch.dtype]:
+    """Threads, denormal flushing, device and dtype for this job."""
+    torch.set_num_threads(cfg.threads)
+    if cfg.train.flush_denormal:
+        torch.set_flush_denormal(True)
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device=cuda but no CUDA device is available (use device=auto or cpu)")
+    use_cuda = cfg.device == "cuda" or (cfg.device == "auto" and torch.cuda.is_available())
+    device = torch.device("cuda" if use_cuda else "cpu")
+    return device, getattr(torch, cfg.train.dtype)
+
+
+def name_of(cfg: Config) -> str:
+    """The MLflow run name of this config (docs/mlflow.md)."""
+    phi = cfg.method.phi if cfg.method.name == "residual" else None
+    return tracking.run_name(
+        cfg.env.name, cfg.method.name, cfg.gamma, cfg.setting.name, cfg.seed, phi
+    )
+
+
+def run(cfg: Config, output_dir: str | None = None) -> dict[str, Any]:
+    """Train one configured run into its own MLflow run; return its summary."""
+    device, dtype = setup_torch(cfg)
+    try:
+        env = make_env(cfg.env)
+    except ValueError as e:
+        raise ConfigError(f"env: {e}") from e
+    client = tracking.open_store(cfg.tracking.uri)
+    exp = tracking.experiment_id(client, cfg.tracking.experiment, cfg.tracking.artifact_root)
+    tags = {
+        tracking.TAG_SWEEP: tracking.sweep_id(),
+        tracking.TAG_COMMIT: tracking.git_commit(),
+        tracking.TAG_OUTPUT_DIR: output_dir or "",
+        "tdrg.env": cfg.env.name,
+        "tdrg.method": cfg.method.name,
+        "tdrg.setting": cfg.setting.name,
+        "tdrg.scale": cfg.scale.name,
+    }
+    name = name_of(cfg)
+    with tracking.TrackedRun(client, exp, name, tags) as tr:
+        tr.log_params(flatten(cfg))
+        tr.text(OmegaConf.to_yaml(OmegaConf.structured(cfg)), "config.yaml")
+
+        transitions = load_transitions(cfg.env, cfg.data, env)
+        data = distinct(transitions)
+        problem = OfflineProblem.build(data, env, cfg.gamma, cfg.method.terminal, device, dtype)
+        net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, cfg.seed, dtype)
+        net.to(device)
+        init_fp = fingerprint(net)
+        n_params = sum(p.numel() for p in net.parameters())
+        tr.log_params(
+            {
+                "data.size": len(transitions),
+                "data.distinct_states": len(data.states),
+                "data.n_episodes": int(transitions.episodes.max()) + 1,
+                "init_fingerprint": init_fp,
+                "model.n_params": n_params,
+                "device.resolved": str(device),
+            }
+        )
+        log.info(
+            "%s: %d samples (%d distinct states), %d params, init %s, on %s",
+            name,
+            len(transitions),
+            len(data.states),
+            n_params,
+            init_fp,
+            device,
+        )
+
+        def on_log(step: int, loss: float, lr: float) -> None:
+            tr.metrics({"loss": loss, "lr": lr}, step)
+
+        t0 = time.perf_counter()
+        final_loss = train_offline(
+            net,
+            problem,
+            method_weights(cfg.method.name, cfg.method.phi),
+            cfg.train,
+            device,
+            on_log=on_log,
+            desc=name,
+        )
+        seconds = time.perf_counter() - t0
+        summary = {
+            "final_loss": final_loss,
+            "train_seconds": seconds,
+            "steps_per_second": cfg.train.steps / seconds,
+        }
+        tr.metrics(summary, cfg.train.steps)
+        _log_model(tr, net, env.feature_dim, cfg)
+        log.info("%s: final loss %.3g in %.1f s (run %s)", name, final_loss, seconds, tr.run_id)
+        return {"run_id": tr.run_id, "name": name, "init_fingerprint": init_fp, **summary}
+
+
+def _log_model(tr: tracking.TrackedRun, net: torch.nn.Module, in_dim: int, cfg: Config) -> None:
+    """The trained weights (state_dict) and what rebuilds the network, under `model/`."""
+    with tempfile.TemporaryDirectory() as d:
+        torch.save({k: v.cpu() for k, v in net.state_dict().items()}, Path(d) / "state_dict.pt")
+        spec = {
+            "in_dim": in_dim,
+            "hidden": list(cfg.train.hidden),
+            "n_actions": int(net[-1].out_features),
+            "dtype": cfg.train.dtype,
+            "env": cfg.env.name,
+            "encoding": cfg.env.encoding,
+            "obs_scale": cfg.env.obs_scale,
+            "builder": "tdrg.qnet.mlp",
+        }
+        (Path(d) / "model.json").write_text(json.dumps(spec, indent=2))
+        tr.artifact(Path(d) / "state_dict.pt", "model")
+        tr.artifact(Path(d) / "model.json", "model")

@@ -1,0 +1,199 @@
+"""MLflow side of a run: store set-up, naming, batched logging, artifacts, failure marking.
+
+The names written here are the contract in docs/mlflow.md; the report reads only those.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+import time
+import traceback
+import uuid
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+log = logging.getLogger(__name__)
+
+SWEEP_ENV = "TDRG_SWEEP_ID"
+TAG_SWEEP = "tdrg.sweep"
+TAG_COMMIT = "tdrg.git_commit"
+TAG_REASON = "tdrg.status_reason"
+TAG_OUTPUT_DIR = "tdrg.output_dir"
+METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
+PARAM_BATCH = 100  # ... and of params
+
+
+class TrackingError(RuntimeError):
+    """The tracking store cannot be used (unreachable server, bad URI)."""
+
+
+def run_name(
+    env: str, method: str, gamma: float, setting: str, seed: int, phi: float | None = None
+) -> str:
+    """`{env}-{method}-g{gamma}-{setting}-s{seed}`; residual carries its phi: `residual0.5`."""
+    m = f"{method}{phi:g}" if method == "residual" and phi is not None else method
+    return f"{env}-{m}-g{gamma:g}-{setting}-s{seed}"
+
+
+def _local_sqlite_path(uri: str) -> Path | None:
+    if uri.startswith("sqlite:///"):
+        return Path(uri[len("sqlite:///") :])
+    return None
+
+
+def _artifact_uri(root: str) -> str:
+    return root if "://" in root else Path(root).resolve().as_uri()
+
+
+def open_store(uri: str) -> Any:
+    """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed."""
+    from mlflow.tracking import MlflowClient
+
+    db = _local_sqlite_path(uri)
+    if db is not None:
+        db.parent.mkdir(parents=True, exist_ok=True)
+    client = MlflowClient(tracking_uri=uri)
+    try:
+        client.search_experiments(max_results=1)
+    except Exception as e:  # connection refused, bad scheme, unreadable DB, ...
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise TrackingError(f"tracking store {uri!r} is not usable: {first}") from e
+    return client
+
+
+def experiment_id(client: Any, name: str, artifact_root: str) -> str:
+    """The id of experiment `name`, created (with artifacts under `artifact_root`) if missing."""
+    from mlflow.exceptions import MlflowException
+
+    exp = client.get_experiment_by_name(name)
+    if exp is not None:
+        return exp.experiment_id
+    try:
+        return client.create_experiment(
+            name, artifact_location=f"{_artifact_uri(artifact_root)}/{name}"
+        )
+    except MlflowException:  # another job created it first
+        exp = client.get_experiment_by_name(name)
+        if exp is None:
+            raise
+        return exp.experiment_id
+
+
+def git_commit() -> str:
+    """The commit of the tdrg checkout ('+dirty' when it has changes), or 'unknown'."""
+    here = Path(__file__).resolve().parent
+    try:
+        sha = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
+        )
+        if sha.returncode != 0:
+            return "unknown"
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
+        return sha.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def sweep_id() -> str:
+    """The id of the current Hydra multirun (set by StoreCallback), or a fresh single-run id."""
+    return os.environ.get(SWEEP_ENV) or f"single-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+class TrackedRun:
+    """One MLflow run: params, batched metrics and artifacts; FAILED with its reason on error."""
+
+    def __init__(self, client: Any, experiment: str, name: str, tags: dict[str, str]) -> None:
+        self.client = client
+        self.run = client.create_run(experiment, run_name=name, tags=tags)
+        self.run_id: str = self.run.info.run_id
+        self._metrics: list[Any] = []
+
+    def log_params(self, params: dict[str, Any]) -> None:
+        from mlflow.entities import Param
+
+        items = [Param(k, str(v)[:6000]) for k, v in sorted(params.items())]
+        for i in range(0, len(items), PARAM_BATCH):
+            self.client.log_batch(self.run_id, params=items[i : i + PARAM_BATCH])
+
+    def set_tags(self, tags: dict[str, Any]) -> None:
+        from mlflow.entities import RunTag
+
+        items = [RunTag(k, str(v)[:5000]) for k, v in tags.items()]
+        for i in range(0, len(items), PARAM_BATCH):
+            self.client.log_batch(self.run_id, tags=items[i : i + PARAM_BATCH])
+
+    def metric(self, key: str, value: float, step: int = 0) -> None:
+        """Queue one metric point; points go to the store in batches."""
+        from mlflow.entities import Metric
+
+        self._metrics.append(Metric(key, float(value), int(time.time() * 1000), int(step)))
+        if len(self._metrics) >= METRIC_BATCH:
+            self.flush()
+
+    def metrics(self, values: dict[str, float], step: int = 0) -> None:
+        for k, v in values.items():
+            self.metric(k, v, step)
+
+    def flush(self) -> None:
+        while self._metrics:
+            batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
+            self.client.log_batch(self.run_id, metrics=batch)
+
+    def artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
+        self.client.log_artifact(self.run_id, str(path), artifact_path)
+
+    def text(self, text: str, artifact_file: str) -> None:
+        self.client.log_text(self.run_id, text, artifact_file)
+
+    def __enter__(self) -> TrackedRun:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        status = "FINISHED"
+        try:
+            if exc is not None:
+                status = "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED"
+                reason = f"{type(exc).__name__}: {exc}".strip()
+                self._metrics.clear() if status == "KILLED" else None
+                self.set_tags({TAG_REASON: reason})
+                self.text("".join(traceback.format_exception(exc_type, exc, tb)), "error.txt")
+            self.flush()
+        finally:
+            self.client.set_terminated(self.run_id, status)
+
+
+class StoreCallback(Callback):
+    """Create the tracking store before any job starts, so parallel jobs never race for it."""
+
+    def _prepare(self, config: DictConfig) -> None:
+        uri = OmegaConf.select(config, "tracking.uri")
+        if uri:
+            try:
+                open_store(str(uri))
+            except TrackingError as e:
+                log.error("%s", e)
+                raise
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._prepare(config)
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
+        self._prepare(config)

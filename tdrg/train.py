@@ -1,0 +1,75 @@
+"""Hydra entry point: `python -m tdrg.train [-m] env=... method=... seed=...`."""
+
+from __future__ import annotations
+
+import os
+import sys
+import traceback
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException, MissingConfigException
+from omegaconf import DictConfig
+from omegaconf.errors import OmegaConfBaseException
+
+from tdrg.config import register, to_config
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+
+register()
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
+def main(dcfg: DictConfig) -> float:
+    """Validate the composed config, then train it into one MLflow run."""
+    cfg = to_config(dcfg)  # raises ConfigError (one line) before any run exists
+    from tdrg.run import run  # heavy imports only once the config is known to be good
+
+    output_dir = HydraConfig.get().runtime.output_dir if HydraConfig.initialized() else None
+    return run(cfg, output_dir)["final_loss"]
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0].strip() if text else type(e).__name__
+
+
+def one_line(e: BaseException) -> str:
+    """A bad input's reason in one line (Hydra and OmegaConf spread theirs over several)."""
+    if isinstance(e, MissingConfigException) and e.options:
+        where = (e.missing_cfg_file or "").split("/")[0] or "option"
+        return f"{_first_line(e)} (available {where}: {', '.join(sorted(e.options))})"
+    line = _first_line(e)
+    cause = e.__cause__
+    if isinstance(cause, OmegaConfBaseException) and _first_line(cause) not in line:
+        line = f"{line.rstrip('.')}: {_first_line(cause)}"
+    return line
+
+
+def cli() -> None:
+    """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero."""
+    from tdrg.tracking import TrackingError
+    from tdrg.trainers.offline import DivergedError
+
+    os.environ.setdefault("HYDRA_FULL_ERROR", "1")  # let errors reach us instead of Hydra's printer
+    try:
+        main()
+    except (HydraException, OmegaConfBaseException, TrackingError) as e:
+        print(f"tdrg: error: {one_line(e)}", file=sys.stderr)
+        sys.exit(2)
+    except DivergedError as e:
+        print(f"tdrg: error: run diverged ({e}); its MLflow run is marked FAILED", file=sys.stderr)
+        sys.exit(1)
+    except Exception as e:
+        traceback.print_exc()
+        print(
+            f"tdrg: error: {type(e).__name__}: {_first_line(e)} "
+            "(the job's MLflow run is marked FAILED, with error.txt)",
+            file=sys.stderr,
+        )
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    cli()

@@ -1,0 +1,1 @@
+"""Trainers: offline full batch (the paper's main setting)."""

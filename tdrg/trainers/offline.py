@@ -1,0 +1,131 @@
+"""Full-batch offline training: one forward pass over the dataset's distinct states per step."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from tdrg.config import TrainConfig
+from tdrg.data.transitions import DistinctStates
+from tdrg.envs.base import PaperEnv
+from tdrg.gradients import MethodWeights, bellman_loss
+
+
+class DivergedError(RuntimeError):
+    """The loss became NaN or infinite: the run is stopped and marked failed."""
+
+
+@dataclass(frozen=True)
+class OfflineProblem:
+    """A dataset as tensors on the training device, in distinct-state form."""
+
+    x: torch.Tensor  # (U, feature_dim) network input of every distinct state
+    s_idx: torch.Tensor  # (N,)
+    actions: torch.Tensor  # (N,)
+    next_idx: torch.Tensor  # (N,)
+    rewards: torch.Tensor  # (N,)
+    bootstrap_mask: torch.Tensor | None  # (N,) 0 at terminal s' when masking, else None
+    gamma: float
+
+    @classmethod
+    def build(
+        cls,
+        data: DistinctStates,
+        env: PaperEnv,
+        gamma: float,
+        terminal: str,
+        device: torch.device,
+        dtype: torch.dtype,
+    ) -> OfflineProblem:
+        def t(a: np.ndarray, dt: torch.dtype) -> torch.Tensor:
+            return torch.as_tensor(a, dtype=dt, device=device)
+
+        mask = None
+        if terminal == "mask":
+            mask = t(1.0 - data.terminated.astype(np.float64), dtype)
+        return cls(
+            x=t(env.features(data.states), dtype),
+            s_idx=t(data.s_idx, torch.long),
+            actions=t(data.actions, torch.long),
+            next_idx=t(data.next_idx, torch.long),
+            rewards=t(data.rewards, dtype),
+            bootstrap_mask=mask,
+            gamma=gamma,
+        )
+
+    def loss(self, net: nn.Module, weights: MethodWeights) -> torch.Tensor:
+        """The Bellman loss of `net` on the whole dataset, with the method's gradient."""
+        q = net(self.x)
+        q_sa = q[self.s_idx, self.actions]
+        return bellman_loss(
+            q_sa, q[self.next_idx], self.rewards, self.gamma, weights, self.bootstrap_mask
+        )
+
+
+LogFn = Callable[[int, float, float], None]  # (step, loss, lr)
+EvalFn = Callable[[int, nn.Module], None]
+
+
+def make_optimizer(
+    net: nn.Module, cfg: TrainConfig, device: torch.device
+) -> tuple[torch.optim.Adam, torch.optim.lr_scheduler.StepLR]:
+    """Adam with the paper's step decay (lr x decay every `lr_decay_every` steps)."""
+    fused = cfg.fused_adam and (device.type in ("cpu", "cuda"))
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, fused=fused or None)
+    sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_decay_every, gamma=cfg.lr_decay)
+    return opt, sched
+
+
+def train_offline(
+    net: nn.Module,
+    problem: OfflineProblem,
+    weights: MethodWeights,
+    cfg: TrainConfig,
+    device: torch.device,
+    on_log: LogFn | None = None,
+    on_eval: EvalFn | None = None,
+    eval_every: int = 0,
+    desc: str = "train",
+) -> float:
+    """Run `cfg.steps` full-batch Adam steps; return the final loss (after the last step).
+
+    `on_log(step, loss, lr)` is called every `cfg.log_every` steps with the loss at the
+    parameters before that step's update; `on_eval(step, net)` every `eval_every` steps.
+    """
+    opt, sched = make_optimizer(net, cfg, device)
+    bar = tqdm(total=cfg.steps, desc=desc, unit="step", disable=not cfg.progress, mininterval=1.0)
+    try:
+        for step in range(cfg.steps):
+            loss = problem.loss(net, weights)
+            if step % cfg.log_every == 0:
+                value = loss.item()
+                if not math.isfinite(value):
+                    raise DivergedError(f"loss is {value} at step {step}")
+                lr = opt.param_groups[0]["lr"]
+                if on_log is not None:
+                    on_log(step, value, lr)
+                bar.set_postfix(loss=f"{value:.3g}", lr=f"{lr:.2g}", refresh=False)
+            if on_eval is not None and eval_every > 0 and step % eval_every == 0:
+                on_eval(step, net)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            sched.step()
+            bar.update(1)
+    finally:
+        bar.close()
+    with torch.no_grad():
+        final = problem.loss(net, weights).item()
+    if not math.isfinite(final):
+        raise DivergedError(f"loss is {final} after the last step ({cfg.steps})")
+    if on_log is not None:
+        on_log(cfg.steps, final, opt.param_groups[0]["lr"])
+    if on_eval is not None and eval_every > 0:
+        on_eval(cfg.steps, net)
+    return final
