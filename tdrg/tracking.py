@@ -58,13 +58,25 @@ def open_store(uri: str) -> Any:
     db = _local_sqlite_path(uri)
     if db is not None:
         db.parent.mkdir(parents=True, exist_ok=True)
-    client = MlflowClient(tracking_uri=uri)
+    if uri.startswith(("http://", "https://")):
+        _check_server(uri)
     try:
+        client = MlflowClient(tracking_uri=uri)
         client.search_experiments(max_results=1)
     except Exception as e:  # connection refused, bad scheme, unreadable DB, ...
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise TrackingError(f"tracking store {uri!r} is not usable: {first}") from e
     return client
+
+
+def _check_server(uri: str, timeout: float = 5.0) -> None:
+    """Fail in seconds, not after MLflow's minutes of retries, when a server is unreachable."""
+    import requests
+
+    try:
+        requests.get(uri.rstrip("/") + "/health", timeout=timeout).raise_for_status()
+    except requests.RequestException as e:
+        raise TrackingError(f"tracking server {uri} is unreachable ({type(e).__name__})") from e
 
 
 def experiment_id(client: Any, name: str, artifact_root: str) -> str:

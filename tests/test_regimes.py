@@ -1,0 +1,236 @@
+"""State sets, set means, regime labels and Grid World ground truth on known Q tables."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from tdrg.data.grid_dataset import grid_dataset
+from tdrg.data.random_play import random_play
+from tdrg.data.transitions import Transitions, distinct
+from tdrg.envs.classic import make_classic
+from tdrg.envs.gridworld import GridWorld, value_iteration
+from tdrg.evaluate import greedy_actions, q_values
+from tdrg.qnet import build_qnet
+from tdrg.regimes import StateSets, grid_truth, regime, set_means, state_sets, threshold
+
+GAMMA = 0.95
+START, GOAL, TRAPS = 10, 14, (11, 12, 13)
+TERMINALS = [11, 12, 13, 14]
+NONTERMINAL = list(range(11))
+
+
+class TableQ(nn.Module):
+    """Q(s, ·) = table[s] for a one-hot input: a network whose policy and values are known."""
+
+    def __init__(self, table: np.ndarray) -> None:
+        super().__init__()
+        self.table = nn.Parameter(torch.as_tensor(table, dtype=torch.float64))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x @ self.table
+
+
+def qstar_table(world: GridWorld) -> np.ndarray:
+    v, _ = value_iteration(world, GAMMA)
+    q = world.reward_table + GAMMA * v[world.next_state_table]
+    q[world.terminal_mask] = 0.0
+    return q
+
+
+def mask(cells: list[int], n: int = 15) -> np.ndarray:
+    m = np.zeros(n, dtype=bool)
+    m[cells] = True
+    return m
+
+
+def analyse(world: GridWorld, table: np.ndarray) -> tuple[StateSets, np.ndarray, np.ndarray]:
+    """Sets, V and greedy actions of a table net over the Grid World dataset's distinct states."""
+    data = distinct(grid_dataset(world))
+    np.testing.assert_array_equal(data.states[:, 0], np.arange(15))  # row u is cell u
+    net = TableQ(table)
+    values = q_values(net, world, data.states).max(axis=1)
+    greedy = greedy_actions(net, world, data.states)
+    return state_sets(world, data, greedy), values, greedy
+
+
+def test_threshold() -> None:
+    assert threshold(-0.01, 0.95) == pytest.approx(-0.2, abs=1e-15)
+    assert threshold(1.0, 0.87) == pytest.approx(7.6923076923, abs=1e-9)
+    assert threshold(-1.0, 0.93) == pytest.approx(-14.285714285714, abs=1e-9)
+
+
+def test_optimal_table_good_regime_and_truth() -> None:
+    world = GridWorld()
+    table = qstar_table(world)
+    sets, values, greedy = analyse(world, table)
+    np.testing.assert_array_equal(sets.terminal, mask(TERMINALS))
+    np.testing.assert_array_equal(sets.pre_terminal, mask([9]))  # only the cell above G
+    np.testing.assert_array_equal(sets.other, mask([c for c in NONTERMINAL if c != 9]))
+    assert sets.counts() == {"n_T": 4, "n_pT": 1, "n_O": 10}
+    vstar, _ = value_iteration(world, GAMMA)
+    means = set_means(values, sets)
+    assert means["V_T"] == 0.0 and means["V_pT"] == 1.0
+    others = [c for c in NONTERMINAL if c != 9]
+    assert means["V_O"] == pytest.approx(float(np.mean(vstar[others])), abs=1e-12)
+    assert regime("gridworld", values, sets, threshold(-0.01, GAMMA)) == "good"
+    truth = grid_truth(world, GAMMA, values, greedy)
+    assert truth["vstar_distance"] < 1e-12
+    assert truth["policy_agreement"] == 1.0
+    assert truth["optimal_return"] == pytest.approx(0.95, abs=1e-12)
+
+
+def test_paper_bad_regime_table() -> None:
+    """Residual 0 everywhere: non-terminal Q = c, goal (c − 1)/γ, traps (c + 1)/γ; greedy Up."""
+    world = GridWorld()
+    c = threshold(-0.01, GAMMA)
+    table = np.full((15, 4), c)
+    table[list(TRAPS)] = (c + 1.0) / GAMMA
+    table[GOAL] = (c - 1.0) / GAMMA
+    sets, values, greedy = analyse(world, table)
+    np.testing.assert_array_equal(greedy[NONTERMINAL], 0)
+    np.testing.assert_array_equal(sets.terminal, mask(TERMINALS))
+    assert not sets.pre_terminal.any()  # Up never enters the bottom row
+    np.testing.assert_array_equal(sets.other, mask(NONTERMINAL))
+    means = set_means(values, sets)
+    assert math.isnan(means["V_pT"])
+    assert means["V_O"] == c
+    assert means["V_T"] == pytest.approx((3 * (c + 1) + (c - 1)) / (4 * GAMMA), abs=1e-15)
+    assert (c - 1) / GAMMA == pytest.approx(-1.263, abs=1e-3)  # the paper's goal value
+    assert regime("gridworld", values, sets, c) == "bad"
+    truth = grid_truth(world, GAMMA, values, greedy)
+    assert truth["vstar_distance"] == pytest.approx(1.0 - c, abs=1e-12)  # at the cell above G
+    assert truth["policy_agreement"] == 1 / 11  # Up is optimal at the start cell only
+
+
+def test_greedy_into_traps_makes_pre_terminal_states() -> None:
+    world = GridWorld()
+    table = qstar_table(world)
+    vstar, _ = value_iteration(world, GAMMA)
+    table[START, 3] = vstar[START] + 0.5  # Right, into a trap
+    table[8, 1] = 2.0  # Down, into a trap
+    sets, values, greedy = analyse(world, table)
+    assert greedy[START] == 3 and greedy[8] == 1
+    np.testing.assert_array_equal(sets.pre_terminal, mask([8, 9, START]))
+    np.testing.assert_array_equal(sets.other, mask([0, 1, 2, 3, 4, 5, 6, 7]))
+    means = set_means(values, sets)
+    assert means["V_pT"] == pytest.approx((2.0 + 1.0 + vstar[START] + 0.5) / 3, abs=1e-12)
+    truth = grid_truth(world, GAMMA, values, greedy)
+    assert truth["policy_agreement"] == 9 / 11
+    assert truth["vstar_distance"] == pytest.approx(2.0 - vstar[8], abs=1e-12)
+
+
+def test_policy_agreement_accepts_ties() -> None:
+    """Top-row cells: Down and Right are both optimal (V* ties), either counts."""
+    world = GridWorld()
+    vstar, policy = value_iteration(world, GAMMA)
+    for top_row_action in (1, 3):
+        greedy = policy.copy()
+        greedy[[0, 1, 2, 3]] = top_row_action
+        assert grid_truth(world, GAMMA, vstar, greedy)["policy_agreement"] == 1.0
+    with pytest.raises(ValueError, match="one entry per cell"):
+        grid_truth(world, GAMMA, vstar[:5], policy)
+
+
+def sets_of(t: list[int], pt: list[int], n: int) -> StateSets:
+    terminal, pre = mask(t, n), mask(pt, n)
+    return StateSets(terminal, pre, ~terminal & ~pre)
+
+
+def test_goal_regime_rule() -> None:
+    c = threshold(-1.0, 0.93)  # Mountain Car, c ≈ -14.29, margin 1.43
+    sets = sets_of([0], [1], 6)  # state 0 terminal, 1 pre-terminal, 2..5 other
+    flat = np.array([-16.4, c, c, c, c, c])
+    assert regime("mountaincar", flat, sets, c) == "bad"
+    # far states at c (their true value), the pre-terminal one well above: good
+    assert regime("mountaincar", np.array([14.0, 13.0, c, c, c, c]), sets, c) == "good"
+    # everything lifted above c + 10 %: good; just inside the band or below: bad
+    assert regime("mountaincar", np.full(6, c + 0.11 * abs(c)), sets, c) == "good"
+    assert regime("mountaincar", np.full(6, c + 0.09 * abs(c)), sets, c) == "bad"
+    assert regime("mountaincar", np.full(6, 2 * c), sets, c) == "bad"
+    # no pre-terminal state: the median of the non-terminal values decides
+    none = sets_of([0], [], 6)
+    assert regime("acrobot", np.array([0.0, -10, -10, -10, -50, -50]), none, -50.0) == "good"
+    assert regime("acrobot", np.array([0.0, -50, -50, -50, -10, -50]), none, -50.0) == "bad"
+
+
+def test_survival_regime_rule() -> None:
+    c = threshold(1.0, 0.87)
+    sets = sets_of([0, 1], [2, 3], 8)
+    good = np.array([-40.0, -35.0, -30.0, -31.0, 7.0, 7.0, 6.5, 7.2])
+    assert regime("cartpole", good, sets, c) == "good"
+    bad = np.array([9.0, 8.5, 8.0, 8.2, 7.6, 7.7, 7.7, 7.6])
+    assert regime("cartpole", bad, sets, c) == "bad"
+    assert set_means(bad, sets) == pytest.approx({"V_T": 8.75, "V_pT": 8.1, "V_O": 7.65})
+    # no pre-terminal state: V_T decides
+    none = sets_of([0, 1], [], 8)
+    assert regime("cartpole", bad, none, c) == "bad"
+    assert regime("cartpole", good, none, c) == "good"
+    with pytest.raises(ValueError, match="pendulum"):
+        regime("pendulum", good, sets, c)
+
+
+def test_cartpole_pre_terminal_matches_gymnasium_steps() -> None:
+    env = make_classic("cartpole")
+    data = distinct(random_play("cartpole", 100, 10))
+    net = build_qnet(env.feature_dim, [16], env.n_actions, seed=3, dtype=torch.float32)
+    greedies = {
+        "net": greedy_actions(net, env, data.states),
+        "left": np.zeros(len(data.states), dtype=np.int64),
+        "right": np.ones(len(data.states), dtype=np.int64),
+    }
+    gym_env = gym.make("CartPole-v1").unwrapped
+    gym_env.reset(seed=0)
+    found = {}
+    for key, greedy in greedies.items():
+        sets = state_sets(env, data, greedy)
+        assert sets.terminal.sum() == 10  # one terminal state per episode
+        assert not (sets.terminal & sets.pre_terminal).any()
+        expected = np.zeros(len(data.states), dtype=bool)
+        for u in np.flatnonzero(~sets.terminal):
+            gym_env.state = data.states[u].copy()
+            gym_env.steps_beyond_terminated = None
+            _, _, terminated, _, _ = gym_env.step(int(greedy[u]))
+            expected[u] = terminated
+        np.testing.assert_array_equal(sets.pre_terminal, expected)
+        assert 0 < expected.sum() < (~sets.terminal).sum()
+        found[key] = expected
+    # Euler steps move x and θ by the old velocities: whether the next state is terminal does
+    # not depend on the action in Cart Pole, so every greedy policy has the same S_pT
+    assert np.array_equal(found["left"], found["right"])
+    assert np.array_equal(found["net"], found["left"])
+    with pytest.raises(ValueError, match="distinct states"):
+        state_sets(env, data, greedies["net"][:-1])
+
+
+def test_mountaincar_pre_terminal_depends_on_the_greedy_action() -> None:
+    """States just short of the goal, logged with "no push": S_pT follows the greedy action."""
+    env = make_classic("mountaincar")
+    pos, vel = np.meshgrid(np.linspace(0.46, 0.499, 14), np.linspace(0.0, 0.04, 9))
+    states = np.stack([pos.ravel(), vel.ravel()], axis=1)
+    logged = np.ones(len(states), dtype=np.int64)
+    nxt, rewards, term = env.simulate(states, logged)
+    n = len(states)
+    data = distinct(
+        Transitions(states, logged, rewards, nxt, term, np.zeros(n, bool), np.zeros(n, np.int64))
+    )
+    gym_env = gym.make("MountainCar-v0").unwrapped
+    gym_env.reset(seed=0)
+    found = {}
+    for action in (0, 2):
+        greedy = np.full(len(data.states), action, dtype=np.int64)
+        sets = state_sets(env, data, greedy)
+        assert sets.terminal.sum() == len(np.unique(nxt[term], axis=0))
+        expected = np.zeros(len(data.states), dtype=bool)
+        for u in np.flatnonzero(~sets.terminal):
+            gym_env.state = data.states[u].copy()
+            _, _, terminated, _, _ = gym_env.step(action)
+            expected[u] = terminated
+        np.testing.assert_array_equal(sets.pre_terminal, expected)
+        found[action] = expected
+    assert found[2].sum() > found[0].sum() > 0  # pushing right reaches the goal from more

@@ -1,0 +1,63 @@
+"""MLflow side against a real SQLite store: naming, batching, FAILED runs, bad stores."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from tdrg import tracking
+
+
+def test_run_name_follows_the_contract() -> None:
+    assert tracking.run_name("cartpole", "td", 0.87, "offline", 3) == "cartpole-td-g0.87-offline-s3"
+    assert (
+        tracking.run_name("gridworld", "residual", 0.95, "offline", 0, phi=0.25)
+        == "gridworld-residual0.25-g0.95-offline-s0"
+    )
+
+
+def test_finished_run_has_params_and_all_batched_metrics(sqlite_uri: str, tmp_path) -> None:
+    client = tracking.open_store(sqlite_uri)
+    exp = tracking.experiment_id(client, "t", str(tmp_path / "artifacts"))
+    assert tracking.experiment_id(client, "t", str(tmp_path / "artifacts")) == exp
+    with tracking.TrackedRun(client, exp, "r1", {tracking.TAG_SWEEP: "s1"}) as tr:
+        tr.log_params({f"p{i}": i for i in range(150)})  # more than one params batch
+        for step in range(2500):  # more than two metric batches
+            tr.metric("loss", 1.0 / (step + 1), step)
+        tr.text("hello", "note.txt")
+    run = MlflowClient(sqlite_uri).get_run(tr.run_id)
+    assert run.info.status == "FINISHED" and run.info.run_name == "r1"
+    assert len(run.data.params) == 150 and run.data.tags[tracking.TAG_SWEEP] == "s1"
+    history = MlflowClient(sqlite_uri).get_metric_history(tr.run_id, "loss")
+    assert len(history) == 2500 and history[-1].step == 2499
+
+
+def test_error_marks_the_run_failed_with_its_reason(sqlite_uri: str, tmp_path) -> None:
+    client = tracking.open_store(sqlite_uri)
+    exp = tracking.experiment_id(client, "t", str(tmp_path / "artifacts"))
+    with pytest.raises(RuntimeError), tracking.TrackedRun(client, exp, "bad", {}) as tr:
+        tr.metric("loss", 1.0, 0)
+        raise RuntimeError("loss is nan at step 7")
+    run = client.get_run(tr.run_id)
+    assert run.info.status == "FAILED"
+    assert run.data.tags[tracking.TAG_REASON] == "RuntimeError: loss is nan at step 7"
+    assert run.data.metrics["loss"] == 1.0  # what was measured before the error is kept
+    files = [f.path for f in client.list_artifacts(tr.run_id)]
+    assert "error.txt" in files
+
+
+def test_unreachable_server_fails_fast_with_one_line() -> None:
+    t0 = time.perf_counter()
+    with pytest.raises(tracking.TrackingError, match="unreachable") as info:
+        tracking.open_store("http://127.0.0.1:9")
+    assert time.perf_counter() - t0 < 10 and "\n" not in str(info.value)
+
+
+def test_unusable_sqlite_store_is_reported(tmp_path) -> None:
+    bad = tmp_path / "mlflow.db"
+    bad.write_bytes(b"this is not a database" * 100)
+    with pytest.raises(tracking.TrackingError, match="not usable"):
+        tracking.open_store(f"sqlite:///{bad}")
+    assert bad.read_bytes().startswith(b"this is not a database")  # left as it was

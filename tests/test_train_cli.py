@@ -1,0 +1,124 @@
+"""End to end through the real CLI: Hydra sweeps, launchers, MLflow runs, bad input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+TINY = ["train.steps=20", "train.hidden=[8,8]", "train.log_every=5", "train.progress=false"]
+
+
+def cli(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "tdrg.train", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def runs_in(cwd: Path) -> list:
+    db = cwd / "mlruns" / "mlflow.db"
+    if not db.exists():
+        return []
+    client = MlflowClient(f"sqlite:///{db}")
+    exps = client.search_experiments()
+    return client.search_runs([e.experiment_id for e in exps]) if exps else []
+
+
+@pytest.mark.slow
+def test_cartpole_sweep_leaves_one_finished_run_per_job(tmp_path: Path) -> None:
+    out = cli(tmp_path, "-m", "env=cartpole", "method=td,rg", "seed=range(2)", *TINY)
+    assert out.returncode == 0, out.stderr[-3000:]
+    runs = runs_in(tmp_path)
+    assert sorted(r.info.run_name for r in runs) == [
+        "cartpole-rg-g0.87-offline-s0",
+        "cartpole-rg-g0.87-offline-s1",
+        "cartpole-td-g0.87-offline-s0",
+        "cartpole-td-g0.87-offline-s1",
+    ]
+    assert {r.info.status for r in runs} == {"FINISHED"}
+    assert {r.data.params["data.size"] for r in runs} == {"2184"}
+    fp = {
+        (r.data.params["method.name"], r.data.params["seed"]): r.data.params["init_fingerprint"]
+        for r in runs
+    }
+    assert fp["td", "0"] == fp["rg", "0"] != fp["td", "1"] == fp["rg", "1"]
+    assert len({r.data.tags["tdrg.sweep"] for r in runs}) == 1
+    assert all(
+        len(
+            MlflowClient(f"sqlite:///{tmp_path}/mlruns/mlflow.db").get_metric_history(
+                r.info.run_id, "loss"
+            )
+        )
+        == 5
+        for r in runs
+    )
+    assert any((tmp_path / "multirun").iterdir())
+    artifacts = {
+        f.path
+        for f in MlflowClient(f"sqlite:///{tmp_path}/mlruns/mlflow.db").list_artifacts(
+            runs[0].info.run_id
+        )
+    }
+    assert {"config.yaml", "model"} <= artifacts
+
+
+@pytest.mark.parametrize(
+    ("args", "reason"),
+    [
+        (["env=nope"], "Could not find 'env/nope'"),
+        (["gamma=1.0"], "gamma must be in [0, 1), got 1.0"),
+        (["train.steps=-3"], "train.steps must be positive, got -3"),
+        (["method=residual", "method.phi=2"], "method.phi must be in [0, 1], got 2.0"),
+        (["-m", "seed=0", "gamma=1.5"], "gamma must be in [0, 1), got 1.5"),
+    ],
+)
+def test_bad_input_exits_non_zero_with_one_line_and_no_finished_run(
+    tmp_path: Path, args: list[str], reason: str
+) -> None:
+    flags = [a for a in args if a.startswith("-")]
+    out = cli(tmp_path, *flags, *TINY, *[a for a in args if a not in flags])
+    assert out.returncode != 0
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("tdrg: error: ") and reason in last
+    assert "Traceback" not in out.stderr
+    assert not [r for r in runs_in(tmp_path) if r.info.status == "FINISHED"]
+
+
+def test_unreachable_tracking_server_is_one_line(tmp_path: Path) -> None:
+    out = cli(tmp_path, "tracking.uri=http://127.0.0.1:9", *TINY)
+    assert out.returncode != 0
+    assert out.stderr.strip().splitlines()[-1].startswith("tdrg: error: tracking server")
+
+
+@pytest.mark.slow
+def test_failing_job_is_marked_failed_and_the_sweep_goes_on(tmp_path: Path) -> None:
+    out = cli(tmp_path, "-m", "train.lr=1e30,1e-3", *TINY)
+    assert out.returncode != 0
+    assert "diverged" in out.stderr.strip().splitlines()[-1]
+    runs = {r.data.params["train.lr"]: r for r in runs_in(tmp_path)}
+    assert runs["1e+30"].info.status == "FAILED"
+    assert "loss is" in runs["1e+30"].data.tags["tdrg.status_reason"]
+    assert runs["0.001"].info.status == "FINISHED"
+
+
+@pytest.mark.slow
+def test_joblib_launcher_on_a_fresh_store(tmp_path: Path) -> None:
+    out = cli(
+        tmp_path,
+        "-m",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        "method=td,rg",
+        "seed=range(3)",
+        *TINY,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    runs = runs_in(tmp_path)
+    assert len(runs) == 6 and {r.info.status for r in runs} == {"FINISHED"}
