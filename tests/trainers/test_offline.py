@@ -43,7 +43,9 @@ def test_same_config_same_bits(method: str) -> None:
     for _ in range(2):
         net, problem, w = setup(method)
         logs: list[tuple[int, float, float]] = []
-        final = train_offline(net, problem, w, small_cfg(), CPU, on_log=lambda *a: logs.append(a))
+        final = train_offline(
+            net, problem, w, small_cfg(), CPU, on_log=lambda *a, L=logs: L.append(a)
+        )
         results.append((final, logs, [p.detach().clone() for p in net.parameters()]))
     (f1, l1, p1), (f2, l2, p2) = results
     assert f1 == f2 and l1 == l2
