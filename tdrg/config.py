@@ -16,6 +16,9 @@ SETTINGS = ("offline",)
 SCALES = ("quick", "paper")
 DEVICES = ("auto", "cpu", "cuda")
 DTYPES = ("float32", "float64")
+DEFAULT_ALPHAS = (0.0, 1e-4, 3e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1, 0.3, 1.0)
+"""Robustness noise scales: log-spaced from no visible effect to collapse, finer where Grid
+World policies break (about 3e-3 to 3e-2 at the paper's width)."""
 
 
 class ConfigError(CompactHydraException):
@@ -89,6 +92,32 @@ class TrainConfig:
 
 
 @dataclass
+class EvalConfig:
+    """What each run measures besides the loss (docs/mlflow.md lists the names)."""
+
+    every: int = 500
+    """Evaluate policy, state values and state sets every this many steps (0: at the end only)."""
+    episodes: int = 10
+    """Evaluation episodes, from fixed starts drawn with `seed` (Grid World: its start cell)."""
+    seed: int = 10_000
+    """Seed of the evaluation starts; never the dataset's."""
+    horizon: int = 0
+    """Steps per evaluation episode; 0: the env's default (tdrg.evaluate.HORIZONS)."""
+    value_snapshots: int = 10
+    """Classic control: evaluation points at which V over all dataset states is stored."""
+    figures: int = 4
+    """Grid World: checkpoints drawn as policy/value pictures (the final one always)."""
+    alphas: list[float] = field(default_factory=lambda: list(DEFAULT_ALPHAS))
+    """Robustness: noise scales of theta + alpha * N(0, I) at the end of training."""
+    draws: int = 5
+    """Robustness: noise draws per alpha (0: skip the robustness curve)."""
+    robustness_episodes: int = 5
+    """Robustness: evaluation episodes per perturbed network."""
+    probe_episodes: int = 100
+    """Cart Pole: fresh random-play episodes of the paper's V > threshold probe (0: skip)."""
+
+
+@dataclass
 class SettingConfig:
     name: str = "offline"
     """offline: full-batch training on a fixed dataset."""
@@ -123,6 +152,7 @@ class Config:
     setting: SettingConfig = field(default_factory=SettingConfig)
     scale: ScaleConfig = field(default_factory=ScaleConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     seed: int = 0
     """Trial seed: the network initialisation only (the dataset stays the paper's)."""
@@ -177,6 +207,14 @@ def validate(cfg: Config) -> Config:
     _check(
         len(cfg.train.hidden) > 0 and all(w > 0 for w in cfg.train.hidden),
         f"train.hidden must be positive widths, got {list(cfg.train.hidden)}",
+    )
+    _check(cfg.eval.every >= 0, f"eval.every must be non-negative, got {cfg.eval.every}")
+    _check(cfg.eval.episodes > 0, f"eval.episodes must be positive, got {cfg.eval.episodes}")
+    _check(cfg.eval.horizon >= 0, f"eval.horizon must be non-negative, got {cfg.eval.horizon}")
+    _check(cfg.eval.draws >= 0, f"eval.draws must be non-negative, got {cfg.eval.draws}")
+    _check(
+        all(math.isfinite(a) and a >= 0 for a in cfg.eval.alphas),
+        f"eval.alphas must be finite and non-negative, got {list(cfg.eval.alphas)}",
     )
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")

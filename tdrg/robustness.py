@@ -14,8 +14,7 @@ import pandas as pd
 import torch
 from torch import nn
 
-DEFAULT_ALPHAS: tuple[float, ...] = (0.0, *(float(10.0**e) for e in np.arange(-4.0, 0.25, 0.5)))
-"""0, then 1e-4 … 1 in half decades: from no visible effect to a collapsed policy."""
+from tdrg.config import DEFAULT_ALPHAS
 
 ScoreFn = Callable[[nn.Module], float]
 

@@ -17,7 +17,9 @@ from tdrg.config import Config, ConfigError, flatten
 from tdrg.data.offline import load_transitions
 from tdrg.data.transitions import distinct
 from tdrg.envs.registry import make_env
+from tdrg.figures.gridworld import save
 from tdrg.gradients import method_weights
+from tdrg.measurements import Evaluator, Final
 from tdrg.qnet import build_qnet, fingerprint
 from tdrg.trainers.offline import OfflineProblem, train_offline
 
@@ -94,8 +96,19 @@ def run(cfg: Config, output_dir: str | None = None) -> dict[str, Any]:
             device,
         )
 
+        evaluator = Evaluator(env, data, cfg.gamma, cfg.eval, cfg.seed, cfg.train.steps, device)
+        last: dict[str, float] = {}
+        eval_seconds = 0.0
+
         def on_log(step: int, loss: float, lr: float) -> None:
             tr.metrics({"loss": loss, "lr": lr}, step)
+
+        def on_eval(step: int, model: torch.nn.Module) -> None:
+            nonlocal eval_seconds
+            t = time.perf_counter()
+            last.update(evaluator.at(step, model))
+            eval_seconds += time.perf_counter() - t
+            tr.metrics(last, step)
 
         t0 = time.perf_counter()
         final_loss = train_offline(
@@ -105,23 +118,59 @@ def run(cfg: Config, output_dir: str | None = None) -> dict[str, Any]:
             cfg.train,
             device,
             on_log=on_log,
+            on_eval=on_eval,
+            eval_every=cfg.eval.every,
             desc=name,
         )
-        seconds = time.perf_counter() - t0
+        train_seconds = time.perf_counter() - t0 - eval_seconds - tr.seconds
+        t = time.perf_counter()
+        fin = evaluator.final(net, last, final_loss)
+        eval_seconds += time.perf_counter() - t
+        tr.metrics(fin.metrics, cfg.train.steps)
+        for key, points in fin.series.items():
+            for i, v in points:
+                tr.metric(key, v, i)
+        tr.set_tags(fin.tags)
+        _log_outputs(tr, fin, net, env.feature_dim, cfg)
         summary = {
             "final_loss": final_loss,
-            "train_seconds": seconds,
-            "steps_per_second": cfg.train.steps / seconds,
+            "final_reward": fin.metrics["final_reward"],
+            "regime": fin.tags["tdrg.regime"],
+            "train_seconds": train_seconds,
+            "eval_seconds": eval_seconds,
+            "tracking_seconds": tr.seconds,
         }
-        tr.metrics(summary, cfg.train.steps)
-        _log_model(tr, net, env.feature_dim, cfg)
-        log.info("%s: final loss %.3g in %.1f s (run %s)", name, final_loss, seconds, tr.run_id)
+        tr.metrics(
+            {k: summary[k] for k in ("train_seconds", "eval_seconds", "tracking_seconds")},
+            cfg.train.steps,
+        )
+        log.info(
+            "%s: final loss %.3g, reward %.3g, regime %s, %.1f s training (run %s)",
+            name,
+            final_loss,
+            fin.metrics["final_reward"],
+            summary["regime"],
+            summary["train_seconds"],
+            tr.run_id,
+        )
         return {"run_id": tr.run_id, "name": name, "init_fingerprint": init_fp, **summary}
 
 
-def _log_model(tr: tracking.TrackedRun, net: torch.nn.Module, in_dim: int, cfg: Config) -> None:
-    """The trained weights (state_dict) and what rebuilds the network, under `model/`."""
+def _log_outputs(
+    tr: tracking.TrackedRun, fin: Final, net: torch.nn.Module, in_dim: int, cfg: Config
+) -> None:
+    """Tables, figures, and the model: weights (state_dict) and what rebuilds it (`model/`)."""
     with tempfile.TemporaryDirectory() as d:
+        for rel, df in fin.tables.items():
+            path = Path(d) / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            df.to_parquet(path, index=False) if rel.endswith(".parquet") else df.to_csv(
+                path, index=False
+            )
+            tr.artifact(path, str(Path(rel).parent))
+        for rel, fig in fin.figures.items():
+            path = save(fig, Path(d) / rel)
+            tr.artifact(path, str(Path(rel).parent))
         torch.save({k: v.cpu() for k, v in net.state_dict().items()}, Path(d) / "state_dict.pt")
         spec = {
             "in_dim": in_dim,

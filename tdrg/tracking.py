@@ -11,6 +11,8 @@ import subprocess
 import time
 import traceback
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -131,20 +133,32 @@ class TrackedRun:
         self.run = client.create_run(experiment, run_name=name, tags=tags)
         self.run_id: str = self.run.info.run_id
         self._metrics: list[Any] = []
+        self.seconds = 0.0
+        """Wall time spent in calls to the store (for the overhead benchmark)."""
+
+    @contextmanager
+    def _timed(self) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds += time.perf_counter() - t0
 
     def log_params(self, params: dict[str, Any]) -> None:
         from mlflow.entities import Param
 
         items = [Param(k, str(v)[:6000]) for k, v in sorted(params.items())]
-        for i in range(0, len(items), PARAM_BATCH):
-            self.client.log_batch(self.run_id, params=items[i : i + PARAM_BATCH])
+        with self._timed():
+            for i in range(0, len(items), PARAM_BATCH):
+                self.client.log_batch(self.run_id, params=items[i : i + PARAM_BATCH])
 
     def set_tags(self, tags: dict[str, Any]) -> None:
         from mlflow.entities import RunTag
 
         items = [RunTag(k, str(v)[:5000]) for k, v in tags.items()]
-        for i in range(0, len(items), PARAM_BATCH):
-            self.client.log_batch(self.run_id, tags=items[i : i + PARAM_BATCH])
+        with self._timed():
+            for i in range(0, len(items), PARAM_BATCH):
+                self.client.log_batch(self.run_id, tags=items[i : i + PARAM_BATCH])
 
     def metric(self, key: str, value: float, step: int = 0) -> None:
         """Queue one metric point; points go to the store in batches."""
@@ -159,15 +173,18 @@ class TrackedRun:
             self.metric(k, v, step)
 
     def flush(self) -> None:
-        while self._metrics:
-            batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
-            self.client.log_batch(self.run_id, metrics=batch)
+        with self._timed():
+            while self._metrics:
+                batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
+                self.client.log_batch(self.run_id, metrics=batch)
 
     def artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
-        self.client.log_artifact(self.run_id, str(path), artifact_path)
+        with self._timed():
+            self.client.log_artifact(self.run_id, str(path), artifact_path)
 
     def text(self, text: str, artifact_file: str) -> None:
-        self.client.log_text(self.run_id, text, artifact_file)
+        with self._timed():
+            self.client.log_text(self.run_id, text, artifact_file)
 
     def __enter__(self) -> TrackedRun:
         return self

@@ -56,9 +56,9 @@ def grid_score(world: GridWorld):
 
 def test_default_alphas() -> None:
     a = np.asarray(DEFAULT_ALPHAS)
-    assert a[0] == 0.0 and len(a) == 10
-    np.testing.assert_allclose(a[1:], 10.0 ** np.arange(-4, 0.01, 0.5), rtol=1e-12)
+    assert a[0] == 0.0 and a[1] == 1e-4 and a[-1] == 1.0
     assert np.all(np.diff(a) > 0)
+    assert np.sum((a >= 3e-3) & (a <= 3e-2)) >= 3  # fine where Grid World policies break
 
 
 def test_alpha_zero_is_the_unperturbed_score_and_net_is_untouched(

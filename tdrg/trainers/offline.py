@@ -96,7 +96,8 @@ def train_offline(
     """Run `cfg.steps` full-batch Adam steps; return the final loss (after the last step).
 
     `on_log(step, loss, lr)` is called every `cfg.log_every` steps with the loss at the
-    parameters before that step's update; `on_eval(step, net)` every `eval_every` steps.
+    parameters before that step's update; `on_eval(step, net)` every `eval_every` steps
+    (if > 0) and after the last step.
     """
     opt, sched = make_optimizer(net, cfg, device)
     bar = tqdm(total=cfg.steps, desc=desc, unit="step", disable=not cfg.progress, mininterval=1.0)
@@ -126,6 +127,6 @@ def train_offline(
         raise DivergedError(f"loss is {final} after the last step ({cfg.steps})")
     if on_log is not None:
         on_log(cfg.steps, final, opt.param_groups[0]["lr"])
-    if on_eval is not None and eval_every > 0:
+    if on_eval is not None:
         on_eval(cfg.steps, net)
     return final

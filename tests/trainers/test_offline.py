@@ -91,3 +91,6 @@ def test_eval_hook_sees_the_training_net() -> None:
         eval_every=5,
     )
     assert seen == [0, 5, 10, 15, 20]
+    seen.clear()
+    train_offline(net, problem, w, small_cfg(steps=3), CPU, on_eval=lambda s, n: seen.append(s))
+    assert seen == [3]  # eval_every=0: the end only

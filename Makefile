@@ -1,0 +1,52 @@
+# tdrg — `make help` lists the targets.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+TORCH  := torch==2.13.0
+PORT   ?= 5000
+STORE  := sqlite:///mlruns/mlflow.db
+
+# The demo: the paper's headline comparison, TD vs RG on Grid World, quick scale, 2 trials,
+# two jobs at a time. Override e.g. `make demo DEMO_ARGS="env=cartpole seed='range(5)'"`.
+DEMO_ARGS ?= env=gridworld method=td,rg seed='range(2)'
+
+.PHONY: help install demo test test-fast lint format ui clean
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet $(TORCH)   # first: a bare `torch` would pull a multi-GB CUDA build
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)  ## create .venv with torch (CPU) first, then tdrg and its dev tools
+
+demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, then a summary
+	$(BIN)/python -m tdrg.train -m $(DEMO_ARGS) hydra/launcher=joblib hydra.launcher.n_jobs=2
+	$(BIN)/python -m tdrg.summary --last-sweep
+	@echo "Runs are in mlruns/ (SQLite store mlruns/mlflow.db); Hydra's job folders in multirun/."
+	@echo "Browse them with: make ui   (then open http://127.0.0.1:$(PORT))"
+
+test: $(STAMP)  ## the whole suite, slow end-to-end tests included
+	$(BIN)/pytest
+
+test-fast: $(STAMP)  ## the suite without the slow tests
+	$(BIN)/pytest -m "not slow"
+
+lint: $(STAMP)  ## ruff lint and format check
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)  ## apply ruff's formatting and safe fixes
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
+
+ui: $(STAMP)  ## serve the MLflow UI on the local store (http://127.0.0.1:$(PORT))
+	$(BIN)/mlflow ui --backend-store-uri $(STORE) --host 127.0.0.1 --port $(PORT)
+
+clean:  ## remove the venv and caches (keeps mlruns/ and multirun/: your results)
+	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info
