@@ -1,0 +1,68 @@
+"""Print a table of runs from the MLflow store: `python -m tdrg.summary [--last-sweep]`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import pandas as pd
+
+from tdrg.tracking import TAG_SWEEP, TrackingError, open_store
+
+COLUMNS = {
+    "tags.mlflow.runName": "run",
+    "status": "status",
+    "metrics.final_loss": "final_loss",
+    "metrics.final_reward": "final_reward",
+    "metrics.final_success_rate": "success",
+    "tags.tdrg.regime": "regime",
+    "metrics.V_O": "V_O",
+    "metrics.V_pT": "V_pT",
+    "metrics.V_T": "V_T",
+    "params.init_fingerprint": "init",
+    "metrics.train_seconds": "train_s",
+}
+
+
+def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> pd.DataFrame:
+    """Runs of every experiment (optionally one sweep, or the newest) as a DataFrame."""
+    import mlflow
+
+    client = open_store(uri)
+    exps = [e.experiment_id for e in client.search_experiments()]
+    if not exps:
+        return pd.DataFrame(columns=list(COLUMNS.values()))
+    mlflow.set_tracking_uri(uri)
+    df = mlflow.search_runs(experiment_ids=exps, order_by=["start_time DESC"])
+    if df.empty:
+        return pd.DataFrame(columns=list(COLUMNS.values()))
+    key = f"tags.{TAG_SWEEP}"
+    if last_sweep and key in df:
+        sweep = df[key].iloc[0]
+    if sweep is not None and key in df:
+        df = df[df[key] == sweep]
+    cols = [c for c in COLUMNS if c in df]
+    return df[cols].rename(columns=COLUMNS).sort_values("run").reset_index(drop=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--uri", default="sqlite:///mlruns/mlflow.db", help="MLflow tracking URI")
+    p.add_argument("--sweep", help="only runs with this tdrg.sweep tag")
+    p.add_argument("--last-sweep", action="store_true", help="only the newest run's sweep")
+    args = p.parse_args(argv)
+    try:
+        df = runs_table(args.uri, args.sweep, args.last_sweep)
+    except TrackingError as e:
+        print(f"tdrg: error: {e}", file=sys.stderr)
+        return 2
+    if df.empty:
+        print("no runs in the store yet: run `python -m tdrg.train` first")
+        return 0
+    with pd.option_context("display.width", 200, "display.max_columns", 20):
+        print(df.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
