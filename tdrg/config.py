@@ -12,7 +12,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 ENVS = ("gridworld", "cartpole", "mountaincar", "acrobot")
 METHODS = ("td", "rg", "bsg", "residual")
-SETTINGS = ("offline",)
+SETTINGS = ("offline", "online")
 SCALES = ("quick", "paper")
 DEVICES = ("auto", "cpu", "cuda")
 DTYPES = ("float32", "float64")
@@ -89,6 +89,8 @@ class TrainConfig:
     """torch's fused Adam kernel (same numbers up to rounding, several times faster on CPU)."""
     progress: bool = True
     """Show a progress bar with loss and steps/s."""
+    max_loss_ratio: float = 1e6
+    """Stop as diverged when the loss exceeds this times the initial loss (0: only NaN/inf)."""
 
 
 @dataclass
@@ -119,8 +121,21 @@ class EvalConfig:
 
 @dataclass
 class SettingConfig:
+    """offline: full batch on the fixed dataset | online: DQN with replay, no target network."""
+
     name: str = "offline"
-    """offline: full-batch training on a fixed dataset."""
+    batch_size: int = 16
+    """Online: mini-batch size (the paper: Grid World 16, Cart Pole 1024)."""
+    buffer_size: int = 30000
+    """Online: replay buffer capacity (the paper: Grid World 30000, Cart Pole 50000)."""
+    epsilon: float = 0.2
+    """Online: probability of a uniformly random action (epsilon-greedy behaviour)."""
+    env_steps_per_update: int = 1
+    """Online: environment steps between two gradient steps."""
+    warmup: int = 100
+    """Online: environment steps (random actions) before the first gradient step."""
+    max_episode_steps: int = 0
+    """Online: time limit of a behaviour episode (truncation, not termination); 0: the env's."""
 
 
 @dataclass
@@ -203,6 +218,10 @@ def validate(cfg: Config) -> Config:
         cfg.train.lr_decay_every > 0,
         f"train.lr_decay_every must be positive, got {cfg.train.lr_decay_every}",
     )
+    _check(
+        cfg.train.max_loss_ratio >= 0,
+        f"train.max_loss_ratio must be non-negative, got {cfg.train.max_loss_ratio}",
+    )
     _check(cfg.train.log_every > 0, f"train.log_every must be positive, got {cfg.train.log_every}")
     _check(
         len(cfg.train.hidden) > 0 and all(w > 0 for w in cfg.train.hidden),
@@ -216,6 +235,20 @@ def validate(cfg: Config) -> Config:
         all(math.isfinite(a) and a >= 0 for a in cfg.eval.alphas),
         f"eval.alphas must be finite and non-negative, got {list(cfg.eval.alphas)}",
     )
+    st = cfg.setting
+    if st.name == "online":
+        _check(st.batch_size > 0, f"setting.batch_size must be positive, got {st.batch_size}")
+        _check(st.buffer_size > 0, f"setting.buffer_size must be positive, got {st.buffer_size}")
+        _check(0 <= st.epsilon <= 1, f"setting.epsilon must be in [0, 1], got {st.epsilon}")
+        _check(st.warmup >= 0, f"setting.warmup must be non-negative, got {st.warmup}")
+        _check(
+            st.env_steps_per_update >= 0 and st.warmup + st.env_steps_per_update > 0,
+            "setting.env_steps_per_update must be non-negative (and warmup + it positive)",
+        )
+        _check(
+            st.max_episode_steps >= 0,
+            f"setting.max_episode_steps must be non-negative, got {st.max_episode_steps}",
+        )
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
     if cfg.env.name != "gridworld":

@@ -39,7 +39,8 @@ class Evaluator:
     """Greedy-policy reward, state values, state sets and regimes of one run over training."""
 
     env: PaperEnv
-    data: DistinctStates
+    data: DistinctStates | None
+    """The states whose values and sets are measured; online runs update it to the replay."""
     gamma: float
     cfg: EvalConfig
     seed: int
@@ -57,7 +58,9 @@ class Evaluator:
         self.threshold = threshold(self.env.step_reward, self.gamma)
         self.is_grid = self.env.name == "gridworld"
         points = list(range(0, self.steps, self.cfg.every)) + [self.steps] if self.cfg.every else []
-        self._snapshot_steps = _spread(points, self.cfg.value_snapshots)
+        # online data changes between evaluations: only the last snapshot matches states.parquet
+        k = self.cfg.value_snapshots if self.data is not None else min(1, self.cfg.value_snapshots)
+        self._snapshot_steps = _spread(points, k)
         self._figure_steps = _spread(points, self.cfg.figures) | {self.steps}
         if self.is_grid:
             self.cell_states = self.env.as_states(np.arange(self.env.n_states))  # type: ignore[attr-defined]
@@ -171,5 +174,7 @@ def _spread(points: list[int], k: int) -> set[int]:
     """At most k of `points`, evenly spread and always including the last."""
     if k <= 0 or not points:
         return set()
+    if k == 1:
+        return {points[-1]}
     idx = np.unique(np.linspace(0, len(points) - 1, num=min(k, len(points))).round().astype(int))
     return {points[i] for i in idx}

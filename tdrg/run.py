@@ -15,13 +15,14 @@ from omegaconf import OmegaConf
 from tdrg import tracking
 from tdrg.config import Config, ConfigError, flatten
 from tdrg.data.offline import load_transitions
-from tdrg.data.transitions import distinct
+from tdrg.data.transitions import Transitions, distinct
 from tdrg.envs.registry import make_env
 from tdrg.figures.gridworld import save
 from tdrg.gradients import method_weights
 from tdrg.measurements import Evaluator, Final
 from tdrg.qnet import build_qnet, fingerprint
 from tdrg.trainers.offline import OfflineProblem, train_offline
+from tdrg.trainers.online import make_buffer, train_online
 
 log = logging.getLogger(__name__)
 
@@ -69,41 +70,25 @@ def run(cfg: Config, output_dir: str | None = None) -> dict[str, Any]:
         tr.log_params(flatten(cfg))
         tr.text(OmegaConf.to_yaml(OmegaConf.structured(cfg)), "config.yaml")
 
-        transitions = load_transitions(cfg.env, cfg.data, env)
-        data = distinct(transitions)
-        problem = OfflineProblem.build(data, env, cfg.gamma, cfg.method.terminal, device, dtype)
         net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, cfg.seed, dtype)
         net.to(device)
         init_fp = fingerprint(net)
         n_params = sum(p.numel() for p in net.parameters())
         tr.log_params(
             {
-                "data.size": len(transitions),
-                "data.distinct_states": len(data.states),
-                "data.n_episodes": int(transitions.episodes.max()) + 1,
                 "init_fingerprint": init_fp,
                 "model.n_params": n_params,
                 "device.resolved": str(device),
             }
         )
-        log.info(
-            "%s: %d samples (%d distinct states), %d params, init %s, on %s",
-            name,
-            len(transitions),
-            len(data.states),
-            n_params,
-            init_fp,
-            device,
-        )
-
-        evaluator = Evaluator(env, data, cfg.gamma, cfg.eval, cfg.seed, cfg.train.steps, device)
+        weights = method_weights(cfg.method.name, cfg.method.phi)
         last: dict[str, float] = {}
         eval_seconds = 0.0
 
         def on_log(step: int, loss: float, lr: float) -> None:
             tr.metrics({"loss": loss, "lr": lr}, step)
 
-        def on_eval(step: int, model: torch.nn.Module) -> None:
+        def evaluate(step: int, model: torch.nn.Module) -> None:
             nonlocal eval_seconds
             t = time.perf_counter()
             last.update(evaluator.at(step, model))
@@ -111,17 +96,64 @@ def run(cfg: Config, output_dir: str | None = None) -> dict[str, Any]:
             tr.metrics(last, step)
 
         t0 = time.perf_counter()
-        final_loss = train_offline(
-            net,
-            problem,
-            method_weights(cfg.method.name, cfg.method.phi),
-            cfg.train,
-            device,
-            on_log=on_log,
-            on_eval=on_eval,
-            eval_every=cfg.eval.every,
-            desc=name,
-        )
+        if cfg.setting.name == "offline":
+            transitions = load_transitions(cfg.env, cfg.data, env)
+            data = distinct(transitions)
+            tr.log_params(_data_params(transitions, len(data.states)))
+            log.info(
+                "%s: %d samples (%d distinct states), %d params, init %s, on %s",
+                name,
+                len(transitions),
+                len(data.states),
+                n_params,
+                init_fp,
+                device,
+            )
+            problem = OfflineProblem.build(data, env, cfg.gamma, cfg.method.terminal, device, dtype)
+            evaluator = Evaluator(env, data, cfg.gamma, cfg.eval, cfg.seed, cfg.train.steps, device)
+            t0 = time.perf_counter()
+            final_loss = train_offline(
+                net,
+                problem,
+                weights,
+                cfg.train,
+                device,
+                on_log=on_log,
+                on_eval=evaluate,
+                eval_every=cfg.eval.every,
+                desc=name,
+            )
+        else:
+            buffer = make_buffer(env, cfg.setting, cfg.seed)
+            evaluator = Evaluator(env, None, cfg.gamma, cfg.eval, cfg.seed, cfg.train.steps, device)
+            log.info("%s: online, %d params, init %s, on %s", name, n_params, init_fp, device)
+
+            def evaluate_online(step: int, model: torch.nn.Module) -> None:
+                evaluator.data = distinct(buffer.transitions())  # state sets over the replay
+                evaluate(step, model)
+
+            def on_env(step: int, stats: dict[str, float]) -> None:
+                tr.metrics(stats, step)
+
+            result = train_online(
+                net,
+                env,
+                weights,
+                cfg.gamma,
+                cfg.method.terminal,
+                cfg.train,
+                cfg.setting,
+                cfg.seed,
+                device,
+                on_log=on_log,
+                on_eval=evaluate_online,
+                eval_every=cfg.eval.every,
+                on_env=on_env,
+                desc=name,
+                buffer=buffer,
+            )
+            final_loss = result.final_loss
+            tr.log_params(_data_params(buffer.transitions(), len(evaluator.data.states)))
         train_seconds = time.perf_counter() - t0 - eval_seconds - tr.seconds
         t = time.perf_counter()
         fin = evaluator.final(net, last, final_loss)
@@ -154,6 +186,15 @@ def run(cfg: Config, output_dir: str | None = None) -> dict[str, Any]:
             tr.run_id,
         )
         return {"run_id": tr.run_id, "name": name, "init_fingerprint": init_fp, **summary}
+
+
+def _data_params(t: Transitions, n_distinct: int) -> dict[str, int]:
+    """Dataset size params (online: the replay buffer's content at the end)."""
+    return {
+        "data.size": len(t),
+        "data.distinct_states": n_distinct,
+        "data.n_episodes": int(t.episodes.max()) + 1 if len(t) else 0,
+    }
 
 
 def _log_outputs(

@@ -81,17 +81,20 @@ def _check_server(uri: str, timeout: float = 5.0) -> None:
         raise TrackingError(f"tracking server {uri} is unreachable ({type(e).__name__})") from e
 
 
-def experiment_id(client: Any, name: str, artifact_root: str) -> str:
-    """The id of experiment `name`, created (with artifacts under `artifact_root`) if missing."""
+def experiment_id(client: Any, name: str, artifact_root: str | None) -> str:
+    """The id of experiment `name`, created if missing.
+
+    Its artifacts go under `artifact_root` for a local store; a server (http URI) keeps its own.
+    """
     from mlflow.exceptions import MlflowException
 
     exp = client.get_experiment_by_name(name)
     if exp is not None:
         return exp.experiment_id
+    remote = str(client.tracking_uri).startswith(("http://", "https://"))
+    location = None if remote or not artifact_root else f"{_artifact_uri(artifact_root)}/{name}"
     try:
-        return client.create_experiment(
-            name, artifact_location=f"{_artifact_uri(artifact_root)}/{name}"
-        )
+        return client.create_experiment(name, artifact_location=location)
     except MlflowException:  # another job created it first
         exp = client.get_experiment_by_name(name)
         if exp is None:

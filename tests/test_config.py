@@ -104,3 +104,15 @@ def test_flatten_gives_dotted_params() -> None:
     assert flat["gamma"] == "0.87"
     assert flat["train.hidden"] == "[64, 128, 128]"
     assert flat["data.seed"] == "100"
+
+
+def test_online_presets_and_checks() -> None:
+    grid = to_config(composed("setting=online"))
+    assert (grid.setting.batch_size, grid.setting.buffer_size, grid.train.lr) == (16, 30000, 5e-4)
+    assert grid.setting.epsilon == 0.2
+    cart = to_config(composed("setting=online", "env=cartpole", "scale=paper"))
+    assert (cart.setting.batch_size, cart.setting.buffer_size) == (1024, 50000)
+    with pytest.raises(ConfigError, match=r"setting.epsilon must be in \[0, 1\]"):
+        to_config(composed("setting=online", "setting.epsilon=1.5"))
+    with pytest.raises(Exception, match="online_mountaincar_quick"):
+        composed("setting=online", "env=mountaincar")

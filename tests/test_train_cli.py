@@ -122,3 +122,89 @@ def test_joblib_launcher_on_a_fresh_store(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr[-3000:]
     runs = runs_in(tmp_path)
     assert len(runs) == 6 and {r.info.status for r in runs} == {"FINISHED"}
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.slow
+def test_training_into_a_real_mlflow_server_on_loopback(tmp_path: Path) -> None:
+    """`tracking.uri=http://...`: the runs land in a real `mlflow server`, artifacts included."""
+    import time
+
+    import requests
+
+    port = free_port()
+    server = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mlflow",
+            "server",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--backend-store-uri",
+            f"sqlite:///{tmp_path}/server.db",
+            "--artifacts-destination",
+            str(tmp_path / "server-artifacts"),
+            "--workers",
+            "1",
+        ],
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    uri = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            try:
+                if requests.get(f"{uri}/health", timeout=2).ok:
+                    break
+            except requests.RequestException:
+                time.sleep(1)
+        out = cli(tmp_path, "-m", f"tracking.uri={uri}", "method=td,rg", *TINY)
+        assert out.returncode == 0, out.stderr[-3000:]
+        client = MlflowClient(uri)
+        exp = client.get_experiment_by_name("tdrg-gridworld")
+        runs = client.search_runs([exp.experiment_id])
+        assert sorted(r.info.status for r in runs) == ["FINISHED", "FINISHED"]
+        assert "config.yaml" in {f.path for f in client.list_artifacts(runs[0].info.run_id)}
+        assert any((tmp_path / "server-artifacts").rglob("state_dict.pt"))
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+
+
+@pytest.mark.slow
+def test_online_sweep_over_two_envs(tmp_path: Path) -> None:
+    out = cli(
+        tmp_path,
+        "-m",
+        "setting=online",
+        "env=gridworld,cartpole",
+        "method=td,rg",
+        "seed=range(2)",
+        "setting.batch_size=8",
+        "setting.warmup=20",
+        "eval.every=10",
+        "eval.draws=1",
+        "eval.probe_episodes=3",
+        *TINY,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    runs = runs_in(tmp_path)
+    assert len(runs) == 8 and {r.info.status for r in runs} == {"FINISHED"}
+    assert all(r.info.run_name.split("-")[3] == "online" for r in runs)
+    for r in runs:
+        assert {"reward", "episode_return", "buffer_fill", "env_steps", "V_O"} <= set(
+            r.data.metrics
+        )
+        assert r.data.metrics["env_steps"] == 20 + 20  # warm-up + one per gradient step

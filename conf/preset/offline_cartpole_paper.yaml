@@ -9,3 +9,5 @@ train:
   lr_decay_every: 3000
   hidden: [512, 1024, 1024]
   log_every: 200
+eval:
+  every: 1000

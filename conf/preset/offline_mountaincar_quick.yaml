@@ -12,3 +12,5 @@ train:
   lr_decay_every: 1000
   hidden: [64, 128, 128]
   log_every: 20
+eval:
+  every: 100

@@ -68,6 +68,25 @@ class OfflineProblem:
         )
 
 
+class DivergenceGuard:
+    """Raise DivergedError on a NaN/inf loss or one `ratio` times above the first seen."""
+
+    def __init__(self, ratio: float) -> None:
+        self.ratio = ratio
+        self.first: float | None = None
+
+    def check(self, loss: float, step: int) -> None:
+        if not math.isfinite(loss):
+            raise DivergedError(f"loss is {loss} at step {step}")
+        if self.first is None:
+            self.first = loss
+        elif self.ratio > 0 and loss > self.ratio * max(self.first, 1e-12):
+            raise DivergedError(
+                f"loss {loss:.3g} at step {step} is over {self.ratio:g} x "
+                f"the initial {self.first:.3g}"
+            )
+
+
 LogFn = Callable[[int, float, float], None]  # (step, loss, lr)
 EvalFn = Callable[[int, nn.Module], None]
 
@@ -100,14 +119,14 @@ def train_offline(
     (if > 0) and after the last step.
     """
     opt, sched = make_optimizer(net, cfg, device)
+    guard = DivergenceGuard(cfg.max_loss_ratio)
     bar = tqdm(total=cfg.steps, desc=desc, unit="step", disable=not cfg.progress, mininterval=1.0)
     try:
         for step in range(cfg.steps):
             loss = problem.loss(net, weights)
             if step % cfg.log_every == 0:
                 value = loss.item()
-                if not math.isfinite(value):
-                    raise DivergedError(f"loss is {value} at step {step}")
+                guard.check(value, step)
                 lr = opt.param_groups[0]["lr"]
                 if on_log is not None:
                     on_log(step, value, lr)
@@ -123,8 +142,7 @@ def train_offline(
         bar.close()
     with torch.no_grad():
         final = problem.loss(net, weights).item()
-    if not math.isfinite(final):
-        raise DivergedError(f"loss is {final} after the last step ({cfg.steps})")
+    guard.check(final, cfg.steps)
     if on_log is not None:
         on_log(cfg.steps, final, opt.param_groups[0]["lr"])
     if on_eval is not None:

@@ -94,3 +94,11 @@ def test_eval_hook_sees_the_training_net() -> None:
     seen.clear()
     train_offline(net, problem, w, small_cfg(steps=3), CPU, on_eval=lambda s, n: seen.append(s))
     assert seen == [3]  # eval_every=0: the end only
+
+
+def test_runaway_loss_counts_as_divergence() -> None:
+    net, problem, w = setup("td")
+    with pytest.raises(DivergedError, match="over 10 x the initial"):
+        train_offline(
+            net, problem, w, small_cfg(lr=1.0, lr_decay=1.0, log_every=1, max_loss_ratio=10), CPU
+        )
