@@ -8,6 +8,7 @@ defaults:
   - setting: offline
   - scale: quick
   - preset: ${setting}_${env}_${scale}
+  - override hydra/launcher: tdrg  # parallel workers; stacked ensembles where they are faster
   - _self_
 
 hydra:

@@ -85,6 +85,10 @@ class TrainConfig:
     dtype: str = "float32"
     flush_denormal: bool = True
     """Flush denormals: RG drives residuals to ~1e-15 where denormal arithmetic is slow."""
+    distinct_states: bool = True
+    """One forward pass over the dataset's distinct states (False: two passes over N rows)."""
+    tf32: bool = False
+    """CUDA only: allow TF32 matmuls (faster, ~1e-3 relative precision; off by default)."""
     fused_adam: bool = True
     """torch's fused Adam kernel (same numbers up to rounding, several times faster on CPU)."""
     progress: bool = True

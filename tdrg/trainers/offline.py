@@ -42,9 +42,25 @@ class OfflineProblem:
         terminal: str,
         device: torch.device,
         dtype: torch.dtype,
+        distinct_rows: bool = True,
     ) -> OfflineProblem:
+        """Tensors for `data`; `distinct_rows=False` gives the plain two-pass layout instead
+        (x = all N states then all N next states), the baseline the benchmark compares with."""
+
         def t(a: np.ndarray, dt: torch.dtype) -> torch.Tensor:
             return torch.as_tensor(a, dtype=dt, device=device)
+
+        if not distinct_rows:
+            n = len(data.s_idx)
+            data = DistinctStates(
+                states=np.concatenate([data.states[data.s_idx], data.states[data.next_idx]]),
+                s_idx=np.arange(n),
+                next_idx=np.arange(n, 2 * n),
+                actions=data.actions,
+                rewards=data.rewards,
+                terminated=data.terminated,
+                truncated=data.truncated,
+            )
 
         mask = None
         if terminal == "mask":
@@ -60,12 +76,13 @@ class OfflineProblem:
         )
 
     def loss(self, net: nn.Module, weights: MethodWeights) -> torch.Tensor:
-        """The Bellman loss of `net` on the whole dataset, with the method's gradient."""
-        q = net(self.x)
-        q_sa = q[self.s_idx, self.actions]
-        return bellman_loss(
-            q_sa, q[self.next_idx], self.rewards, self.gamma, weights, self.bootstrap_mask
-        )
+        """The Bellman loss of `net` on the whole dataset, with the method's gradient.
+
+        A stacked net (output (K, U, A)) gives one loss per member, shape (K,)."""
+        q = net(self.x)  # (U, A), or (K, U, A) for K stacked members
+        q_sa = q[..., self.s_idx, self.actions]
+        q_next = q[..., self.next_idx, :]
+        return bellman_loss(q_sa, q_next, self.rewards, self.gamma, weights, self.bootstrap_mask)
 
 
 class DivergenceGuard:

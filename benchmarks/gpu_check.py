@@ -1,0 +1,153 @@
+"""CUDA path check and paper-size step timings, for a GPU machine (a few minutes at most).
+
+    python benchmarks/gpu_check.py [--steps 200] [--time-steps 20]
+
+1. trains TD and RG on Grid World and Cart Pole (paper width, float32, TF32 off) for --steps
+   steps on the CPU and on CUDA from the same initial parameters and compares the losses;
+2. times paper-size full-batch steps per env on CUDA (TF32 off and on), one by one and as
+   stacked ensembles, and prints a table. Exits non-zero if CUDA is absent or results differ.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import torch
+from hydra import compose, initialize_config_dir
+
+from tdrg.config import register, to_config
+from tdrg.data.offline import load_transitions
+from tdrg.data.transitions import distinct
+from tdrg.envs.registry import make_env
+from tdrg.gradients import method_weights
+from tdrg.qnet import build_qnet
+from tdrg.train import CONF_DIR
+from tdrg.trainers.offline import OfflineProblem, make_optimizer, train_offline
+
+
+def setup(env_name: str, overrides: tuple[str, ...] = ()):
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = to_config(
+            compose(
+                config_name="config",
+                overrides=[f"env={env_name}", "scale=paper", "train.progress=false", *overrides],
+            )
+        )
+    env = make_env(cfg.env)
+    return cfg, env, distinct(load_transitions(cfg.env, cfg.data, env))
+
+
+def losses_on(device: torch.device, cfg, env, data, method: str) -> list[float]:
+    problem = OfflineProblem.build(data, env, cfg.gamma, "bootstrap", device, torch.float32)
+    net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32).to(device)
+    out: list[float] = []
+    train_offline(
+        net,
+        problem,
+        method_weights(method),
+        cfg.train,
+        device,
+        on_log=lambda s, loss, lr: out.append(loss),
+    )
+    return out
+
+
+def timed(device: torch.device, cfg, env, data, method: str, n: int, k: int = 1) -> float:
+    """Seconds per trial-step (k stacked members share one step)."""
+    problem = OfflineProblem.build(data, env, cfg.gamma, "bootstrap", device, torch.float32)
+    nets = [
+        build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, i, torch.float32)
+        for i in range(k)
+    ]
+    if k == 1:
+        model = nets[0].to(device)
+    else:
+        from tdrg.trainers.ensemble import StackedMLP
+
+        model = StackedMLP.from_members(nets).to(device)
+    opt, _ = make_optimizer(model, cfg.train, device)
+    w = method_weights(method)
+
+    def step() -> None:
+        loss = problem.loss(model, w).sum()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    sync = torch.cuda.synchronize if device.type == "cuda" else (lambda: None)
+    for _ in range(3):
+        step()
+    sync()
+    t = time.perf_counter()
+    for _ in range(n):
+        step()
+    sync()
+    return (time.perf_counter() - t) / n / k
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--steps", type=int, default=200, help="steps of the CPU/CUDA comparison")
+    p.add_argument("--time-steps", type=int, default=20)
+    p.add_argument(
+        "--smoke", action="store_true", help="no GPU: run every path on the CPU at tiny sizes"
+    )
+    args = p.parse_args()
+    if not torch.cuda.is_available() and not args.smoke:
+        print("gpu_check: no CUDA device visible to torch", file=sys.stderr)
+        return 2
+    register()
+    cpu = torch.device("cpu")
+    cuda = torch.device("cuda") if torch.cuda.is_available() else cpu
+    small = ("train.hidden=[16,16]",) if args.smoke else ()
+    torch.backends.cuda.matmul.allow_tf32 = False
+    torch.set_flush_denormal(True)
+    name = torch.cuda.get_device_name(0) if cuda.type == "cuda" else ""
+    name = "CPU (smoke run)" if cuda.type == "cpu" else name
+    print(f"device: {name}, torch {torch.__version__}, CUDA {torch.version.cuda}")
+    ok = True
+    print(f"\n1. CPU vs CUDA, float32, TF32 off, {args.steps} steps (loss every 10 steps)")
+    for env_name in ("gridworld", "cartpole"):
+        cfg, env, data = setup(
+            env_name, (f"train.steps={args.steps}", "train.log_every=10", *small)
+        )
+        for method in ("td", "rg"):
+            a, b = losses_on(cpu, cfg, env, data, method), losses_on(cuda, cfg, env, data, method)
+            rel = max(abs(x - y) / max(abs(x), 1e-30) for x, y in zip(a, b, strict=True))
+            first = abs(a[0] - b[0]) / abs(a[0])
+            good = first < 1e-5 and rel < 1e-2
+            ok &= good
+            print(
+                f"  {env_name:<10}{method:<4} initial loss rel diff {first:.1e}, max rel diff over "
+                f"training {rel:.1e}, final CPU {a[-1]:.3e} CUDA {b[-1]:.3e}  "
+                + ("ok" if good else "DIFFERENT")
+            )
+    print(f"\n2. paper-size steps on CUDA ({args.time_steps} timed steps each), trial-steps/s")
+    print(f"  {'env':<12}{'meth':<5}{'U':>7}{'fp32':>9}{'tf32':>9}{'ens K=8':>9}{'ens K=16':>10}")
+    for env_name in ("gridworld", "cartpole", "mountaincar", "acrobot"):
+        cfg, env, data = setup(env_name, small)
+        for method in ("td", "rg"):
+            row = []
+            for tf32 in (False, True):
+                torch.backends.cuda.matmul.allow_tf32 = tf32
+                row.append(1 / timed(cuda, cfg, env, data, method, args.time_steps))
+            torch.backends.cuda.matmul.allow_tf32 = False
+            for k in (8, 16):
+                try:
+                    row.append(1 / timed(cuda, cfg, env, data, method, args.time_steps, k))
+                except (ImportError, torch.cuda.OutOfMemoryError):
+                    row.append(float("nan"))
+            print(
+                f"  {env_name:<12}{method:<5}{len(data.states):>7}"
+                + "".join(f"{v:>9.1f}" for v in row[:3])
+                + f"{row[3]:>10.1f}"
+            )
+    steps = {"gridworld": 30000, "cartpole": 50000, "mountaincar": 50000, "acrobot": 50000}
+    print("\n  paper runs: seconds per trial = steps / (trial-steps/s) above;", steps)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

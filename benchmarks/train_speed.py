@@ -1,0 +1,253 @@
+"""Training speed, side by side in one run: the plain PyTorch step vs tdrg's, per env and scale.
+
+    python benchmarks/train_speed.py [--envs ...] [--scales quick paper] [--steps 5]
+                                     [--sweep-trials 16] [--sweep-steps 1000] [--no-sweep]
+
+Prints one table of trial-steps per second, achieved GFLOP/s, the ratio to the FLOP floor
+(3·F·U per step at this machine's measured fp32 matmul peak) and the speedup over plain;
+then (unless --no-sweep) times a quick Grid World sweep end to end through the real CLI, both
+ways, and extrapolates the fast way to 80 trials. See docs/performance.md.
+
+plain = what the paper's authors' code and CleanRL write: Q over all N states and all N next
+states (TD's target under no_grad), torch's default Adam, no denormal flushing.
+tdrg = one pass over the U distinct states, fused Adam, denormals flushed.
+ensemble = tdrg with K members stacked (tdrg.trainers.ensemble), per trial-step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+
+from tdrg.config import register, to_config
+from tdrg.data.offline import load_transitions
+from tdrg.data.transitions import distinct
+from tdrg.envs.registry import make_env
+from tdrg.gradients import method_weights
+from tdrg.qnet import build_qnet
+from tdrg.train import CONF_DIR
+from tdrg.trainers.offline import OfflineProblem, make_optimizer
+
+CPU = torch.device("cpu")
+
+
+def matmul_peak(n: int = 1536, reps: int = 8) -> float:
+    """fp32 GEMM GFLOP/s on this process's threads (best of `reps`)."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    a @ b
+    best = float("inf")
+    for _ in range(reps):
+        t = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - t)
+    return 2 * n**3 / best / 1e9
+
+
+def forward_flops(in_dim: int, hidden: list[int], n_actions: int) -> int:
+    widths = [in_dim, *hidden, n_actions]
+    return sum(2 * a * b for a, b in zip(widths[:-1], widths[1:], strict=True))
+
+
+def load(env_name: str, scale: str):
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = to_config(
+            compose(config_name="config", overrides=[f"env={env_name}", f"scale={scale}"])
+        )
+    env = make_env(cfg.env)
+    t = load_transitions(cfg.env, cfg.data, env)
+    return cfg, env, t
+
+
+def time_steps(step, n: int) -> float:
+    step()  # warm-up (allocations, kernels)
+    t = time.perf_counter()
+    for _ in range(n):
+        step()
+    return (time.perf_counter() - t) / n
+
+
+def plain_way(cfg, env, t, method: str, n: int) -> float:
+    torch.set_flush_denormal(False)
+    net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.train.lr)
+    s = torch.as_tensor(env.features(t.states))
+    sp = torch.as_tensor(env.features(t.next_states))
+    a = torch.as_tensor(t.actions)[:, None]
+    r = torch.as_tensor(t.rewards, dtype=torch.float32)
+    g = cfg.gamma
+
+    def step() -> None:
+        q = net(s).gather(1, a).squeeze(1)
+        if method == "td":
+            with torch.no_grad():
+                target = r + g * net(sp).max(1).values
+        else:
+            target = r + g * net(sp).max(1).values
+        loss = (q - target).pow(2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    return time_steps(step, n)
+
+
+def tdrg_way(cfg, env, t, method: str, n: int) -> float:
+    torch.set_flush_denormal(True)
+    problem = OfflineProblem.build(distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32)
+    net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32)
+    opt, _ = make_optimizer(net, cfg.train, CPU)
+    w = method_weights(method)
+
+    def step() -> None:
+        loss = problem.loss(net, w)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    return time_steps(step, n)
+
+
+def ensemble_way(cfg, env, t, method: str, n: int, k: int) -> float | None:
+    """Seconds per trial-step with k stacked members, or None if ensembles are unavailable."""
+    try:
+        from tdrg.trainers.ensemble import StackedMLP
+    except ImportError:
+        return None
+    torch.set_flush_denormal(True)
+    problem = OfflineProblem.build(distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32)
+    nets = [
+        build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, i, torch.float32)
+        for i in range(k)
+    ]
+    stacked = StackedMLP.from_members(nets)
+    opt, _ = make_optimizer(stacked, cfg.train, CPU)
+    w = method_weights(method)
+
+    def step() -> None:
+        loss = problem.loss(stacked, w).sum()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    return time_steps(step, n) / k
+
+
+def step_table(envs: list[str], scales: list[str], n: int, k: int) -> None:
+    torch.set_num_threads(1)
+    peak = matmul_peak()
+    print(f"fp32 matmul peak, 1 thread: {peak:.1f} GFLOP/s (torch {torch.__version__})\n")
+    head = (
+        f"{'env':<12}{'scale':<6}{'meth':<5}{'N':>6}{'U':>6}  {'way':<10}"
+        f"{'trial-steps/s':>14}{'GFLOP/s':>9}{'x floor':>9}{'speedup':>9}"
+    )
+    print(head)
+    print("-" * len(head))
+    for env_name in envs:
+        for scale in scales:
+            cfg, env, t = load(env_name, scale)
+            u = len(distinct(t).states)
+            f = forward_flops(env.feature_dim, list(cfg.train.hidden), env.n_actions)
+            floor = 3 * f * u / (peak * 1e9)
+            for method in ("td", "rg"):
+                plain_flops = (4 if method == "td" else 6) * f * len(t)
+                ways = {
+                    "plain": (plain_way(cfg, env, t, method, n), plain_flops),
+                    "tdrg": (tdrg_way(cfg, env, t, method, n), 3 * f * u),
+                }
+                ens = ensemble_way(cfg, env, t, method, n, k)
+                if ens is not None:
+                    ways[f"ens K={k}"] = (ens, 3 * f * u)
+                base = ways["plain"][0]
+                for way, (sec, flops) in ways.items():
+                    print(
+                        f"{env_name:<12}{scale:<6}{method:<5}{len(t):>6}{u:>6}  {way:<10}"
+                        f"{1 / sec:>14.1f}{flops / sec / 1e9:>9.1f}{sec / floor:>9.2f}"
+                        f"{base / sec:>9.2f}"
+                    )
+            sys.stdout.flush()
+
+
+def sweep(trials: int, steps: int, plain: bool, cwd: Path) -> float:
+    """Wall seconds of a quick Grid World TD+RG sweep through the real CLI."""
+    common = [
+        "-m",
+        "env=gridworld",
+        "method=td,rg",
+        f"seed=range({trials})",
+        f"train.steps={steps}",
+        "train.progress=false",
+        "eval.every=500",
+    ]
+    if plain:
+        extra = [
+            "hydra/launcher=basic",
+            "threads=2",
+            "train.fused_adam=false",
+            "train.flush_denormal=false",
+            "train.distinct_states=false",
+        ]
+    else:
+        extra = ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "threads=1"]
+    t = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, "-m", "tdrg.train", *common, *extra],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env=os.environ,
+    )
+    if out.returncode != 0:
+        raise RuntimeError(out.stderr[-2000:])
+    return time.perf_counter() - t
+
+
+def sweep_table(trials: int, steps: int) -> None:
+    from tdrg.summary import runs_table
+
+    print(f"\nquick Grid World sweep, {trials} trials x TD, RG, {steps} steps each, with tracking")
+    results = {}
+    with tempfile.TemporaryDirectory() as d:
+        for way, plain in (("plain", True), ("tdrg", False)):
+            cwd = Path(d) / way
+            cwd.mkdir()
+            results[way] = (
+                sweep(trials, steps, plain, cwd),
+                runs_table(f"sqlite:///{cwd}/mlruns/mlflow.db"),
+            )
+    (tp, dp), (tf, df) = results["plain"], results["tdrg"]
+    same = dp[["run", "regime"]].values.tolist() == df[["run", "regime"]].values.tolist()
+    rewards = (dp["final_reward"] - df["final_reward"]).abs().max()
+    print(f"  plain (basic launcher, 2 threads): {tp:8.1f} s")
+    print(f"  tdrg  (joblib, 2 jobs x 1 thread): {tf:8.1f} s   speedup {tp / tf:.2f}x")
+    print(
+        f"  same regime labels in every run: {same}; max |final reward difference|: {rewards:.3g}"
+    )
+    print(f"  tdrg, all 80 trials x 2 methods at this step count: ~{tf * 80 / trials / 60:.1f} min")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--envs", nargs="+", default=["gridworld", "cartpole", "mountaincar", "acrobot"])
+    p.add_argument("--scales", nargs="+", default=["quick", "paper"])
+    p.add_argument("--steps", type=int, default=5, help="timed steps per measurement")
+    p.add_argument("--ensemble", type=int, default=4, help="members per ensemble")
+    p.add_argument("--sweep-trials", type=int, default=16)
+    p.add_argument("--sweep-steps", type=int, default=1000)
+    p.add_argument("--no-sweep", action="store_true")
+    args = p.parse_args()
+    register()
+    step_table(args.envs, args.scales, args.steps, args.ensemble)
+    if not args.no_sweep:
+        sweep_table(args.sweep_trials, args.sweep_steps)
+
+
+if __name__ == "__main__":
+    main()

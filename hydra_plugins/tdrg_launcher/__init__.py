@@ -1,0 +1,1 @@
+"""tdrg's Hydra launcher plugin (see tdrg_launcher.py)."""

@@ -1,0 +1,50 @@
+"""One pass over the distinct states gives the two-pass loss and gradient (TD and RG)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from tdrg.data.grid_dataset import grid_dataset
+from tdrg.data.random_play import random_play
+from tdrg.data.transitions import distinct
+from tdrg.envs.classic import make_classic
+from tdrg.envs.gridworld import GridWorld
+from tdrg.gradients import bellman_loss, method_weights
+from tdrg.qnet import build_qnet
+from tdrg.trainers.offline import OfflineProblem
+
+CPU = torch.device("cpu")
+
+
+def two_pass(net, env, t, gamma, weights, dtype):
+    """The plain way: Q over all N states s, then over all N next states s'."""
+    s = torch.as_tensor(env.features(t.states), dtype=dtype)
+    sp = torch.as_tensor(env.features(t.next_states), dtype=dtype)
+    a = torch.as_tensor(t.actions)
+    r = torch.as_tensor(t.rewards, dtype=dtype)
+    q_sa = net(s)[torch.arange(len(a)), a]
+    return bellman_loss(q_sa, net(sp), r, gamma, weights)
+
+
+def grads(net, loss):
+    return torch.cat([g.reshape(-1) for g in torch.autograd.grad(loss, list(net.parameters()))])
+
+
+@pytest.mark.parametrize("method", ["td", "rg", "bsg"])
+@pytest.mark.parametrize(
+    ("name", "dtype", "tol"),
+    [("gridworld", torch.float64, 1e-12), ("cartpole", torch.float32, 1e-5)],
+)
+def test_distinct_form_equals_two_passes(method, name, dtype, tol) -> None:
+    env = GridWorld() if name == "gridworld" else make_classic("cartpole")
+    t = grid_dataset(env) if name == "gridworld" else random_play("cartpole", 100, 20)
+    net = build_qnet(env.feature_dim, [32, 32], env.n_actions, seed=0, dtype=dtype)
+    w = method_weights(method)
+    d = distinct(t)
+    assert len(d.states) < 2 * len(t)
+    problem = OfflineProblem.build(d, env, 0.9, "bootstrap", CPU, dtype)
+    fast, plain = problem.loss(net, w), two_pass(net, env, t, 0.9, w, dtype)
+    assert fast.item() == pytest.approx(plain.item(), rel=tol)
+    g_fast, g_plain = grads(net, fast), grads(net, plain)
+    assert ((g_fast - g_plain).norm() / g_plain.norm()).item() < tol  # up to reassociation
