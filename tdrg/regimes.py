@@ -7,6 +7,9 @@ Regime rules (m = `MARGIN` · |c|, c = r_s / (1 − γ), the value of never term
   one lifts values above c toward the goal. Label "good" when the median non-terminal value
   (S_pT ∪ S_O) or V_pT exceeds c + m, else "bad". V_pT is needed because with γ 0.93 / 0.98
   the true value of a state far from the goal is itself ≈ c; only states near the goal differ.
+  Values that are flat at the threshold (all non-terminal values within m of each other and
+  their median within 2m of c) are "bad" too: RG still converging onto c (e.g. all ≈ -0.177
+  with c = -0.2) must not pass as good.
 - Survival env (cartpole). The bad regime values pre-terminal states like survivors: label
   "bad" when V_pT > c (the paper's count: "V_pT above 1/(1−γ)"), else "good". With S_pT empty
   (the greedy policy survives every dataset state) V_T > c decides instead.
@@ -99,7 +102,11 @@ def regime(env_name: str, values: np.ndarray, sets: StateSets, threshold: float)
         nonterminal = v[sets.nonterminal]
         median = float(np.median(nonterminal)) if len(nonterminal) else math.nan
         above = [x > level for x in (median, means["V_pT"]) if not math.isnan(x)]
-        return "good" if any(above) else "bad"
+        flat = len(nonterminal) > 1 and (
+            float(np.ptp(nonterminal)) < MARGIN * abs(threshold)
+            and abs(median - threshold) < 2 * MARGIN * abs(threshold)
+        )
+        return "good" if any(above) and not flat else "bad"
     if env_name in SURVIVAL_ENVS:
         stat = means["V_pT"] if not math.isnan(means["V_pT"]) else means["V_T"]
         return "bad" if stat > threshold else "good"

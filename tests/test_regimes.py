@@ -149,14 +149,27 @@ def test_goal_regime_rule() -> None:
     assert regime("mountaincar", flat, sets, c) == "bad"
     # far states at c (their true value), the pre-terminal one well above: good
     assert regime("mountaincar", np.array([14.0, 13.0, c, c, c, c]), sets, c) == "good"
-    # everything lifted above c + 10 %: good; just inside the band or below: bad
-    assert regime("mountaincar", np.full(6, c + 0.11 * abs(c)), sets, c) == "good"
+    # everything lifted well above c: good; flat at the threshold (even 11 % above) or below: bad
+    assert regime("mountaincar", np.full(6, c + 0.5 * abs(c)), sets, c) == "good"
+    assert regime("mountaincar", np.full(6, c + 0.11 * abs(c)), sets, c) == "bad"
     assert regime("mountaincar", np.full(6, c + 0.09 * abs(c)), sets, c) == "bad"
     assert regime("mountaincar", np.full(6, 2 * c), sets, c) == "bad"
     # no pre-terminal state: the median of the non-terminal values decides
     none = sets_of([0], [], 6)
     assert regime("acrobot", np.array([0.0, -10, -10, -10, -50, -50]), none, -50.0) == "good"
     assert regime("acrobot", np.array([0.0, -50, -50, -50, -10, -50]), none, -50.0) == "bad"
+
+
+def test_rg_converging_onto_the_threshold_is_bad() -> None:
+    """A measured RG run: every non-terminal cell at -0.177 +- 0.002 (c = -0.2), reward -1."""
+    world = GridWorld()
+    c = threshold(-0.01, 0.95)
+    values = np.full(15, -0.177)
+    values[[0, 7, 10]] = [-0.178, -0.174, -0.175]
+    values[[11, 12, 13, 14]] = [0.542, 0.336, 0.420, -1.239]  # traps and goal
+    terminal = world.terminal_mask.copy()
+    sets = StateSets(terminal, np.zeros(15, bool), ~terminal)
+    assert regime("gridworld", values, sets, c) == "bad"
 
 
 def test_survival_regime_rule() -> None:
