@@ -8,7 +8,7 @@ PORT   ?= 5000
 STORE  := sqlite:///mlruns/mlflow.db
 
 # The demo: the paper's headline comparison, TD vs RG on Grid World, quick scale, 2 trials,
-# two jobs at a time. Override e.g. `make demo DEMO_ARGS="env=cartpole seed='range(5)'"`.
+# one job per core (tdrg's launcher). Override e.g. `make demo DEMO_ARGS="env=cartpole seed='range(5)'"`.
 DEMO_ARGS ?= env=gridworld method=td,rg seed='range(2)'
 
 .PHONY: help install demo test test-fast lint format ui clean
@@ -26,7 +26,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)  ## create .venv with torch (CPU) first, then tdrg and its dev tools
 
 demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, then a summary
-	$(BIN)/python -m tdrg.train -m $(DEMO_ARGS) hydra/launcher=joblib hydra.launcher.n_jobs=2
+	$(BIN)/python -m tdrg.train -m $(DEMO_ARGS)
 	$(BIN)/python -m tdrg.summary --last-sweep
 	@echo "Runs are in mlruns/ (SQLite store mlruns/mlflow.db); Hydra's job folders in multirun/."
 	@echo "Browse them with: make ui   (then open http://127.0.0.1:$(PORT))"

@@ -9,7 +9,7 @@ import torch
 from torch import nn
 
 from tdrg.envs.classic import PaperReward, make_classic
-from tdrg.envs.gridworld import GridWorld, value_iteration
+from tdrg.envs.gridworld import GridWorld
 from tdrg.evaluate import (
     HORIZONS,
     episode_success,
@@ -19,28 +19,10 @@ from tdrg.evaluate import (
     q_values,
     rollout,
 )
+from tests.tables import TableQ, qstar_table
 
 GAMMA = 0.95
 START, GOAL, TRAPS = 10, 14, (11, 12, 13)  # the default 3×5 map, row-major cells
-
-
-class TableQ(nn.Module):
-    """Q(s, ·) = table[s] for a one-hot input: a network whose policy and values are known."""
-
-    def __init__(self, table: np.ndarray) -> None:
-        super().__init__()
-        self.table = nn.Parameter(torch.as_tensor(table, dtype=torch.float64))
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x @ self.table
-
-
-def qstar_table(world: GridWorld, gamma: float = GAMMA) -> np.ndarray:
-    """Q* = r + γ V*(s'); terminal rows 0."""
-    v, _ = value_iteration(world, gamma)
-    q = world.reward_table + gamma * v[world.next_state_table]
-    q[world.terminal_mask] = 0.0
-    return q
 
 
 def linear_q(weight: list[list[float]], dtype: torch.dtype = torch.float32) -> nn.Linear:

@@ -8,7 +8,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from torch import nn
 
 from tdrg.data.grid_dataset import grid_dataset
 from tdrg.data.random_play import random_play
@@ -18,29 +17,12 @@ from tdrg.envs.gridworld import GridWorld, value_iteration
 from tdrg.evaluate import greedy_actions, q_values
 from tdrg.qnet import build_qnet
 from tdrg.regimes import StateSets, grid_truth, regime, set_means, state_sets, threshold
+from tests.tables import TableQ, qstar_table
 
 GAMMA = 0.95
 START, GOAL, TRAPS = 10, 14, (11, 12, 13)
 TERMINALS = [11, 12, 13, 14]
 NONTERMINAL = list(range(11))
-
-
-class TableQ(nn.Module):
-    """Q(s, ·) = table[s] for a one-hot input: a network whose policy and values are known."""
-
-    def __init__(self, table: np.ndarray) -> None:
-        super().__init__()
-        self.table = nn.Parameter(torch.as_tensor(table, dtype=torch.float64))
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x @ self.table
-
-
-def qstar_table(world: GridWorld) -> np.ndarray:
-    v, _ = value_iteration(world, GAMMA)
-    q = world.reward_table + GAMMA * v[world.next_state_table]
-    q[world.terminal_mask] = 0.0
-    return q
 
 
 def mask(cells: list[int], n: int = 15) -> np.ndarray:

@@ -32,7 +32,13 @@ from tqdm.auto import tqdm
 from tdrg.config import TrainConfig
 from tdrg.gradients import MethodWeights
 from tdrg.qnet import mlp
-from tdrg.trainers.offline import DivergedError, DivergenceGuard, OfflineProblem, make_optimizer
+from tdrg.trainers.offline import (
+    DivergedError,
+    DivergenceGuard,
+    OfflineProblem,
+    descend,
+    make_optimizer,
+)
 
 EnsembleLogFn = Callable[[int, int, float, float], None]  # (member, step, loss, lr)
 EnsembleEvalFn = Callable[[int, list[nn.Module | None]], None]  # (step, member copies)
@@ -211,10 +217,7 @@ def train_ensemble(
             if on_eval is not None and eval_every > 0 and step % eval_every == 0:
                 on_eval(step, members())
             total = losses.sum() if live_idx is None else losses[live_idx].sum()
-            opt.zero_grad(set_to_none=True)
-            total.backward()
-            opt.step()
-            sched.step()
+            descend(total, opt, sched)
             for k in to_freeze:
                 stack.freeze_member(k, opt)
             to_freeze.clear()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -108,6 +109,14 @@ LogFn = Callable[[int, float, float], None]  # (step, loss, lr)
 EvalFn = Callable[[int, nn.Module], None]
 
 
+def descend(loss: torch.Tensor, opt: torch.optim.Optimizer, sched: Any) -> None:
+    """One optimiser step down `loss`, then one step of the learning-rate schedule."""
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    opt.step()
+    sched.step()
+
+
 def make_optimizer(
     net: nn.Module, cfg: TrainConfig, device: torch.device
 ) -> tuple[torch.optim.Adam, torch.optim.lr_scheduler.StepLR]:
@@ -150,10 +159,7 @@ def train_offline(
                 bar.set_postfix(loss=f"{value:.3g}", lr=f"{lr:.2g}", refresh=False)
             if on_eval is not None and eval_every > 0 and step % eval_every == 0:
                 on_eval(step, net)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            sched.step()
+            descend(loss, opt, sched)
             bar.update(1)
     finally:
         bar.close()

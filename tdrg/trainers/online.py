@@ -34,6 +34,7 @@ from tdrg.trainers.offline import (
     DivergenceGuard,
     EvalFn,
     LogFn,
+    descend,
     make_optimizer,
 )
 
@@ -285,10 +286,7 @@ def train_online(
                 )
             if on_eval is not None and eval_every > 0 and step % eval_every == 0:
                 on_eval(step, net)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            sched.step()
+            descend(loss, opt, sched)
             bar.update(1)
     finally:
         bar.close()
