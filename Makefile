@@ -11,7 +11,7 @@ STORE  := sqlite:///mlruns/mlflow.db
 # one job per core (tdrg's launcher). Override e.g. `make demo DEMO_ARGS="env=cartpole seed='range(5)'"`.
 DEMO_ARGS ?= env=gridworld method=td,rg seed='range(2)'
 
-.PHONY: help install demo test test-fast lint format ui clean
+.PHONY: help install demo test test-fast lint format ui bench clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -47,6 +47,10 @@ format: $(STAMP)  ## apply ruff's formatting and safe fixes
 
 ui: $(STAMP)  ## serve the MLflow UI on the local store (http://127.0.0.1:$(PORT))
 	$(BIN)/mlflow ui --backend-store-uri $(STORE) --host 127.0.0.1 --port $(PORT)
+
+bench: $(STAMP)  ## speed and overhead tables (benchmarks/, about 30 min on 2 cores)
+	$(BIN)/python benchmarks/train_speed.py
+	$(BIN)/python benchmarks/eval_overhead.py
 
 clean:  ## remove the venv and caches (keeps mlruns/ and multirun/: your results)
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

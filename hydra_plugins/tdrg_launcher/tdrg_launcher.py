@@ -101,7 +101,10 @@ def execute_group(
         task_cfg = OmegaConf.masked_copy(jc, [k for k in jc if k != "hydra"])
         tdrg_cfgs.append(to_config(task_cfg))
     log.info("training jobs %s as one ensemble", [idx for idx, _ in members])
-    outcomes = run_group(tdrg_cfgs, dirs)
+    try:
+        outcomes: list[Any] = run_group(tdrg_cfgs, dirs)
+    except Exception as e:  # the shared part failed: every member fails with it
+        outcomes = [e] * len(members)
     returns = []
     for (idx, _), jc, outcome in zip(members, job_cfgs, outcomes, strict=True):
 
