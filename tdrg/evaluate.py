@@ -116,6 +116,17 @@ def episode_success(
     raise ValueError(f"no success rule for env {env.name!r}")
 
 
+def _tabular_policy(
+    net: nn.Module, env: PaperEnv, device: torch.device | str | None
+) -> np.ndarray | None:
+    """Greedy action per cell of a tabular env (states are cell indices), else None."""
+    n_states = getattr(env, "n_states", None)
+    if n_states is None:
+        return None
+    cells = np.arange(n_states, dtype=np.float64).reshape(-1, 1)
+    return greedy_actions(net, env, cells, device)
+
+
 def rollout(
     net: nn.Module,
     env: PaperEnv,
@@ -126,9 +137,11 @@ def rollout(
     """Run the greedy policy of `net` from each start for at most `horizon` steps, batched.
 
     Every step is one forward pass over the still-running episodes and one `env.simulate`;
-    an episode stops at its first terminal state.
+    an episode stops at its first terminal state. A tabular env (Grid World: `n_states`) needs
+    one forward pass in all: the greedy action of every cell, then table look-ups.
     """
     states = np.array(starts, dtype=np.float64).reshape(len(starts), env.state_dim)
+    policy = _tabular_policy(net, env, device)
     n = len(states)
     returns = np.zeros(n)
     lengths = np.zeros(n, dtype=np.int64)
@@ -138,7 +151,10 @@ def rollout(
         idx = np.flatnonzero(running)
         if len(idx) == 0:
             break
-        actions = greedy_actions(net, env, states[idx], device)
+        if policy is None:
+            actions = greedy_actions(net, env, states[idx], device)
+        else:
+            actions = policy[states[idx, 0].astype(np.int64)]
         nxt, rewards, term = env.simulate(states[idx], actions)
         states[idx] = nxt
         returns[idx] += rewards

@@ -4,7 +4,7 @@
 env:
   obs_scale: true
 scale:
-  note: "obs scaled, 64-128-128, lr 1e-3 x 0.75 every 1000, 2000 steps; no TD advantage shown at this scale"
+  note: "obs scaled, 64-128-128, lr 1e-3 x 0.75 every 1000, 2000 steps; shows NO TD advantage (docs/presets.md)"
 train:
   steps: 2000
   lr: 1.0e-3
