@@ -195,7 +195,7 @@ def sweep(trials: int, steps: int, plain: bool, cwd: Path) -> float:
             "train.distinct_states=false",
         ]
     else:
-        extra = ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "threads=1"]
+        extra = ["threads=1"]  # tdrg's default launcher: one worker per core
     t = time.perf_counter()
     out = subprocess.run(
         [sys.executable, "-m", "tdrg.train", *common, *extra],
@@ -226,7 +226,7 @@ def sweep_table(trials: int, steps: int) -> None:
     same = dp[["run", "regime"]].values.tolist() == df[["run", "regime"]].values.tolist()
     rewards = (dp["final_reward"] - df["final_reward"]).abs().max()
     print(f"  plain (basic launcher, 2 threads): {tp:8.1f} s")
-    print(f"  tdrg  (joblib, 2 jobs x 1 thread): {tf:8.1f} s   speedup {tp / tf:.2f}x")
+    print(f"  tdrg  (tdrg launcher, 1 thread/job): {tf:6.1f} s   speedup {tp / tf:.2f}x")
     print(
         f"  same regime labels in every run: {same}; max |final reward difference|: {rewards:.3g}"
     )

@@ -165,6 +165,54 @@ def rollout(
     return Rollout(returns, lengths, terminated, success, states)
 
 
+def rollout_many(
+    nets: list[nn.Module],
+    env: PaperEnv,
+    starts: np.ndarray,
+    horizon: int,
+    device: torch.device | str | None = None,
+) -> list[Rollout]:
+    """`rollout` of several nets from the same starts, sharing one `env.simulate` per step.
+
+    Each net still acts on its own episodes with its own forward pass, so every result is the
+    one `rollout(net, ...)` gives; the saving is the per-step loop and simulation overhead.
+    """
+    e = len(starts)
+    k = len(nets)
+    base = np.array(starts, dtype=np.float64).reshape(e, env.state_dim)
+    states = np.tile(base, (k, 1))
+    policies = [_tabular_policy(net, env, device) for net in nets]
+    owner = np.repeat(np.arange(k), e)
+    returns = np.zeros(k * e)
+    lengths = np.zeros(k * e, dtype=np.int64)
+    terminated = np.zeros(k * e, dtype=bool)
+    running = np.ones(k * e, dtype=bool)
+    actions = np.zeros(k * e, dtype=np.int64)
+    for _ in range(horizon):
+        idx = np.flatnonzero(running)
+        if len(idx) == 0:
+            break
+        for j, net in enumerate(nets):
+            mine = idx[owner[idx] == j]
+            if len(mine) == 0:
+                continue
+            if policies[j] is None:
+                actions[mine] = greedy_actions(net, env, states[mine], device)
+            else:
+                actions[mine] = policies[j][states[mine, 0].astype(np.int64)]
+        nxt, rewards, term = env.simulate(states[idx], actions[idx])
+        states[idx] = nxt
+        returns[idx] += rewards
+        lengths[idx] += 1
+        terminated[idx] = term
+        running[idx] = ~term
+    success = episode_success(env, states, terminated, lengths, horizon)
+    return [
+        Rollout(returns[sl], lengths[sl], terminated[sl], success[sl], states[sl])
+        for sl in (slice(j * e, (j + 1) * e) for j in range(k))
+    ]
+
+
 def greedy_return(
     net: nn.Module,
     env: PaperEnv,

@@ -17,7 +17,7 @@ from torch import nn
 from tdrg.config import EvalConfig
 from tdrg.data.transitions import DistinctStates
 from tdrg.envs.base import PaperEnv
-from tdrg.evaluate import HORIZONS, eval_starts, q_values, rollout
+from tdrg.evaluate import HORIZONS, eval_starts, q_values, rollout, rollout_many
 from tdrg.regimes import grid_truth, regime, set_means, state_sets, threshold
 from tdrg.robustness import perturbation_curve
 
@@ -156,7 +156,13 @@ class Evaluator:
             def score(m: nn.Module) -> float:
                 return rollout(m, self.env, starts, self.horizon, self.device).mean_return
 
-            curve = perturbation_curve(net, list(self.cfg.alphas), self.cfg.draws, self.seed, score)
+            def score_many(ms: list[nn.Module]) -> list[float]:
+                runs = rollout_many(ms, self.env, starts, self.horizon, self.device)
+                return [r.mean_return for r in runs]
+
+            curve = perturbation_curve(
+                net, list(self.cfg.alphas), self.cfg.draws, self.seed, score, score_many
+            )
             tables["tables/robustness.csv"] = curve
             means = curve.groupby("alpha", sort=False)["reward"].mean()
             series["robust_reward"] = [(i, float(r)) for i, r in enumerate(means.values)]

@@ -45,11 +45,13 @@ def perturbation_curve(
     draws: int = 5,
     seed: int = 0,
     score: ScoreFn | None = None,
+    score_many: Callable[[list[nn.Module]], list[float]] | None = None,
 ) -> pd.DataFrame:
     """Score `draws` perturbed copies of `net` per α: a DataFrame with columns alpha, draw, reward.
 
     α = 0 scores an unperturbed copy once and repeats it for every draw (all draws are the
-    same net then), so it equals `score(net)` exactly for a deterministic score.
+    same net then), so it equals `score(net)` exactly for a deterministic score. `score_many`,
+    if given, scores all draws of one α in one call (it must agree with `score` net by net).
     """
     if score is None:
         raise ValueError("perturbation_curve needs a score(net) -> float function")
@@ -59,9 +61,12 @@ def perturbation_curve(
             base = float(score(copy.deepcopy(net)))
             rows += [(0.0, d, base) for d in range(draws)]
             continue
-        for d in range(draws):
-            g = torch.Generator().manual_seed(noise_seed(seed, i, d))
-            rows.append((float(alpha), d, float(score(perturbed(net, alpha, g)))))
+        copies = [
+            perturbed(net, alpha, torch.Generator().manual_seed(noise_seed(seed, i, d)))
+            for d in range(draws)
+        ]
+        scores = score_many(copies) if score_many is not None else [score(c) for c in copies]
+        rows += [(float(alpha), d, float(r)) for d, r in enumerate(scores)]
     return pd.DataFrame(rows, columns=["alpha", "draw", "reward"])
 
 

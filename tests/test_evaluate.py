@@ -213,3 +213,23 @@ def test_episode_success_table() -> None:
     finals = world.as_states([GOAL, 3, TRAPS[1], START])
     got = episode_success(world, finals, np.array([True, False, True, False]), lengths, 100)
     np.testing.assert_array_equal(got, [True, False, False, False])
+
+
+@pytest.mark.parametrize("name", ["cartpole", "mountaincar", "gridworld"])
+def test_rollout_many_equals_one_rollout_per_net(name: str) -> None:
+    from tdrg.envs.classic import make_classic
+    from tdrg.evaluate import rollout_many
+    from tdrg.qnet import build_qnet
+
+    env = GridWorld() if name == "gridworld" else make_classic(name)
+    nets = [
+        build_qnet(env.feature_dim, [16, 16], env.n_actions, s, torch.float64) for s in range(4)
+    ]
+    starts = eval_starts(env, 3, 10_000)
+    many = rollout_many(nets, env, starts, 200)
+    for net, got in zip(nets, many, strict=True):
+        one = rollout(net, env, starts, 200)
+        np.testing.assert_array_equal(got.returns, one.returns)
+        np.testing.assert_array_equal(got.lengths, one.lengths)
+        np.testing.assert_array_equal(got.success, one.success)
+        np.testing.assert_array_equal(got.final_states, one.final_states)
