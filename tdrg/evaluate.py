@@ -140,29 +140,7 @@ def rollout(
     an episode stops at its first terminal state. A tabular env (Grid World: `n_states`) needs
     one forward pass in all: the greedy action of every cell, then table look-ups.
     """
-    states = np.array(starts, dtype=np.float64).reshape(len(starts), env.state_dim)
-    policy = _tabular_policy(net, env, device)
-    n = len(states)
-    returns = np.zeros(n)
-    lengths = np.zeros(n, dtype=np.int64)
-    terminated = np.zeros(n, dtype=bool)
-    running = np.ones(n, dtype=bool)
-    for _ in range(horizon):
-        idx = np.flatnonzero(running)
-        if len(idx) == 0:
-            break
-        if policy is None:
-            actions = greedy_actions(net, env, states[idx], device)
-        else:
-            actions = policy[states[idx, 0].astype(np.int64)]
-        nxt, rewards, term = env.simulate(states[idx], actions)
-        states[idx] = nxt
-        returns[idx] += rewards
-        lengths[idx] += 1
-        terminated[idx] = term
-        running[idx] = ~term
-    success = episode_success(env, states, terminated, lengths, horizon)
-    return Rollout(returns, lengths, terminated, success, states)
+    return rollout_many([net], env, starts, horizon, device)[0]
 
 
 def rollout_many(
