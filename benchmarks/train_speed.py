@@ -1,12 +1,14 @@
 """Training speed, side by side in one run: the plain PyTorch step vs tdrg's, per env and scale.
 
     python benchmarks/train_speed.py [--envs ...] [--scales quick paper] [--steps 5]
-                                     [--sweep-trials 16] [--sweep-steps 1000] [--no-sweep]
+                                     [--sweep-trials 16] [--sweep-steps 3000] [--no-sweep]
+                                     [--sweep-all 80]
 
 Prints one table of trial-steps per second, achieved GFLOP/s, the ratio to the FLOP floor
 (3·F·U per step at this machine's measured fp32 matmul peak) and the speedup over plain;
 then (unless --no-sweep) times a quick Grid World sweep end to end through the real CLI, both
-ways, and extrapolates the fast way to 80 trials. See docs/performance.md.
+ways, compares their regime labels and final greedy policies, and times (--sweep-all) or
+extrapolates the fast way to 80 trials. See docs/performance.md.
 
 plain = what the paper's authors' code and CleanRL write: Q over all N states and all N next
 states (TD's target under no_grad), torch's default Adam, no denormal flushing.
@@ -24,6 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import pandas as pd
 import torch
 from hydra import compose, initialize_config_dir
 
@@ -209,28 +212,83 @@ def sweep(trials: int, steps: int, plain: bool, cwd: Path) -> float:
     return time.perf_counter() - t
 
 
-def sweep_table(trials: int, steps: int) -> None:
-    from tdrg.summary import runs_table
+def final_policies(uri: str) -> pd.DataFrame:
+    """Per run: name, regime, final reward, phase seconds and the final greedy action of every
+    non-terminal cell (from tables/state_values.parquet), as a string like '0312...'."""
+    import mlflow
+    from mlflow.tracking import MlflowClient
 
+    from tdrg.envs.gridworld import GridWorld
+
+    os.environ["MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR"] = "false"
+    live = ~GridWorld().terminal_mask
+    mlflow.set_tracking_uri(uri)
+    client = MlflowClient(uri)
+    exps = [e.experiment_id for e in client.search_experiments()]
+    runs = mlflow.search_runs(experiment_ids=exps)
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        for _, r in runs.iterrows():
+            path = client.download_artifacts(r.run_id, "tables/state_values.parquet", d)
+            sv = pd.read_parquet(path)
+            last = sv[sv.step == sv.step.max()].sort_values("state")
+            greedy = last.greedy.to_numpy()[live]
+            rows.append(
+                {
+                    "run": r["tags.mlflow.runName"],
+                    "regime": r["tags.tdrg.regime"],
+                    "reward": r["metrics.final_reward"],
+                    "policy": "".join(str(int(a)) for a in greedy),
+                    "optimal": r["metrics.policy_agreement"] == 1.0,
+                    "train_s": r["metrics.train_seconds"],
+                    "eval_s": r["metrics.eval_seconds"],
+                    "tracking_s": r["metrics.tracking_seconds"],
+                }
+            )
+    return pd.DataFrame(rows).sort_values("run").reset_index(drop=True)
+
+
+def sweep_table(trials: int, steps: int, all_trials: int) -> None:
     print(f"\nquick Grid World sweep, {trials} trials x TD, RG, {steps} steps each, with tracking")
     results = {}
     with tempfile.TemporaryDirectory() as d:
         for way, plain in (("plain", True), ("tdrg", False)):
             cwd = Path(d) / way
             cwd.mkdir()
-            results[way] = (
-                sweep(trials, steps, plain, cwd),
-                runs_table(f"sqlite:///{cwd}/mlruns/mlflow.db"),
-            )
+            seconds = sweep(trials, steps, plain, cwd)
+            results[way] = (seconds, final_policies(f"sqlite:///{cwd}/mlruns/mlflow.db"))
+        if all_trials:
+            cwd = Path(d) / "all"
+            cwd.mkdir()
+            t_all = sweep(all_trials, steps, False, cwd)
     (tp, dp), (tf, df) = results["plain"], results["tdrg"]
-    same = dp[["run", "regime"]].values.tolist() == df[["run", "regime"]].values.tolist()
-    rewards = (dp["final_reward"] - df["final_reward"]).abs().max()
-    print(f"  plain (basic launcher, 2 threads): {tp:8.1f} s")
-    print(f"  tdrg  (tdrg launcher, 1 thread/job): {tf:6.1f} s   speedup {tp / tf:.2f}x")
+    assert dp.run.tolist() == df.run.tolist(), "the two sweeps ran different jobs"
+    print(f"{'way':<36}{'wall s':>8}{'speedup':>9}{'train s/run':>13}{'eval s/run':>12}")
+    for name, sec, runs in (
+        ("plain (basic launcher, 2 threads)", tp, dp),
+        ("tdrg (tdrg launcher, 1 thread/job)", tf, df),
+    ):
+        print(
+            f"{name:<36}{sec:>8.1f}{tp / sec:>8.2f}x"
+            f"{runs.train_s.mean():>13.2f}{runs.eval_s.mean():>12.2f}"
+        )
+    n = len(dp)
+    print(f"  same regime label: {(dp.regime == df.regime).sum()} of {n} runs")
+    same = (dp.policy == df.policy).sum()
+    print(f"  same final greedy action in every non-terminal cell: {same} of {n}")
+    print(f"  same final reward: {(dp.reward == df.reward).sum()} of {n}")
+    both = (dp.policy == df.policy) | (dp.optimal & df.optimal)
+    print(f"  same policy or both optimal at every non-terminal cell: {both.sum()} of {n}")
     print(
-        f"  same regime labels in every run: {same}; max |final reward difference|: {rewards:.3g}"
+        "  regimes (plain / tdrg): "
+        + ", ".join(f"{k} {v}" for k, v in dp.regime.value_counts().items())
+        + " / "
+        + ", ".join(f"{k} {v}" for k, v in df.regime.value_counts().items())
     )
-    print(f"  tdrg, all 80 trials x 2 methods at this step count: ~{tf * 80 / trials / 60:.1f} min")
+    if all_trials:
+        print(f"  tdrg, {all_trials} trials x TD, RG, measured: {t_all / 60:.1f} min")
+    else:
+        print(f"  tdrg, 80 trials x 2 methods, extrapolated: ~{tf * 80 / trials / 60:.1f} min")
 
 
 def main() -> None:
@@ -240,13 +298,20 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=5, help="timed steps per measurement")
     p.add_argument("--ensemble", type=int, default=4, help="members per ensemble")
     p.add_argument("--sweep-trials", type=int, default=16)
-    p.add_argument("--sweep-steps", type=int, default=1000)
+    p.add_argument("--sweep-steps", type=int, default=3000)
+    p.add_argument(
+        "--sweep-all",
+        type=int,
+        default=0,
+        metavar="TRIALS",
+        help="also time the tdrg way on this many trials (80: the paper's Grid World sweep)",
+    )
     p.add_argument("--no-sweep", action="store_true")
     args = p.parse_args()
     register()
     step_table(args.envs, args.scales, args.steps, args.ensemble)
     if not args.no_sweep:
-        sweep_table(args.sweep_trials, args.sweep_steps)
+        sweep_table(args.sweep_trials, args.sweep_steps, args.sweep_all)
 
 
 if __name__ == "__main__":

@@ -114,7 +114,8 @@ class EvalConfig:
     figures: int = 4
     """Grid World: checkpoints drawn as policy/value pictures (the final one always)."""
     alphas: list[float] = field(default_factory=lambda: list(DEFAULT_ALPHAS))
-    """Robustness: noise scales of theta + alpha * N(0, I) at the end of training."""
+    """Robustness: noise scales of theta + alpha * eps at the end of training (eps ~ N(0, I),
+    one direction per draw, the same at every alpha)."""
     draws: int = 5
     """Robustness: noise draws per alpha (0: skip the robustness curve)."""
     robustness_episodes: int = 5

@@ -1,4 +1,5 @@
-"""Parameter noise: α = 0 is exact, TD and RG nets get the same noise, α = 1 collapses."""
+"""Parameter noise: α = 0 is exact, TD and RG nets get the same noise, one direction per draw
+at every α, α = 1 collapses."""
 
 from __future__ import annotations
 
@@ -108,19 +109,21 @@ def test_equal_shapes_get_equal_noise() -> None:
     for da, db in zip(recorded["a"], recorded["b"], strict=True):
         for x, y in zip(da, db, strict=True):
             torch.testing.assert_close(x, y, rtol=0, atol=1e-14)
-    # draws and α indices differ in noise; α = 0 adds none
+    # α = 0 adds none; draws differ in direction; a draw keeps its direction at every α
     assert all((t == 0).all() for t in recorded["a"][0])
     assert not torch.allclose(recorded["a"][1][0], recorded["a"][2][0])
-    assert not torch.allclose(recorded["a"][1][0] * 10, recorded["a"][3][0])
+    for small, large in ((1, 3), (2, 4)):
+        for x, y in zip(recorded["a"][small], recorded["a"][large], strict=True):
+            torch.testing.assert_close(x * 10, y, rtol=1e-9, atol=1e-12)
 
 
 def test_noise_independent_of_dtype() -> None:
     net = build_qnet(4, [8], 2, seed=3, dtype=torch.float64)
-    n64 = noise_of(net, 1.0, noise_seed(0, 1, 0))
-    n32 = noise_of(build_qnet(4, [8], 2, seed=3, dtype=torch.float32), 1.0, noise_seed(0, 1, 0))
+    n64 = noise_of(net, 1.0, noise_seed(0, 1))
+    n32 = noise_of(build_qnet(4, [8], 2, seed=3, dtype=torch.float32), 1.0, noise_seed(0, 1))
     for x, y in zip(n64, n32, strict=True):
         torch.testing.assert_close(x.float(), y, rtol=0, atol=1e-5)
-    assert noise_seed(0, 1, 0) != noise_seed(0, 0, 1) and noise_seed(0, 1, 0) == noise_seed(0, 1, 0)
+    assert noise_seed(0, 1) != noise_seed(1, 0) and noise_seed(0, 1) == noise_seed(0, 1)
 
 
 def test_summarise() -> None:

@@ -3,7 +3,8 @@
 Jobs that differ only in `seed` (same env, data, method, γ, hyper-parameters; offline) form a
 group. A group whose members train faster stacked (`tdrg.trainers.ensemble.ensemble_fits`, or
 `ensembles=always`) trains as one ensemble; every other job runs alone. Groups and single jobs
-are spread over `n_jobs` worker processes (joblib/loky). Either way each Hydra job keeps its own
+are spread over `n_jobs` worker processes (loky, the pool behind joblib). The workers start, and
+import torch and tdrg, while the jobs are being planned. Either way each Hydra job keeps its own
 job folder, config files, callbacks and MLflow run.
 """
 
@@ -19,7 +20,7 @@ from hydra.core.singleton import Singleton
 from hydra.core.utils import JobReturn, configure_log, run_job, setup_globals
 from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
-from joblib import Parallel, delayed
+from joblib import cpu_count
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 log = logging.getLogger(__name__)
@@ -39,6 +40,27 @@ class TdrgLauncherConf:
 ConfigStore.instance().store(
     group="hydra/launcher", name="tdrg", node=TdrgLauncherConf, provider="tdrg"
 )
+
+
+def _warm_up() -> int:
+    """Import what every job needs, so a worker's first job does not wait for it."""
+    import os
+
+    import tdrg.run  # noqa: F401  (torch, mlflow, the trainers)
+
+    return os.getpid()
+
+
+def _pool(n_jobs: int) -> Any:
+    """loky's reusable process pool of `n_jobs` workers (-1: one per core), each told to use
+    its share of the cores in native thread pools, as joblib's loky backend does."""
+    from joblib.externals.loky import get_reusable_executor
+
+    cores = cpu_count()
+    n = max(1, cores + 1 + n_jobs if n_jobs < 0 else n_jobs)
+    share = str(max(1, cores // n))
+    env = {k: share for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    return get_reusable_executor(max_workers=n, env=env), n
 
 
 def _job_config(
@@ -142,15 +164,21 @@ class TdrgLauncher(Launcher):
     def _plan(
         self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int
     ) -> tuple[list, list]:
-        """Split jobs into ensemble groups and single jobs (by their composed configs)."""
+        """Split jobs into ensemble groups and single jobs (by their composed configs).
+
+        Jobs whose overrides differ only in `seed` are candidates for one group. The first of
+        them is composed; if it cannot stack, the rest are not composed at all (the common case
+        on a CPU at paper width, where composing every job would delay the sweep)."""
         from tdrg.run import group_key
 
         singles: list[tuple[int, Sequence[str]]] = []
         groups: dict[str, list[tuple[int, Sequence[str]]]] = {}
+        alone: set[tuple[str, ...]] = set()  # candidates whose first job cannot stack
         for i, ov in enumerate(job_overrides):
             idx = initial_job_idx + i
             key = None
-            if self.ensembles != "never":
+            candidate = tuple(sorted(o for o in ov if o.split("=", 1)[0].lstrip("+~") != "seed"))
+            if self.ensembles != "never" and candidate not in alone:
                 try:
                     jc = _job_config(self.hydra_context, self.config, ov, idx)
                     key = group_key(
@@ -159,6 +187,8 @@ class TdrgLauncher(Launcher):
                     )
                 except Exception:  # a bad config fails in its own job, with its own message
                     key = None
+                if key is None:
+                    alone.add(candidate)
             if key is None:
                 singles.append((idx, ov))
             else:
@@ -178,6 +208,11 @@ class TdrgLauncher(Launcher):
         assert self.config is not None and self.hydra_context is not None
         assert self.task_function is not None
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
+        pool = None
+        if self.n_jobs != 1:
+            pool, n_workers = _pool(self.n_jobs)
+            for _ in range(n_workers):
+                pool.submit(_warm_up)
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
         singles, groups = self._plan(job_overrides, initial_job_idx)
@@ -191,17 +226,19 @@ class TdrgLauncher(Launcher):
             sweep_dir,
         )
         state = Singleton.get_state()
-        tasks = [
-            delayed(execute_group)(g, self.hydra_context, self.config, state) for g in groups
+        tasks: list[tuple[Any, tuple[Any, ...]]] = [
+            (execute_group, (g, self.hydra_context, self.config, state)) for g in groups
         ] + [
-            delayed(execute_single)(
-                idx, ov, self.hydra_context, self.config, self.task_function, state
+            (
+                execute_single,
+                (idx, ov, self.hydra_context, self.config, self.task_function, state),
             )
             for idx, ov in singles
         ]
-        if self.n_jobs == 1:
-            done = [fn(*args, **kw) for fn, args, kw in tasks]
+        if pool is None:
+            done = [fn(*args) for fn, args in tasks]
         else:
-            done = Parallel(n_jobs=self.n_jobs, backend="loky")(tasks)
+            futures = [pool.submit(fn, *args) for fn, args in tasks]
+            done = [f.result() for f in futures]
         by_idx = dict(pair for chunk in done for pair in chunk)
         return [by_idx[initial_job_idx + i] for i in range(len(job_overrides))]

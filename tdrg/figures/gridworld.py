@@ -31,9 +31,11 @@ def policy_values_figure(
     lay = world.layout
     v = np.asarray(values, dtype=np.float64).reshape(lay.height, lay.width)
     a = np.asarray(greedy).reshape(-1).astype(np.int64)
-    fig = Figure(figsize=(1.2 * lay.width + 1.6, 1.2 * lay.height + 0.8), layout="constrained")
+    # fixed axes, not a layout engine: constrained layout doubles the drawing time
+    fig = Figure(figsize=(1.2 * lay.width + 1.6, 1.2 * lay.height + 0.8))
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
+    ax = fig.add_axes((0.02, 0.02, 0.78, 0.86))
+    cax = fig.add_axes((0.84, 0.08, 0.025, 0.78))
     norm = Normalize(vmin=float(v.min()), vmax=float(v.max()) if v.max() > v.min() else None)
     im = ax.imshow(v, cmap=CMAP, norm=norm)
     cmap = im.get_cmap()
@@ -87,7 +89,7 @@ def policy_values_figure(
     ax.set_yticks(np.arange(-0.5, lay.height), minor=True)
     ax.grid(which="minor", color="white", linewidth=2)
     ax.tick_params(which="both", bottom=False, left=False, labelbottom=False, labelleft=False)
-    fig.colorbar(im, ax=ax, shrink=0.9, label="V(s) = max Q(s, ·)")
+    fig.colorbar(im, cax=cax, label="V(s) = max Q(s, ·)")
     if title:
         ax.set_title(title)
     return fig

@@ -16,6 +16,7 @@ from tdrg.config import TrainConfig
 from tdrg.data.transitions import DistinctStates
 from tdrg.envs.base import PaperEnv
 from tdrg.gradients import MethodWeights, bellman_loss
+from tdrg.trainers.few_rows import mlp_forward
 
 
 class DivergedError(RuntimeError):
@@ -33,6 +34,8 @@ class OfflineProblem:
     rewards: torch.Tensor  # (N,)
     bootstrap_mask: torch.Tensor | None  # (N,) 0 at terminal s' when masking, else None
     gamma: float
+    two_pass: bool = False
+    """x holds the N states, then the N next states, and `loss` runs the net over each half."""
 
     @classmethod
     def build(
@@ -46,7 +49,8 @@ class OfflineProblem:
         distinct_rows: bool = True,
     ) -> OfflineProblem:
         """Tensors for `data`; `distinct_rows=False` gives the plain two-pass layout instead
-        (x = all N states then all N next states), the baseline the benchmark compares with."""
+        (x = all N states then all N next states, one forward pass over each, the next states'
+        under no_grad when the method has no bootstrap gradient), the benchmarks' baseline."""
 
         def t(a: np.ndarray, dt: torch.dtype) -> torch.Tensor:
             return torch.as_tensor(a, dtype=dt, device=device)
@@ -74,15 +78,22 @@ class OfflineProblem:
             rewards=t(data.rewards, dtype),
             bootstrap_mask=mask,
             gamma=gamma,
+            two_pass=not distinct_rows,
         )
 
     def loss(self, net: nn.Module, weights: MethodWeights) -> torch.Tensor:
         """The Bellman loss of `net` on the whole dataset, with the method's gradient.
 
         A stacked net (output (K, U, A)) gives one loss per member, shape (K,)."""
-        q = net(self.x)  # (U, A), or (K, U, A) for K stacked members
-        q_sa = q[..., self.s_idx, self.actions]
-        q_next = q[..., self.next_idx, :]
+        if self.two_pass:
+            n = len(self.actions)
+            q_sa = net(self.x[:n])[..., self.s_idx, self.actions]
+            with torch.set_grad_enabled(torch.is_grad_enabled() and weights.bootstrap != 0):
+                q_next = net(self.x[n:])[..., self.next_idx - n, :]
+        else:
+            q = mlp_forward(net, self.x)  # (U, A), or (K, U, A) for K stacked members
+            q_sa = q[..., self.s_idx, self.actions]
+            q_next = q[..., self.next_idx, :]
         return bellman_loss(q_sa, q_next, self.rewards, self.gamma, weights, self.bootstrap_mask)
 
 

@@ -48,3 +48,20 @@ def test_distinct_form_equals_two_passes(method, name, dtype, tol) -> None:
     assert fast.item() == pytest.approx(plain.item(), rel=tol)
     g_fast, g_plain = grads(net, fast), grads(net, plain)
     assert ((g_fast - g_plain).norm() / g_plain.norm()).item() < tol  # up to reassociation
+
+
+@pytest.mark.parametrize("method", ["td", "rg"])
+def test_two_pass_problem_is_the_plain_way(method) -> None:
+    """`distinct_rows=False` (the benchmarks' plain baseline) computes the plain loss exactly."""
+    env = GridWorld()
+    t = grid_dataset(env)
+    net = build_qnet(env.feature_dim, [32, 32], env.n_actions, seed=0, dtype=torch.float64)
+    w = method_weights(method)
+    problem = OfflineProblem.build(
+        distinct(t), env, 0.9, "bootstrap", CPU, torch.float64, distinct_rows=False
+    )
+    assert problem.two_pass and len(problem.x) == 2 * len(t)
+    mine, plain = problem.loss(net, w), two_pass(net, env, t, 0.9, w, torch.float64)
+    assert mine.item() == plain.item()
+    g_mine, g_plain = grads(net, mine), grads(net, plain)
+    assert ((g_mine - g_plain).norm() / g_plain.norm()).item() < 1e-12
