@@ -279,6 +279,12 @@ def sweep_table(trials: int, steps: int, all_trials: int) -> None:
     print(f"  same final reward: {(dp.reward == df.reward).sum()} of {n}")
     both = (dp.policy == df.policy) | (dp.optimal & df.optimal)
     print(f"  same policy or both optimal at every non-terminal cell: {both.sum()} of {n}")
+    for i in (~both | (dp.reward != df.reward)).to_numpy().nonzero()[0]:
+        a, b = dp.iloc[i], df.iloc[i]
+        print(
+            f"    differs: {a.run}: plain reward {a.reward:.3g} policy {a.policy}, "
+            f"tdrg reward {b.reward:.3g} policy {b.policy}"
+        )
     print(
         "  regimes (plain / tdrg): "
         + ", ".join(f"{k} {v}" for k, v in dp.regime.value_counts().items())

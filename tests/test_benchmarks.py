@@ -1,0 +1,41 @@
+"""The benchmark scripts still run and print their tables (tiny sizes; speed is not tested)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def script(name: str, *args: str, cwd: Path) -> str:
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / name), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout
+
+
+@pytest.mark.slow
+def test_train_speed_prints_the_step_table_and_compares_both_sweeps(tmp_path: Path) -> None:
+    table = ["--envs", "gridworld", "--scales", "quick", "--steps", "1"]
+    sweep = ["--sweep-trials", "1", "--sweep-steps", "10"]
+    text = script("train_speed.py", *table, *sweep, cwd=tmp_path)
+    rows = [line.split() for line in text.splitlines() if line.startswith("gridworld")]
+    assert {(r[2], r[5]) for r in rows} >= {("td", "plain"), ("td", "tdrg"), ("rg", "tdrg")}
+    assert all(float(r[6]) > 0 for r in rows)  # trial-steps/s
+    assert "plain (basic launcher, 2 threads)" in text and "tdrg (tdrg launcher" in text
+    assert "same regime label: 2 of 2 runs" in text
+
+
+@pytest.mark.slow
+def test_gpu_check_smoke_runs_every_path_on_the_cpu(tmp_path: Path) -> None:
+    text = script("gpu_check.py", "--smoke", "--steps", "20", "--time-steps", "2", cwd=tmp_path)
+    assert "CPU (smoke run)" in text
