@@ -30,7 +30,7 @@ def test_train_speed_prints_the_step_table_and_compares_both_sweeps(tmp_path: Pa
     text = script("train_speed.py", *table, *sweep, cwd=tmp_path)
     rows = [line.split() for line in text.splitlines() if line.startswith("gridworld")]
     assert {(r[2], r[5]) for r in rows} >= {("td", "plain"), ("td", "tdrg"), ("rg", "tdrg")}
-    assert all(float(r[6]) > 0 for r in rows)  # trial-steps/s
+    assert all(float(r[-4]) > 0 for r in rows)  # trial-steps/s (the way may be "ens K=4")
     assert "plain (basic launcher, 2 threads)" in text and "tdrg (tdrg launcher" in text
     assert "same regime label: 2 of 2 runs" in text
 
