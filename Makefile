@@ -48,7 +48,7 @@ format: $(STAMP)  ## apply ruff's formatting and safe fixes
 ui: $(STAMP)  ## serve the MLflow UI on the local store (http://127.0.0.1:$(PORT))
 	$(BIN)/mlflow ui --backend-store-uri $(STORE) --host 127.0.0.1 --port $(PORT)
 
-bench: $(STAMP)  ## speed and overhead tables (benchmarks/, about 30 min on 2 cores)
+bench: $(STAMP)  ## speed and overhead tables (benchmarks/, about 33 min on 2 cores)
 	$(BIN)/python benchmarks/train_speed.py
 	$(BIN)/python benchmarks/eval_overhead.py
 
