@@ -14,8 +14,9 @@ import time
 
 from hydra import compose, initialize_config_dir
 
-from tdrg.config import ENVS, register, to_config
-from tdrg.run import run
+from tdrg.config import register, to_config
+from tdrg.envs.registry import env_names
+from tdrg.job import run
 from tdrg.train import CONF_DIR
 
 
@@ -31,14 +32,14 @@ def measure(env: str, store: str, steps: int | None) -> dict[str, float]:
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = to_config(compose(config_name="config", overrides=overrides))
     t0 = time.perf_counter()
-    out = run(cfg)
+    (out,) = run(cfg, progress=False)
     wall = time.perf_counter() - t0
     return {"steps": cfg.train.steps, "wall": wall, **out}
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--envs", nargs="+", default=list(ENVS))
+    p.add_argument("--envs", nargs="+", default=list(env_names()))
     p.add_argument("--steps", type=int, default=None, help="override train.steps")
     args = p.parse_args()
     register()

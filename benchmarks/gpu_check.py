@@ -5,7 +5,8 @@
 1. trains TD and RG on Grid World and Cart Pole (paper width, float32, TF32 off) for --steps
    steps on the CPU and on CUDA from the same initial parameters and compares the losses;
 2. times paper-size full-batch steps per env on CUDA (TF32 off and on), one by one and as
-   stacked ensembles, and prints a table. Exits non-zero if CUDA is absent or results differ.
+   stacked trials (`trials=K`), and prints a table.
+Exits non-zero if CUDA is absent or results differ.
 """
 
 from __future__ import annotations
@@ -18,13 +19,14 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from tdrg.config import register, to_config
-from tdrg.data.offline import load_transitions
 from tdrg.data.transitions import distinct
 from tdrg.envs.registry import make_env
 from tdrg.gradients import method_weights
 from tdrg.qnet import build_qnet
 from tdrg.train import CONF_DIR
-from tdrg.trainers.offline import OfflineProblem, make_optimizer, train_offline
+from tdrg.training.loop import fit, make_optimizer
+from tdrg.training.offline import OfflineLearner, OfflineProblem
+from tdrg.training.stacked import StackedMLP
 
 
 def setup(env_name: str, overrides: tuple[str, ...] = ()):
@@ -36,22 +38,29 @@ def setup(env_name: str, overrides: tuple[str, ...] = ()):
             )
         )
     env = make_env(cfg.env)
-    return cfg, env, distinct(load_transitions(cfg.env, cfg.data, env))
+    return cfg, env, distinct(env.dataset(cfg.data))
+
+
+class LossLog:
+    """Hooks that keep each logged loss of the one member."""
+
+    def __init__(self) -> None:
+        self.losses: list[float] = []
+
+    def on_log(self, step: int, logs: list) -> None:
+        self.losses.append(logs[0]["loss"])
+
+    def on_eval(self, step: int, models: list) -> None:
+        pass
 
 
 def losses_on(device: torch.device, cfg, env, data, method: str) -> list[float]:
     problem = OfflineProblem.build(data, env, cfg.gamma, "bootstrap", device, torch.float32)
     net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32).to(device)
-    out: list[float] = []
-    train_offline(
-        net,
-        problem,
-        method_weights(method),
-        cfg.train,
-        device,
-        on_log=lambda s, loss, lr: out.append(loss),
-    )
-    return out
+    log = LossLog()
+    learner = OfflineLearner([net], problem, method_weights(method), cfg.train, device)
+    fit(learner, cfg.train, log, progress=False)
+    return log.losses
 
 
 def timed(device: torch.device, cfg, env, data, method: str, n: int, k: int = 1) -> float:
@@ -61,13 +70,8 @@ def timed(device: torch.device, cfg, env, data, method: str, n: int, k: int = 1)
         build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, i, torch.float32)
         for i in range(k)
     ]
-    if k == 1:
-        model = nets[0].to(device)
-    else:
-        from tdrg.trainers.ensemble import StackedMLP
-
-        model = StackedMLP.from_members(nets).to(device)
-    opt, _ = make_optimizer(model, cfg.train, device)
+    model = nets[0].to(device) if k == 1 else StackedMLP.from_members(nets).to(device)
+    opt, _ = make_optimizer(model.parameters(), cfg.train, device)
     w = method_weights(method)
 
     def step() -> None:
@@ -137,7 +141,7 @@ def main() -> int:
             for k in (8, 16):
                 try:
                     row.append(1 / timed(cuda, cfg, env, data, method, args.time_steps, k))
-                except (ImportError, torch.cuda.OutOfMemoryError):
+                except torch.cuda.OutOfMemoryError:
                     row.append(float("nan"))
             print(
                 f"  {env_name:<12}{method:<5}{len(data.states):>7}"

@@ -1,19 +1,26 @@
-"""Training speed, side by side in one run: the plain PyTorch step vs tdrg's, per env and scale.
+"""Training speed, side by side in one run: plain PyTorch steps vs tdrg's, per env and scale.
 
     python benchmarks/train_speed.py [--envs ...] [--scales quick paper] [--steps 5]
                                      [--sweep-trials 16] [--sweep-steps 3000] [--no-sweep]
                                      [--sweep-all 80]
 
-Prints one table of trial-steps per second, achieved GFLOP/s, the ratio to the FLOP floor
-(3·F·U per step at this machine's measured fp32 matmul peak) and the speedup over plain;
-then (unless --no-sweep) times a quick Grid World sweep end to end through the real CLI, both
-ways, compares their regime labels and final greedy policies, and times (--sweep-all) or
-extrapolates the fast way to 80 trials. See docs/performance.md.
+Prints one table of trial-steps per second, achieved GFLOP/s, the ratio to the floor and the
+speedup over the strongest plain way; then (unless --no-sweep) times a quick Grid World sweep
+end to end through the real CLI under the stock joblib launcher (one job per core, one thread
+each) in the plain ways and tdrg's, compares their regime labels and final greedy policies,
+and times (--sweep-all) or extrapolates tdrg's way to 80 trials. See docs/performance.md.
 
-plain = what the paper's authors' code and CleanRL write: Q over all N states and all N next
-states (TD's target under no_grad), torch's default Adam, no denormal flushing.
-tdrg = one pass over the U distinct states, fused Adam, denormals flushed.
-ensemble = tdrg with K members stacked (tdrg.trainers.ensemble), per trial-step.
+two-pass = what the paper's authors' code and CleanRL write: Q over all N states, then all N
+  next states (TD's target under no_grad), torch's default Adam, no denormal flushing.
+joined = the same, one pass over the 2N rows [s; s'] (fewer, larger matmuls).
+tdrg = one pass over the U distinct states, fused Adam, denormals flushed, the few-rows MLP
+  path where it applies (at most 64 rows); tdrg-fr is tdrg without the few-rows path.
+stackedK = tdrg with K trials stacked (`trials=K`, tdrg.training.stacked), per trial-step.
+
+The floor is the larger of the FLOP floor (3·F·U per step at the measured fp32 matmul peak)
+and the memory floor (MEM_BYTES_PER_PARAM bytes per parameter per step at the measured copy
+bandwidth: Adam reads p, g, m, v and writes p, m, v, 28 bytes; the forward and the backward
+each read the weights once, 8 bytes).
 """
 
 from __future__ import annotations
@@ -31,15 +38,18 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from tdrg.config import register, to_config
-from tdrg.data.offline import load_transitions
 from tdrg.data.transitions import distinct
 from tdrg.envs.registry import make_env
 from tdrg.gradients import method_weights
 from tdrg.qnet import build_qnet
 from tdrg.train import CONF_DIR
-from tdrg.trainers.offline import OfflineProblem, make_optimizer
+from tdrg.training.loop import make_optimizer
+from tdrg.training.offline import OfflineProblem
+from tdrg.training.stacked import StackedMLP
 
 CPU = torch.device("cpu")
+MEM_BYTES_PER_PARAM = 28 + 8
+"""Per parameter per step: Adam's 7 float32 accesses plus two weight reads (see the docstring)."""
 
 
 def matmul_peak(n: int = 1536, reps: int = 8) -> float:
@@ -54,6 +64,24 @@ def matmul_peak(n: int = 1536, reps: int = 8) -> float:
     return 2 * n**3 / best / 1e9
 
 
+def copy_bandwidth(mib: int = 256, reps: int = 5) -> float:
+    """Memory bandwidth in GB/s on this process's threads: bytes read + written by a copy."""
+    a = torch.empty(mib * 2**18)
+    b = torch.empty_like(a)
+    b.copy_(a)
+    best = float("inf")
+    for _ in range(reps):
+        t = time.perf_counter()
+        b.copy_(a)
+        best = min(best, time.perf_counter() - t)
+    return 2 * a.numel() * 4 / best / 1e9
+
+
+def n_params(in_dim: int, hidden: list[int], n_actions: int) -> int:
+    widths = [in_dim, *hidden, n_actions]
+    return sum((a + 1) * b for a, b in zip(widths[:-1], widths[1:], strict=True))
+
+
 def forward_flops(in_dim: int, hidden: list[int], n_actions: int) -> int:
     widths = [in_dim, *hidden, n_actions]
     return sum(2 * a * b for a, b in zip(widths[:-1], widths[1:], strict=True))
@@ -65,8 +93,7 @@ def load(env_name: str, scale: str):
             compose(config_name="config", overrides=[f"env={env_name}", f"scale={scale}"])
         )
     env = make_env(cfg.env)
-    t = load_transitions(cfg.env, cfg.data, env)
-    return cfg, env, t
+    return cfg, env, env.dataset(cfg.data)
 
 
 def time_steps(step, n: int) -> float:
@@ -77,7 +104,7 @@ def time_steps(step, n: int) -> float:
     return (time.perf_counter() - t) / n
 
 
-def plain_way(cfg, env, t, method: str, n: int) -> float:
+def plain_way(cfg, env, t, method: str, n: int, joined: bool = False) -> float:
     torch.set_flush_denormal(False)
     net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.train.lr)
@@ -87,13 +114,22 @@ def plain_way(cfg, env, t, method: str, n: int) -> float:
     r = torch.as_tensor(t.rewards, dtype=torch.float32)
     g = cfg.gamma
 
+    both = torch.cat([s, sp])
+    m = len(s)
+
     def step() -> None:
-        q = net(s).gather(1, a).squeeze(1)
-        if method == "td":
-            with torch.no_grad():
-                target = r + g * net(sp).max(1).values
+        if joined:
+            out = net(both)
+            q = out[:m].gather(1, a).squeeze(1)
+            nxt = out[m:].max(1).values
+            target = r + g * (nxt.detach() if method == "td" else nxt)
         else:
-            target = r + g * net(sp).max(1).values
+            q = net(s).gather(1, a).squeeze(1)
+            if method == "td":
+                with torch.no_grad():
+                    target = r + g * net(sp).max(1).values
+            else:
+                target = r + g * net(sp).max(1).values
         loss = (q - target).pow(2).mean()
         opt.zero_grad()
         loss.backward()
@@ -102,11 +138,13 @@ def plain_way(cfg, env, t, method: str, n: int) -> float:
     return time_steps(step, n)
 
 
-def tdrg_way(cfg, env, t, method: str, n: int) -> float:
+def tdrg_way(cfg, env, t, method: str, n: int, few_rows: bool = True) -> float:
     torch.set_flush_denormal(True)
-    problem = OfflineProblem.build(distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32)
+    problem = OfflineProblem.build(
+        distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32, few_rows=few_rows
+    )
     net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32)
-    opt, _ = make_optimizer(net, cfg.train, CPU)
+    opt, _ = make_optimizer(net.parameters(), cfg.train, CPU)
     w = method_weights(method)
 
     def step() -> None:
@@ -118,12 +156,8 @@ def tdrg_way(cfg, env, t, method: str, n: int) -> float:
     return time_steps(step, n)
 
 
-def ensemble_way(cfg, env, t, method: str, n: int, k: int) -> float | None:
-    """Seconds per trial-step with k stacked members, or None if ensembles are unavailable."""
-    try:
-        from tdrg.trainers.ensemble import StackedMLP
-    except ImportError:
-        return None
+def stacked_way(cfg, env, t, method: str, n: int, k: int) -> float:
+    """Seconds per trial-step with k stacked trials."""
     torch.set_flush_denormal(True)
     problem = OfflineProblem.build(distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32)
     nets = [
@@ -131,7 +165,7 @@ def ensemble_way(cfg, env, t, method: str, n: int, k: int) -> float | None:
         for i in range(k)
     ]
     stacked = StackedMLP.from_members(nets)
-    opt, _ = make_optimizer(stacked, cfg.train, CPU)
+    opt, _ = make_optimizer(stacked.parameters(), cfg.train, CPU)
     w = method_weights(method)
 
     def step() -> None:
@@ -146,10 +180,12 @@ def ensemble_way(cfg, env, t, method: str, n: int, k: int) -> float | None:
 def step_table(envs: list[str], scales: list[str], n: int, k: int) -> None:
     torch.set_num_threads(1)
     peak = matmul_peak()
-    print(f"fp32 matmul peak, 1 thread: {peak:.1f} GFLOP/s (torch {torch.__version__})\n")
+    bw = copy_bandwidth()
+    print(f"fp32 matmul peak, 1 thread: {peak:.1f} GFLOP/s (torch {torch.__version__})")
+    print(f"copy bandwidth, 1 thread: {bw:.1f} GB/s; memory floor {MEM_BYTES_PER_PARAM} B/param\n")
     head = (
-        f"{'env':<12}{'scale':<6}{'meth':<5}{'N':>6}{'U':>6}  {'way':<10}"
-        f"{'trial-steps/s':>14}{'GFLOP/s':>9}{'x floor':>9}{'speedup':>9}"
+        f"{'env':<12}{'scale':<6}{'meth':<5}{'N':>6}{'U':>6}  {'way':<11}"
+        f"{'trial-steps/s':>14}{'GFLOP/s':>9}{'floor':>6}{'x floor':>9}{'speedup':>9}"
     )
     print(head)
     print("-" * len(head))
@@ -157,29 +193,41 @@ def step_table(envs: list[str], scales: list[str], n: int, k: int) -> None:
         for scale in scales:
             cfg, env, t = load(env_name, scale)
             u = len(distinct(t).states)
-            f = forward_flops(env.feature_dim, list(cfg.train.hidden), env.n_actions)
-            floor = 3 * f * u / (peak * 1e9)
+            hidden = list(cfg.train.hidden)
+            f = forward_flops(env.feature_dim, hidden, env.n_actions)
+            flop_floor = 3 * f * u / (peak * 1e9)
+            mem_floor = MEM_BYTES_PER_PARAM * n_params(env.feature_dim, hidden, env.n_actions)
+            mem_floor /= bw * 1e9
+            floor, kind = max((flop_floor, "flop"), (mem_floor, "mem"))
             for method in ("td", "rg"):
                 plain_flops = (4 if method == "td" else 6) * f * len(t)
                 ways = {
-                    "plain": (plain_way(cfg, env, t, method, n), plain_flops),
+                    "two-pass": (plain_way(cfg, env, t, method, n), plain_flops),
+                    "joined": (plain_way(cfg, env, t, method, n, joined=True), 6 * f * len(t)),
                     "tdrg": (tdrg_way(cfg, env, t, method, n), 3 * f * u),
                 }
-                ens = ensemble_way(cfg, env, t, method, n, k)
-                if ens is not None:
-                    ways[f"ens K={k}"] = (ens, 3 * f * u)
-                base = ways["plain"][0]
+                if u <= 64:
+                    ways["tdrg-fr"] = (tdrg_way(cfg, env, t, method, n, False), 3 * f * u)
+                ways[f"stacked{k}"] = (stacked_way(cfg, env, t, method, n, k), 3 * f * u)
+                base = min(ways["two-pass"][0], ways["joined"][0])
                 for way, (sec, flops) in ways.items():
                     print(
-                        f"{env_name:<12}{scale:<6}{method:<5}{len(t):>6}{u:>6}  {way:<10}"
-                        f"{1 / sec:>14.1f}{flops / sec / 1e9:>9.1f}{sec / floor:>9.2f}"
+                        f"{env_name:<12}{scale:<6}{method:<5}{len(t):>6}{u:>6}  {way:<11}"
+                        f"{1 / sec:>14.1f}{flops / sec / 1e9:>9.1f}{kind:>6}{sec / floor:>9.2f}"
                         f"{base / sec:>9.2f}"
                     )
             sys.stdout.flush()
 
 
-def sweep(trials: int, steps: int, plain: bool, cwd: Path) -> float:
-    """Wall seconds of a quick Grid World TD+RG sweep through the real CLI."""
+PLAIN = {
+    "two-pass": ["train.reference=true"],
+    "joined": ["train.reference=true", "train.plain_layout=joined"],
+}
+
+
+def sweep(trials: int, steps: int, way: str, cwd: Path) -> float:
+    """Wall seconds of a quick Grid World TD+RG sweep through the real CLI (joblib launcher,
+    one job per core, one thread each), the plain ways with `train.reference=true`."""
     common = [
         "-m",
         "env=gridworld",
@@ -189,16 +237,7 @@ def sweep(trials: int, steps: int, plain: bool, cwd: Path) -> float:
         "train.progress=false",
         "eval.every=500",
     ]
-    if plain:
-        extra = [
-            "hydra/launcher=basic",
-            "threads=2",
-            "train.fused_adam=false",
-            "train.flush_denormal=false",
-            "train.distinct_states=false",
-        ]
-    else:
-        extra = ["threads=1"]  # tdrg's default launcher: one worker per core
+    extra = ["threads=1", *PLAIN.get(way, [])]
     t = time.perf_counter()
     out = subprocess.run(
         [sys.executable, "-m", "tdrg.train", *common, *extra],
@@ -252,26 +291,26 @@ def sweep_table(trials: int, steps: int, all_trials: int) -> None:
     print(f"\nquick Grid World sweep, {trials} trials x TD, RG, {steps} steps each, with tracking")
     results = {}
     with tempfile.TemporaryDirectory() as d:
-        for way, plain in (("plain", True), ("tdrg", False)):
+        for way in (*PLAIN, "tdrg"):
             cwd = Path(d) / way
             cwd.mkdir()
-            seconds = sweep(trials, steps, plain, cwd)
+            seconds = sweep(trials, steps, way, cwd)
             results[way] = (seconds, final_policies(f"sqlite:///{cwd}/mlruns/mlflow.db"))
         if all_trials:
             cwd = Path(d) / "all"
             cwd.mkdir()
-            t_all = sweep(all_trials, steps, False, cwd)
-    (tp, dp), (tf, df) = results["plain"], results["tdrg"]
-    assert dp.run.tolist() == df.run.tolist(), "the two sweeps ran different jobs"
-    print(f"{'way':<36}{'wall s':>8}{'speedup':>9}{'train s/run':>13}{'eval s/run':>12}")
-    for name, sec, runs in (
-        ("plain (basic launcher, 2 threads)", tp, dp),
-        ("tdrg (tdrg launcher, 1 thread/job)", tf, df),
-    ):
+            t_all = sweep(all_trials, steps, "tdrg", cwd)
+    strongest = min(PLAIN, key=lambda w: results[w][0])
+    (tp, dp), (tf, df) = results[strongest], results["tdrg"]
+    assert dp.run.tolist() == df.run.tolist(), "the sweeps ran different jobs"
+    head = f"{'way (joblib, 1 thread/job)':<36}{'wall s':>8}{'speedup':>9}"
+    print(f"{head}{'train s/run':>13}{'eval s/run':>12}")
+    for way, (sec, runs) in results.items():
         print(
-            f"{name:<36}{sec:>8.1f}{tp / sec:>8.2f}x"
+            f"{way:<36}{sec:>8.1f}{tp / sec:>8.2f}x"
             f"{runs.train_s.mean():>13.2f}{runs.eval_s.mean():>12.2f}"
         )
+    print(f"  compared with the strongest plain way, {strongest}:")
     n = len(dp)
     print(f"  same regime label: {(dp.regime == df.regime).sum()} of {n} runs")
     same = (dp.policy == df.policy).sum()
@@ -302,7 +341,7 @@ def main() -> None:
     p.add_argument("--envs", nargs="+", default=["gridworld", "cartpole", "mountaincar", "acrobot"])
     p.add_argument("--scales", nargs="+", default=["quick", "paper"])
     p.add_argument("--steps", type=int, default=5, help="timed steps per measurement")
-    p.add_argument("--ensemble", type=int, default=4, help="members per ensemble")
+    p.add_argument("--stacked", type=int, default=4, help="trials per stacked program")
     p.add_argument("--sweep-trials", type=int, default=16)
     p.add_argument("--sweep-steps", type=int, default=3000)
     p.add_argument(
@@ -315,7 +354,7 @@ def main() -> None:
     p.add_argument("--no-sweep", action="store_true")
     args = p.parse_args()
     register()
-    step_table(args.envs, args.scales, args.steps, args.ensemble)
+    step_table(args.envs, args.scales, args.steps, args.stacked)
     if not args.no_sweep:
         sweep_table(args.sweep_trials, args.sweep_steps, args.sweep_all)
 

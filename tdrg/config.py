@@ -10,10 +10,8 @@ from hydra.core.config_store import ConfigStore
 from hydra.errors import CompactHydraException
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-ENVS = ("gridworld", "cartpole", "mountaincar", "acrobot")
 METHODS = ("td", "rg", "bsg", "residual")
 SETTINGS = ("offline", "online")
-SCALES = ("quick", "paper")
 DEVICES = ("auto", "cpu", "cuda")
 DTYPES = ("float32", "float64")
 DEFAULT_ALPHAS = (0.0, 1e-4, 3e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1, 0.3, 1.0)
@@ -30,7 +28,7 @@ class EnvConfig:
     """Which environment and how the network sees its states."""
 
     name: str = MISSING
-    """gridworld | cartpole | mountaincar | acrobot."""
+    """gridworld | cartpole | mountaincar | acrobot, or any env added with `register_env`."""
     gamma: float = MISSING
     """The paper's discount for this env (the top-level `gamma` overrides it)."""
     obs_scale: bool = False
@@ -86,13 +84,21 @@ class TrainConfig:
     flush_denormal: bool = True
     """Flush denormals: RG drives residuals to ~1e-15 where denormal arithmetic is slow."""
     distinct_states: bool = True
-    """One forward pass over the dataset's distinct states (False: two passes over N rows)."""
+    """One forward pass over the dataset's distinct states (False: `plain_layout` over N rows)."""
+    plain_layout: str = "two_pass"
+    """Without distinct states: two_pass (s, then s' under no_grad for TD: the paper's code) |
+    joined (one pass over [s; s'])."""
+    few_rows: bool = True
+    """Few-rows MLP path (hand-written backward) for batches of at most 64 rows on the CPU."""
+    reference: bool = False
+    """Plain nn.Linear autograd end to end: turns off distinct states, few rows, fused Adam and
+    denormal flushing, so any result can be checked against the simplest code."""
     tf32: bool = False
     """CUDA only: allow TF32 matmuls (faster, ~1e-3 relative precision; off by default)."""
     fused_adam: bool = True
     """torch's fused Adam kernel (same numbers up to rounding, several times faster on CPU)."""
     progress: bool = True
-    """Show a progress bar with loss and steps/s."""
+    """A progress bar with loss and steps/s (parallel sweeps show one line per job instead)."""
     max_loss_ratio: float = 1e6
     """Stop as diverged when the loss exceeds this times the initial loss (0: only NaN/inf)."""
 
@@ -175,7 +181,11 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     seed: int = 0
-    """Trial seed: the network initialisation only (the dataset stays the paper's)."""
+    """Trial seed: the network initialisation (offline, only that: the dataset stays the
+    paper's; online it also seeds behaviour, resets and replay sampling)."""
+    trials: int = 1
+    """Train seeds seed … seed+trials−1 in this one job, one MLflow run each. Offline they are
+    stacked into one batched program (tdrg.training.stacked); online they train one by one."""
     gamma: float = "${env.gamma}"  # type: ignore[assignment]
     """Discount factor in [0, 1); defaults to the env's."""
     device: str = "auto"
@@ -201,14 +211,16 @@ def _check(ok: bool, message: str) -> None:
 
 def validate(cfg: Config) -> Config:
     """Range checks Hydra's type checks cannot do; raise ConfigError with a one-line reason."""
-    _choice("env", cfg.env.name, ENVS)
+    from tdrg.envs.registry import env_names
+
+    _choice("env", cfg.env.name, env_names())
     _choice("method", cfg.method.name, METHODS)
     _choice("setting", cfg.setting.name, SETTINGS)
-    _choice("scale", cfg.scale.name, SCALES)
     _choice("device", cfg.device, DEVICES)
     _choice("train.dtype", cfg.train.dtype, DTYPES)
     _choice("method.terminal", cfg.method.terminal, ("bootstrap", "mask"))
     _choice("env.encoding", cfg.env.encoding, ("onehot", "coords"))
+    _choice("train.plain_layout", cfg.train.plain_layout, ("two_pass", "joined"))
     _check(
         math.isfinite(cfg.gamma) and 0.0 <= cfg.gamma < 1.0,
         f"gamma must be in [0, 1), got {cfg.gamma}",
@@ -256,9 +268,10 @@ def validate(cfg: Config) -> Config:
         )
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
-    if cfg.env.name != "gridworld":
-        _check(cfg.data.episodes > 0, f"data.episodes must be positive, got {cfg.data.episodes}")
-        _check(cfg.data.seed >= 0, f"data.seed must be non-negative, got {cfg.data.seed}")
+    _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")
+    if cfg.train.reference:
+        t = cfg.train
+        t.distinct_states = t.few_rows = t.fused_adam = t.flush_denormal = False
     return cfg
 
 

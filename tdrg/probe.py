@@ -8,8 +8,8 @@ from torch import nn
 
 from tdrg.data.random_play import random_play
 from tdrg.envs.base import PaperEnv
-from tdrg.evaluate import q_values
 from tdrg.regimes import threshold
+from tdrg.rollout import q_values
 
 PROBE_SEED = 12345
 """Not the dataset's seed (100), so the probe episodes are unseen."""

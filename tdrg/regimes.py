@@ -1,6 +1,6 @@
 """The paper's state sets (S_T, S_pT, S_O), their mean values, regime labels, Grid World truth.
 
-Regime rules (m = `MARGIN` · |c|, c = r_s / (1 − γ), the value of never terminating):
+Regime rules by the env's objective (m = `MARGIN` · |c|, c = r_s / (1 − γ)):
 
 - Goal-reaching envs (gridworld, mountaincar, acrobot). The bad regime sets every non-terminal
   value to c (and pushes V_T to (c − r_T)/γ so that even pre-terminal states sit at c); the good
@@ -28,9 +28,6 @@ from tdrg.envs.gridworld import GridWorld, optimal_return, value_iteration
 
 MARGIN = 0.1
 """Goal-reaching envs: values within MARGIN·|c| above the threshold c count as "at" it."""
-
-GOAL_ENVS = ("gridworld", "mountaincar", "acrobot")
-SURVIVAL_ENVS = ("cartpole",)
 
 
 def threshold(step_reward: float, gamma: float) -> float:
@@ -93,11 +90,11 @@ def set_means(values: np.ndarray, sets: StateSets) -> dict[str, float]:
     }
 
 
-def regime(env_name: str, values: np.ndarray, sets: StateSets, threshold: float) -> str:
-    """Label the regime "good" or "bad" by the rule of the module docstring for `env_name`."""
+def regime(objective: str, values: np.ndarray, sets: StateSets, threshold: float) -> str:
+    """Label the regime "good" or "bad" by the module docstring's rule for the env's objective."""
     v = np.asarray(values, dtype=np.float64).reshape(-1)
     means = set_means(v, sets)
-    if env_name in GOAL_ENVS:
+    if objective == "goal":
         level = threshold + MARGIN * abs(threshold)
         nonterminal = v[sets.nonterminal]
         median = float(np.median(nonterminal)) if len(nonterminal) else math.nan
@@ -107,10 +104,10 @@ def regime(env_name: str, values: np.ndarray, sets: StateSets, threshold: float)
             and abs(median - threshold) < 2 * MARGIN * abs(threshold)
         )
         return "good" if any(above) and not flat else "bad"
-    if env_name in SURVIVAL_ENVS:
+    if objective == "survival":
         stat = means["V_pT"] if not math.isnan(means["V_pT"]) else means["V_T"]
         return "bad" if stat > threshold else "good"
-    raise ValueError(f"no regime rule for env {env_name!r}")
+    raise ValueError(f"no regime rule for objective {objective!r} (goal | survival)")
 
 
 def grid_truth(

@@ -27,6 +27,7 @@ TAG_SWEEP = "tdrg.sweep"
 TAG_COMMIT = "tdrg.git_commit"
 TAG_REASON = "tdrg.status_reason"
 TAG_OUTPUT_DIR = "tdrg.output_dir"
+TAG_STACK = "tdrg.stacked"
 METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
 PARAM_BATCH = 100  # ... and of params
 
@@ -136,8 +137,13 @@ class TrackedRun:
         self.run = client.create_run(experiment, run_name=name, tags=tags)
         self.run_id: str = self.run.info.run_id
         self._metrics: list[Any] = []
+        self._error: BaseException | None = None
         self.seconds = 0.0
         """Wall time spent in calls to the store (for the overhead benchmark)."""
+
+    def fail(self, error: BaseException) -> None:
+        """Mark the run FAILED with `error` when it closes (one member of a stacked group)."""
+        self._error = error
 
     @contextmanager
     def _timed(self) -> Iterator[None]:
@@ -199,6 +205,8 @@ class TrackedRun:
         tb: TracebackType | None,
     ) -> None:
         status = "FINISHED"
+        if exc is None and self._error is not None:
+            exc, exc_type, tb = self._error, type(self._error), self._error.__traceback__
         try:
             if exc is not None:
                 status = "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED"
@@ -211,8 +219,31 @@ class TrackedRun:
             self.client.set_terminated(self.run_id, status)
 
 
+class Experiment:
+    """An MLflow experiment in an open store: where a job's runs are created."""
+
+    def __init__(self, client: Any, experiment_id: str) -> None:
+        self.client, self.experiment_id = client, experiment_id
+
+    def start_run(self, name: str, tags: dict[str, str]) -> TrackedRun:
+        """A new RUNNING run; use it as a context manager so it always ends with a status."""
+        return TrackedRun(self.client, self.experiment_id, name, tags)
+
+
+def open_experiment(cfg: Any) -> Experiment:
+    """The experiment named by a TrackingConfig, in its store (both created if missing)."""
+    client = open_store(cfg.uri)
+    return Experiment(client, experiment_id(client, cfg.experiment, cfg.artifact_root))
+
+
+def config_yaml(cfg: Any) -> str:
+    """The resolved config of a run as YAML (its `config.yaml` artifact)."""
+    return OmegaConf.to_yaml(OmegaConf.structured(cfg))
+
+
 class StoreCallback(Callback):
-    """Create the tracking store before any job starts, so parallel jobs never race for it."""
+    """Create the tracking store before any job starts, so parallel jobs never race for it;
+    at a sweep's start, give it an id and record its size for the progress lines."""
 
     def _prepare(self, config: DictConfig) -> None:
         uri = OmegaConf.select(config, "tracking.uri")
@@ -227,5 +258,8 @@ class StoreCallback(Callback):
         self._prepare(config)
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from tdrg.progress import start_sweep
+
         os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
+        start_sweep(list(OmegaConf.select(config, "hydra.overrides.task") or []))
         self._prepare(config)

@@ -15,19 +15,32 @@ from omegaconf.errors import OmegaConfBaseException
 
 from tdrg.config import register, to_config
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+CONF_DIR = str(Path(__file__).resolve().parent / "conf")
+"""The configs ship inside the package (the checkout's top-level `conf/` links to them)."""
 
 register()
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(dcfg: DictConfig) -> float:
-    """Validate the composed config, then train it into one MLflow run."""
+    """Validate the composed config, then train it (its trials) into MLflow runs."""
     cfg = to_config(dcfg)  # raises ConfigError (one line) before any run exists
-    from tdrg.run import run  # heavy imports only once the config is known to be good
+    from tdrg import progress
+    from tdrg.job import name_of, run  # heavy imports only once the config is known to be good
 
-    output_dir = HydraConfig.get().runtime.output_dir if HydraConfig.initialized() else None
-    return run(cfg, output_dir)["final_loss"]
+    hc = HydraConfig.get() if HydraConfig.initialized() else None
+    output_dir = hc.runtime.output_dir if hc else None
+    sweep_dir = hc.sweep.dir if hc and str(hc.mode) == "RunMode.MULTIRUN" else None
+    bars = cfg.train.progress and progress.bars_allowed(hc)
+    try:
+        summaries = run(cfg, output_dir, progress=bars)
+    except Exception as e:
+        if sweep_dir:
+            progress.job_done(sweep_dir, [f"{name_of(cfg)} FAILED: {_first_line(e)}"])
+        raise
+    if sweep_dir:
+        progress.job_done(sweep_dir, [progress.summary_line(s) for s in summaries])
+    return summaries[0]["final_loss"]
 
 
 def _first_line(e: BaseException) -> str:
@@ -50,7 +63,7 @@ def one_line(e: BaseException) -> str:
 def cli() -> None:
     """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero."""
     from tdrg.tracking import TrackingError
-    from tdrg.trainers.offline import DivergedError
+    from tdrg.training.loop import DivergedError
 
     os.environ.setdefault("HYDRA_FULL_ERROR", "1")  # let errors reach us instead of Hydra's printer
     try:

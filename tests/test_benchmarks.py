@@ -29,9 +29,14 @@ def test_train_speed_prints_the_step_table_and_compares_both_sweeps(tmp_path: Pa
     sweep = ["--sweep-trials", "1", "--sweep-steps", "10"]
     text = script("train_speed.py", *table, *sweep, cwd=tmp_path)
     rows = [line.split() for line in text.splitlines() if line.startswith("gridworld")]
-    assert {(r[2], r[5]) for r in rows} >= {("td", "plain"), ("td", "tdrg"), ("rg", "tdrg")}
-    assert all(float(r[-4]) > 0 for r in rows)  # trial-steps/s (the way may be "ens K=4")
-    assert "plain (basic launcher, 2 threads)" in text and "tdrg (tdrg launcher" in text
+    ways = {(r[2], r[5]) for r in rows}
+    for method in ("td", "rg"):
+        assert {(method, w) for w in ("two-pass", "joined", "tdrg", "tdrg-fr", "stacked4")} <= ways
+    assert all(float(r[6]) > 0 and float(r[-2]) > 0 for r in rows)  # trial-steps/s, x floor
+    assert "copy bandwidth" in text and "memory floor 36 B/param" in text
+    lines = {line.split()[0] for line in text.splitlines() if line.split()}
+    assert {"two-pass", "joined", "tdrg"} <= lines  # the three sweeps' rows
+    assert "compared with the strongest plain way" in text
     assert "same regime label: 2 of 2 runs" in text
 
 

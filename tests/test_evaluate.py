@@ -10,10 +10,7 @@ from torch import nn
 
 from tdrg.envs.classic import PaperReward, make_classic
 from tdrg.envs.gridworld import GridWorld
-from tdrg.evaluate import (
-    HORIZONS,
-    episode_success,
-    eval_starts,
+from tdrg.rollout import (
     greedy_actions,
     greedy_return,
     q_values,
@@ -42,10 +39,6 @@ def repeated_sum(x: float, n: int) -> float:
     return total
 
 
-def test_horizons() -> None:
-    assert HORIZONS == {"gridworld": 100, "cartpole": 500, "mountaincar": 1000, "acrobot": 500}
-
-
 def test_q_values_and_greedy_read_the_table() -> None:
     world = GridWorld()
     table = qstar_table(world)
@@ -59,7 +52,7 @@ def test_q_values_and_greedy_read_the_table() -> None:
 
 
 def test_eval_starts_gridworld_is_the_start_cell() -> None:
-    starts = eval_starts(GridWorld(), 3, seed=7)
+    starts = GridWorld().eval_starts(3, seed=7)
     assert starts.dtype == np.float64
     np.testing.assert_array_equal(starts, [[START], [START], [START]])
 
@@ -67,14 +60,14 @@ def test_eval_starts_gridworld_is_the_start_cell() -> None:
 @pytest.mark.parametrize("name", ["cartpole", "mountaincar", "acrobot"])
 def test_eval_starts_classic_match_gymnasium_reset(name: str) -> None:
     env = make_classic(name)
-    starts = eval_starts(env, 4, seed=1000)
+    starts = env.eval_starts(4, seed=1000)
     assert starts.shape == (4, env.state_dim) and starts.dtype == np.float64
     for i in range(4):
         g = gym.make(env.gym_id)
         g.reset(seed=1000 + i)
         np.testing.assert_array_equal(starts[i], np.asarray(g.unwrapped.state, dtype=np.float64))
     assert len(np.unique(starts, axis=0)) == 4
-    assert not np.array_equal(eval_starts(env, 4, seed=2000), starts)
+    assert not np.array_equal(env.eval_starts(4, seed=2000), starts)
 
 
 def test_gridworld_rollout_optimal_table() -> None:
@@ -88,14 +81,14 @@ def test_gridworld_rollout_optimal_table() -> None:
     np.testing.assert_array_equal(r.final_states, [[GOAL]] * 3)
     expected = repeated_sum(-0.01, 5) + 1.0
     np.testing.assert_array_equal(r.returns, [expected, 1.0, expected])
-    assert greedy_return(net, world, eval_starts(world, 2, 0)) == expected
+    assert greedy_return(net, world, world.eval_starts(2, 0)) == expected
 
 
 def test_gridworld_rollout_flat_table_never_terminates() -> None:
     """All Q equal: argmax ties give Up everywhere, the agent ends stuck in the top row."""
     world = GridWorld()
     net = TableQ(np.full((15, 4), -0.2))
-    r = rollout(net, world, eval_starts(world, 2, 0), horizon=100)
+    r = rollout(net, world, world.eval_starts(2, 0), horizon=100)
     np.testing.assert_array_equal(r.lengths, [100, 100])
     np.testing.assert_array_equal(r.terminated, [False, False])
     np.testing.assert_array_equal(r.success, [False, False])
@@ -108,7 +101,7 @@ def test_gridworld_rollout_into_a_trap_is_no_success() -> None:
     world = GridWorld()
     table = qstar_table(world)
     table[START, 3] = 5.0  # Right, into the first trap
-    r = rollout(TableQ(table), world, eval_starts(world, 1, 0), horizon=100)
+    r = rollout(TableQ(table), world, world.eval_starts(1, 0), horizon=100)
     assert r.lengths.tolist() == [1] and r.terminated.tolist() == [True]
     assert r.success.tolist() == [False] and r.returns.tolist() == [-1.0]
     assert r.final_states.tolist() == [[TRAPS[0]]]
@@ -116,7 +109,7 @@ def test_gridworld_rollout_into_a_trap_is_no_success() -> None:
 
 def test_horizon_cuts_episodes() -> None:
     world = GridWorld()
-    r = rollout(TableQ(qstar_table(world)), world, eval_starts(world, 1, 0), horizon=3)
+    r = rollout(TableQ(qstar_table(world)), world, world.eval_starts(1, 0), horizon=3)
     assert r.lengths.tolist() == [3] and not r.terminated[0] and not r.success[0]
     assert r.final_states.tolist() == [[7]]  # Up, Right, Right from the start
 
@@ -173,31 +166,29 @@ def test_batched_rollout_matches_gymnasium(
     env = make_classic(name)
     net = linear_q(weights)
     seed, n = 4242, 6
-    r = rollout(net, env, eval_starts(env, n, seed), horizon)
+    r = rollout(net, env, env.eval_starts(n, seed), horizon)
     returns, lengths, terms, finals = gym_rollouts(name, net, seed, n, horizon)
     np.testing.assert_array_equal(r.lengths, lengths)
     np.testing.assert_array_equal(r.terminated, terms)
     np.testing.assert_array_equal(r.returns, returns)
     np.testing.assert_allclose(r.final_states, finals, rtol=0, atol=1e-9)
-    np.testing.assert_array_equal(
-        r.success, episode_success(env, finals, r.terminated, r.lengths, horizon)
-    )
+    np.testing.assert_array_equal(r.success, env.success(finals, r.terminated, r.lengths, horizon))
 
 
 def test_classic_success_rules() -> None:
     cp = make_classic("cartpole")
-    balance = rollout(linear_q(CARTPOLE_NETS["balance"]), cp, eval_starts(cp, 4, 9), 500)
+    balance = rollout(linear_q(CARTPOLE_NETS["balance"]), cp, cp.eval_starts(4, 9), 500)
     assert balance.success.all() and (balance.lengths == 500).all()
     assert balance.returns.tolist() == [500.0] * 4
-    fall = rollout(linear_q(CARTPOLE_NETS["push_left"]), cp, eval_starts(cp, 4, 9), 500)
+    fall = rollout(linear_q(CARTPOLE_NETS["push_left"]), cp, cp.eval_starts(4, 9), 500)
     assert fall.terminated.all() and not fall.success.any()
     np.testing.assert_array_equal(fall.returns, fall.lengths - 1 - 5.0)
 
     mc = make_classic("mountaincar")
-    pump = rollout(linear_q(MOUNTAINCAR_NETS["pump"]), mc, eval_starts(mc, 4, 9), 1000)
+    pump = rollout(linear_q(MOUNTAINCAR_NETS["pump"]), mc, mc.eval_starts(4, 9), 1000)
     assert pump.success.all() and pump.terminated.all()
     np.testing.assert_array_equal(pump.returns, -(pump.lengths - 1.0) + 1.0)
-    idle = rollout(linear_q(MOUNTAINCAR_NETS["idle"]), mc, eval_starts(mc, 4, 9), 300)
+    idle = rollout(linear_q(MOUNTAINCAR_NETS["idle"]), mc, mc.eval_starts(4, 9), 300)
     assert not idle.success.any() and idle.returns.tolist() == [-300.0] * 4
 
 
@@ -205,27 +196,27 @@ def test_episode_success_table() -> None:
     term = np.array([True, False, True, False])
     lengths = np.array([10, 500, 500, 20])
     for name in ("mountaincar", "acrobot"):
-        got = episode_success(make_classic(name), np.zeros((4, 4)), term, lengths, 500)
+        got = make_classic(name).success(np.zeros((4, 4)), term, lengths, 500)
         np.testing.assert_array_equal(got, term)
-    got = episode_success(make_classic("cartpole"), np.zeros((4, 4)), term, lengths, 500)
+    got = make_classic("cartpole").success(np.zeros((4, 4)), term, lengths, 500)
     np.testing.assert_array_equal(got, [False, True, False, False])
     world = GridWorld()
     finals = world.as_states([GOAL, 3, TRAPS[1], START])
-    got = episode_success(world, finals, np.array([True, False, True, False]), lengths, 100)
+    got = world.success(finals, np.array([True, False, True, False]), lengths, 100)
     np.testing.assert_array_equal(got, [True, False, False, False])
 
 
 @pytest.mark.parametrize("name", ["cartpole", "mountaincar", "gridworld"])
 def test_rollout_many_equals_one_rollout_per_net(name: str) -> None:
     from tdrg.envs.classic import make_classic
-    from tdrg.evaluate import rollout_many
     from tdrg.qnet import build_qnet
+    from tdrg.rollout import rollout_many
 
     env = GridWorld() if name == "gridworld" else make_classic(name)
     nets = [
         build_qnet(env.feature_dim, [16, 16], env.n_actions, s, torch.float64) for s in range(4)
     ]
-    starts = eval_starts(env, 3, 10_000)
+    starts = env.eval_starts(3, 10_000)
     many = rollout_many(nets, env, starts, 200)
     for net, got in zip(nets, many, strict=True):
         one = rollout(net, env, starts, 200)

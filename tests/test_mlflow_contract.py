@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 
 from tdrg.config import register, to_config
-from tdrg.run import run
+from tdrg.job import run
 from tdrg.train import CONF_DIR
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "mlflow.md"
@@ -63,7 +63,7 @@ def walk(client: MlflowClient, run_id: str, path: str | None = None) -> set[str]
 def test_a_run_logs_every_documented_name(tmp_path: Path, env: str, setting: str) -> None:
     extra = ["setting.batch_size=8", "setting.warmup=10"] if setting == "online" else []
     cfg = config(tmp_path, f"env={env}", f"setting={setting}", *extra)
-    result = run(cfg)
+    (result,) = run(cfg)
     client = MlflowClient(cfg.tracking.uri)
     r = client.get_run(result["run_id"])
     assert r.info.status == "FINISHED"
@@ -95,8 +95,8 @@ def test_a_run_logs_every_documented_name(tmp_path: Path, env: str, setting: str
 
 
 def test_same_config_and_seed_give_the_same_numbers(tmp_path: Path) -> None:
-    a = run(config(tmp_path / "a", "method=rg"))
-    b = run(config(tmp_path / "b", "method=rg"))
+    (a,) = run(config(tmp_path / "a", "method=rg"))
+    (b,) = run(config(tmp_path / "b", "method=rg"))
     ca = MlflowClient(f"sqlite:///{tmp_path}/a/mlruns/mlflow.db")
     cb = MlflowClient(f"sqlite:///{tmp_path}/b/mlruns/mlflow.db")
     for key in ("loss", "reward", "V_s14"):

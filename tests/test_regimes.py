@@ -14,9 +14,9 @@ from tdrg.data.random_play import random_play
 from tdrg.data.transitions import Transitions, distinct
 from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld, value_iteration
-from tdrg.evaluate import greedy_actions, q_values
 from tdrg.qnet import build_qnet
 from tdrg.regimes import StateSets, grid_truth, regime, set_means, state_sets, threshold
+from tdrg.rollout import greedy_actions, q_values
 from tests.tables import TableQ, qstar_table
 
 GAMMA = 0.95
@@ -60,7 +60,7 @@ def test_optimal_table_good_regime_and_truth() -> None:
     assert means["V_T"] == 0.0 and means["V_pT"] == 1.0
     others = [c for c in NONTERMINAL if c != 9]
     assert means["V_O"] == pytest.approx(float(np.mean(vstar[others])), abs=1e-12)
-    assert regime("gridworld", values, sets, threshold(-0.01, GAMMA)) == "good"
+    assert regime("goal", values, sets, threshold(-0.01, GAMMA)) == "good"
     truth = grid_truth(world, GAMMA, values, greedy)
     assert truth["vstar_distance"] < 1e-12
     assert truth["policy_agreement"] == 1.0
@@ -84,7 +84,7 @@ def test_paper_bad_regime_table() -> None:
     assert means["V_O"] == c
     assert means["V_T"] == pytest.approx((3 * (c + 1) + (c - 1)) / (4 * GAMMA), abs=1e-15)
     assert (c - 1) / GAMMA == pytest.approx(-1.263, abs=1e-3)  # the paper's goal value
-    assert regime("gridworld", values, sets, c) == "bad"
+    assert regime("goal", values, sets, c) == "bad"
     truth = grid_truth(world, GAMMA, values, greedy)
     assert truth["vstar_distance"] == pytest.approx(1.0 - c, abs=1e-12)  # at the cell above G
     assert truth["policy_agreement"] == 1 / 11  # Up is optimal at the start cell only
@@ -128,18 +128,18 @@ def test_goal_regime_rule() -> None:
     c = threshold(-1.0, 0.93)  # Mountain Car, c ≈ -14.29, margin 1.43
     sets = sets_of([0], [1], 6)  # state 0 terminal, 1 pre-terminal, 2..5 other
     flat = np.array([-16.4, c, c, c, c, c])
-    assert regime("mountaincar", flat, sets, c) == "bad"
+    assert regime("goal", flat, sets, c) == "bad"
     # far states at c (their true value), the pre-terminal one well above: good
-    assert regime("mountaincar", np.array([14.0, 13.0, c, c, c, c]), sets, c) == "good"
+    assert regime("goal", np.array([14.0, 13.0, c, c, c, c]), sets, c) == "good"
     # everything lifted well above c: good; flat at the threshold (even 11 % above) or below: bad
-    assert regime("mountaincar", np.full(6, c + 0.5 * abs(c)), sets, c) == "good"
-    assert regime("mountaincar", np.full(6, c + 0.11 * abs(c)), sets, c) == "bad"
-    assert regime("mountaincar", np.full(6, c + 0.09 * abs(c)), sets, c) == "bad"
-    assert regime("mountaincar", np.full(6, 2 * c), sets, c) == "bad"
+    assert regime("goal", np.full(6, c + 0.5 * abs(c)), sets, c) == "good"
+    assert regime("goal", np.full(6, c + 0.11 * abs(c)), sets, c) == "bad"
+    assert regime("goal", np.full(6, c + 0.09 * abs(c)), sets, c) == "bad"
+    assert regime("goal", np.full(6, 2 * c), sets, c) == "bad"
     # no pre-terminal state: the median of the non-terminal values decides
     none = sets_of([0], [], 6)
-    assert regime("acrobot", np.array([0.0, -10, -10, -10, -50, -50]), none, -50.0) == "good"
-    assert regime("acrobot", np.array([0.0, -50, -50, -50, -10, -50]), none, -50.0) == "bad"
+    assert regime("goal", np.array([0.0, -10, -10, -10, -50, -50]), none, -50.0) == "good"
+    assert regime("goal", np.array([0.0, -50, -50, -50, -10, -50]), none, -50.0) == "bad"
 
 
 def test_rg_converging_onto_the_threshold_is_bad() -> None:
@@ -151,21 +151,21 @@ def test_rg_converging_onto_the_threshold_is_bad() -> None:
     values[[11, 12, 13, 14]] = [0.542, 0.336, 0.420, -1.239]  # traps and goal
     terminal = world.terminal_mask.copy()
     sets = StateSets(terminal, np.zeros(15, bool), ~terminal)
-    assert regime("gridworld", values, sets, c) == "bad"
+    assert regime("goal", values, sets, c) == "bad"
 
 
 def test_survival_regime_rule() -> None:
     c = threshold(1.0, 0.87)
     sets = sets_of([0, 1], [2, 3], 8)
     good = np.array([-40.0, -35.0, -30.0, -31.0, 7.0, 7.0, 6.5, 7.2])
-    assert regime("cartpole", good, sets, c) == "good"
+    assert regime("survival", good, sets, c) == "good"
     bad = np.array([9.0, 8.5, 8.0, 8.2, 7.6, 7.7, 7.7, 7.6])
-    assert regime("cartpole", bad, sets, c) == "bad"
+    assert regime("survival", bad, sets, c) == "bad"
     assert set_means(bad, sets) == pytest.approx({"V_T": 8.75, "V_pT": 8.1, "V_O": 7.65})
     # no pre-terminal state: V_T decides
     none = sets_of([0, 1], [], 8)
-    assert regime("cartpole", bad, none, c) == "bad"
-    assert regime("cartpole", good, none, c) == "good"
+    assert regime("survival", bad, none, c) == "bad"
+    assert regime("survival", good, none, c) == "good"
     with pytest.raises(ValueError, match="pendulum"):
         regime("pendulum", good, sets, c)
 

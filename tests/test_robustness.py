@@ -10,7 +10,6 @@ import torch
 from torch import nn
 
 from tdrg.envs.gridworld import GridWorld, value_iteration
-from tdrg.evaluate import eval_starts, greedy_actions, greedy_return
 from tdrg.qnet import build_qnet, fingerprint
 from tdrg.regimes import grid_truth
 from tdrg.robustness import (
@@ -20,6 +19,7 @@ from tdrg.robustness import (
     perturbed,
     summarise,
 )
+from tdrg.rollout import greedy_actions, greedy_return
 
 GAMMA = 0.95
 
@@ -51,7 +51,7 @@ def fitted(world: GridWorld) -> nn.Module:
 
 
 def grid_score(world: GridWorld):
-    starts = eval_starts(world, 1, 0)
+    starts = world.eval_starts(1, 0)
     return lambda net: greedy_return(net, world, starts)
 
 

@@ -109,19 +109,29 @@ def test_failing_job_is_marked_failed_and_the_sweep_goes_on(tmp_path: Path) -> N
 
 
 @pytest.mark.slow
-def test_joblib_launcher_on_a_fresh_store(tmp_path: Path) -> None:
-    out = cli(
-        tmp_path,
-        "-m",
-        "hydra/launcher=joblib",
-        "hydra.launcher.n_jobs=2",
-        "method=td,rg",
-        "seed=range(3)",
-        *TINY,
-    )
+@pytest.mark.parametrize("launcher", ["joblib", "basic"])
+def test_stock_launchers_give_each_job_its_folder_log_and_run(tmp_path: Path, launcher) -> None:
+    """One job = one folder with its .hydra snapshot and its own log = one FINISHED run."""
+    out = cli(tmp_path, "-m", f"hydra/launcher={launcher}", "method=td,rg", "seed=range(2)", *TINY)
     assert out.returncode == 0, out.stderr[-3000:]
     runs = runs_in(tmp_path)
-    assert len(runs) == 6 and {r.info.status for r in runs} == {"FINISHED"}
+    assert len(runs) == 4 and {r.info.status for r in runs} == {"FINISHED"}
+    assert len({r.data.tags["tdrg.sweep"] for r in runs}) == 1
+    (sweep,) = (tmp_path / "multirun").iterdir()
+    by_dir = {r.data.tags["tdrg.output_dir"]: r.info.run_name for r in runs}
+    assert set(by_dir) == {str(sweep / str(n)) for n in range(4)}
+    for job_dir, name in by_dir.items():
+        assert (Path(job_dir) / ".hydra" / "config.yaml").exists()
+        log = (Path(job_dir) / "train.log").read_text()
+        assert f"{name}: final loss" in log  # this job's training lines, and no other job's
+        others = set(by_dir.values()) - {name}
+        assert not any(f"{o}: final loss" in log for o in others)
+    progress = [line for line in out.stdout.splitlines() if "[tdrg.sweep]" in line]
+    assert len(progress) == 4 and all("FINISHED" in line for line in progress)
+    assert {line.split("] - [")[1].split("]")[0] for line in progress} == {
+        f"{i}/4" for i in range(1, 5)
+    }
+    assert all("ETA" in line for line in progress)
 
 
 def free_port() -> int:
@@ -208,3 +218,12 @@ def test_online_sweep_over_two_envs(tmp_path: Path) -> None:
             r.data.metrics
         )
         assert r.data.metrics["env_steps"] == 20 + 20  # warm-up + one per gradient step
+
+
+@pytest.mark.slow
+def test_a_bad_job_among_good_ones_fails_alone(tmp_path: Path) -> None:
+    res = cli(tmp_path, "-m", "gamma=0.9,1.0", *TINY)
+    assert res.returncode != 0
+    assert "gamma must be in [0, 1), got 1.0" in res.stderr.strip().splitlines()[-1]
+    runs = runs_in(tmp_path)
+    assert [r.data.params["gamma"] for r in runs] == ["0.9"] and runs[0].info.status == "FINISHED"

@@ -1,1 +1,2 @@
-"""Offline datasets: the paper's transitions, their cache and the distinct-state form."""
+"""Datasets: Grid World's product set, the paper's random play (cached), the distinct-state
+form every trainer uses, and the online replay buffer."""

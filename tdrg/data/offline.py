@@ -1,39 +1,34 @@
-"""The offline dataset of a run: Grid World's product set or the paper's random play, cached."""
+"""The paper's random-play datasets, built once and kept in the on-disk cache."""
 
 from __future__ import annotations
 
 import gymnasium
 
-from tdrg.config import DataConfig, EnvConfig
+from tdrg.config import ConfigError, DataConfig
 from tdrg.data.cache import cached
 from tdrg.data.transitions import Transitions
-from tdrg.envs.base import PaperEnv
 
 
-def load_transitions(env_cfg: EnvConfig, data_cfg: DataConfig, env: PaperEnv) -> Transitions:
-    """The paper's dataset for this env (random-play datasets come from the on-disk cache)."""
-    if env_cfg.name == "gridworld":
-        from tdrg.data.grid_dataset import grid_dataset
-
-        return grid_dataset(env)  # type: ignore[arg-type]
-
+def random_play_dataset(env_name: str, data: DataConfig, exact_math: bool = False) -> Transitions:
+    """The first `data.episodes` random-play episodes of `env_name` under seed `data.seed`."""
+    if data.episodes <= 0:
+        raise ConfigError(f"data.episodes must be positive, got {data.episodes}")
+    if data.seed < 0:
+        raise ConfigError(f"data.seed must be non-negative, got {data.seed}")
     from tdrg.data.random_play import random_play
 
-    exact = bool(data_cfg.exact_math) and env_cfg.name == "acrobot"
     spec = {
-        "env": env_cfg.name,
-        "seed": data_cfg.seed,
-        "episodes": data_cfg.episodes,
-        "exact_math": exact,
+        "env": env_name,
+        "seed": data.seed,
+        "episodes": data.episodes,
+        "exact_math": exact_math,
         "gymnasium": gymnasium.__version__,
     }
-    label = f"{env_cfg.name}-s{data_cfg.seed}-e{data_cfg.episodes}" + ("-exact" if exact else "")
+    label = f"{env_name}-s{data.seed}-e{data.episodes}" + ("-exact" if exact_math else "")
 
     def build() -> dict:
-        t = random_play(
-            env_cfg.name, data_cfg.seed, data_cfg.episodes, exact_math=exact, progress=True
-        )
+        t = random_play(env_name, data.seed, data.episodes, exact_math=exact_math, progress=True)
         return t.arrays()
 
-    arrays, _ = cached(data_cfg.cache_dir, label, spec, build)
+    arrays, _ = cached(data.cache_dir, label, spec, build)
     return Transitions(**arrays)

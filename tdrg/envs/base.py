@@ -1,11 +1,25 @@
-"""What every paper environment offers the rest of tdrg (data, training, evaluation)."""
+"""What every paper environment offers the rest of tdrg: dynamics, data, and its own facts.
+
+An env carries everything that differs between environments (evaluation horizon, objective,
+success rule, evaluation starts, dataset, extra measurements), so the trainers and the
+evaluator never branch on an env's name. Adding an env is one module plus `register_env`
+(tdrg/envs/registry.py) and its presets.
+"""
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import gymnasium as gym
 import numpy as np
+
+if TYPE_CHECKING:
+    from tdrg.config import DataConfig
+    from tdrg.data.transitions import Transitions
+
+Objective = Literal["goal", "survival"]
+"""goal: episodes end well at a goal (Grid World, Mountain Car, Acrobot); survival: a good
+policy never terminates (Cart Pole). The regime rule and success rule depend on it."""
 
 
 class PaperEnv(Protocol):
@@ -23,6 +37,9 @@ class PaperEnv(Protocol):
     feature_dim: int
     default_gamma: float
     step_reward: float
+    horizon: int
+    """Steps per evaluation episode; an episode still running then is cut there."""
+    objective: Objective
 
     def features(self, states: np.ndarray) -> np.ndarray:
         """Network input for (M, state_dim) states: (M, feature_dim) float32."""
@@ -35,5 +52,23 @@ class PaperEnv(Protocol):
         ...
 
     def make(self) -> gym.Env:
-        """A gymnasium env that pays the paper's rewards (for rollouts and online training)."""
+        """A gymnasium env that pays the paper's rewards (online training)."""
+        ...
+
+    def eval_starts(self, n_episodes: int, seed: int) -> np.ndarray:
+        """Fixed evaluation start states, (n_episodes, state_dim) float64."""
+        ...
+
+    def success(
+        self, final_states: np.ndarray, terminated: np.ndarray, lengths: np.ndarray, horizon: int
+    ) -> np.ndarray:
+        """Per-episode success (bool) of greedy episodes that ended as given."""
+        ...
+
+    def dataset(self, data: DataConfig) -> Transitions:
+        """The paper's offline dataset for this env (ConfigError if `data` cannot define one)."""
+        ...
+
+    def measurements(self, gamma: float, eval_cfg: Any) -> list[Any]:
+        """Extra measurements of this env (tdrg.extras.Measurement), called by the evaluator."""
         ...

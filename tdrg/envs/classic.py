@@ -50,9 +50,43 @@ class _Classic:
     # features are (obs - offset) / scale when obs_scale is on
     feature_offset: np.ndarray
     feature_scale: np.ndarray
+    horizon: int
+    objective: str = "goal"
+    exact_math: bool = False
+    """Whether `data.exact_math` (correctly rounded sin/cos) changes this env's dataset."""
 
     def __init__(self, obs_scale: bool = False) -> None:
         self.obs_scale = obs_scale
+
+    def eval_starts(self, n_episodes: int, seed: int) -> np.ndarray:
+        """The states gymnasium's own `reset(seed=seed + i)` draws, i = 0..n_episodes-1."""
+        gym_env = self.make()
+        try:
+            rows = []
+            for i in range(n_episodes):
+                gym_env.reset(seed=seed + i)
+                rows.append(self.get_state(gym_env))
+        finally:
+            gym_env.close()
+        return np.asarray(rows, dtype=np.float64).reshape(n_episodes, self.state_dim)
+
+    def success(
+        self, final_states: np.ndarray, terminated: np.ndarray, lengths: np.ndarray, horizon: int
+    ) -> np.ndarray:
+        """Goal envs: terminated within the horizon (their only terminal states are goals)."""
+        return np.asarray(terminated, dtype=bool).copy()
+
+    def dataset(self, data: Any) -> Any:
+        """The paper's random play: `data.episodes` episodes under seed `data.seed`, cached."""
+        from tdrg.data.offline import random_play_dataset
+
+        return random_play_dataset(self.name, data, exact_math=data.exact_math and self.exact_math)
+
+    def measurements(self, gamma: float, eval_cfg: Any) -> list[Any]:
+        """Value snapshots over the dataset's states."""
+        from tdrg.extras import ValueSnapshots
+
+        return [ValueSnapshots()]
 
     def observations(self, states: np.ndarray) -> np.ndarray:
         """Gymnasium's observation of each state, in float64 (before the float32 cast)."""
@@ -97,6 +131,8 @@ class CartPole(_Classic):
 
     name = "cartpole"
     gym_id = "CartPole-v1"
+    horizon = 500  # CartPole-v1's time limit; a good policy never terminates
+    objective = "survival"
     n_actions = 2
     state_dim = 4
     feature_dim = 4
@@ -116,6 +152,21 @@ class CartPole(_Classic):
     tau = 0.02
     theta_threshold_radians = 12 * 2 * math.pi / 360
     x_threshold = 2.4
+
+    def success(
+        self, final_states: np.ndarray, terminated: np.ndarray, lengths: np.ndarray, horizon: int
+    ) -> np.ndarray:
+        """Survived: never terminated and ran all `horizon` steps."""
+        return ~np.asarray(terminated, dtype=bool) & (lengths >= horizon)
+
+    def measurements(self, gamma: float, eval_cfg: Any) -> list[Any]:
+        """Value snapshots and the paper's terminal-value probe."""
+        from tdrg.extras import TerminalProbe
+
+        return [
+            *super().measurements(gamma, eval_cfg),
+            TerminalProbe(self, gamma, eval_cfg.probe_episodes),
+        ]
 
     def simulate(
         self, states: np.ndarray, actions: np.ndarray
@@ -153,6 +204,7 @@ class MountainCar(_Classic):
     """
 
     name = "mountaincar"
+    horizon = 1000  # gymnasium's 200 leaves almost every policy at -200
     gym_id = "MountainCar-v0"
     n_actions = 3
     state_dim = 2
@@ -274,6 +326,8 @@ class Acrobot(_Classic):
     """
 
     name = "acrobot"
+    horizon = 500  # Acrobot-v1's time limit
+    exact_math = True
     gym_id = "Acrobot-v1"
     n_actions = 3
     state_dim = 4

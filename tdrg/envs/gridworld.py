@@ -99,6 +99,9 @@ class GridWorld:
     name = "gridworld"
     n_actions = 4
     state_dim = 1
+    horizon = 100
+    """A cap: the default map's optimal episode takes 6 steps."""
+    objective = "goal"
 
     def __init__(
         self,
@@ -212,6 +215,29 @@ class GridWorld:
             raise ValueError("actions must be in 0..3 (Up, Down, Left, Right)")
         nxt = self._next[cells, acts]
         return self.as_states(nxt), self._reward[cells, acts].copy(), self._terminal[nxt].copy()
+
+    def eval_starts(self, n_episodes: int, seed: int) -> np.ndarray:
+        """Its start cell every time (the model is deterministic)."""
+        return np.full((n_episodes, 1), float(self.start), dtype=np.float64)
+
+    def success(
+        self, final_states: np.ndarray, terminated: np.ndarray, lengths: np.ndarray, horizon: int
+    ) -> np.ndarray:
+        """Ended in a goal cell (a trap is a failure)."""
+        cells = final_states[:, 0].astype(np.int64)
+        return terminated & np.isin(cells, self.layout.goals)
+
+    def dataset(self, data: Any) -> Any:
+        """Every non-terminal cell × every action (`data` is not needed)."""
+        from tdrg.data.grid_dataset import grid_dataset
+
+        return grid_dataset(self)
+
+    def measurements(self, gamma: float, eval_cfg: Any) -> list[Any]:
+        """Per-cell values, V* distance, policy agreement and pictures."""
+        from tdrg.extras import GridCells
+
+        return [GridCells(self, gamma)]
 
     def make(self, max_episode_steps: int = 100) -> GridWorldEnv:
         """A fresh gymnasium env on this map (not registered globally)."""

@@ -11,7 +11,9 @@ from tdrg.data.transitions import distinct
 from tdrg.envs.gridworld import GridWorld
 from tdrg.gradients import method_weights
 from tdrg.qnet import build_qnet
-from tdrg.trainers.offline import DivergedError, OfflineProblem, train_offline
+from tdrg.training.loop import DivergedError
+from tdrg.training.offline import OfflineProblem
+from tests.training.helpers import train_offline
 
 CPU = torch.device("cpu")
 

@@ -15,43 +15,22 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
 from torch import nn
-from tqdm.auto import tqdm
 
 from tdrg.config import SettingConfig, TrainConfig
 from tdrg.data.replay import ReplayBuffer
+from tdrg.data.transitions import DistinctStates, distinct
 from tdrg.envs.base import PaperEnv
 from tdrg.gradients import MethodWeights, bellman_loss
-from tdrg.trainers.offline import (
-    DivergedError,
-    DivergenceGuard,
-    EvalFn,
-    LogFn,
-    descend,
-    make_optimizer,
-)
+from tdrg.training.loop import descend, make_optimizer
 
-EnvFn = Callable[[int, dict[str, float]], None]  # (step, stats)
 LOSS_CHUNK = 8192
 """Rows per forward pass of the full-buffer loss (bounds its memory)."""
-
-
-@dataclass
-class OnlineResult:
-    """What an online run leaves: final full-buffer loss, behaviour statistics, the buffer."""
-
-    final_loss: float
-    env_steps: int
-    episodes: int
-    episode_returns: list[float]
-    buffer: ReplayBuffer
 
 
 class EpsilonGreedy:
@@ -208,102 +187,100 @@ def make_buffer(env: PaperEnv, setting: SettingConfig, seed: int) -> ReplayBuffe
     return ReplayBuffer(setting.buffer_size, env.state_dim, seed=buf_seq)
 
 
-def train_online(
-    net: nn.Module,
-    env: PaperEnv,
-    weights: MethodWeights,
-    gamma: float,
-    terminal: str,
-    train: TrainConfig,
-    setting: SettingConfig,
-    seed: int,
-    device: torch.device,
-    on_log: LogFn | None = None,
-    on_eval: EvalFn | None = None,
-    eval_every: int = 0,
-    on_env: EnvFn | None = None,
-    desc: str = "train",
-    buffer: ReplayBuffer | None = None,
-) -> OnlineResult:
-    """`setting.warmup` random env steps, then `train.steps` x (env steps, one Adam step).
+class OnlineLearner:
+    """One member trained online: before each gradient step it acts in the env.
 
-    Each gradient step follows `setting.env_steps_per_update` ε-greedy env steps and fits a
-    uniform mini-batch of `setting.batch_size`. `on_log(step, loss, lr)` gets the mini-batch
-    loss every `train.log_every` steps (before that step's update) and, at `train.steps`, the
-    full-buffer loss; `on_env(step, stats)` comes at the same steps; `on_eval(step, net)`
-    every `eval_every` steps (if > 0) and after the last. Pass `buffer` (from `make_buffer`)
-    to watch the replay content from the callbacks.
+    `setting.warmup` random env steps first (at construction), then per gradient step
+    `setting.env_steps_per_update` ε-greedy env steps and a uniform mini-batch of
+    `setting.batch_size` from the replay. The final loss is over the whole buffer.
+    Online settings are validated with the config (tdrg.config.validate).
     """
-    if setting.warmup < 0 or setting.env_steps_per_update < 0:
-        raise ValueError("setting.warmup and setting.env_steps_per_update must be >= 0")
-    if setting.warmup + setting.env_steps_per_update == 0:
-        raise ValueError("no env steps before the first gradient step: the buffer is empty")
-    if setting.batch_size <= 0:
-        raise ValueError(f"setting.batch_size must be positive, got {setting.batch_size}")
-    dtype = next(net.parameters()).dtype
-    act_seq, _ = np.random.SeedSequence(seed).spawn(2)
-    if buffer is None:
-        buffer = make_buffer(env, setting, seed)
-    guard = DivergenceGuard(train.max_loss_ratio)
-    policy = EpsilonGreedy(net, env, setting.epsilon, np.random.default_rng(act_seq), device, dtype)
-    gym_env = make_behaviour_env(env, setting.max_episode_steps)
-    opt, sched = make_optimizer(net, train, device)
-    bar = tqdm(
-        total=train.steps, desc=desc, unit="step", disable=not train.progress, mininterval=1.0
-    )
-    seen = 0  # episodes already reported through on_env
 
-    def env_stats() -> dict[str, float]:
-        nonlocal seen
-        recent = actor.returns[seen:]
-        seen = len(actor.returns)
+    k = 1
+
+    def __init__(
+        self,
+        net: nn.Module,
+        env: PaperEnv,
+        weights: MethodWeights,
+        gamma: float,
+        terminal: str,
+        train: TrainConfig,
+        setting: SettingConfig,
+        seed: int,
+        device: torch.device,
+    ) -> None:
+        self.net, self.env, self.weights, self.gamma = net, env, weights, gamma
+        self.terminal, self.setting, self.device = terminal, setting, device
+        self.dtype = next(net.parameters()).dtype
+        act_seq, _ = np.random.SeedSequence(seed).spawn(2)
+        self.buffer = make_buffer(env, setting, seed)
+        policy = EpsilonGreedy(
+            net, env, setting.epsilon, np.random.default_rng(act_seq), device, self.dtype
+        )
+        self.gym_env = make_behaviour_env(env, setting.max_episode_steps)
+        self.opt, self.sched = make_optimizer(net.parameters(), train, device)
+        self.actor = _Actor(env, self.gym_env, self.buffer, policy, seed)
+        self._seen = 0  # episodes already reported through `extras`
+        for _ in range(setting.warmup):
+            self.actor.step(epsilon=1.0)
+
+    def losses(self, step: int) -> torch.Tensor:
+        for _ in range(self.setting.env_steps_per_update):
+            self.actor.step()
+        batch = self.buffer.sample(self.setting.batch_size)
+        loss = replay_loss(
+            self.net,
+            self.env,
+            batch,
+            self.gamma,
+            self.weights,
+            self.terminal,
+            self.device,
+            self.dtype,
+        )
+        return loss.reshape(1)
+
+    def update(self, total: torch.Tensor) -> None:
+        descend(total, self.opt, self.sched)
+
+    def lr(self) -> float:
+        return float(self.opt.param_groups[0]["lr"])
+
+    def models(self) -> list[nn.Module]:
+        return [self.net]
+
+    def drop(self, k: int) -> None:
+        pass
+
+    def final_losses(self) -> list[float]:
+        return [
+            buffer_loss(
+                self.net,
+                self.env,
+                self.buffer,
+                self.gamma,
+                self.weights,
+                self.terminal,
+                self.device,
+                self.dtype,
+            )
+        ]
+
+    def extras(self) -> dict[str, float]:
+        """Behaviour statistics since the previous call: steps, episodes, returns, fill."""
+        recent = self.actor.returns[self._seen :]
+        self._seen = len(self.actor.returns)
         return {
-            "env_steps": float(actor.steps),
-            "episodes": float(actor.episodes),
+            "env_steps": float(self.actor.steps),
+            "episodes": float(self.actor.episodes),
             "episode_return": float(np.mean(recent)) if recent else math.nan,
-            "buffer_fill": len(buffer) / buffer.capacity,
+            "buffer_fill": len(self.buffer) / self.buffer.capacity,
         }
 
-    try:
-        actor = _Actor(env, gym_env, buffer, policy, seed)
-        for _ in range(setting.warmup):
-            actor.step(epsilon=1.0)
-        for step in range(train.steps):
-            for _ in range(setting.env_steps_per_update):
-                actor.step()
-            batch = buffer.sample(setting.batch_size)
-            loss = replay_loss(net, env, batch, gamma, weights, terminal, device, dtype)
-            value = loss.item()  # cheap: acting already syncs every step
-            guard.check(value, step)
-            if step % train.log_every == 0:
-                lr = opt.param_groups[0]["lr"]
-                if on_log is not None:
-                    on_log(step, value, lr)
-                if on_env is not None:
-                    on_env(step, env_stats())
-                bar.set_postfix(
-                    loss=f"{value:.3g}", lr=f"{lr:.2g}", episodes=actor.episodes, refresh=False
-                )
-            if on_eval is not None and eval_every > 0 and step % eval_every == 0:
-                on_eval(step, net)
-            descend(loss, opt, sched)
-            bar.update(1)
-    finally:
-        bar.close()
-        gym_env.close()
-    final = buffer_loss(net, env, buffer, gamma, weights, terminal, device, dtype)
-    if not math.isfinite(final):
-        raise DivergedError(f"loss is {final} after the last step ({train.steps})")
-    if on_log is not None:
-        on_log(train.steps, final, opt.param_groups[0]["lr"])
-    if on_env is not None:
-        on_env(train.steps, env_stats())
-    if on_eval is not None:
-        on_eval(train.steps, net)
-    return OnlineResult(
-        final_loss=final,
-        env_steps=actor.steps,
-        episodes=actor.episodes,
-        episode_returns=list(actor.returns),
-        buffer=buffer,
-    )
+    def eval_data(self) -> DistinctStates:
+        """The distinct states of the replay now: what state values and sets are over online."""
+        return distinct(self.buffer.transitions())
+
+    def close(self) -> None:
+        self.gym_env.close()

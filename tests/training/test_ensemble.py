@@ -1,4 +1,4 @@
-"""Stacked-ensemble training: members match `train_offline` alone, divergence is per member."""
+"""Stacked trials: members match training alone, divergence is per member."""
 
 from __future__ import annotations
 
@@ -14,8 +14,10 @@ from tdrg.data.transitions import distinct
 from tdrg.envs.gridworld import GridWorld
 from tdrg.gradients import method_weights
 from tdrg.qnet import build_qnet, fingerprint
-from tdrg.trainers.ensemble import StackedMLP, ensemble_fits, train_ensemble
-from tdrg.trainers.offline import DivergedError, OfflineProblem, train_offline
+from tdrg.training.loop import DivergedError
+from tdrg.training.offline import OfflineProblem
+from tdrg.training.stacked import StackedMLP
+from tests.training.helpers import train_ensemble, train_offline
 
 CPU = torch.device("cpu")
 HIDDEN = [32, 32]
@@ -218,10 +220,3 @@ def test_member_is_an_independent_copy() -> None:
     assert trained is not None and trained is not members[1]
     assert fingerprint(trained) == fingerprint(members[1])  # the end state, copied back exactly
     assert_close_params(trained, single, PARAM_ATOL[dtype])  # equal up to summation order
-
-
-def test_ensemble_fits_small_nets_only() -> None:
-    assert ensemble_fits(cfg(hidden=[32, 32]), 15, 4, 15)
-    assert ensemble_fits(cfg(hidden=[64, 128, 128]), 4, 2, 300)
-    assert not ensemble_fits(cfg(hidden=[64, 128, 128]), 4, 2, 2300)
-    assert not ensemble_fits(cfg(hidden=[512, 1024, 1024]), 15, 4, 15)

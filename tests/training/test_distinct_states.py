@@ -12,7 +12,7 @@ from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld
 from tdrg.gradients import bellman_loss, method_weights
 from tdrg.qnet import build_qnet
-from tdrg.trainers.offline import OfflineProblem
+from tdrg.training.offline import OfflineProblem
 
 CPU = torch.device("cpu")
 
@@ -52,16 +52,41 @@ def test_distinct_form_equals_two_passes(method, name, dtype, tol) -> None:
 
 @pytest.mark.parametrize("method", ["td", "rg"])
 def test_two_pass_problem_is_the_plain_way(method) -> None:
-    """`distinct_rows=False` (the benchmarks' plain baseline) computes the plain loss exactly."""
+    """The `two_pass` layout (the paper's code, a plain baseline) is the plain loss exactly."""
     env = GridWorld()
     t = grid_dataset(env)
     net = build_qnet(env.feature_dim, [32, 32], env.n_actions, seed=0, dtype=torch.float64)
     w = method_weights(method)
     problem = OfflineProblem.build(
-        distinct(t), env, 0.9, "bootstrap", CPU, torch.float64, distinct_rows=False
+        distinct(t), env, 0.9, "bootstrap", CPU, torch.float64, layout="two_pass"
     )
     assert problem.two_pass and len(problem.x) == 2 * len(t)
     mine, plain = problem.loss(net, w), two_pass(net, env, t, 0.9, w, torch.float64)
     assert mine.item() == plain.item()
     g_mine, g_plain = grads(net, mine), grads(net, plain)
     assert ((g_mine - g_plain).norm() / g_plain.norm()).item() < 1e-12
+
+
+@pytest.mark.parametrize("method", ["td", "rg"])
+def test_joined_layout_is_one_pass_over_both_halves(method) -> None:
+    """The `joined` layout runs [s; s'] through the net once and gives the plain loss."""
+    env = GridWorld()
+    t = grid_dataset(env)
+    net = build_qnet(env.feature_dim, [32, 32], env.n_actions, seed=0, dtype=torch.float64)
+    w = method_weights(method)
+    problem = OfflineProblem.build(
+        distinct(t), env, 0.9, "bootstrap", CPU, torch.float64, layout="joined"
+    )
+    assert not problem.two_pass and len(problem.x) == 2 * len(t)
+    mine, plain = problem.loss(net, w), two_pass(net, env, t, 0.9, w, torch.float64)
+    assert mine.item() == pytest.approx(plain.item(), rel=1e-12)
+    g_mine, g_plain = grads(net, mine), grads(net, plain)
+    assert ((g_mine - g_plain).norm() / g_plain.norm()).item() < 1e-12
+
+
+def test_unknown_layout_is_refused() -> None:
+    env = GridWorld()
+    with pytest.raises(ValueError, match="unknown row layout"):
+        OfflineProblem.build(
+            distinct(grid_dataset(env)), env, 0.9, "bootstrap", CPU, torch.float64, layout="x"
+        )

@@ -7,7 +7,7 @@ import torch
 from torch import nn
 
 from tdrg.qnet import build_qnet
-from tdrg.trainers.few_rows import MAX_ROWS, _ReluMLP, linear_layers, mlp_forward
+from tdrg.training.few_rows import MAX_ROWS, _ReluMLP, linear_layers, mlp_forward
 
 
 def grads(net: nn.Module, loss: torch.Tensor) -> list[torch.Tensor]:

@@ -1,7 +1,8 @@
-"""Accumulated reward of the greedy policy, all evaluation episodes advanced together.
+"""Greedy Q-values and rollouts: the accumulated reward of the greedy policy, batched.
 
 Episodes run on `env.simulate` (the deterministic model, the paper's rewards) from fixed start
-states, so an evaluation depends only on the network and the evaluation seed.
+states (`env.eval_starts`), so an evaluation depends only on the network and the evaluation
+seed. Success is the env's own rule (`env.success`).
 """
 
 from __future__ import annotations
@@ -13,14 +14,6 @@ import torch
 from torch import nn
 
 from tdrg.envs.base import PaperEnv
-
-HORIZONS: dict[str, int] = {
-    "gridworld": 100,  # a cap: the default map's optimal episode takes 6 steps
-    "cartpole": 500,  # CartPole-v1's time limit; a good policy never terminates
-    "mountaincar": 1000,  # gymnasium's 200 leaves almost every policy at -200
-    "acrobot": 500,  # Acrobot-v1's time limit
-}
-"""Steps per evaluation episode; an episode still running at the horizon is cut there."""
 
 
 def _net_dtype_device(net: nn.Module) -> tuple[torch.dtype, torch.device]:
@@ -54,26 +47,6 @@ def greedy_actions(
     return np.argmax(q_values(net, env, states, device), axis=1).astype(np.int64)
 
 
-def eval_starts(env: PaperEnv, n_episodes: int, seed: int) -> np.ndarray:
-    """Fixed evaluation start states, (n_episodes, state_dim) float64.
-
-    Grid World: its start cell every time. Classic control: the state gymnasium's own
-    `reset(seed=seed + i)` draws, i = 0..n_episodes-1 (pass a seed other than the dataset's).
-    """
-    if env.name == "gridworld":
-        start = float(env.start)  # type: ignore[attr-defined]
-        return np.full((n_episodes, 1), start, dtype=np.float64)
-    gym_env = env.make()
-    try:
-        rows = []
-        for i in range(n_episodes):
-            gym_env.reset(seed=seed + i)
-            rows.append(np.asarray(gym_env.unwrapped.state, dtype=np.float64).copy())
-    finally:
-        gym_env.close()
-    return np.asarray(rows, dtype=np.float64).reshape(n_episodes, env.state_dim)
-
-
 @dataclass(frozen=True)
 class Rollout:
     """Greedy episodes from given starts; per episode (E,) arrays."""
@@ -81,7 +54,7 @@ class Rollout:
     returns: np.ndarray  # float64: undiscounted sum of the paper's rewards
     lengths: np.ndarray  # int64: steps taken (≤ horizon)
     terminated: np.ndarray  # bool: ended in a terminal state within the horizon
-    success: np.ndarray  # bool: see `episode_success`
+    success: np.ndarray  # bool: the env's rule (`env.success`)
     final_states: np.ndarray  # (E, state_dim) float64: the state each episode ended in
 
     @property
@@ -91,29 +64,6 @@ class Rollout:
     @property
     def success_rate(self) -> float:
         return float(np.mean(self.success))
-
-
-def episode_success(
-    env: PaperEnv,
-    final_states: np.ndarray,
-    terminated: np.ndarray,
-    lengths: np.ndarray,
-    horizon: int,
-) -> np.ndarray:
-    """Per-episode success, by env: the goal reached, or (Cart Pole) the horizon survived.
-
-    Grid World: ended in a goal cell (a trap is a failure). Mountain Car / Acrobot: terminated
-    within the horizon (their only terminal states are the goal). Cart Pole: never terminated
-    and ran all `horizon` steps.
-    """
-    if env.name == "gridworld":
-        cells = final_states[:, 0].astype(np.int64)
-        return terminated & np.isin(cells, env.layout.goals)  # type: ignore[attr-defined]
-    if env.name in ("mountaincar", "acrobot"):
-        return terminated.copy()
-    if env.name == "cartpole":
-        return ~terminated & (lengths >= horizon)
-    raise ValueError(f"no success rule for env {env.name!r}")
 
 
 def _tabular_policy(
@@ -184,7 +134,7 @@ def rollout_many(
         lengths[idx] += 1
         terminated[idx] = term
         running[idx] = ~term
-    success = episode_success(env, states, terminated, lengths, horizon)
+    success = env.success(states, terminated, lengths, horizon)
     return [
         Rollout(returns[sl], lengths[sl], terminated[sl], success[sl], states[sl])
         for sl in (slice(j * e, (j + 1) * e) for j in range(k))
@@ -198,6 +148,6 @@ def greedy_return(
     horizon: int | None = None,
     device: torch.device | str | None = None,
 ) -> float:
-    """Mean accumulated reward of the greedy policy from `starts` (horizon: `HORIZONS`)."""
-    h = HORIZONS[env.name] if horizon is None else horizon
+    """Mean accumulated reward of the greedy policy from `starts` (horizon: the env's)."""
+    h = env.horizon if horizon is None else horizon
     return rollout(net, env, starts, h, device).mean_return

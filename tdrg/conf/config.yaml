@@ -1,4 +1,4 @@
-# tdrg: one Hydra job = one training run = one MLflow run.
+# tdrg: one Hydra job = one training run (or `trials` stacked seeds) = one MLflow run per seed.
 # Compose: env × method × setting × scale (+ gamma, seed). The preset for
 # (setting, env, scale) holds the hyper-parameters; see docs/presets.md.
 defaults:
@@ -8,7 +8,7 @@ defaults:
   - setting: offline
   - scale: quick
   - preset: ${setting}_${env}_${scale}
-  - override hydra/launcher: tdrg  # parallel workers; stacked ensembles where they are faster
+  - override hydra/launcher: joblib  # stock Hydra: one job per CPU core, one thread each
   - _self_
 
 hydra:

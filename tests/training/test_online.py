@@ -14,14 +14,13 @@ from tdrg.envs.classic import CartPole
 from tdrg.envs.gridworld import GridWorld
 from tdrg.gradients import method_weights
 from tdrg.qnet import build_qnet
-from tdrg.trainers.offline import DivergedError
-from tdrg.trainers.online import (
+from tdrg.training.loop import DivergedError
+from tdrg.training.online import (
     EpsilonGreedy,
-    OnlineResult,
     buffer_loss,
     replay_loss,
-    train_online,
 )
+from tests.training.helpers import OnlineResult, train_online
 
 CPU = torch.device("cpu")
 

@@ -1,1 +1,0 @@
-"""tdrg's Hydra launcher plugin (see tdrg_launcher.py)."""

@@ -1,0 +1,154 @@
+"""What a run measures over training and at its end (names: docs/mlflow.md).
+
+Reads the network and the env/data; returns plain metrics, tags, tables and figures for
+tracking to write. What differs between envs comes from the env (horizon, starts, success,
+objective, extra measurements), so nothing here branches on an env's name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import torch
+from matplotlib.figure import Figure
+from torch import nn
+
+from tdrg.config import EvalConfig
+from tdrg.data.transitions import DistinctStates
+from tdrg.envs.base import PaperEnv
+from tdrg.extras import Measurement, Point
+from tdrg.regimes import regime, set_means, state_sets, threshold
+from tdrg.robustness import perturbation_curve
+from tdrg.rollout import q_values, rollout, rollout_many
+
+
+@dataclass
+class Final:
+    """End-of-run results: summary metrics, tags, dense tables and pictures."""
+
+    metrics: dict[str, float]
+    tags: dict[str, str]
+    tables: dict[str, pd.DataFrame]
+    figures: dict[str, Figure]
+    series: dict[str, list[tuple[int, float]]] = field(default_factory=dict)
+    """Metric series not indexed by training step (robustness: step = index into eval.alphas)."""
+
+
+@dataclass
+class Evaluator:
+    """Greedy-policy reward, state values, state sets and regimes of one run over training."""
+
+    env: PaperEnv
+    gamma: float
+    cfg: EvalConfig
+    seed: int
+    """The trial seed: robustness noise depends on it only, so TD and RG of a trial share it."""
+    steps: int
+    device: torch.device
+    fixed_data: bool = True
+    """False when the measured states change between evaluations (online: the replay)."""
+    last: dict[str, float] = field(default_factory=dict)
+    """The metrics of the latest evaluation point."""
+
+    def __post_init__(self) -> None:
+        self.horizon = self.cfg.horizon or self.env.horizon
+        self.starts = self.env.eval_starts(self.cfg.episodes, self.cfg.seed)
+        self.threshold = threshold(self.env.step_reward, self.gamma)
+        every = self.cfg.every
+        points = list(range(0, self.steps, every)) + [self.steps] if every else []
+        # changing data: only the last snapshot matches the final states table
+        k = self.cfg.value_snapshots if self.fixed_data else min(1, self.cfg.value_snapshots)
+        self._snapshot_steps = _spread(points, k)
+        self._figure_steps = _spread(points, self.cfg.figures) | {self.steps}
+        self.extras: list[Measurement] = self.env.measurements(self.gamma, self.cfg)
+
+    def _point(self, step: int, net: nn.Module, data: DistinctStates, reward: float) -> Point:
+        q = q_values(net, self.env, data.states, self.device)
+        values, greedy = q.max(axis=1), q.argmax(axis=1)
+        sets = state_sets(self.env, data, greedy)
+        return Point(
+            step,
+            data.states,
+            values,
+            greedy,
+            sets,
+            reward,
+            snapshot=step in self._snapshot_steps,
+            picture=step in self._figure_steps,
+        )
+
+    def at(self, step: int, net: nn.Module, data: DistinctStates) -> dict[str, float]:
+        """Metrics at one evaluation point, over the distinct states `data`."""
+        was_training = net.training
+        net.eval()
+        try:
+            ro = rollout(net, self.env, self.starts, self.horizon, self.device)
+            point = self._point(step, net, data, ro.mean_return)
+            out = {
+                "reward": ro.mean_return,
+                "success_rate": ro.success_rate,
+                "episode_length": float(np.mean(ro.lengths)),
+                **set_means(point.values, point.sets),
+                **{k: float(v) for k, v in point.sets.counts().items()},
+            }
+            for extra in self.extras:
+                out.update(extra.at(net, point))
+        finally:
+            net.train(was_training)
+        self.last = out
+        return out
+
+    def final(self, net: nn.Module, data: DistinctStates, final_loss: float) -> Final:
+        """Summary metrics, regime label, robustness curve, extras' outputs at the end."""
+        net.eval()
+        point = self._point(self.steps, net, data, self.last["reward"])
+        label = regime(self.env.objective, point.values, point.sets, self.threshold)
+        metrics = {
+            "final_loss": final_loss,
+            "final_reward": self.last["reward"],
+            "final_success_rate": self.last["success_rate"],
+            "policy_success": float(self.last["success_rate"] >= 0.5),
+            "regime_bad": float(label == "bad"),
+            "threshold": self.threshold,
+        }
+        tables: dict[str, pd.DataFrame] = {}
+        figures: dict[str, Figure] = {}
+        series: dict[str, list[tuple[int, float]]] = {}
+        for extra in self.extras:
+            out = extra.final(net, point)
+            metrics.update(out.metrics)
+            tables.update(out.tables)
+            figures.update(out.figures)
+        if self.cfg.draws > 0 and self.cfg.alphas:
+            curve = self._robustness(net)
+            tables["tables/robustness.csv"] = curve
+            means = curve.groupby("alpha", sort=False)["reward"].mean()
+            series["robust_reward"] = [(i, float(r)) for i, r in enumerate(means.values)]
+        return Final(metrics, {"tdrg.regime": label}, tables, figures, series)
+
+    def _robustness(self, net: nn.Module) -> pd.DataFrame:
+        starts = self.starts[: self.cfg.robustness_episodes]
+
+        def score(m: nn.Module) -> float:
+            return rollout(m, self.env, starts, self.horizon, self.device).mean_return
+
+        def score_many(ms: list[nn.Module]) -> list[float]:
+            return [
+                r.mean_return for r in rollout_many(ms, self.env, starts, self.horizon, self.device)
+            ]
+
+        return perturbation_curve(
+            net, list(self.cfg.alphas), self.cfg.draws, self.seed, score, score_many
+        )
+
+
+def _spread(points: list[int], k: int) -> set[int]:
+    """At most k of `points`, evenly spread and always including the last."""
+    if k <= 0 or not points:
+        return set()
+    if k == 1:
+        return {points[-1]}
+    idx = np.unique(np.linspace(0, len(points) - 1, num=min(k, len(points))).round().astype(int))
+    return {points[i] for i in idx}

@@ -1,0 +1,142 @@
+"""Per-env extra measurements, called by the evaluator through one protocol.
+
+An env lists its own in `env.measurements(...)`: Grid World adds per-cell values, the distance
+to V* and policy pictures; classic control stores value snapshots over the dataset's states;
+Cart Pole adds the paper's terminal-value probe. Names: docs/mlflow.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from torch import nn
+
+from tdrg.regimes import StateSets
+from tdrg.rollout import q_values
+
+
+@dataclass(frozen=True)
+class Point:
+    """What the evaluator measured at one evaluation point (or at the end)."""
+
+    step: int
+    states: np.ndarray
+    """The distinct states that values and sets are over (the dataset's, or the replay's)."""
+    values: np.ndarray
+    greedy: np.ndarray
+    sets: StateSets
+    reward: float
+    snapshot: bool = False
+    """Store values over all states at this point (a spread of `eval.value_snapshots`)."""
+    picture: bool = False
+    """Draw this point (a spread of `eval.figures`, and the last)."""
+
+
+@dataclass
+class Outputs:
+    """End-of-run results of one measurement."""
+
+    metrics: dict[str, float] = field(default_factory=dict)
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    figures: dict[str, Figure] = field(default_factory=dict)
+
+
+class Measurement:
+    """An env's own measurement: metrics at each evaluation point, outputs at the end."""
+
+    def at(self, net: nn.Module, point: Point) -> dict[str, float]:
+        return {}
+
+    def final(self, net: nn.Module, point: Point) -> Outputs:
+        return Outputs()
+
+
+class ValueSnapshots(Measurement):
+    """V and the greedy action over every distinct state at snapshot points, and the states."""
+
+    def __init__(self) -> None:
+        self._rows: list[pd.DataFrame] = []
+
+    def at(self, net: nn.Module, point: Point) -> dict[str, float]:
+        if point.snapshot:
+            sets = point.sets
+            kind = np.where(sets.terminal, "T", np.where(sets.pre_terminal, "pT", "O"))
+            self._rows.append(
+                pd.DataFrame(
+                    {
+                        "step": point.step,
+                        "state": np.arange(len(point.values)),
+                        "V": point.values,
+                        "greedy": point.greedy,
+                        "set": kind,
+                    }
+                )
+            )
+        return {}
+
+    def final(self, net: nn.Module, point: Point) -> Outputs:
+        cols = {f"s{i}": point.states[:, i] for i in range(point.states.shape[1])}
+        tables = {
+            "tables/states.parquet": pd.DataFrame({"state": np.arange(len(point.states)), **cols})
+        }
+        if self._rows:
+            tables["tables/state_values.parquet"] = pd.concat(self._rows, ignore_index=True)
+        return Outputs(tables=tables)
+
+
+class GridCells(Measurement):
+    """Grid World: V of every cell, distance to V* and policy agreement, policy pictures."""
+
+    def __init__(self, world: Any, gamma: float) -> None:
+        self.world, self.gamma = world, gamma
+        self.cell_states = world.as_states(np.arange(world.n_states))
+        self._rows: list[pd.DataFrame] = []
+        self._figures: dict[str, Figure] = {}
+
+    def at(self, net: nn.Module, point: Point) -> dict[str, float]:
+        from tdrg.regimes import grid_truth
+
+        qc = q_values(net, self.world, self.cell_states)
+        v_cell, a_cell = qc.max(axis=1), qc.argmax(axis=1)
+        out = {f"V_s{c}": float(v) for c, v in enumerate(v_cell)}
+        truth = grid_truth(self.world, self.gamma, v_cell, a_cell)
+        out.update(
+            vstar_distance=truth["vstar_distance"], policy_agreement=truth["policy_agreement"]
+        )
+        self._rows.append(
+            pd.DataFrame(
+                {"step": point.step, "state": np.arange(len(v_cell)), "V": v_cell, "greedy": a_cell}
+            )
+        )
+        if point.picture:
+            from tdrg.figures.gridworld import policy_values_figure
+
+            title = f"step {point.step}: reward {point.reward:.2f}"
+            name = f"figures/policy_values_step{point.step:06d}.png"
+            self._figures[name] = policy_values_figure(self.world, v_cell, a_cell, title)
+        return out
+
+    def final(self, net: nn.Module, point: Point) -> Outputs:
+        tables = {}
+        if self._rows:
+            tables["tables/state_values.parquet"] = pd.concat(self._rows, ignore_index=True)
+        return Outputs(tables=tables, figures=dict(self._figures))
+
+
+class TerminalProbe(Measurement):
+    """Cart Pole: the paper's count of episode ends whose value is above r_s / (1 − γ)."""
+
+    def __init__(self, env: Any, gamma: float, episodes: int) -> None:
+        self.env, self.gamma, self.episodes = env, gamma, episodes
+
+    def final(self, net: nn.Module, point: Point) -> Outputs:
+        if self.episodes <= 0:
+            return Outputs()
+        from tdrg.probe import terminal_probe
+
+        probe = terminal_probe(net, self.env, self.episodes, gamma=self.gamma)
+        return Outputs(metrics={f"probe_{k}": float(v) for k, v in probe.items()})

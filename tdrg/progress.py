@@ -1,0 +1,88 @@
+"""Sweep progress a person can read: one line per finished job with a count and an ETA.
+
+Parallel jobs' progress bars would overwrite each other on one terminal line, so in a
+parallel sweep each job prints one line when it ends instead, and the count of finished jobs
+(kept in a file in the sweep folder, so it works under any launcher) gives rate and ETA.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger("tdrg.sweep")
+
+ENV_TOTAL = "TDRG_SWEEP_JOBS"
+ENV_START = "TDRG_SWEEP_START"
+COUNTER = ".tdrg-finished"
+
+
+def count_jobs(overrides: list[str]) -> int | None:
+    """How many jobs the basic sweeper makes of these command-line overrides (None: unknown)."""
+    try:
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        n = 1
+        for o in OverridesParser.create().parse_overrides(overrides):
+            if o.is_sweep_override():
+                n *= len(list(o.sweep_string_iterator()))
+        return n
+    except Exception:  # another sweeper's syntax: show counts without a total
+        return None
+
+
+def start_sweep(overrides: list[str]) -> None:
+    """Record the sweep's size and start time for its jobs (they inherit the environment)."""
+    total = count_jobs(overrides)
+    os.environ[ENV_TOTAL] = str(total or 0)
+    os.environ[ENV_START] = repr(time.time())
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    m, s = divmod(int(round(seconds)), 60)
+    h, m = divmod(m, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
+
+
+def job_done(sweep_dir: str | None, lines: list[str]) -> None:
+    """Count this job as finished and log its lines with the sweep's count, rate and ETA."""
+    done = 0
+    if sweep_dir:
+        path = Path(sweep_dir) / COUNTER
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "a") as f:  # one short append per job: atomic under O_APPEND
+            f.write(f"{os.getpid()}\n")
+        done = len(path.read_text().splitlines())
+    total = int(os.environ.get(ENV_TOTAL, "0") or 0)
+    start = float(os.environ.get(ENV_START, "nan"))
+    elapsed = time.time() - start
+    eta = elapsed / done * (total - done) if done and total else math.nan
+    count = f"{done}/{total}" if total else f"{done}"
+    tail = f" | {_clock(elapsed)} elapsed, ETA {_clock(eta)}" if total else ""
+    for line in lines:
+        log.info("[%s] %s%s", count, line, tail)
+
+
+def summary_line(summary: dict[str, Any]) -> str:
+    """`name FINISHED loss … reward … regime … 12.3 s` for one run's summary."""
+    return (
+        f"{summary['name']} FINISHED loss {summary['final_loss']:.3g} "
+        f"reward {summary['final_reward']:.3g} regime {summary['regime']} "
+        f"{summary['train_seconds'] + summary['eval_seconds']:.1f} s"
+    )
+
+
+def bars_allowed(hydra_cfg: Any | None) -> bool:
+    """Per-job bars only where they cannot garble each other: a single run or a sequential
+    (basic, or one-worker) launcher."""
+    if hydra_cfg is None or str(hydra_cfg.mode) != "RunMode.MULTIRUN":
+        return True
+    launcher = hydra_cfg.launcher
+    target = str(launcher.get("_target_", ""))
+    return target.endswith("BasicLauncher") or launcher.get("n_jobs", -1) == 1

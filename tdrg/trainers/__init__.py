@@ -1,1 +1,0 @@
-"""Trainers: offline full batch (the paper's main setting)."""

@@ -1,0 +1,174 @@
+"""The one training loop: offline, stacked and online training differ only in the learner.
+
+A `Learner` holds K members (K = 1 is the ordinary run; K > 1 stacked trials) and knows how to
+compute their losses and take a step; `fit` owns everything else once: the schedule of logging
+and evaluation, the divergence check, the progress bar and the final loss.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Protocol
+
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from tdrg.config import TrainConfig
+
+
+class DivergedError(RuntimeError):
+    """The loss became NaN, infinite or too large: the run is stopped and marked failed."""
+
+
+class DivergenceGuard:
+    """Raise DivergedError on a NaN/inf loss or one `ratio` times above the first seen."""
+
+    def __init__(self, ratio: float) -> None:
+        self.ratio = ratio
+        self.first: float | None = None
+
+    def check(self, loss: float, step: int) -> None:
+        if not math.isfinite(loss):
+            raise DivergedError(f"loss is {loss} at step {step}")
+        if self.first is None:
+            self.first = loss
+        elif self.ratio > 0 and loss > self.ratio * max(self.first, 1e-12):
+            raise DivergedError(
+                f"loss {loss:.3g} at step {step} is over {self.ratio:g} x "
+                f"the initial {self.first:.3g}"
+            )
+
+
+class Learner(Protocol):
+    """K members trained together: what `fit` needs to drive them."""
+
+    k: int
+
+    def losses(self, step: int) -> torch.Tensor:
+        """(K,) losses at the current parameters, with their graph (online: acts first)."""
+        ...
+
+    def update(self, total: torch.Tensor) -> None:
+        """One optimiser and schedule step down `total` (the sum over live members)."""
+        ...
+
+    def lr(self) -> float: ...
+
+    def models(self) -> list[nn.Module]:
+        """Each member's network as it is now (for evaluation; may be copies)."""
+        ...
+
+    def drop(self, k: int) -> None:
+        """Member k diverged: keep its parameters as they are now and stop moving it."""
+        ...
+
+    def final_losses(self) -> list[float]:
+        """Each member's loss after the last step (offline: the dataset; online: the buffer)."""
+        ...
+
+    def extras(self) -> dict[str, float]:
+        """Metrics to log beside the loss at each log step (online: behaviour statistics)."""
+        ...
+
+
+class Hooks(Protocol):
+    """What a run does with the loop's progress; lists hold one entry per member."""
+
+    def on_log(self, step: int, logs: list[dict[str, float] | None]) -> None:
+        """Loss, lr and extras of each live member (None once it diverged)."""
+        ...
+
+    def on_eval(self, step: int, models: list[nn.Module | None]) -> None:
+        """Evaluate each live member's network (None once it diverged)."""
+        ...
+
+
+def make_optimizer(
+    params: Any, cfg: TrainConfig, device: torch.device
+) -> tuple[torch.optim.Adam, torch.optim.lr_scheduler.StepLR]:
+    """Adam with the paper's step decay (lr x decay every `lr_decay_every` steps)."""
+    fused = cfg.fused_adam and (device.type in ("cpu", "cuda"))
+    opt = torch.optim.Adam(params, lr=cfg.lr, fused=fused or None)
+    sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_decay_every, gamma=cfg.lr_decay)
+    return opt, sched
+
+
+def descend(loss: torch.Tensor, opt: torch.optim.Optimizer, sched: Any) -> None:
+    """One optimiser step down `loss`, then one step of the learning-rate schedule."""
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    opt.step()
+    sched.step()
+
+
+def fit(
+    learner: Learner,
+    cfg: TrainConfig,
+    hooks: Hooks,
+    eval_every: int = 0,
+    desc: str = "train",
+    progress: bool = True,
+) -> list[float | DivergedError]:
+    """Train for `cfg.steps`; return each member's final loss, or the error that stopped it.
+
+    Every `cfg.log_every` steps: each member's loss (at the parameters before that step's
+    update) is checked for divergence and logged; every `eval_every` steps (if > 0) the
+    members are evaluated. After the last step: the final losses, checked and logged, and a
+    last evaluation. A member that diverges stops alone; the others go on.
+    """
+    k_all = learner.k
+    guards = [DivergenceGuard(cfg.max_loss_ratio) for _ in range(k_all)]
+    results: list[float | DivergedError | None] = [None] * k_all
+    live = list(range(k_all))
+    live_idx: torch.Tensor | None = None  # None while every member is live
+
+    def check_and_log(step: int, values: list[float]) -> None:
+        nonlocal live_idx
+        logs: list[dict[str, float] | None] = [None] * k_all
+        extras = learner.extras()
+        for k in list(live):
+            try:
+                guards[k].check(values[k], step)
+            except DivergedError as err:
+                results[k] = err
+                learner.drop(k)
+                live.remove(k)
+                live_idx = torch.tensor(live, dtype=torch.long)
+                continue
+            logs[k] = {"loss": values[k], "lr": learner.lr(), **extras}
+        if any(log is not None for log in logs):
+            hooks.on_log(step, logs)
+
+    def models() -> list[nn.Module | None]:
+        nets = learner.models()
+        return [nets[k] if k in live else None for k in range(k_all)]
+
+    bar = tqdm(total=cfg.steps, desc=desc, unit="step", disable=not progress, mininterval=1.0)
+    try:
+        for step in range(cfg.steps):
+            losses = learner.losses(step)
+            if step % cfg.log_every == 0:
+                values = losses.tolist()
+                lr = learner.lr()
+                check_and_log(step, values)
+                shown = [values[k] for k in live]
+                best = f"{min(shown):.3g}" if shown else "nan"
+                bar.set_postfix(loss=best, lr=f"{lr:.2g}", refresh=False)
+            if not live:
+                break
+            if eval_every > 0 and step % eval_every == 0:
+                hooks.on_eval(step, models())
+            total = losses.sum() if live_idx is None else losses[live_idx.to(losses.device)].sum()
+            learner.update(total)
+            bar.update(1)
+    finally:
+        bar.close()
+    if live:
+        finals = learner.final_losses()
+        for k in live:
+            results[k] = finals[k]
+        check_and_log(cfg.steps, finals)
+        hooks.on_eval(cfg.steps, models())
+    assert all(r is not None for r in results)
+    return results  # type: ignore[return-value]

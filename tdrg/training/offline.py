@@ -1,0 +1,163 @@
+"""Full-batch offline training: one forward pass over the dataset's distinct states per step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from tdrg.config import TrainConfig
+from tdrg.data.transitions import DistinctStates
+from tdrg.envs.base import PaperEnv
+from tdrg.gradients import MethodWeights, bellman_loss
+from tdrg.training.few_rows import mlp_forward
+from tdrg.training.loop import descend, make_optimizer
+
+
+@dataclass(frozen=True)
+class OfflineProblem:
+    """A dataset as tensors on the training device, in distinct-state form."""
+
+    x: torch.Tensor  # (U, feature_dim) network input of every distinct state
+    s_idx: torch.Tensor  # (N,)
+    actions: torch.Tensor  # (N,)
+    next_idx: torch.Tensor  # (N,)
+    rewards: torch.Tensor  # (N,)
+    bootstrap_mask: torch.Tensor | None  # (N,) 0 at terminal s' when masking, else None
+    gamma: float
+    two_pass: bool = False
+    """x holds the N states, then the N next states, and `loss` runs the net over each half."""
+    few_rows: bool = True
+    """Use the few-rows MLP path (tdrg.training.few_rows) where it applies."""
+
+    @classmethod
+    def build(
+        cls,
+        data: DistinctStates,
+        env: PaperEnv,
+        gamma: float,
+        terminal: str,
+        device: torch.device,
+        dtype: torch.dtype,
+        layout: str = "distinct",
+        few_rows: bool = True,
+    ) -> OfflineProblem:
+        """Tensors for `data` in one of three row layouts:
+
+        - distinct: one forward pass over the U distinct states (the default, fastest);
+        - two_pass: x = all N states then all N next states, one forward pass over each, the
+          next states' under no_grad when the method has no bootstrap gradient (the paper's code);
+        - joined: the same 2N rows in one forward pass (fewer, larger matmuls).
+        """
+        if layout not in ("distinct", "two_pass", "joined"):
+            raise ValueError(f"unknown row layout {layout!r} (distinct | two_pass | joined)")
+
+        def t(a: np.ndarray, dt: torch.dtype) -> torch.Tensor:
+            return torch.as_tensor(a, dtype=dt, device=device)
+
+        if layout != "distinct":
+            n = len(data.s_idx)
+            data = DistinctStates(
+                states=np.concatenate([data.states[data.s_idx], data.states[data.next_idx]]),
+                s_idx=np.arange(n),
+                next_idx=np.arange(n, 2 * n),
+                actions=data.actions,
+                rewards=data.rewards,
+                terminated=data.terminated,
+                truncated=data.truncated,
+            )
+
+        mask = None
+        if terminal == "mask":
+            mask = t(1.0 - data.terminated.astype(np.float64), dtype)
+        return cls(
+            x=t(env.features(data.states), dtype),
+            s_idx=t(data.s_idx, torch.long),
+            actions=t(data.actions, torch.long),
+            next_idx=t(data.next_idx, torch.long),
+            rewards=t(data.rewards, dtype),
+            bootstrap_mask=mask,
+            gamma=gamma,
+            two_pass=layout == "two_pass",
+            few_rows=few_rows,
+        )
+
+    def loss(self, net: nn.Module, weights: MethodWeights) -> torch.Tensor:
+        """The Bellman loss of `net` on the whole dataset, with the method's gradient.
+
+        A stacked net (output (K, U, A)) gives one loss per member, shape (K,)."""
+        if self.two_pass:
+            n = len(self.actions)
+            q_sa = net(self.x[:n])[..., self.s_idx, self.actions]
+            with torch.set_grad_enabled(torch.is_grad_enabled() and weights.bootstrap != 0):
+                q_next = net(self.x[n:])[..., self.next_idx - n, :]
+        else:
+            q = mlp_forward(net, self.x) if self.few_rows else net(self.x)  # (U, A) or (K, U, A)
+            q_sa = q[..., self.s_idx, self.actions]
+            q_next = q[..., self.next_idx, :]
+        return bellman_loss(q_sa, q_next, self.rewards, self.gamma, weights, self.bootstrap_mask)
+
+
+class OfflineLearner:
+    """K members on one full-batch problem: one net (K = 1) or K stacked nets in one program.
+
+    K = 1 trains the network itself (the few-rows path where it applies); K > 1 stacks the
+    members' weights (tdrg.training.stacked) so each step is one batched program. One Adam
+    over the (stacked) parameters is K independent Adams: it is elementwise.
+    """
+
+    def __init__(
+        self,
+        nets: list[nn.Module],
+        problem: OfflineProblem,
+        weights: MethodWeights,
+        cfg: TrainConfig,
+        device: torch.device,
+    ) -> None:
+        self.nets, self.problem, self.weights = nets, problem, weights
+        self.k = len(nets)
+        if self.k == 1:
+            self.model: nn.Module = nets[0]
+        else:
+            from tdrg.training.stacked import StackedMLP
+
+            self.model = StackedMLP.from_members(nets)
+        self.opt, self.sched = make_optimizer(self.model.parameters(), cfg, device)
+        self._to_freeze: list[int] = []  # frozen after this step's update: its graph needs them
+
+    def losses(self, step: int) -> torch.Tensor:
+        return self.problem.loss(self.model, self.weights).reshape(self.k)
+
+    def update(self, total: torch.Tensor) -> None:
+        descend(total, self.opt, self.sched)
+        for k in self._to_freeze:
+            self.model.freeze_member(k, self.opt)  # type: ignore[operator]
+        self._to_freeze.clear()
+
+    def lr(self) -> float:
+        return float(self.opt.param_groups[0]["lr"])
+
+    def models(self) -> list[nn.Module]:
+        if self.k == 1:
+            return [self.model]
+        return [self.model.member(k) for k in range(self.k)]  # type: ignore[operator]
+
+    def drop(self, k: int) -> None:
+        if self.k > 1:
+            self.model.copy_member_to(k, self.nets[k])  # type: ignore[operator]
+            self._to_freeze.append(k)
+
+    def final_losses(self) -> list[float]:
+        with torch.no_grad():
+            return self.losses(-1).tolist()
+
+    def extras(self) -> dict[str, float]:
+        return {}
+
+    def finish(self, live: list[int]) -> None:
+        """Copy the live stacked members' trained parameters back into their networks."""
+        if self.k > 1:
+            for k in live:
+                self.model.copy_member_to(k, self.nets[k])  # type: ignore[operator]
