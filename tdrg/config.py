@@ -121,7 +121,22 @@ class EvalConfig:
     robustness_episodes: int = 5
     """Robustness: evaluation episodes per perturbed network."""
     probe_episodes: int = 100
-    """Cart Pole: fresh random-play episodes of the paper's V > threshold probe (0: skip)."""
+    """Cart Pole: fresh random-play episodes of the V > threshold probe (0: no fresh probe)."""
+
+
+PROBE_SOURCES = ("dataset", "fresh")
+
+
+@dataclass
+class ProbeConfig:
+    """Cart Pole's V > r_s/(1 − γ) count at episode ends (the paper's "100 random play" probe)."""
+
+    episodes: str = "dataset"
+    """Which episodes the `probe_*` metrics count: dataset (the run's training episodes, the
+    paper's reading: its Cart Pole set is 100 random-play episodes; online: the replay buffer's
+    finished episodes) | fresh (`eval.probe_episodes` unseen random-play episodes)."""
+    log_both: bool = True
+    """Also log each source under its own name (`probe_dataset_*`, `probe_fresh_*`)."""
 
 
 @dataclass
@@ -173,9 +188,11 @@ class Config:
     scale: ScaleConfig = field(default_factory=ScaleConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    probe: ProbeConfig = field(default_factory=ProbeConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     seed: int = 0
-    """Trial seed: the network initialisation only (the dataset stays the paper's)."""
+    """Trial seed. Offline: the network initialisation only (the dataset stays the paper's).
+    Online: also the behaviour (epsilon-greedy actions, env resets) and replay sampling."""
     gamma: float = "${env.gamma}"  # type: ignore[assignment]
     """Discount factor in [0, 1); defaults to the env's."""
     device: str = "auto"
@@ -209,6 +226,7 @@ def validate(cfg: Config) -> Config:
     _choice("train.dtype", cfg.train.dtype, DTYPES)
     _choice("method.terminal", cfg.method.terminal, ("bootstrap", "mask"))
     _choice("env.encoding", cfg.env.encoding, ("onehot", "coords"))
+    _choice("probe.episodes", cfg.probe.episodes, PROBE_SOURCES)
     _check(
         math.isfinite(cfg.gamma) and 0.0 <= cfg.gamma < 1.0,
         f"gamma must be in [0, 1), got {cfg.gamma}",
@@ -235,6 +253,14 @@ def validate(cfg: Config) -> Config:
     _check(cfg.eval.every >= 0, f"eval.every must be non-negative, got {cfg.eval.every}")
     _check(cfg.eval.episodes > 0, f"eval.episodes must be positive, got {cfg.eval.episodes}")
     _check(cfg.eval.horizon >= 0, f"eval.horizon must be non-negative, got {cfg.eval.horizon}")
+    _check(
+        cfg.eval.probe_episodes >= 0,
+        f"eval.probe_episodes must be non-negative, got {cfg.eval.probe_episodes}",
+    )
+    _check(
+        cfg.probe.episodes != "fresh" or cfg.eval.probe_episodes > 0,
+        "probe.episodes=fresh needs eval.probe_episodes > 0",
+    )
     _check(cfg.eval.draws >= 0, f"eval.draws must be non-negative, got {cfg.eval.draws}")
     _check(
         all(math.isfinite(a) and a >= 0 for a in cfg.eval.alphas),

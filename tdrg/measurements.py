@@ -14,11 +14,19 @@ import torch
 from matplotlib.figure import Figure
 from torch import nn
 
-from tdrg.config import EvalConfig
+from tdrg.config import EvalConfig, ProbeConfig
 from tdrg.data.transitions import DistinctStates
 from tdrg.envs.base import PaperEnv
 from tdrg.evaluate import HORIZONS, eval_starts, q_values, rollout, rollout_many
-from tdrg.regimes import grid_truth, regime, set_means, state_sets, threshold
+from tdrg.regimes import (
+    SURVIVAL_ENVS,
+    grid_truth,
+    regime,
+    set_means,
+    state_sets,
+    survival_flags,
+    threshold,
+)
 from tdrg.robustness import perturbation_curve
 
 
@@ -47,6 +55,10 @@ class Evaluator:
     """The trial seed: robustness noise depends on it only, so TD and RG of a trial share it."""
     steps: int
     device: torch.device
+    probe: ProbeConfig = field(default_factory=ProbeConfig)
+    """Cart Pole: which episodes the probe counts (docs/mlflow.md)."""
+    terminal: str = "bootstrap"
+    """The run's terminal convention (method.terminal): the ground truth of vstar_distance."""
     _rows: list[pd.DataFrame] = field(default_factory=list)
     _figures: dict[str, Figure] = field(default_factory=dict)
     _snapshot_steps: set[int] = field(default_factory=set)
@@ -93,9 +105,11 @@ class Evaluator:
             qc = q_values(net, self.env, self.cell_states, self.device)
             v_cell, a_cell = qc.max(axis=1), qc.argmax(axis=1)
             out.update({f"V_s{c}": float(v) for c, v in enumerate(v_cell)})
-            truth = grid_truth(self.env, self.gamma, v_cell, a_cell)  # type: ignore[arg-type]
+            truth = grid_truth(self.env, self.gamma, v_cell, a_cell, self.terminal)  # type: ignore[arg-type]
             out.update(
-                vstar_distance=truth["vstar_distance"], policy_agreement=truth["policy_agreement"]
+                vstar_distance=truth["vstar_distance"],
+                vstar_distance_mdp=truth["vstar_distance_mdp"],
+                policy_agreement=truth["policy_agreement"],
             )
             self._rows.append(
                 pd.DataFrame(
@@ -133,7 +147,7 @@ class Evaluator:
         values, greedy = self._values(net)
         sets = state_sets(self.env, self.data, greedy)
         label = regime(self.env.name, values, sets, self.threshold)
-        metrics = {
+        metrics: dict[str, float] = {
             "final_loss": final_loss,
             "final_reward": last["reward"],
             "final_success_rate": last["success_rate"],
@@ -141,6 +155,12 @@ class Evaluator:
             "regime_bad": float(label == "bad"),
             "threshold": self.threshold,
         }
+        if self.env.name in SURVIVAL_ENVS:
+            metrics.update(survival_flags(set_means(values, sets), self.threshold))
+        if self.is_grid:
+            # the policy outcome, apart from the value regime: the paper's 38-of-80 counts this
+            ro = rollout(net, self.env, self.starts[:1], self.horizon, self.device)
+            metrics["goal_reached"] = float(ro.success[0])
         tables: dict[str, pd.DataFrame] = {}
         series: dict[str, list[tuple[int, float]]] = {}
         if self._rows:
@@ -166,14 +186,33 @@ class Evaluator:
             tables["tables/robustness.csv"] = curve
             means = curve.groupby("alpha", sort=False)["reward"].mean()
             series["robust_reward"] = [(i, float(r)) for i, r in enumerate(means.values)]
-        if self.env.name == "cartpole" and self.cfg.probe_episodes > 0:
-            from tdrg.probe import terminal_probe
+        if self.env.name == "cartpole":
+            metrics.update(self._probe(net))
+        return Final(metrics, {"tdrg.regime": label}, tables, self._figures, series)
 
-            probe = terminal_probe(
+    def _probe(self, net: nn.Module) -> dict[str, float]:
+        """probe_* from `probe.episodes`, and (log_both) probe_dataset_* / probe_fresh_*."""
+        from tdrg.probe import dataset_probe, terminal_probe
+
+        wanted = {self.probe.episodes} | ({"dataset", "fresh"} if self.probe.log_both else set())
+        if self.cfg.probe_episodes <= 0:
+            wanted.discard("fresh")
+        counts: dict[str, dict[str, int]] = {}
+        if "dataset" in wanted:
+            counts["dataset"] = dataset_probe(
+                net, self.env, self.data, device=self.device, gamma=self.gamma
+            )
+        if "fresh" in wanted:
+            counts["fresh"] = terminal_probe(
                 net, self.env, self.cfg.probe_episodes, device=self.device, gamma=self.gamma
             )
-            metrics.update({f"probe_{k}": float(v) for k, v in probe.items()})
-        return Final(metrics, {"tdrg.regime": label}, tables, self._figures, series)
+        out: dict[str, float] = {}
+        if self.probe.episodes in counts:
+            out.update({f"probe_{k}": float(v) for k, v in counts[self.probe.episodes].items()})
+        if self.probe.log_both:
+            for source, c in counts.items():
+                out.update({f"probe_{source}_{k}": float(v) for k, v in c.items()})
+        return out
 
 
 def _spread(points: list[int], k: int) -> set[int]:

@@ -10,9 +10,13 @@ Regime rules (m = `MARGIN` · |c|, c = r_s / (1 − γ), the value of never term
   Values that are flat at the threshold (all non-terminal values within m of each other and
   their median within 2m of c) are "bad" too: RG still converging onto c (e.g. all ≈ -0.177
   with c = -0.2) must not pass as good.
-- Survival env (cartpole). The bad regime values pre-terminal states like survivors: label
-  "bad" when V_pT > c (the paper's count: "V_pT above 1/(1−γ)"), else "good". With S_pT empty
-  (the greedy policy survives every dataset state) V_T > c decides instead.
+- Survival env (cartpole), the paper's rule (the paragraph after its 7.6923 derivation):
+  "good" when V_O < c, V_pT ≪ c and V_T small, else "bad". "≪ c" and "small" are read as
+  below c − `SURVIVAL_FAR`·|c| (= 0 for any γ, as c = 1/(1 − γ) > 0): a pre-terminal or
+  terminal state worth less than nothing, i.e. at least |c| below the survival value (γ 0.87:
+  7.69 → 0; γ 0.8: 5 → 0). The paper's good runs sit far below it (TD V_pT ≈ −30, V_T < −30)
+  and its bad ones above c. Each part is its own flag (`survival_flags`); a part over an empty
+  set is vacuous (flag NaN, not counted against the label). docs/regimes.md has the details.
 """
 
 from __future__ import annotations
@@ -28,6 +32,9 @@ from tdrg.envs.gridworld import GridWorld, optimal_return, value_iteration
 
 MARGIN = 0.1
 """Goal-reaching envs: values within MARGIN·|c| above the threshold c count as "at" it."""
+
+SURVIVAL_FAR = 1.0
+"""Cart Pole: V_pT and V_T count as "far below" / "small" under c − SURVIVAL_FAR·|c|."""
 
 GOAL_ENVS = ("gridworld", "mountaincar", "acrobot")
 SURVIVAL_ENVS = ("cartpole",)
@@ -108,19 +115,65 @@ def regime(env_name: str, values: np.ndarray, sets: StateSets, threshold: float)
         )
         return "good" if any(above) and not flat else "bad"
     if env_name in SURVIVAL_ENVS:
-        stat = means["V_pT"] if not math.isnan(means["V_pT"]) else means["V_T"]
-        return "bad" if stat > threshold else "good"
+        flags = survival_flags(means, threshold)
+        return "good" if all(f == 1.0 for f in flags.values() if not math.isnan(f)) else "bad"
     raise ValueError(f"no regime rule for env {env_name!r}")
 
 
+def survival_flags(means: dict[str, float], threshold: float) -> dict[str, float]:
+    """The three parts of the paper's Cart Pole rule as 1.0 / 0.0 (NaN: the set is empty).
+
+    regime_VO_below: V_O < c; regime_VpT_below: V_pT < c − SURVIVAL_FAR·|c| ("V_pT ≪ c");
+    regime_VT_below: V_T < c − SURVIVAL_FAR·|c| ("a small V_T"). `means` as `set_means` gives.
+    """
+    far = threshold - SURVIVAL_FAR * abs(threshold)
+
+    def flag(x: float, level: float) -> float:
+        return math.nan if math.isnan(x) else float(x < level)
+
+    return {
+        "regime_VO_below": flag(means["V_O"], threshold),
+        "regime_VpT_below": flag(means["V_pT"], far),
+        "regime_VT_below": flag(means["V_T"], far),
+    }
+
+
+def bootstrapped_values(
+    world: GridWorld, gamma: float, terminal_values: np.ndarray, tol: float = 1e-12
+) -> np.ndarray:
+    """Value iteration with terminal cells held at `terminal_values` (n_cells,; others unused).
+
+    The ground truth of bootstrapping through terminals: there the Bellman equations of the
+    dataset leave V(terminal) free, so this is the unique zero-residual V given the run's own
+    terminal values. With terminal values 0 it is V* of the real MDP.
+    """
+    nxt, rew, term = world.next_state_table, world.reward_table, world.terminal_mask
+    fixed = np.where(term, np.asarray(terminal_values, dtype=np.float64).reshape(-1), 0.0)
+    v = fixed.copy()
+    for _ in range(100_000):
+        v_new = np.where(term, fixed, (rew + gamma * v[nxt]).max(axis=1))
+        if np.max(np.abs(v_new - v)) < tol:
+            return v_new
+        v = v_new
+    raise RuntimeError("value iteration did not converge")
+
+
 def grid_truth(
-    world: GridWorld, gamma: float, values: np.ndarray, greedy: np.ndarray
+    world: GridWorld,
+    gamma: float,
+    values: np.ndarray,
+    greedy: np.ndarray,
+    terminal: str = "bootstrap",
 ) -> dict[str, float]:
     """Compare per-cell V (n_cells,) and greedy actions (n_cells,) with value iteration's.
 
-    vstar_distance: max |V − V*| over non-terminal cells; policy_agreement: the fraction of
-    non-terminal cells whose greedy action is optimal (Q* within 1e-9 of V*); optimal_return:
-    the γ-optimal policy's undiscounted return from the start.
+    vstar_distance: max |V − V^c| over non-terminal cells, V^c the ground truth under the run's
+    terminal convention (`terminal`): bootstrap, value iteration with the terminal cells held at
+    the run's own V there (`bootstrapped_values`); mask, V* (terminal values 0).
+    vstar_distance_mdp: max |V − V*| over non-terminal cells, V* of the real MDP, either way.
+    policy_agreement: the fraction of non-terminal cells whose greedy action is optimal in the
+    real MDP (Q* within 1e-9 of V*); optimal_return: the γ-optimal policy's undiscounted return
+    from the start.
     """
     v = np.asarray(values, dtype=np.float64).reshape(-1)
     a = np.asarray(greedy).reshape(-1).astype(np.int64)
@@ -131,8 +184,15 @@ def grid_truth(
     qstar = world.reward_table + gamma * vstar[world.next_state_table]
     chosen = qstar[cells, a[cells]]
     optimal = chosen >= qstar[cells].max(axis=1) - 1e-9
+    if terminal == "bootstrap":
+        truth = bootstrapped_values(world, gamma, v)
+    elif terminal == "mask":
+        truth = vstar
+    else:
+        raise ValueError(f"unknown terminal convention {terminal!r}; choose bootstrap or mask")
     return {
-        "vstar_distance": float(np.max(np.abs(v[cells] - vstar[cells]))),
+        "vstar_distance": float(np.max(np.abs(v[cells] - truth[cells]))),
+        "vstar_distance_mdp": float(np.max(np.abs(v[cells] - vstar[cells]))),
         "policy_agreement": float(np.mean(optimal)),
         "optimal_return": optimal_return(world, gamma),
     }

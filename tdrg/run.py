@@ -210,6 +210,7 @@ def _train(
         m.evaluator = Evaluator(
             env, None, head.gamma, head.eval, head.seed, head.train.steps, device
         )
+        m.evaluator.probe, m.evaluator.terminal = head.probe, head.method.terminal
         log.info("%s: online, init %s, on %s", m.name, m.init_fp, device)
 
         def evaluate_online(step: int, model: torch.nn.Module) -> None:
@@ -246,6 +247,7 @@ def _train(
             m.evaluator = Evaluator(
                 env, data, m.cfg.gamma, m.cfg.eval, m.cfg.seed, m.cfg.train.steps, device
             )
+            m.evaluator.probe, m.evaluator.terminal = m.cfg.probe, m.cfg.method.terminal
         log.info(
             "%s: %d samples (%d distinct states), init %s, on %s%s",
             members[0].name,
