@@ -60,6 +60,24 @@ def test_paper_scale_is_the_paper(env, steps, lr, decay, seed, episodes) -> None
     assert not cfg.env.obs_scale
     if seed is not None:
         assert (cfg.data.seed, cfg.data.episodes) == (seed, episodes)
+    # the paper's data: Acrobot's correctly rounded math (13771), not the local libm's size
+    assert cfg.data.exact_math == (env == "acrobot")
+    assert flatten(cfg)["data.exact_math"] == str(env == "acrobot")
+
+
+def test_quick_acrobot_keeps_libm_math() -> None:
+    assert not to_config(composed("env=acrobot")).data.exact_math
+    assert to_config(composed("env=acrobot", "data.exact_math=true")).data.exact_math
+
+
+def test_probe_defaults_to_the_dataset_and_logs_both() -> None:
+    cfg = to_config(composed("env=cartpole"))
+    assert (cfg.probe.episodes, cfg.probe.log_both, cfg.eval.probe_episodes) == (
+        "dataset",
+        True,
+        100,
+    )
+    assert to_config(composed("env=cartpole", "probe.episodes=fresh")).probe.episodes == "fresh"
 
 
 def test_gamma_override_and_methods() -> None:
@@ -81,11 +99,14 @@ def test_gamma_override_and_methods() -> None:
         ("method.terminal=zero", "unknown method.terminal 'zero'"),
         ("train.lr_decay=1.5", r"train.lr_decay must be in \(0, 1\]"),
         ("threads=0", "threads must be positive"),
+        ("probe.episodes=train", "unknown probe.episodes 'train'"),
+        ("eval.probe_episodes=-1", "eval.probe_episodes must be non-negative"),
+        ("probe.episodes=fresh eval.probe_episodes=0", "probe.episodes=fresh needs"),
     ],
 )
 def test_out_of_range_values_fail_with_one_line(override: str, message: str) -> None:
     with pytest.raises(ConfigError, match=message) as info:
-        to_config(composed(override))
+        to_config(composed(*override.split()))
     assert "\n" not in str(info.value)
 
 

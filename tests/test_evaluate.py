@@ -18,6 +18,7 @@ from tdrg.evaluate import (
     greedy_return,
     q_values,
     rollout,
+    rollout_many,
 )
 from tests.tables import TableQ, qstar_table
 
@@ -40,10 +41,6 @@ def repeated_sum(x: float, n: int) -> float:
     for _ in range(n):
         total += x
     return total
-
-
-def test_horizons() -> None:
-    assert HORIZONS == {"gridworld": 100, "cartpole": 500, "mountaincar": 1000, "acrobot": 500}
 
 
 def test_q_values_and_greedy_read_the_table() -> None:
@@ -122,14 +119,18 @@ def test_horizon_cuts_episodes() -> None:
 
 
 def gym_rollouts(
-    name: str, net: nn.Module, seed: int, n: int, horizon: int
+    name: str, net: nn.Module, seed: int, n: int, horizon: int | None
 ) -> tuple[list[float], list[int], list[bool], np.ndarray]:
-    """Single-env gymnasium episodes with the paper's rewards, actions from its observations."""
+    """Single-env gymnasium episodes with the paper's rewards, actions from its observations.
+
+    horizon None: gymnasium's own time limit for the env.
+    """
     spec = make_classic(name)
     returns, lengths, terms, finals = [], [], [], []
+    limit = {} if horizon is None else {"max_episode_steps": horizon}
     for i in range(n):
         env = PaperReward(
-            gym.make(spec.gym_id, max_episode_steps=horizon),
+            gym.make(spec.gym_id, **limit),
             spec.step_reward,
             spec.terminal_reward,
         )
@@ -215,21 +216,66 @@ def test_episode_success_table() -> None:
     np.testing.assert_array_equal(got, [True, False, False, False])
 
 
-@pytest.mark.parametrize("name", ["cartpole", "mountaincar", "gridworld"])
-def test_rollout_many_equals_one_rollout_per_net(name: str) -> None:
-    from tdrg.envs.classic import make_classic
-    from tdrg.evaluate import rollout_many
-    from tdrg.qnet import build_qnet
+ACROBOT_NETS = {
+    # torque along dθ2: swings up in about 80 steps
+    "pump": [[0.0, 0.0, 0.0, 0.0, 0.0, -1.0], [0.0] * 6, [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]],
+    "hang": [[0.0] * 6, [1.0] + [0.0] * 5, [0.0] * 6],
+}
+NETS = {"cartpole": CARTPOLE_NETS, "mountaincar": MOUNTAINCAR_NETS, "acrobot": ACROBOT_NETS}
 
-    env = GridWorld() if name == "gridworld" else make_classic(name)
-    nets = [
-        build_qnet(env.feature_dim, [16, 16], env.n_actions, s, torch.float64) for s in range(4)
-    ]
-    starts = eval_starts(env, 3, 10_000)
-    many = rollout_many(nets, env, starts, 200)
+
+def test_default_horizons_cut_episodes_where_gymnasium_does() -> None:
+    """A never-ending policy, evaluated with the default horizon, against gymnasium's own env.
+
+    Cart Pole and Acrobot stop where gymnasium's v1 time limit truncates the same episode;
+    Grid World where its own env truncates; Mountain Car runs past gymnasium's 200 steps.
+    """
+    balance = linear_q(CARTPOLE_NETS["balance"])
+    cp = make_classic("cartpole")
+    assert greedy_return(balance, cp, eval_starts(cp, 2, 77)) == 500.0
+    returns, lengths, terms, _ = gym_rollouts("cartpole", balance, 77, 2, None)
+    assert returns == [500.0, 500.0] and lengths == [500, 500] and not any(terms)
+
+    ac = make_classic("acrobot")
+    hang = linear_q(ACROBOT_NETS["hang"])  # no torque: never swings up
+    r = rollout(hang, ac, eval_starts(ac, 2, 77), HORIZONS["acrobot"])
+    returns, lengths, terms, _ = gym_rollouts("acrobot", hang, 77, 2, None)
+    assert greedy_return(hang, ac, eval_starts(ac, 2, 77)) == -500.0
+    assert r.lengths.tolist() == lengths == [500, 500] and returns == [-500.0, -500.0]
+
+    mc = make_classic("mountaincar")
+    idle = linear_q(MOUNTAINCAR_NETS["idle"])
+    assert greedy_return(idle, mc, eval_starts(mc, 2, 77)) == -1000.0
+    _, lengths, terms, _ = gym_rollouts("mountaincar", idle, 77, 2, None)
+    assert lengths == [200, 200] and not any(terms)  # gymnasium's limit is 5x shorter
+
+    world = GridWorld()
+    flat = TableQ(np.full((15, 4), -0.2))
+    g = world.make()
+    g.reset(seed=0)
+    steps, truncated = 0, False
+    while not truncated:
+        _, _, terminated, truncated, _ = g.step(0)  # Up, the flat table's greedy action
+        steps += 1
+        assert not terminated
+    assert greedy_return(flat, world, eval_starts(world, 1, 0)) == repeated_sum(-0.01, steps)
+    assert steps == 100
+
+
+@pytest.mark.parametrize("name", ["cartpole", "mountaincar", "acrobot"])
+def test_rollout_many_matches_gymnasium_step_by_step(name: str) -> None:
+    """Several fixed nets in one batched rollout, each against gymnasium's own single env."""
+    env = make_classic(name)
+    nets = [linear_q(w) for w in NETS[name].values()]
+    seed, n, horizon = 5151, 4, 300
+    many = rollout_many(nets, env, eval_starts(env, n, seed), horizon)
+    outcomes = []
     for net, got in zip(nets, many, strict=True):
-        one = rollout(net, env, starts, 200)
-        np.testing.assert_array_equal(got.returns, one.returns)
-        np.testing.assert_array_equal(got.lengths, one.lengths)
-        np.testing.assert_array_equal(got.success, one.success)
-        np.testing.assert_array_equal(got.final_states, one.final_states)
+        returns, lengths, terms, finals = gym_rollouts(name, net, seed, n, horizon)
+        np.testing.assert_array_equal(got.lengths, lengths)
+        np.testing.assert_array_equal(got.terminated, terms)
+        np.testing.assert_array_equal(got.returns, returns)
+        np.testing.assert_allclose(got.final_states, finals, rtol=0, atol=1e-9)
+        outcomes.append(tuple(lengths))
+    assert outcomes[0] != outcomes[1]  # the nets behave differently, so the pairing is tested
+    assert any(r.terminated.any() for r in many) and not all(r.terminated.all() for r in many)

@@ -35,17 +35,21 @@ def method_grad(net, s, a, sp, r, name, phi=0.5, mask=None) -> torch.Tensor:
     return grad_of(net, loss)
 
 
-def explicit(net, s, a, sp, r, w_p: float, w_b: float) -> torch.Tensor:
-    """2/N sum_i delta_i (w_p dQ(s_i,a_i) - w_b gamma dQ(s'_i, a*_i)), one sample at a time."""
+def explicit(net, s, a, sp, r, w_p: float, w_b: float, mask=None) -> torch.Tensor:
+    """2/N sum_i delta_i (w_p dQ(s_i,a_i) - w_b gamma m_i dQ(s'_i, a*_i)), one at a time.
+
+    delta_i = Q(s_i,a_i) - r_i - gamma m_i max Q(s'_i,.); m_i = 1 unless `mask` says 0.
+    """
     total = 0.0
     for i in range(N):
+        m = 1.0 if mask is None else float(mask[i])
         q_next = net(sp[i : i + 1])[0]
         a_star = int(torch.argmax(q_next))
         q = net(s[i : i + 1])[0, a[i]]
-        delta = (q - r[i] - GAMMA * q_next[a_star]).detach()
+        delta = (q - r[i] - GAMMA * m * q_next[a_star]).detach()
         dq = grad_of(net, q)
         dq_next = grad_of(net, net(sp[i : i + 1])[0, a_star])
-        total = total + delta * (w_p * dq - w_b * GAMMA * dq_next)
+        total = total + delta * (w_p * dq - w_b * GAMMA * m * dq_next)
     return 2.0 / N * total
 
 
@@ -102,6 +106,23 @@ def test_mask_drops_the_bootstrap_at_terminal_next_states(problem) -> None:
     assert got.item() == pytest.approx(expected.item(), rel=1e-15)
     unmasked = bellman_loss(q_sa, net(sp), r, GAMMA, method_weights("rg"))
     assert got.item() != pytest.approx(unmasked.item(), rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("name", "w_p", "w_b"), [("td", 1, 0), ("rg", 1, 1), ("bsg", 0, 1), ("residual", 1, 0.3)]
+)
+def test_mask_gradient_matches_the_explicit_formula(problem, name, w_p, w_b) -> None:
+    """At a masked (terminal) s' the target is r alone: no bootstrap value, no gradient to s'."""
+    net, s, a, sp, r = problem
+    mask = torch.ones(N, dtype=torch.float64)
+    mask[[1, 4]] = 0.0
+    got = method_grad(*problem, name, phi=0.3, mask=mask)
+    torch.testing.assert_close(got, explicit(*problem, w_p, w_b, mask=mask), rtol=1e-10, atol=1e-14)
+    assert not torch.allclose(got, method_grad(*problem, name, phi=0.3), rtol=1e-6, atol=0)
+    if name == "rg":  # masked RG is the true gradient of the masked loss
+        q_sa = net(s)[torch.arange(N), a]
+        plain = (q_sa - r - GAMMA * net(sp).max(dim=1).values * mask).square().mean()
+        torch.testing.assert_close(got, grad_of(net, plain), rtol=1e-12, atol=0)
 
 
 def test_leading_axes_are_kept_for_ensembles() -> None:

@@ -6,9 +6,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from tdrg.config import EvalConfig, ProbeConfig
 from tdrg.data.random_play import random_play
+from tdrg.data.transitions import distinct
 from tdrg.envs.classic import make_classic
-from tdrg.probe import PROBE_SEED, terminal_probe
+from tdrg.measurements import Evaluator
+from tdrg.probe import PROBE_SEED, dataset_probe, terminal_probe
 
 EPISODES = 20
 
@@ -63,3 +66,53 @@ def test_pole_angle_values() -> None:
     }
     assert 0 < expected_pre < expected_term  # the pole leans further at the terminal state
     assert PROBE_SEED != 100
+
+
+def test_dataset_probe_counts_the_training_episodes() -> None:
+    """Default source: the run's own episodes, one per terminated transition (the paper's 100)."""
+    env = make_classic("cartpole")
+    t = random_play("cartpole", 100, EPISODES)
+    data = distinct(t)
+    net = linear_q([[0.0, 0.0, 38.0, 0.0], [0.0, 0.0, -38.0, 0.0]], [0.0, 0.0])
+    got = dataset_probe(net, env, data)
+    last = np.flatnonzero(t.terminated)
+    assert len(last) == EPISODES
+    c = 1.0 / (1.0 - 0.87)
+    pre = [float(np.float32(38.0) * abs(np.float32(x))) > c for x in t.states[last, 2]]
+    term = [float(np.float32(38.0) * abs(np.float32(x))) > c for x in t.next_states[last, 2]]
+    assert got == {
+        "pre_terminal_above": int(sum(pre)),
+        "terminal_above": int(sum(term)),
+        "episodes": EPISODES,
+    }
+    assert 0 < got["pre_terminal_above"] < got["terminal_above"]
+    # the same net on fresh episodes counts other episodes
+    assert terminal_probe(net, env, episodes=EPISODES) != got
+    zero = [[0.0] * 4, [0.0] * 4]
+    assert dataset_probe(linear_q(zero, [6.0, 0.0]), env, data, gamma=0.8) == {
+        "pre_terminal_above": EPISODES,
+        "terminal_above": EPISODES,
+        "episodes": EPISODES,
+    }
+
+
+def test_evaluator_logs_the_chosen_source_and_both() -> None:
+    env = make_classic("cartpole")
+    data = distinct(random_play("cartpole", 100, 10))
+    net = linear_q([[0.0, 0.0, 38.0, 0.0], [0.0, 0.0, -38.0, 0.0]], [0.0, 0.0])
+    cfg = EvalConfig(every=0, episodes=1, draws=0, probe_episodes=7)
+
+    def probe(**kw) -> dict[str, float]:
+        ev = Evaluator(env, data, 0.87, cfg, 0, 1, torch.device("cpu"), probe=ProbeConfig(**kw))
+        return ev._probe(net)
+
+    both = probe()
+    assert both["probe_episodes"] == both["probe_dataset_episodes"] == 10
+    assert both["probe_fresh_episodes"] == 7
+    for k in ("pre_terminal_above", "terminal_above"):
+        assert both[f"probe_{k}"] == both[f"probe_dataset_{k}"]
+    fresh = probe(episodes="fresh", log_both=False)
+    assert set(fresh) == {"probe_pre_terminal_above", "probe_terminal_above", "probe_episodes"}
+    assert fresh["probe_episodes"] == 7
+    for k in ("pre_terminal_above", "terminal_above", "episodes"):
+        assert fresh[f"probe_{k}"] == both[f"probe_fresh_{k}"]

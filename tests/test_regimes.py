@@ -16,7 +16,16 @@ from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld, value_iteration
 from tdrg.evaluate import greedy_actions, q_values
 from tdrg.qnet import build_qnet
-from tdrg.regimes import StateSets, grid_truth, regime, set_means, state_sets, threshold
+from tdrg.regimes import (
+    StateSets,
+    bootstrapped_values,
+    grid_truth,
+    regime,
+    set_means,
+    state_sets,
+    survival_flags,
+    threshold,
+)
 from tests.tables import TableQ, qstar_table
 
 GAMMA = 0.95
@@ -86,7 +95,8 @@ def test_paper_bad_regime_table() -> None:
     assert (c - 1) / GAMMA == pytest.approx(-1.263, abs=1e-3)  # the paper's goal value
     assert regime("gridworld", values, sets, c) == "bad"
     truth = grid_truth(world, GAMMA, values, greedy)
-    assert truth["vstar_distance"] == pytest.approx(1.0 - c, abs=1e-12)  # at the cell above G
+    assert truth["vstar_distance"] < 1e-10  # zero residual given its own terminal values
+    assert truth["vstar_distance_mdp"] == pytest.approx(1.0 - c, abs=1e-12)  # above G
     assert truth["policy_agreement"] == 1 / 11  # Up is optimal at the start cell only
 
 
@@ -162,12 +172,106 @@ def test_survival_regime_rule() -> None:
     bad = np.array([9.0, 8.5, 8.0, 8.2, 7.6, 7.7, 7.7, 7.6])
     assert regime("cartpole", bad, sets, c) == "bad"
     assert set_means(bad, sets) == pytest.approx({"V_T": 8.75, "V_pT": 8.1, "V_O": 7.65})
-    # no pre-terminal state: V_T decides
+    # no pre-terminal state: that part is vacuous (NaN flag), the other two decide
     none = sets_of([0, 1], [], 8)
     assert regime("cartpole", bad, none, c) == "bad"
     assert regime("cartpole", good, none, c) == "good"
+    flags = survival_flags(set_means(good, none), c)
+    assert math.isnan(flags["regime_VpT_below"])
+    assert flags["regime_VO_below"] == flags["regime_VT_below"] == 1.0
     with pytest.raises(ValueError, match="pendulum"):
         regime("pendulum", good, sets, c)
+
+
+def cartpole_tables(v_t: float, v_pt: float, v_o: float) -> tuple[StateSets, np.ndarray]:
+    """A Q table over 8 Cart Pole states (2 terminal, 2 pre-terminal, 4 other), one-hot inputs.
+
+    Each set's V = max Q is spread ±1 around the wanted mean, the other action 3 lower, so
+    V_T, V_pT and V_O come out exactly as asked and the label depends on them alone.
+    """
+    spread = np.array([-1.0, 1.0])
+    v = np.concatenate([v_t + spread, v_pt + spread, v_o + np.r_[spread, spread]])
+    table = np.stack([v - 3.0, v], axis=1)  # greedy action 1 everywhere
+    net = TableQ(table)
+    values = net(torch.eye(8, dtype=torch.float64)).detach().numpy().max(axis=1)
+    return sets_of([0, 1], [2, 3], 8), values
+
+
+# (V_T, V_pT, V_O) at c = r/(1 − γ); "≪ c" and "small" mean below c − |c| = 0
+CARTPOLE_CASES = {
+    # the paper's TD: V_pT ≈ −30, V_T < −30, V_O ≈ 7 (γ 0.87) or ≈ 4 (γ 0.8): good
+    "td_good": (lambda c: (-36.0, -30.0, c - 0.7), "good", (1, 1, 1)),
+    # the paper's nine RG runs: V_pT and V_T above c (and V_O at or above it): bad
+    "rg_bad": (lambda c: (c + 7.0, c + 1.0, c + 0.1), "bad", (0, 0, 0)),
+    # the paper's tenth RG run: V_pT below c, V_T and V_O above: bad
+    "rg_tenth": (lambda c: (c + 5.0, c - 1.0, c + 0.5), "bad", (0, 0, 0)),
+    # V_pT below c but not far below, V_T small, V_O below: bad ("≪", not "<")
+    "vpt_just_below": (lambda c: (-36.0, 0.5 * c, c - 0.7), "bad", (1, 0, 1)),
+    # TD with V_O above c (measured at quick scale: 10.2): bad
+    "vo_above": (lambda c: (-40.0, -31.5, c + 2.5), "bad", (0, 1, 1)),
+    # V_pT far below, V_O below, but V_T not small: bad
+    "vt_large": (lambda c: (2.0, -30.0, c - 0.7), "bad", (1, 1, 0)),
+    # the paper's online RG: V_O ≈ 7 and V_pT below c, but not far, V_T above: bad
+    "online_rg": (lambda c: (c + 2.0, c - 1.5, c - 0.7), "bad", (1, 0, 0)),
+    # V_O above, V_pT just below c, V_T small: bad
+    "vo_above_vpt_near": (lambda c: (-5.0, 0.5 * c, c + 1.0), "bad", (0, 0, 1)),
+    # V_O above, V_T large, only V_pT far below: bad
+    "only_vpt_far": (lambda c: (c + 3.0, -10.0, c + 1.0), "bad", (0, 1, 0)),
+    # V_pT far below and V_T small, but a sliver of V_O above c: bad
+    "vo_just_above": (lambda c: (-36.0, -30.0, c + 0.01), "bad", (0, 1, 1)),
+}
+
+
+@pytest.mark.parametrize("gamma", [0.87, 0.8])
+@pytest.mark.parametrize("case", list(CARTPOLE_CASES))
+def test_paper_cartpole_rule_on_q_tables(gamma: float, case: str) -> None:
+    c = threshold(1.0, gamma)
+    assert c == pytest.approx({0.87: 7.6923076923, 0.8: 5.0}[gamma], abs=1e-9)
+    make, label, want = CARTPOLE_CASES[case]
+    v_t, v_pt, v_o = make(c)
+    sets, values = cartpole_tables(v_t, v_pt, v_o)
+    means = set_means(values, sets)
+    assert means == pytest.approx({"V_T": v_t, "V_pT": v_pt, "V_O": v_o}, abs=1e-12)
+    flags = survival_flags(means, c)
+    got = (flags["regime_VO_below"], flags["regime_VpT_below"], flags["regime_VT_below"])
+    assert got == tuple(float(x) for x in want)
+    assert regime("cartpole", values, sets, c) == label
+    assert (label == "good") == all(want)
+    # the old rule (V_pT > c is bad) would call the tenth RG run and V_O-above TD runs good
+    if case in ("rg_tenth", "vo_above"):
+        assert not v_pt > c
+
+
+def test_cartpole_margins_sit_at_zero() -> None:
+    """The "≪ c" and "small" levels are c − |c| = 0 for every γ; V_O must be below c itself."""
+    for gamma in (0.87, 0.8, 0.5):
+        c = threshold(1.0, gamma)
+        at = survival_flags({"V_T": -1e-9, "V_pT": 1e-9, "V_O": c - 1e-9}, c)
+        assert at == {"regime_VO_below": 1.0, "regime_VpT_below": 0.0, "regime_VT_below": 1.0}
+        assert survival_flags({"V_T": 0.0, "V_pT": -1.0, "V_O": c}, c)["regime_VO_below"] == 0.0
+
+
+def test_vstar_distance_follows_the_terminal_convention() -> None:
+    """The zero-residual bad regime is 0 from the bootstrapped truth, 1 − c from the MDP's."""
+    world = GridWorld()
+    c = threshold(-0.01, GAMMA)
+    table = np.full((15, 4), c)
+    table[list(TRAPS)] = (c + 1.0) / GAMMA
+    table[GOAL] = (c - 1.0) / GAMMA
+    _, values, greedy = analyse(world, table)
+    boot = grid_truth(world, GAMMA, values, greedy, "bootstrap")
+    mask_ = grid_truth(world, GAMMA, values, greedy, "mask")
+    assert boot["vstar_distance"] < 1e-10
+    assert mask_["vstar_distance"] == pytest.approx(1.0 - c, abs=1e-12)
+    assert boot["vstar_distance_mdp"] == mask_["vstar_distance_mdp"] == mask_["vstar_distance"]
+    # the bootstrapped truth is value iteration with the run's terminal values held fixed
+    held = bootstrapped_values(world, GAMMA, values)
+    np.testing.assert_allclose(held[NONTERMINAL], c, rtol=0, atol=1e-10)
+    np.testing.assert_array_equal(held[TERMINALS], values[TERMINALS])
+    vstar, _ = value_iteration(world, GAMMA)
+    np.testing.assert_allclose(bootstrapped_values(world, GAMMA, np.zeros(15)), vstar, atol=1e-12)
+    with pytest.raises(ValueError, match="terminal convention"):
+        grid_truth(world, GAMMA, values, greedy, "clip")
 
 
 def test_cartpole_pre_terminal_matches_gymnasium_steps() -> None:

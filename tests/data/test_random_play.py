@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import math
+import platform
+import warnings
 
 import numpy as np
 import pytest
@@ -12,6 +14,15 @@ from tdrg.data.legacy_seeding import legacy_np_random
 from tdrg.data.random_play import episode_lengths, exact_cos, exact_sin, random_play
 from tdrg.data.transitions import Transitions
 from tdrg.envs.classic import make_classic
+
+LIBM_MEASURED = (("glibc", "2.36"), "2.4")
+"""(libc, numpy major.minor) on which libm Acrobot seed 190 gave 13838 samples and episode
+lengths [691, 452, 540, 2576]; another libm or numpy build gives other sizes (16260 with SVML)."""
+
+
+def libm_identity() -> tuple[tuple[str, str], str]:
+    """The libc and numpy that Acrobot's libm-path sin/cos/pow come from here."""
+    return platform.libc_ver(), ".".join(np.__version__.split(".")[:2])
 
 
 def protocol_rng(seed: int) -> np.random.RandomState:
@@ -105,7 +116,12 @@ def test_cartpole_prefix_and_exact_math_ignored() -> None:
 
 
 def test_exact_acrobot_parts_from_libm_at_episode_four() -> None:
-    """The paper's Acrobot lengths need correctly rounded math from the 4th episode on."""
+    """The paper's Acrobot lengths need correctly rounded math from the 4th episode on.
+
+    Exact math is machine-independent: its lengths are asserted everywhere. Where libm and
+    numpy are the ones measured, libm play has the same first three episode lengths and a
+    different fourth; elsewhere that comparison is only reported.
+    """
     exact = random_play("acrobot", 190, 4, exact_math=True)
     check_structure(exact, "acrobot", 4)
     assert episode_lengths(exact) == [691, 452, 540, 2149]
@@ -114,6 +130,13 @@ def test_exact_acrobot_parts_from_libm_at_episode_four() -> None:
     libm_starts = np.r_[0, np.cumsum(episode_lengths(libm))[:-1]]
     assert np.array_equal(exact.states[starts], libm.states[libm_starts])
     np.testing.assert_allclose(exact.next_states[:50], libm.next_states[:50], atol=1e-12)
+    lengths = episode_lengths(libm)
+    if libm_identity() != LIBM_MEASURED:
+        warnings.warn(f"libm Acrobot lengths {lengths} on {libm_identity()}", stacklevel=1)
+        return
+    assert lengths[:3] == episode_lengths(exact)[:3]  # the same episodes 1-3 ...
+    assert lengths[3] != episode_lengths(exact)[3]  # ... and they part in the fourth
+    assert lengths == [691, 452, 540, 2576]
 
 
 def test_exact_sin_cos_are_correctly_rounded() -> None:
@@ -137,7 +160,7 @@ def test_episode_cap_raises() -> None:
     [
         ("cartpole", 100, 100, False, 2184, None),
         ("mountaincar", 550, 3, False, 14826, [5161, 6985, 2680]),
-        # today's glibc (2.36 here); a different libm may give another size
+        # libm-dependent: asserted only on the libm it was measured with (LIBM_MEASURED)
         ("acrobot", 190, 10, False, 13838, None),
         (
             "acrobot",
@@ -153,7 +176,10 @@ def test_paper_dataset_sizes(
     name: str, seed: int, episodes: int, exact: bool, size: int, lengths: list[int] | None
 ) -> None:
     t = random_play(name, seed, episodes, exact_math=exact)
+    check_structure(t, name, episodes)
+    if name == "acrobot" and not exact and libm_identity() != LIBM_MEASURED:
+        warnings.warn(f"libm Acrobot: {len(t)} samples on {libm_identity()}", stacklevel=1)
+        return
     assert len(t) == size
     if lengths is not None:
         assert episode_lengths(t) == lengths
-    check_structure(t, name, episodes)
