@@ -15,11 +15,11 @@ import torch
 from matplotlib.figure import Figure
 from torch import nn
 
-from tdrg.config import EvalConfig
+from tdrg.config import Config
 from tdrg.data.transitions import DistinctStates
 from tdrg.envs.base import PaperEnv
 from tdrg.extras import Measurement, Point
-from tdrg.regimes import regime, set_means, state_sets, threshold
+from tdrg.regimes import regime, set_means, state_sets, survival_flags, threshold
 from tdrg.robustness import perturbation_curve
 from tdrg.rollout import q_values, rollout, rollout_many
 
@@ -41,11 +41,9 @@ class Evaluator:
     """Greedy-policy reward, state values, state sets and regimes of one run over training."""
 
     env: PaperEnv
-    gamma: float
-    cfg: EvalConfig
-    seed: int
-    """The trial seed: robustness noise depends on it only, so TD and RG of a trial share it."""
-    steps: int
+    run: Config
+    """The run's config: γ, `eval`, the trial seed (robustness noise depends on it only, so TD
+    and RG of a trial share it), the steps, and what the env's extras need."""
     device: torch.device
     fixed_data: bool = True
     """False when the measured states change between evaluations (online: the replay)."""
@@ -53,6 +51,8 @@ class Evaluator:
     """The metrics of the latest evaluation point."""
 
     def __post_init__(self) -> None:
+        self.cfg, self.gamma, self.seed = self.run.eval, self.run.gamma, self.run.seed
+        self.steps = self.run.train.steps
         self.horizon = self.cfg.horizon or self.env.horizon
         self.starts = self.env.eval_starts(self.cfg.episodes, self.cfg.seed)
         self.threshold = threshold(self.env.step_reward, self.gamma)
@@ -62,7 +62,7 @@ class Evaluator:
         k = self.cfg.value_snapshots if self.fixed_data else min(1, self.cfg.value_snapshots)
         self._snapshot_steps = _spread(points, k)
         self._figure_steps = _spread(points, self.cfg.figures) | {self.steps}
-        self.extras: list[Measurement] = self.env.measurements(self.gamma, self.cfg)
+        self.extras: list[Measurement] = self.env.measurements(self.run)
 
     def _point(self, step: int, net: nn.Module, data: DistinctStates, reward: float) -> Point:
         q = q_values(net, self.env, data.states, self.device)
@@ -70,7 +70,7 @@ class Evaluator:
         sets = state_sets(self.env, data, greedy)
         return Point(
             step,
-            data.states,
+            data,
             values,
             greedy,
             sets,
@@ -113,6 +113,8 @@ class Evaluator:
             "regime_bad": float(label == "bad"),
             "threshold": self.threshold,
         }
+        if self.env.objective == "survival":
+            metrics.update(survival_flags(set_means(point.values, point.sets), self.threshold))
         tables: dict[str, pd.DataFrame] = {}
         figures: dict[str, Figure] = {}
         series: dict[str, list[tuple[int, float]]] = {}

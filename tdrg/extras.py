@@ -15,8 +15,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 from torch import nn
 
+from tdrg.data.transitions import DistinctStates
 from tdrg.regimes import StateSets
-from tdrg.rollout import q_values
+from tdrg.rollout import q_values, rollout
 
 
 @dataclass(frozen=True)
@@ -24,7 +25,7 @@ class Point:
     """What the evaluator measured at one evaluation point (or at the end)."""
 
     step: int
-    states: np.ndarray
+    data: DistinctStates
     """The distinct states that values and sets are over (the dataset's, or the replay's)."""
     values: np.ndarray
     greedy: np.ndarray
@@ -79,20 +80,20 @@ class ValueSnapshots(Measurement):
         return {}
 
     def final(self, net: nn.Module, point: Point) -> Outputs:
-        cols = {f"s{i}": point.states[:, i] for i in range(point.states.shape[1])}
-        tables = {
-            "tables/states.parquet": pd.DataFrame({"state": np.arange(len(point.states)), **cols})
-        }
+        states = point.data.states
+        cols = {f"s{i}": states[:, i] for i in range(states.shape[1])}
+        tables = {"tables/states.parquet": pd.DataFrame({"state": np.arange(len(states)), **cols})}
         if self._rows:
             tables["tables/state_values.parquet"] = pd.concat(self._rows, ignore_index=True)
         return Outputs(tables=tables)
 
 
 class GridCells(Measurement):
-    """Grid World: V of every cell, distance to V* and policy agreement, policy pictures."""
+    """Grid World: V of every cell, distance to V* and policy agreement, policy pictures, and
+    whether the final greedy policy reaches the goal (the paper's 38-of-80 counts that)."""
 
-    def __init__(self, world: Any, gamma: float) -> None:
-        self.world, self.gamma = world, gamma
+    def __init__(self, world: Any, gamma: float, terminal: str, horizon: int) -> None:
+        self.world, self.gamma, self.terminal, self.horizon = world, gamma, terminal, horizon
         self.cell_states = world.as_states(np.arange(world.n_states))
         self._rows: list[pd.DataFrame] = []
         self._figures: dict[str, Figure] = {}
@@ -103,9 +104,11 @@ class GridCells(Measurement):
         qc = q_values(net, self.world, self.cell_states)
         v_cell, a_cell = qc.max(axis=1), qc.argmax(axis=1)
         out = {f"V_s{c}": float(v) for c, v in enumerate(v_cell)}
-        truth = grid_truth(self.world, self.gamma, v_cell, a_cell)
+        truth = grid_truth(self.world, self.gamma, v_cell, a_cell, self.terminal)
         out.update(
-            vstar_distance=truth["vstar_distance"], policy_agreement=truth["policy_agreement"]
+            vstar_distance=truth["vstar_distance"],
+            vstar_distance_mdp=truth["vstar_distance_mdp"],
+            policy_agreement=truth["policy_agreement"],
         )
         self._rows.append(
             pd.DataFrame(
@@ -124,19 +127,34 @@ class GridCells(Measurement):
         tables = {}
         if self._rows:
             tables["tables/state_values.parquet"] = pd.concat(self._rows, ignore_index=True)
-        return Outputs(tables=tables, figures=dict(self._figures))
+        start = self.world.eval_starts(1, 0)
+        reached = rollout(net, self.world, start, self.horizon).success[0]
+        metrics = {"goal_reached": float(reached)}  # the policy outcome, apart from the regime
+        return Outputs(metrics=metrics, tables=tables, figures=dict(self._figures))
 
 
 class TerminalProbe(Measurement):
-    """Cart Pole: the paper's count of episode ends whose value is above r_s / (1 − γ)."""
+    """Cart Pole: the paper's count of episode ends whose value is above r_s / (1 − γ), over
+    the run's own episodes (dataset; online: the replay's) and/or fresh random play."""
 
-    def __init__(self, env: Any, gamma: float, episodes: int) -> None:
-        self.env, self.gamma, self.episodes = env, gamma, episodes
+    def __init__(self, env: Any, gamma: float, probe: Any, fresh_episodes: int) -> None:
+        self.env, self.gamma, self.probe, self.fresh_episodes = env, gamma, probe, fresh_episodes
 
     def final(self, net: nn.Module, point: Point) -> Outputs:
-        if self.episodes <= 0:
-            return Outputs()
-        from tdrg.probe import terminal_probe
+        from tdrg.probe import dataset_probe, terminal_probe
 
-        probe = terminal_probe(net, self.env, self.episodes, gamma=self.gamma)
-        return Outputs(metrics={f"probe_{k}": float(v) for k, v in probe.items()})
+        wanted = {self.probe.episodes} | ({"dataset", "fresh"} if self.probe.log_both else set())
+        if self.fresh_episodes <= 0:
+            wanted.discard("fresh")
+        counts: dict[str, dict[str, int]] = {}
+        if "dataset" in wanted:
+            counts["dataset"] = dataset_probe(net, self.env, point.data, gamma=self.gamma)
+        if "fresh" in wanted:
+            counts["fresh"] = terminal_probe(net, self.env, self.fresh_episodes, gamma=self.gamma)
+        out: dict[str, float] = {}
+        if self.probe.episodes in counts:
+            out.update({f"probe_{k}": float(v) for k, v in counts[self.probe.episodes].items()})
+        if self.probe.log_both:
+            for source, c in counts.items():
+                out.update({f"probe_{source}_{k}": float(v) for k, v in c.items()})
+        return Outputs(metrics=out)

@@ -95,8 +95,7 @@ def _run_group(
             stack.callback(learner.close)
             eval_data = learner.eval_data
         evaluators = [
-            Evaluator(env, m.gamma, m.eval, m.seed, m.train.steps, device, transitions is not None)
-            for m in members
+            Evaluator(env, m, device, fixed_data=transitions is not None) for m in members
         ]
         hooks = TrackingHooks(runs, evaluators, eval_data)
         log.info(

@@ -69,6 +69,7 @@ class PaperEnv(Protocol):
         """The paper's offline dataset for this env (ConfigError if `data` cannot define one)."""
         ...
 
-    def measurements(self, gamma: float, eval_cfg: Any) -> list[Any]:
-        """Extra measurements of this env (tdrg.extras.Measurement), called by the evaluator."""
+    def measurements(self, cfg: Any) -> list[Any]:
+        """Extra measurements (tdrg.extras.Measurement) for a run of config `cfg`, which the
+        evaluator calls at every evaluation point and at the end."""
         ...

@@ -82,7 +82,7 @@ class _Classic:
 
         return random_play_dataset(self.name, data, exact_math=data.exact_math and self.exact_math)
 
-    def measurements(self, gamma: float, eval_cfg: Any) -> list[Any]:
+    def measurements(self, cfg: Any) -> list[Any]:
         """Value snapshots over the dataset's states."""
         from tdrg.extras import ValueSnapshots
 
@@ -159,14 +159,12 @@ class CartPole(_Classic):
         """Survived: never terminated and ran all `horizon` steps."""
         return ~np.asarray(terminated, dtype=bool) & (lengths >= horizon)
 
-    def measurements(self, gamma: float, eval_cfg: Any) -> list[Any]:
+    def measurements(self, cfg: Any) -> list[Any]:
         """Value snapshots and the paper's terminal-value probe."""
         from tdrg.extras import TerminalProbe
 
-        return [
-            *super().measurements(gamma, eval_cfg),
-            TerminalProbe(self, gamma, eval_cfg.probe_episodes),
-        ]
+        probe = TerminalProbe(self, cfg.gamma, cfg.probe, cfg.eval.probe_episodes)
+        return [*super().measurements(cfg), probe]
 
     def simulate(
         self, states: np.ndarray, actions: np.ndarray

@@ -233,11 +233,12 @@ class GridWorld:
 
         return grid_dataset(self)
 
-    def measurements(self, gamma: float, eval_cfg: Any) -> list[Any]:
-        """Per-cell values, V* distance, policy agreement and pictures."""
+    def measurements(self, cfg: Any) -> list[Any]:
+        """Per-cell values, V* distance, policy agreement, pictures, goal reached."""
         from tdrg.extras import GridCells
 
-        return [GridCells(self, gamma)]
+        horizon = cfg.eval.horizon or self.horizon
+        return [GridCells(self, cfg.gamma, cfg.method.terminal, horizon)]
 
     def make(self, max_episode_steps: int = 100) -> GridWorldEnv:
         """A fresh gymnasium env on this map (not registered globally)."""

@@ -52,7 +52,7 @@ class Chain:
         n = len(a)
         return Transitions(s, a, r, nxt, term, np.zeros(n, bool), np.zeros(n, np.int64))
 
-    def measurements(self, gamma: float, eval_cfg) -> list:
+    def measurements(self, cfg) -> list:
         return []
 
 
