@@ -100,7 +100,11 @@ class TrainConfig:
     progress: bool = True
     """A progress bar with loss and steps/s (parallel sweeps show one line per job instead)."""
     max_loss_ratio: float = 1e6
-    """Stop as diverged when the loss exceeds this times the initial loss (0: only NaN/inf)."""
+    """Stop as diverged when the loss exceeds this times max(initial loss, `loss_floor`)
+    (0: only NaN/inf)."""
+    loss_floor: float = 1e-3
+    """The smallest initial loss the divergence check scales from: a run that starts near
+    zero loss (a continuation of RG at ~1e-9) may spike without being stopped."""
 
 
 @dataclass
@@ -184,6 +188,42 @@ class TrackingConfig:
 
 
 @dataclass
+class ExperimentConfig:
+    """Which paper experiment a run belongs to (`+experiment=<name>`; conf/experiment/)."""
+
+    name: str = ""
+    """The `tdrg.experiment` tag the report selects runs by ("" outside an experiment)."""
+    trials: dict[str, int] = field(default_factory=dict)
+    """Trials per scale (the paper's at `paper`): the sweep's seeds are range(0, trials), in
+    jobs of `trials` (the top-level key) stacked seeds each."""
+    stage_steps: dict[str, int] = field(default_factory=dict)
+    """Per scale: steps of the second stage (`then.steps`), where the experiment has one."""
+    note: str = ""
+    """What the experiment shows, and how quick scale departs from the paper."""
+
+
+@dataclass
+class InitConfig:
+    """Where the network's initial parameters come from."""
+
+    from_run: str = ""
+    """"" (the seed's fresh init) | an MLflow run id, `runs:/<id>` or a path to a
+    `state_dict.pt`: start from that run's trained model (`model/state_dict.pt`, loaded with
+    weights_only=True). Adam starts fresh and the lr schedule restarts."""
+
+
+@dataclass
+class ThenConfig:
+    """A second stage: continue each trained run's final model with another method."""
+
+    method: str = ""
+    """"" (none) | td | rg | bsg | residual: after training, start a run of this method from
+    each finished run's final model (tagged `tdrg.init_run`), e.g. the paper's RG → TD."""
+    steps: int = 0
+    """Steps of the second stage (0: `train.steps`)."""
+
+
+@dataclass
 class Config:
     """One Hydra job = one training run = one MLflow run."""
 
@@ -196,6 +236,9 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     probe: ProbeConfig = field(default_factory=ProbeConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    init: InitConfig = field(default_factory=InitConfig)
+    then: ThenConfig = field(default_factory=ThenConfig)
     seed: int = 0
     """Trial seed: the network initialisation (offline, only that: the dataset stays the
     paper's; online it also seeds behaviour, resets and replay sampling)."""
@@ -294,6 +337,13 @@ def validate(cfg: Config) -> Config:
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
     _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")
+    _check(
+        cfg.train.loss_floor >= 0,
+        f"train.loss_floor must be non-negative, got {cfg.train.loss_floor}",
+    )
+    if cfg.then.method:
+        _choice("then.method", cfg.then.method, METHODS)
+        _check(cfg.then.steps >= 0, f"then.steps must be non-negative, got {cfg.then.steps}")
     if cfg.train.reference:
         t = cfg.train
         t.distinct_states = t.few_rows = t.fused_adam = t.flush_denormal = False

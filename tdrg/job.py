@@ -9,15 +9,16 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from contextlib import ExitStack
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import torch
 
 from tdrg import tracking
 from tdrg.artifacts import log_outputs
-from tdrg.config import Config, ConfigError, flatten
+from tdrg.config import Config, ConfigError, InitConfig, ThenConfig, flatten
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
 from tdrg.envs.registry import make_env
@@ -27,6 +28,7 @@ from tdrg.qnet import build_qnet, fingerprint
 from tdrg.training.loop import DivergedError, fit
 from tdrg.training.offline import OfflineLearner, OfflineProblem
 from tdrg.training.online import OnlineLearner
+from tdrg.warm_start import Parent, load_parent, start_from
 
 log = logging.getLogger(__name__)
 
@@ -35,97 +37,155 @@ def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> li
     """Train every trial of the job; return one summary per MLflow run (raise if one failed)."""
     device, dtype = setup_torch(cfg)
     env = make_env(cfg.env)
-    trials = [replace(cfg, seed=cfg.seed + k, trials=1) for k in range(cfg.trials)]
     offline = cfg.setting.name == "offline"
-    transitions = env.dataset(cfg.data) if offline else None
+    data = env.dataset(cfg.data) if offline else None
     store = tracking.open_experiment(cfg.tracking)
-    groups = [trials] if offline else [[t] for t in trials]  # online trials: one by one
-    results: list[dict[str, Any] | BaseException] = []
-    for group in groups:
-        results += _run_group(group, env, transitions, store, device, dtype, output_dir, progress)
+    job = _Job(env, data, store, device, dtype, output_dir, progress)
+    parent = load_parent(cfg.init.from_run, job.store.client) if cfg.init.from_run else None
+    trials = [replace(cfg, seed=cfg.seed + k, trials=1) for k in range(cfg.trials)]
+    results = job.train(trials, [parent] * len(trials))
+    if cfg.then.method:  # the second stage starts from each finished run's final model
+        done = [(t, r) for t, r in zip(trials, results, strict=True) if isinstance(r, dict)]
+        nexts = [_continuation(t, r["run_id"]) for t, r in done]
+        parents = [load_parent(r["run_id"], job.store.client) for _, r in done]
+        results += job.train(nexts, parents)
     failures = [r for r in results if isinstance(r, BaseException)]
     if failures:
         raise failures[0]
     return results  # type: ignore[return-value]
 
 
+def _continuation(cfg: Config, parent_run: str) -> Config:
+    """The second stage of `cfg`: its `then.method` from the run `parent_run`'s final model."""
+    return replace(
+        cfg,
+        method=replace(cfg.method, name=cfg.then.method),
+        init=InitConfig(from_run=parent_run),
+        then=ThenConfig(),
+        train=replace(cfg.train, steps=cfg.then.steps or cfg.train.steps),
+    )
+
+
+@dataclass
+class _Job:
+    """What every run of a job shares: the env, its dataset, the store, the device."""
+
+    env: PaperEnv
+    transitions: Transitions | None
+    store: tracking.Experiment
+    device: torch.device
+    dtype: torch.dtype
+    output_dir: str | None
+    progress: bool
+
+    def train(
+        self, members: list[Config], parents: list[Parent | None]
+    ) -> list[dict[str, Any] | BaseException]:
+        """Offline: all members as one stacked group; online: one by one."""
+        if self.transitions is not None:
+            return _run_group(self, members, parents)
+        out: list[dict[str, Any] | BaseException] = []
+        for m, p in zip(members, parents, strict=True):
+            out += _run_group(self, [m], [p])
+        return out
+
+
 def _run_group(
-    members: list[Config],
-    env: PaperEnv,
-    transitions: Transitions | None,
-    store: tracking.Experiment,
-    device: torch.device,
-    dtype: torch.dtype,
-    output_dir: str | None,
-    progress: bool,
+    job: _Job, members: list[Config], parents: list[Parent | None]
 ) -> list[dict[str, Any] | BaseException]:
     """Train members that share everything but the seed as one learner, one run each."""
+    env, transitions, device, dtype = job.env, job.transitions, job.device, job.dtype
     head, k = members[0], len(members)
     weights = method_weights(head.method.name, head.method.phi)
     nets = [
         build_qnet(env.feature_dim, head.train.hidden, env.n_actions, m.seed, dtype)
         for m in members
     ]
+    for net, parent in zip(nets, parents, strict=True):
+        if parent is not None:
+            start_from(net, parent)
     nets = [net.to(device) for net in nets]
     inits = [fingerprint(net) for net in nets]
+    names = [name_of(m, p) for m, p in zip(members, parents, strict=True)]
     with ExitStack() as stack:
         runs = [
-            stack.enter_context(store.start_run(name_of(m), _tags(m, output_dir, i, k)))
+            stack.enter_context(
+                job.store.start_run(names[i], _tags(m, parents[i], job.output_dir, i, k))
+            )
             for i, m in enumerate(members)
         ]
-        for tr, m, net, init in zip(runs, members, nets, inits, strict=True):
+        for tr, m, net, init, parent in zip(runs, members, nets, inits, parents, strict=True):
             tr.log_params({**flatten(m), **_net_params(net, init, device)})
+            if parent is not None:
+                tr.log_params({"init.parent_fingerprint": parent.fingerprint})
             tr.text(tracking.config_yaml(m), "config.yaml")
-        if transitions is not None:
-            data = distinct(transitions)
-            problem = OfflineProblem.build(
-                data, env, head.gamma, head.method.terminal, device, dtype,
-                "distinct" if head.train.distinct_states else head.train.plain_layout,
-                head.train.few_rows,
-            )  # fmt: skip
-            learner: Any = OfflineLearner(nets, problem, weights, head.train, device)
-            eval_data = lambda: data  # noqa: E731
-            for tr in runs:
-                tr.log_params(_data_params(transitions, len(data.states)))
-        else:
-            learner = OnlineLearner(
-                nets[0], env, weights, head.gamma, head.method.terminal, head.train,
-                head.setting, head.seed, device,
-            )  # fmt: skip
+        learner, eval_data = _learner(job, head, nets, weights)
+        if isinstance(learner, OnlineLearner):
             stack.callback(learner.close)
-            eval_data = learner.eval_data
+        else:
+            for tr in runs:
+                tr.log_params(_data_params(transitions, len(eval_data().states)))
         evaluators = [
             Evaluator(env, m, device, fixed_data=transitions is not None) for m in members
         ]
         hooks = TrackingHooks(runs, evaluators, eval_data)
         log.info(
             "%s%s: init %s, on %s",
-            name_of(head),
+            names[0],
             f" (+{k - 1} stacked trials)" if k > 1 else "",
             inits[0],
             device,
         )
-        t0 = time.perf_counter()
-        finals = fit(learner, head.train, hooks, head.eval.every, name_of(head), progress)
+        t0, tracked0 = time.perf_counter(), sum(tr.seconds for tr in runs)
+        finals = fit(learner, head.train, hooks, head.eval.every, names[0], job.progress)
         if transitions is not None:
             learner.finish([i for i, f in enumerate(finals) if not isinstance(f, BaseException)])
         else:
             for tr in runs:
                 tr.log_params(_data_params(learner.buffer.transitions(), len(eval_data().states)))
         wall = time.perf_counter() - t0
-        shared = wall - sum(hooks.eval_seconds) - sum(tr.seconds for tr in runs)
+        shared = wall - sum(hooks.eval_seconds) - (sum(tr.seconds for tr in runs) - tracked0)
         out: list[dict[str, Any] | BaseException] = []
         for i, (tr, m, net, final) in enumerate(zip(runs, members, nets, finals, strict=True)):
             try:
                 if isinstance(final, DivergedError):
                     raise final
-                summary = _finish(tr, m, net, evaluators[i], eval_data(), final, env,
-                                  shared / k, hooks.eval_seconds[i])  # fmt: skip
+                summary = _finish(
+                    tr,
+                    m,
+                    names[i],
+                    net,
+                    evaluators[i],
+                    eval_data(),
+                    final,
+                    env,
+                    shared / k,
+                    hooks.eval_seconds[i],
+                )
                 out.append({**summary, "init_fingerprint": inits[i]})
             except Exception as e:
                 tr.fail(e)
                 out.append(e)
     return out
+
+
+def _learner(
+    job: _Job, head: Config, nets: list[torch.nn.Module], weights: Any
+) -> tuple[Any, Callable[[], DistinctStates]]:
+    """The learner for the members' nets, and what their state values are measured over."""
+    if job.transitions is not None:
+        data = distinct(job.transitions)
+        layout = "distinct" if head.train.distinct_states else head.train.plain_layout
+        problem = OfflineProblem.build(
+            data, job.env, head.gamma, head.method.terminal, job.device, job.dtype, layout,
+            head.train.few_rows,
+        )  # fmt: skip
+        return OfflineLearner(nets, problem, weights, head.train, job.device), lambda: data
+    learner = OnlineLearner(
+        nets[0], job.env, weights, head.gamma, head.method.terminal, head.train, head.setting,
+        head.seed, job.device,
+    )  # fmt: skip
+    return learner, learner.eval_data
 
 
 class TrackingHooks:
@@ -158,6 +218,7 @@ class TrackingHooks:
 def _finish(
     tr: tracking.TrackedRun,
     cfg: Config,
+    name: str,
     net: torch.nn.Module,
     ev: Evaluator,
     data: DistinctStates,
@@ -175,7 +236,7 @@ def _finish(
     for key, points in fin.series.items():
         for i, v in points:
             tr.metric(key, v, i)
-    tr.set_tags(fin.tags)
+    tr.set_tags({**fin.tags, tracking.TAG_FINAL_FINGERPRINT: fingerprint(net)})
     log_outputs(tr, fin, net, env.feature_dim, cfg)
     summary = {
         "final_loss": final_loss,
@@ -190,10 +251,14 @@ def _finish(
     )
     log.info(
         "%s: final loss %.3g, reward %.3g, regime %s, %.1f s training (run %s)",
-        name_of(cfg), final_loss, fin.metrics["final_reward"], summary["regime"],
-        train_seconds, tr.run_id,
-    )  # fmt: skip
-    return {"run_id": tr.run_id, "name": name_of(cfg), **summary}
+        name,
+        final_loss,
+        fin.metrics["final_reward"],
+        summary["regime"],
+        train_seconds,
+        tr.run_id,
+    )
+    return {"run_id": tr.run_id, "name": name, **summary}
 
 
 def setup_torch(cfg: Config) -> tuple[torch.device, torch.dtype]:
@@ -210,15 +275,21 @@ def setup_torch(cfg: Config) -> tuple[torch.device, torch.dtype]:
     return device, getattr(torch, cfg.train.dtype)
 
 
-def name_of(cfg: Config) -> str:
-    """The MLflow run name of this config (docs/mlflow.md)."""
+def name_of(cfg: Config, parent: Parent | None = None) -> str:
+    """The MLflow run name of this config (docs/mlflow.md); a run started from another's model
+    ends in `-from-{its method}`."""
     phi = cfg.method.phi if cfg.method.name == "residual" else None
-    return tracking.run_name(
+    name = tracking.run_name(
         cfg.env.name, cfg.method.name, cfg.gamma, cfg.setting.name, cfg.seed, phi
     )
+    if parent is not None:
+        name += f"-from-{parent.method or 'model'}"
+    return name
 
 
-def _tags(cfg: Config, output_dir: str | None, i: int, k: int) -> dict[str, str]:
+def _tags(
+    cfg: Config, parent: Parent | None, output_dir: str | None, i: int, k: int
+) -> dict[str, str]:
     tags = {
         tracking.TAG_SWEEP: tracking.sweep_id(),
         tracking.TAG_COMMIT: tracking.git_commit(),
@@ -230,6 +301,10 @@ def _tags(cfg: Config, output_dir: str | None, i: int, k: int) -> dict[str, str]
     }
     if k > 1:
         tags[tracking.TAG_STACK] = f"{i + 1}/{k}"
+    if cfg.experiment.name:
+        tags[tracking.TAG_EXPERIMENT] = cfg.experiment.name
+    if parent is not None and parent.run_id:
+        tags[tracking.TAG_INIT_RUN] = parent.run_id
     return tags
 
 

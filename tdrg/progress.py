@@ -35,9 +35,17 @@ def count_jobs(overrides: list[str]) -> int | None:
         return None
 
 
-def start_sweep(overrides: list[str]) -> None:
+def sweep_overrides(params: dict[str, Any], overrides: list[str]) -> list[str]:
+    """The basic sweeper's view: `hydra.sweeper.params`, then the command line's overrides
+    (which replace a param of the same key)."""
+    user = {o.split("=", 1)[0].lstrip("+~"): o for o in overrides if "=" in o}
+    out = [user.pop(k, f"{k}={v}") for k, v in params.items()]
+    return out + list(user.values())
+
+
+def start_sweep(params: dict[str, Any], overrides: list[str]) -> None:
     """Record the sweep's size and start time for its jobs (they inherit the environment)."""
-    total = count_jobs(overrides)
+    total = count_jobs(sweep_overrides(params, overrides))
     os.environ[ENV_TOTAL] = str(total or 0)
     os.environ[ENV_START] = repr(time.time())
 

@@ -35,8 +35,13 @@ def build_qnet(
 
 def fingerprint(module: nn.Module) -> str:
     """A short hash of the parameters' bytes: equal fingerprints mean identical parameters."""
+    return state_fingerprint(module.state_dict())
+
+
+def state_fingerprint(state: dict[str, torch.Tensor]) -> str:
+    """`fingerprint` of a state_dict (e.g. one loaded from a run's `model/state_dict.pt`)."""
     h = hashlib.sha256()
-    for name, p in module.state_dict().items():
+    for name, p in state.items():
         h.update(name.encode())
         h.update(p.detach().cpu().contiguous().numpy().tobytes())
     return h.hexdigest()[:16]

@@ -28,6 +28,9 @@ TAG_COMMIT = "tdrg.git_commit"
 TAG_REASON = "tdrg.status_reason"
 TAG_OUTPUT_DIR = "tdrg.output_dir"
 TAG_STACK = "tdrg.stacked"
+TAG_EXPERIMENT = "tdrg.experiment"
+TAG_INIT_RUN = "tdrg.init_run"
+TAG_FINAL_FINGERPRINT = "tdrg.final_fingerprint"
 METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
 PARAM_BATCH = 100  # ... and of params
 
@@ -261,5 +264,7 @@ class StoreCallback(Callback):
         from tdrg.progress import start_sweep
 
         os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
-        start_sweep(list(OmegaConf.select(config, "hydra.overrides.task") or []))
+        params = OmegaConf.select(config, "hydra.sweeper.params") or {}
+        params = OmegaConf.to_container(params, resolve=True) if params else {}
+        start_sweep(params, list(OmegaConf.select(config, "hydra.overrides.task") or []))
         self._prepare(config)

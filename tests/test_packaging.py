@@ -18,10 +18,22 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_installed_package_finds_its_configs_and_trains(tmp_path: Path) -> None:
     site = tmp_path / "site"
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(site), str(ROOT)],
-        check=True, capture_output=True, timeout=300,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(site),
+            str(ROOT),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     assert (site / "tdrg" / "conf" / "config.yaml").is_file()
     env = {**os.environ, "PYTHONPATH": str(site)}
     work = tmp_path / "elsewhere"

@@ -1,13 +1,14 @@
 # tdrg: one Hydra job = one training run (or `trials` stacked seeds) = one MLflow run per seed.
 # Compose: env × method × setting × scale (+ gamma, seed). The preset for
-# (setting, env, scale) holds the hyper-parameters; see docs/presets.md.
+# (setting, env, scale) holds the hyper-parameters; see docs/presets.md. A paper experiment is
+# `-m +experiment=<name>` (conf/experiment/, docs/experiments.md).
 defaults:
   - tdrg_schema
   - env: gridworld
-  - method: td
   - setting: offline
   - scale: quick
   - preset: ${setting}_${env}_${scale}
+  - method: td  # after the preset: a method with its own schedule (bsg) overrides it
   - override hydra/launcher: joblib  # stock Hydra: one job per CPU core, one thread each
   - _self_
 

@@ -22,10 +22,10 @@ class DivergedError(RuntimeError):
 
 
 class DivergenceGuard:
-    """Raise DivergedError on a NaN/inf loss or one `ratio` times above the first seen."""
+    """Raise DivergedError on a NaN/inf loss or one `ratio` times above max(first, floor)."""
 
-    def __init__(self, ratio: float) -> None:
-        self.ratio = ratio
+    def __init__(self, ratio: float, floor: float = 1e-12) -> None:
+        self.ratio, self.floor = ratio, max(floor, 1e-12)
         self.first: float | None = None
 
     def check(self, loss: float, step: int) -> None:
@@ -33,10 +33,10 @@ class DivergenceGuard:
             raise DivergedError(f"loss is {loss} at step {step}")
         if self.first is None:
             self.first = loss
-        elif self.ratio > 0 and loss > self.ratio * max(self.first, 1e-12):
+        elif self.ratio > 0 and loss > self.ratio * max(self.first, self.floor):
             raise DivergedError(
                 f"loss {loss:.3g} at step {step} is over {self.ratio:g} x "
-                f"the initial {self.first:.3g}"
+                f"max(the initial {self.first:.3g}, {self.floor:g})"
             )
 
 
@@ -118,7 +118,7 @@ def fit(
     last evaluation. A member that diverges stops alone; the others go on.
     """
     k_all = learner.k
-    guards = [DivergenceGuard(cfg.max_loss_ratio) for _ in range(k_all)]
+    guards = [DivergenceGuard(cfg.max_loss_ratio, cfg.loss_floor) for _ in range(k_all)]
     results: list[float | DivergedError | None] = [None] * k_all
     live = list(range(k_all))
     live_idx: torch.Tensor | None = None  # None while every member is live

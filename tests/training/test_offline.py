@@ -11,7 +11,7 @@ from tdrg.data.transitions import distinct
 from tdrg.envs.gridworld import GridWorld
 from tdrg.gradients import method_weights
 from tdrg.qnet import build_qnet
-from tdrg.training.loop import DivergedError
+from tdrg.training.loop import DivergedError, DivergenceGuard
 from tdrg.training.offline import OfflineProblem
 from tests.training.helpers import train_offline
 
@@ -100,7 +100,18 @@ def test_eval_hook_sees_the_training_net() -> None:
 
 def test_runaway_loss_counts_as_divergence() -> None:
     net, problem, w = setup("td")
-    with pytest.raises(DivergedError, match="over 10 x the initial"):
+    with pytest.raises(DivergedError, match="over 10 x max\\(the initial"):
         train_offline(
             net, problem, w, small_cfg(lr=1.0, lr_decay=1.0, log_every=1, max_loss_ratio=10), CPU
         )
+
+
+def test_the_guard_scales_from_a_floor_for_runs_that_start_near_zero() -> None:
+    """A continuation starting at RG's ~1e-9 may spike to TD's level without being stopped."""
+    guard = DivergenceGuard(1e6, floor=1e-3)
+    guard.check(1e-9, 0)
+    guard.check(1e-2, 1)  # 1e7 x the first loss, but under 1e6 x the floor
+    with pytest.raises(DivergedError, match="max\\(the initial 1e-09, 0.001\\)"):
+        guard.check(2e3, 2)
+    with pytest.raises(DivergedError, match="loss is nan"):
+        DivergenceGuard(1e6, floor=1e-3).check(float("nan"), 0)

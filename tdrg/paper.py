@@ -1,0 +1,237 @@
+"""Every experiment of the paper in one command: `python -m tdrg.paper --scale quick|paper`.
+
+Runs each `conf/experiment/` preset as a real Hydra sweep (`python -m tdrg.train -m
++experiment=<name> scale=<scale>`) into one store, in the paper's order. Rerunning skips the
+experiments whose runs are already FINISHED for this commit and scale, so a killed suite
+resumes where it stopped. `--estimate` prints the cost model's FLOPs and hours per experiment
+(3·F·U per full-batch step, docs/performance.md) on the detected device and stops.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+EXPERIMENTS = (
+    "td_vs_rg_gridworld",
+    "td_vs_rg_cartpole",
+    "td_vs_rg_mountaincar",
+    "td_vs_rg_acrobot",
+    "gridworld_gamma085",
+    "gridworld_online",
+    "rg_then_td",
+    "cartpole_gamma08",
+    "cartpole_online",
+    "bsg_gridworld",
+)
+"""Paper order: Fig. 2-4 (four envs), 5, 6, 7, 8-9 (Cart Pole), 10, 11."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One experiment as the sweep will run it."""
+
+    name: str
+    jobs: int
+    trials: int
+    runs: int
+    cfg: Any
+    """The composed config of its first job (what the cost model reads)."""
+
+
+def plan(name: str, scale: str, overrides: list[str]) -> Plan:
+    """Compose the experiment's first job and count its jobs and runs."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from tdrg.config import register, to_config
+    from tdrg.progress import count_jobs, sweep_overrides
+    from tdrg.train import CONF_DIR
+
+    register()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        d = compose(
+            config_name="config",
+            overrides=[f"+experiment={name}", f"scale={scale}", *overrides],
+            return_hydra_config=True,
+        )
+    params = OmegaConf.to_container(d.hydra.sweeper.params, resolve=True) or {}
+    sweep = sweep_overrides(params, overrides)
+    jobs = count_jobs(sweep) or 1
+    first = [o.split("=", 1)[0] + "=" + _first_value(o) for o in sweep]
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = to_config(
+            compose(
+                config_name="config", overrides=[f"+experiment={name}", f"scale={scale}", *first]
+            )
+        )
+    runs = jobs * cfg.trials * (2 if cfg.then.method else 1)
+    return Plan(name, jobs, cfg.trials, runs, cfg)
+
+
+def _first_value(override: str) -> str:
+    """The first value of a sweep override (`method=td,rg` → td; `seed=range(0,8,1)` → 0)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    (o,) = OverridesParser.create().parse_overrides([override])
+    if not o.is_sweep_override():
+        return override.split("=", 1)[1]
+    return str(next(iter(o.sweep_string_iterator())))
+
+
+def finished_runs(uri: str, name: str, scale: str, commit: str) -> int:
+    """FINISHED runs of experiment `name` at `scale` from this commit in the store."""
+    import mlflow
+
+    from tdrg.tracking import TAG_COMMIT, TAG_EXPERIMENT, open_store
+
+    client = open_store(uri)
+    exps = [e.experiment_id for e in client.search_experiments()]
+    if not exps:
+        return 0
+    mlflow.set_tracking_uri(uri)
+    query = (
+        f"tags.`{TAG_EXPERIMENT}` = '{name}' and tags.`tdrg.scale` = '{scale}' "
+        f"and tags.`{TAG_COMMIT}` = '{commit}' and attributes.status = 'FINISHED'"
+    )
+    return len(mlflow.search_runs(experiment_ids=exps, filter_string=query))
+
+
+def cost(p: Plan) -> tuple[float, int]:
+    """Training FLOPs of one run of the plan (3·F·U per step offline, 3·F·2B online) and U."""
+    from tdrg.data.transitions import distinct
+    from tdrg.envs.registry import make_env
+
+    cfg = p.cfg
+    env = make_env(cfg.env)
+    widths = [env.feature_dim, *cfg.train.hidden, env.n_actions]
+    f = sum(2 * a * b for a, b in zip(widths[:-1], widths[1:], strict=True))
+    if cfg.setting.name == "offline":
+        rows = len(distinct(env.dataset(cfg.data)).states)
+    else:
+        rows = 2 * cfg.setting.batch_size
+    steps = cfg.train.steps + (cfg.then.steps or cfg.train.steps if cfg.then.method else 0)
+    return 3.0 * f * rows * steps, rows
+
+
+def device_flops(device: str) -> tuple[str, float]:
+    """The detected device and its measured fp32 matmul throughput (FLOP/s)."""
+    import torch
+
+    use_cuda = device == "cuda" or (device == "auto" and torch.cuda.is_available())
+    dev = torch.device("cuda" if use_cuda else "cpu")
+    n = 4096 if use_cuda else 1024
+    a = torch.randn(n, n, device=dev)
+    b = torch.randn(n, n, device=dev)
+    sync = torch.cuda.synchronize if use_cuda else (lambda: None)
+    a @ b
+    sync()
+    best = math.inf
+    for _ in range(5):
+        t = time.perf_counter()
+        a @ b
+        sync()
+        best = min(best, time.perf_counter() - t)
+    name = torch.cuda.get_device_name(0) if use_cuda else f"CPU ({torch.get_num_threads()} threads)"
+    return name, 2 * n**3 / best
+
+
+EFFICIENCY = 0.5
+"""Assumed fraction of the matmul peak a training step reaches (docs/performance.md measures
+1.3-1.5x the floor for paper-size steps on the CPU, i.e. about 0.7; 0.5 leaves room)."""
+
+
+def estimate(plans: list[Plan], device: str) -> None:
+    name, peak = device_flops(device)
+    print(f"estimate on {name}: fp32 matmul {peak / 1e12:.2f} TFLOP/s, {EFFICIENCY:.0%} of it")
+    print(f"{'experiment':<22}{'runs':>6}{'rows U':>8}{'TFLOP/run':>11}{'hours':>8}")
+    total = 0.0
+    for p in plans:
+        flops, rows = cost(p)
+        hours = p.runs * flops / (peak * EFFICIENCY) / 3600
+        total += hours
+        print(f"{p.name:<22}{p.runs:>6}{rows:>8}{flops / 1e12:>11.1f}{hours:>8.2f}")
+    print(f"{'total':<22}{'':>25}{total:>8.2f} h (one run at a time; parallel jobs divide it)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--scale", default="quick", choices=("quick", "paper"))
+    ap.add_argument("--only", nargs="+", choices=EXPERIMENTS, help="a subset, in paper order")
+    ap.add_argument("--estimate", action="store_true", help="print the cost estimate and stop")
+    ap.add_argument(
+        "--stack",
+        action="store_true",
+        help="train all trials of a config as one stacked job (trials=N; for a GPU)",
+    )
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides for every experiment")
+    args = ap.parse_args(argv)
+    from tdrg.config import ConfigError
+    from tdrg.tracking import TrackingError, git_commit
+
+    names = [n for n in EXPERIMENTS if not args.only or n in args.only]
+    try:
+        plans = [plan(n, args.scale, args.overrides) for n in names]
+    except ConfigError as e:
+        print(f"tdrg.paper: error: {e}", file=sys.stderr)
+        return 2
+    device = next((o.split("=", 1)[1] for o in args.overrides if o.startswith("device=")), "auto")
+    if args.scale == "paper" or args.estimate:
+        estimate(plans, device)
+        if args.estimate:
+            return 0
+    uri = plans[0].cfg.tracking.uri
+    commit = git_commit()
+    total = sum(p.runs for p in plans)
+    done_runs, failed = 0, []
+    t0 = time.time()
+    for i, p in enumerate(plans, 1):
+        try:
+            have = finished_runs(uri, p.name, args.scale, commit)
+        except TrackingError as e:
+            print(f"tdrg.paper: error: {e}", file=sys.stderr)
+            return 2
+        head = f"[{i}/{len(plans)}] {p.name}: {p.runs} runs ({p.jobs} jobs x {p.trials} trials)"
+        if have >= p.runs:
+            print(f"{head}: already FINISHED for {commit[:12]} at {args.scale} scale, skipped")
+            total -= p.runs
+            continue
+        print(f"{head} ...", flush=True)
+        extra = [f"trials={p.cfg.experiment.trials[args.scale]}"] if args.stack else []
+        cmd = [
+            sys.executable,
+            "-m",
+            "tdrg.train",
+            "-m",
+            f"+experiment={p.name}",
+            f"scale={args.scale}",
+            *extra,
+            *args.overrides,
+        ]
+        t = time.time()
+        rc = subprocess.call(cmd)
+        done_runs += p.runs
+        elapsed = time.time() - t0
+        eta = elapsed / done_runs * (total - done_runs) if done_runs else math.nan
+        status = "done" if rc == 0 else f"FAILED (exit {rc})"
+        print(
+            f"{head}: {status} in {(time.time() - t) / 60:.1f} min | "
+            f"{elapsed / 60:.1f} min elapsed, ETA {eta / 60:.1f} min",
+            flush=True,
+        )
+        if rc != 0:
+            failed.append(p.name)
+    tail = f"; failed: {', '.join(failed)}" if failed else ""
+    minutes = (time.time() - t0) / 60
+    ok = len(plans) - len(failed)
+    print(f"tdrg.paper: {ok} of {len(plans)} experiments complete in {minutes:.1f} min{tail}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

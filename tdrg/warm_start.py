@@ -1,0 +1,79 @@
+"""Start a run from another run's trained model (`init.from_run`): the paper's RG → TD."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from tdrg.config import ConfigError
+from tdrg.qnet import state_fingerprint
+
+MODEL_FILE = "model/state_dict.pt"
+
+
+@dataclass(frozen=True)
+class Parent:
+    """A trained model to start from, and where it came from."""
+
+    state: dict[str, torch.Tensor]
+    run_id: str
+    """The MLflow run it was trained in ("" for a file)."""
+    method: str
+    """That run's `method.name` ("" if unknown)."""
+    fingerprint: str
+
+
+def load_parent(spec: str, client: Any) -> Parent:
+    """The model named by `init.from_run`: a path to a state_dict, a run id or `runs:/<id>`.
+
+    Loaded with `torch.load(weights_only=True)`: tensors only, never pickled code.
+    """
+    from mlflow.exceptions import MlflowException
+
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
+    path = Path(spec).expanduser()
+    if path.is_file():
+        state = _load(path, spec)
+        return Parent(state, "", "", state_fingerprint(state))
+    run_id = spec.removeprefix("runs:/").strip("/").split("/")[0]
+    try:
+        run = client.get_run(run_id)
+    except MlflowException:
+        raise ConfigError(f"init.from_run: no run {run_id!r} in the tracking store") from None
+    with tempfile.TemporaryDirectory() as d:
+        try:
+            local = client.download_artifacts(run_id, MODEL_FILE, d)
+        except (MlflowException, OSError):
+            raise ConfigError(f"init.from_run: run {run_id} has no {MODEL_FILE}") from None
+        state = _load(Path(local), spec)
+    method = run.data.params.get("method.name", "")
+    return Parent(state, run_id, method, state_fingerprint(state))
+
+
+def _load(path: Path, spec: str) -> dict[str, torch.Tensor]:
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:
+        raise ConfigError(f"init.from_run: {spec} is not a readable state_dict ({e})") from e
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise ConfigError(f"init.from_run: {spec} is not a state_dict of tensors")
+    return state
+
+
+def start_from(net: nn.Module, parent: Parent) -> None:
+    """Copy the parent's parameters into `net` (same architecture, checked)."""
+    mine = {k: tuple(v.shape) for k, v in net.state_dict().items()}
+    theirs = {k: tuple(v.shape) for k, v in parent.state.items()}
+    if mine != theirs:
+        raise ConfigError(
+            f"init.from_run: the model of {parent.run_id or 'the file'} has another shape "
+            f"({theirs}) than this run's network ({mine})"
+        )
+    ref = next(iter(net.state_dict().values()))
+    net.load_state_dict({k: v.to(ref.dtype) for k, v in parent.state.items()})
