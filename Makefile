@@ -11,7 +11,7 @@ STORE  := sqlite:///mlruns/mlflow.db
 # one job per core (tdrg's launcher). Override e.g. `make demo DEMO_ARGS="env=cartpole seed='range(5)'"`.
 DEMO_ARGS ?= env=gridworld method=td,rg seed='range(2)'
 
-.PHONY: help install demo test test-fast lint format ui bench clean
+.PHONY: help install demo test test-fast lint format ui bench paper-quick paper clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -30,6 +30,12 @@ demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, then 
 	$(BIN)/python -m tdrg.summary --last-sweep
 	@echo "Runs are in mlruns/ (SQLite store mlruns/mlflow.db); Hydra's job folders in multirun/."
 	@echo "Browse them with: make ui   (then open http://127.0.0.1:$(PORT))"
+
+paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; about an hour here)
+	$(BIN)/python -m tdrg.paper --scale quick $(PAPER_ARGS)
+
+paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its cost estimate first)
+	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)
 
 test: $(STAMP)  ## the whole suite, slow end-to-end tests included
 	$(BIN)/pytest
