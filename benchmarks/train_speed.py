@@ -13,8 +13,7 @@ and times (--sweep-all) or extrapolates tdrg's way to 80 trials. See docs/perfor
 two-pass = what the paper's authors' code and CleanRL write: Q over all N states, then all N
   next states (TD's target under no_grad), torch's default Adam, no denormal flushing.
 joined = the same, one pass over the 2N rows [s; s'] (fewer, larger matmuls).
-tdrg = one pass over the U distinct states, fused Adam, denormals flushed, the few-rows MLP
-  path where it applies (at most 64 rows); tdrg-fr is tdrg without the few-rows path.
+tdrg = one pass over the U distinct states, fused Adam, denormals flushed.
 stackedK = tdrg with K trials stacked (`trials=K`, tdrg.training.stacked), per trial-step.
 
 The floor is the larger of the FLOP floor (3·F·U per step at the measured fp32 matmul peak)
@@ -138,11 +137,9 @@ def plain_way(cfg, env, t, method: str, n: int, joined: bool = False) -> float:
     return time_steps(step, n)
 
 
-def tdrg_way(cfg, env, t, method: str, n: int, few_rows: bool = True) -> float:
+def tdrg_way(cfg, env, t, method: str, n: int) -> float:
     torch.set_flush_denormal(True)
-    problem = OfflineProblem.build(
-        distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32, few_rows=few_rows
-    )
+    problem = OfflineProblem.build(distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32)
     net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32)
     opt, _ = make_optimizer(net.parameters(), cfg.train, CPU)
     w = method_weights(method)
@@ -206,8 +203,6 @@ def step_table(envs: list[str], scales: list[str], n: int, k: int) -> None:
                     "joined": (plain_way(cfg, env, t, method, n, joined=True), 6 * f * len(t)),
                     "tdrg": (tdrg_way(cfg, env, t, method, n), 3 * f * u),
                 }
-                if u <= 64:
-                    ways["tdrg-fr"] = (tdrg_way(cfg, env, t, method, n, False), 3 * f * u)
                 ways[f"stacked{k}"] = (stacked_way(cfg, env, t, method, n, k), 3 * f * u)
                 base = min(ways["two-pass"][0], ways["joined"][0])
                 for way, (sec, flops) in ways.items():

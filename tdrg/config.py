@@ -88,11 +88,9 @@ class TrainConfig:
     plain_layout: str = "two_pass"
     """Without distinct states: two_pass (s, then s' under no_grad for TD: the paper's code) |
     joined (one pass over [s; s'])."""
-    few_rows: bool = True
-    """Few-rows MLP path (hand-written backward) for batches of at most 64 rows on the CPU."""
     reference: bool = False
-    """Plain nn.Linear autograd end to end: turns off distinct states, few rows, fused Adam and
-    denormal flushing, so any result can be checked against the simplest code."""
+    """Plain autograd end to end: turns off distinct states, fused Adam and denormal flushing,
+    so any result can be checked against the simplest code (the paper's two passes)."""
     tf32: bool = False
     """CUDA only: allow TF32 matmuls (faster, ~1e-3 relative precision; off by default)."""
     fused_adam: bool = True
@@ -346,7 +344,7 @@ def validate(cfg: Config) -> Config:
         _check(cfg.then.steps >= 0, f"then.steps must be non-negative, got {cfg.then.steps}")
     if cfg.train.reference:
         t = cfg.train
-        t.distinct_states = t.few_rows = t.fused_adam = t.flush_denormal = False
+        t.distinct_states = t.fused_adam = t.flush_denormal = False
     return cfg
 
 

@@ -177,8 +177,7 @@ def _learner(
         data = distinct(job.transitions)
         layout = "distinct" if head.train.distinct_states else head.train.plain_layout
         problem = OfflineProblem.build(
-            data, job.env, head.gamma, head.method.terminal, job.device, job.dtype, layout,
-            head.train.few_rows,
+            data, job.env, head.gamma, head.method.terminal, job.device, job.dtype, layout
         )  # fmt: skip
         return OfflineLearner(nets, problem, weights, head.train, job.device), lambda: data
     learner = OnlineLearner(

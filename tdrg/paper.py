@@ -162,7 +162,7 @@ def estimate(plans: list[Plan], device: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scale", default="quick", choices=("quick", "paper"))
-    ap.add_argument("--only", nargs="+", choices=EXPERIMENTS, help="a subset, in paper order")
+    ap.add_argument("--only", default="", help="a comma-separated subset (run in paper order)")
     ap.add_argument("--estimate", action="store_true", help="print the cost estimate and stop")
     ap.add_argument(
         "--stack",
@@ -174,7 +174,16 @@ def main(argv: list[str] | None = None) -> int:
     from tdrg.config import ConfigError
     from tdrg.tracking import TrackingError, git_commit
 
-    names = [n for n in EXPERIMENTS if not args.only or n in args.only]
+    only = [n for n in args.only.split(",") if n]
+    unknown = sorted(set(only) - set(EXPERIMENTS))
+    if unknown:
+        print(
+            f"tdrg.paper: error: unknown experiment {unknown[0]!r}; choose from "
+            f"{', '.join(EXPERIMENTS)}",
+            file=sys.stderr,
+        )
+        return 2
+    names = [n for n in EXPERIMENTS if not only or n in only]
     try:
         plans = [plan(n, args.scale, args.overrides) for n in names]
     except ConfigError as e:

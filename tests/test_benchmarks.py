@@ -31,7 +31,7 @@ def test_train_speed_prints_the_step_table_and_compares_both_sweeps(tmp_path: Pa
     rows = [line.split() for line in text.splitlines() if line.startswith("gridworld")]
     ways = {(r[2], r[5]) for r in rows}
     for method in ("td", "rg"):
-        assert {(method, w) for w in ("two-pass", "joined", "tdrg", "tdrg-fr", "stacked4")} <= ways
+        assert {(method, w) for w in ("two-pass", "joined", "tdrg", "stacked4")} <= ways
     assert all(float(r[6]) > 0 and float(r[-2]) > 0 for r in rows)  # trial-steps/s, x floor
     assert "copy bandwidth" in text and "memory floor 36 B/param" in text
     lines = {line.split()[0] for line in text.splitlines() if line.split()}

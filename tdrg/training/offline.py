@@ -12,7 +12,6 @@ from tdrg.config import TrainConfig
 from tdrg.data.transitions import DistinctStates
 from tdrg.envs.base import PaperEnv
 from tdrg.gradients import MethodWeights, bellman_loss
-from tdrg.training.few_rows import mlp_forward
 from tdrg.training.loop import descend, make_optimizer
 
 
@@ -29,8 +28,6 @@ class OfflineProblem:
     gamma: float
     two_pass: bool = False
     """x holds the N states, then the N next states, and `loss` runs the net over each half."""
-    few_rows: bool = True
-    """Use the few-rows MLP path (tdrg.training.few_rows) where it applies."""
 
     @classmethod
     def build(
@@ -42,7 +39,6 @@ class OfflineProblem:
         device: torch.device,
         dtype: torch.dtype,
         layout: str = "distinct",
-        few_rows: bool = True,
     ) -> OfflineProblem:
         """Tensors for `data` in one of three row layouts:
 
@@ -81,7 +77,6 @@ class OfflineProblem:
             bootstrap_mask=mask,
             gamma=gamma,
             two_pass=layout == "two_pass",
-            few_rows=few_rows,
         )
 
     def loss(self, net: nn.Module, weights: MethodWeights) -> torch.Tensor:
@@ -94,7 +89,7 @@ class OfflineProblem:
             with torch.set_grad_enabled(torch.is_grad_enabled() and weights.bootstrap != 0):
                 q_next = net(self.x[n:])[..., self.next_idx - n, :]
         else:
-            q = mlp_forward(net, self.x) if self.few_rows else net(self.x)  # (U, A) or (K, U, A)
+            q = net(self.x)  # (U, A), or (K, U, A) for K stacked members
             q_sa = q[..., self.s_idx, self.actions]
             q_next = q[..., self.next_idx, :]
         return bellman_loss(q_sa, q_next, self.rewards, self.gamma, weights, self.bootstrap_mask)
@@ -103,7 +98,7 @@ class OfflineProblem:
 class OfflineLearner:
     """K members on one full-batch problem: one net (K = 1) or K stacked nets in one program.
 
-    K = 1 trains the network itself (the few-rows path where it applies); K > 1 stacks the
+    K = 1 trains the network itself; K > 1 stacks the
     members' weights (tdrg.training.stacked) so each step is one batched program. One Adam
     over the (stacked) parameters is K independent Adams: it is elementwise.
     """
