@@ -11,6 +11,7 @@ from omegaconf import OmegaConf, open_dict
 
 from tdrg import claims
 from tdrg.config import register, to_config
+from tdrg.job import run
 from tdrg.paper import EXPERIMENTS, plan
 from tdrg.train import CONF_DIR
 from tests.test_train_cli import cli, runs_in
@@ -153,13 +154,20 @@ ONLINE = ["setting.batch_size=8", "setting.warmup=20"]
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [e for e in EXPERIMENTS if e != "rg_then_td"])
 def test_each_experiment_runs_end_to_end_at_a_tiny_size(tmp_path: Path, name: str) -> None:
+    """Every job of the preset's sweep (at one trial), composed as the sweeper would, trains
+    into the store with the experiment's tag. (The CLI path: the rg_then_td test below.)"""
     extra = ONLINE if "online" in name else []
-    res = cli(tmp_path, "-m", f"+experiment={name}", *TINY, *extra)
-    assert res.returncode == 0, res.stderr[-3000:]
-    runs = runs_in(tmp_path)
-    want = 1 if name == "bsg_gridworld" else 2
-    assert len(runs) == want and {r.info.status for r in runs} == {"FINISHED"}
-    assert {r.data.tags["tdrg.experiment"] for r in runs} == {name}
+    store = [f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", f"tracking.artifact_root={tmp_path}/a"]
+    over = [o for o in TINY if not o.startswith("hydra/")] + extra + store
+    _, params = composed(name, "quick", *over)
+    methods = params.get("method", "").split(",") if "method" in params else [None]
+    for method in methods:
+        cfg, _ = composed(name, "quick", *over, "seed=0", *([f"method={method}"] if method else []))
+        (summary,) = run(cfg, progress=False)
+        r = MlflowClient(cfg.tracking.uri).get_run(summary["run_id"])
+        assert r.info.status == "FINISHED"
+        assert r.data.tags["tdrg.experiment"] == name
+        assert r.data.params["method.name"] == (method or cfg.method.name)
 
 
 @pytest.mark.slow
