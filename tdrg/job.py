@@ -125,6 +125,7 @@ def _run_group(
         else:
             for tr in runs:
                 tr.log_params(_data_params(transitions, len(eval_data().states)))
+                _log_dataset(tr, head, transitions)
         evaluators = [
             Evaluator(env, m, device, fixed_data=transitions is not None) for m in members
         ]
@@ -143,6 +144,7 @@ def _run_group(
         else:
             for tr in runs:
                 tr.log_params(_data_params(learner.buffer.transitions(), len(eval_data().states)))
+                _log_dataset(tr, head, learner.buffer.transitions())
         wall = time.perf_counter() - t0
         shared = wall - sum(hooks.eval_seconds) - (sum(tr.seconds for tr in runs) - tracked0)
         out: list[dict[str, Any] | BaseException] = []
@@ -290,9 +292,13 @@ def name_of(cfg: Config, parent: Parent | None = None) -> str:
 def _tags(
     cfg: Config, parent: Parent | None, output_dir: str | None, i: int, k: int
 ) -> dict[str, str]:
+    commit = tracking.git_commit()
     tags = {
         tracking.TAG_SWEEP: tracking.sweep_id(),
-        tracking.TAG_COMMIT: tracking.git_commit(),
+        tracking.TAG_COMMIT: commit,
+        "mlflow.source.git.commit": commit.removesuffix("+dirty"),
+        "mlflow.source.name": "tdrg.train",
+        "mlflow.source.type": "LOCAL",
         tracking.TAG_OUTPUT_DIR: output_dir or "",
         "tdrg.env": cfg.env.name,
         "tdrg.method": cfg.method.name,
@@ -314,6 +320,15 @@ def _net_params(net: torch.nn.Module, init: str, device: torch.device) -> dict[s
         "model.n_params": sum(p.numel() for p in net.parameters()),
         "device.resolved": str(device),
     }
+
+
+def _log_dataset(tr: tracking.TrackedRun, cfg: Config, t: Transitions) -> None:
+    """The run's data as an MLflow dataset input: name, content digest (the cache's), size."""
+    from tdrg.data.cache import _digest
+
+    online = cfg.setting.name != "offline"
+    name = f"{cfg.env.name}-{'replay' if online else 'random-play'}"
+    tr.dataset(name, _digest(t.arrays())[:20], len(t), f"tdrg.envs:{cfg.env.name}.dataset")
 
 
 def _data_params(t: Transitions, n_distinct: int) -> dict[str, int]:

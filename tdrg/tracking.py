@@ -31,6 +31,9 @@ TAG_STACK = "tdrg.stacked"
 TAG_EXPERIMENT = "tdrg.experiment"
 TAG_INIT_RUN = "tdrg.init_run"
 TAG_FINAL_FINGERPRINT = "tdrg.final_fingerprint"
+TAG_EXPERIMENT_KIND = "mlflow.experimentKind"
+EXPERIMENT_KIND = "custom_model_development"
+"""The MLflow UI opens experiments of this kind on their runs table (not the GenAI onboarding)."""
 METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
 PARAM_BATCH = 100  # ... and of params
 
@@ -94,11 +97,15 @@ def experiment_id(client: Any, name: str, artifact_root: str | None) -> str:
 
     exp = client.get_experiment_by_name(name)
     if exp is not None:
+        if exp.tags.get(TAG_EXPERIMENT_KIND) != EXPERIMENT_KIND:
+            client.set_experiment_tag(exp.experiment_id, TAG_EXPERIMENT_KIND, EXPERIMENT_KIND)
         return exp.experiment_id
     remote = str(client.tracking_uri).startswith(("http://", "https://"))
     location = None if remote or not artifact_root else f"{_artifact_uri(artifact_root)}/{name}"
     try:
-        return client.create_experiment(name, artifact_location=location)
+        return client.create_experiment(
+            name, artifact_location=location, tags={TAG_EXPERIMENT_KIND: EXPERIMENT_KIND}
+        )
     except MlflowException:  # another job created it first
         exp = client.get_experiment_by_name(name)
         if exp is None:
@@ -193,6 +200,17 @@ class TrackedRun:
     def artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
         with self._timed():
             self.client.log_artifact(self.run_id, str(path), artifact_path)
+
+    def dataset(self, name: str, digest: str, size: int, source: str) -> None:
+        """Log the training data as an MLflow dataset input (the UI's Dataset column)."""
+        import json
+
+        from mlflow.entities import Dataset, DatasetInput, InputTag
+
+        ds = Dataset(name, digest, "tdrg", source, profile=json.dumps({"num_rows": int(size)}))
+        tag = InputTag("mlflow.data.context", "training")
+        with self._timed():
+            self.client.log_inputs(self.run_id, datasets=[DatasetInput(ds, [tag])])
 
     def text(self, text: str, artifact_file: str) -> None:
         with self._timed():

@@ -1,0 +1,143 @@
+"""Reads from an MLflow store: the run table and metric histories (docs/mlflow.md, "What the
+report relies on"). Nothing here touches training code."""
+
+from __future__ import annotations
+
+import sqlite3
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from urllib.parse import unquote
+
+import numpy as np
+import pandas as pd
+
+TAG_EXPERIMENT = "tdrg.experiment"
+REPORT_EXPERIMENT = "tdrg-report"
+
+
+class ReportError(RuntimeError):
+    """A condition the report states in one line (empty store, unknown experiment, ...)."""
+
+
+@dataclass
+class Store:
+    """Every tdrg run of a store that passes the filters, finished or not."""
+
+    uri: str
+    runs: pd.DataFrame
+    """One row per run: run_id, status, params.*, tags.*, metrics.* (final values)."""
+    histories: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = field(default_factory=dict)
+    """run_id -> metric key -> (steps, values), finished runs only."""
+
+    def history(self, run_id: str, key: str) -> tuple[np.ndarray, np.ndarray]:
+        empty = (np.zeros(0, dtype=np.int64), np.zeros(0))
+        return self.histories.get(run_id, {}).get(key, empty)
+
+
+def sqlite_path(uri: str) -> Path | None:
+    """The database file of a `sqlite:///...` URI (None for anything else)."""
+    if not uri.startswith("sqlite:///"):
+        return None
+    return Path(unquote(uri[len("sqlite:///") :]))
+
+
+def bulk_histories_sqlite(
+    db: Path, run_ids: list[str]
+) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """Every metric history of `run_ids` in one read-only query over the `metrics` table.
+
+    Per (run, key, step) the point with the latest timestamp is kept (MLflow's own rule for the
+    latest value); `is_nan` points are NaN; ±inf come back as MLflow stores them (±float max),
+    exactly what `MlflowClient.get_metric_history` returns.
+    """
+    out: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = defaultdict(dict)
+    if not run_ids:
+        return out
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        con.execute("CREATE TEMP TABLE want (id TEXT PRIMARY KEY)")
+        con.executemany("INSERT OR IGNORE INTO want VALUES (?)", [(r,) for r in run_ids])
+        df = pd.read_sql_query(
+            "SELECT m.run_uuid AS run, m.key AS key, m.step AS step, m.timestamp AS ts, "
+            "m.value AS value, m.is_nan AS is_nan FROM metrics m JOIN want w ON m.run_uuid = w.id",
+            con,
+        )
+    finally:
+        con.close()
+    if df.empty:
+        return out
+    df.loc[df["is_nan"].astype(bool), "value"] = np.nan
+    df = df.sort_values(["run", "key", "step", "ts"], kind="stable")
+    df = df.drop_duplicates(["run", "key", "step"], keep="last")
+    runs, keys = df["run"].to_numpy(), df["key"].to_numpy()
+    steps, values = df["step"].to_numpy(np.int64), df["value"].to_numpy(float)
+    change = np.flatnonzero((runs[1:] != runs[:-1]) | (keys[1:] != keys[:-1])) + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [len(df)]])
+    for s, e in zip(starts, ends, strict=True):
+        out[runs[s]][keys[s]] = (steps[s:e], values[s:e])
+    return out
+
+
+def histories_api(client, run_ids: list[str], keys_of) -> dict:
+    """The same through `MlflowClient.get_metric_history` (a tracking server; slower)."""
+    out: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = defaultdict(dict)
+    for rid in run_ids:
+        for key in keys_of(rid):
+            pts = client.get_metric_history(rid, key)
+            latest: dict[int, tuple[int, float]] = {}
+            for m in pts:
+                if m.step not in latest or m.timestamp >= latest[m.step][0]:
+                    latest[m.step] = (m.timestamp, m.value)
+            st = np.array(sorted(latest), dtype=np.int64)
+            out[rid][key] = (st, np.array([latest[s][1] for s in st], dtype=float))
+    return out
+
+
+def load(
+    uri: str,
+    experiments: list[str] | None = None,
+    sweep: str | None = None,
+    commit: str | None = None,
+    scale: str | None = None,
+) -> Store:
+    """The runs of tdrg's paper experiments in `uri` (one search_runs), with histories."""
+    import mlflow
+    from mlflow.tracking import MlflowClient
+
+    db = sqlite_path(uri)
+    if db is not None and not db.exists():
+        raise ReportError(f"no MLflow store at {db} (run `make paper-quick` first)")
+    client = MlflowClient(tracking_uri=uri)
+    mlflow.set_tracking_uri(uri)
+    exps = [e for e in client.search_experiments() if e.name != REPORT_EXPERIMENT]
+    filt = [f"tags.`{TAG_EXPERIMENT}` != ''"]
+    if experiments:
+        names = ", ".join(f"'{e}'" for e in experiments)
+        filt = [f"tags.`{TAG_EXPERIMENT}` IN ({names})"]
+    if sweep:
+        filt.append(f"tags.`tdrg.sweep` = '{sweep}'")
+    if commit:
+        filt.append(f"tags.`tdrg.git_commit` LIKE '{commit}%'")
+    if scale:
+        filt.append(f"tags.`tdrg.scale` = '{scale}'")
+    if not exps:
+        return Store(uri, pd.DataFrame())
+    runs = mlflow.search_runs(
+        experiment_ids=[e.experiment_id for e in exps],
+        filter_string=" and ".join(filt),
+        output_format="pandas",
+        max_results=200000,
+    )
+    runs = runs.rename(columns={"status": "status"})
+    store = Store(uri, runs)
+    if runs.empty:
+        return store
+    done = runs.loc[runs["status"] == "FINISHED", "run_id"].tolist()
+    if db is not None:
+        store.histories = bulk_histories_sqlite(db, done)
+    else:
+        keys = {r: [c[8:] for c in runs.columns if c.startswith("metrics.")] for r in done}
+        store.histories = histories_api(client, done, lambda r: keys[r])
+    return store

@@ -1,0 +1,49 @@
+"""A tiny real store for the report's tests: the real CLI at toy sizes (a few minutes on 2 cores).
+
+`python tests/report/tiny_store.py DIR` builds DIR/mlflow.db (+ artifacts) once.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+COMMON = [
+    "train.steps=40",
+    "train.hidden=[16,16]",
+    "train.log_every=10",
+    "eval.every=10",
+    "eval.draws=1",
+    "eval.alphas=[0,0.1]",
+    "train.progress=false",
+    "hydra.launcher.n_jobs=1",
+]
+RUNS = {
+    "td_vs_rg_gridworld": ["experiment.trials.quick=2"],
+    "td_vs_rg_cartpole": ["experiment.trials.quick=2"],
+    "rg_then_td": ["experiment.trials.quick=1", "then.steps=20"],
+    "bsg_gridworld": ["experiment.trials.quick=1"],
+    "cartpole_online": ["experiment.trials.quick=1", "setting.batch_size=8", "setting.warmup=20"],
+}
+
+
+def build(root: Path, experiments: dict[str, list[str]] = RUNS) -> str:
+    """Run each experiment into `root`'s SQLite store; the tracking URI."""
+    root.mkdir(parents=True, exist_ok=True)
+    uri = f"sqlite:///{root / 'mlflow.db'}"
+    for name, extra in experiments.items():
+        cmd = [
+            sys.executable, "-m", "tdrg.train", "-m", f"+experiment={name}", *COMMON, *extra,
+            f"tracking.uri={uri}", f"tracking.artifact_root={root / 'artifacts'}",
+            f"hydra.sweep.dir={root / 'multirun' / name}",
+        ]
+        done = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
+        if done.returncode:
+            raise RuntimeError(f"{' '.join(cmd)} failed:\n{done.stderr[-3000:]}")
+    return uri
+
+
+if __name__ == "__main__":
+    only = sys.argv[2:]
+    print(build(Path(sys.argv[1]).resolve(), {k: v for k, v in RUNS.items() if not only or k in only}))
