@@ -11,12 +11,15 @@ STORE  := sqlite:///mlruns/mlflow.db
 # one job per core (tdrg's launcher). Override e.g. `make demo DEMO_ARGS="env=cartpole seed='range(5)'"`.
 DEMO_ARGS ?= env=gridworld method=td,rg seed='range(2)'
 
-.PHONY: help install demo test test-fast lint format ui bench clean
+.PHONY: help install demo test test-fast lint format ui report bench clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
 
 $(STAMP): pyproject.toml
+	@command -v chromium >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] \
+	  && (apt-get update -qq && apt-get install -y -qq chromium >/dev/null) \
+	  || echo "note: no chromium (apt-get install chromium); the browser tests will skip"; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet $(TORCH)   # first: a bare `torch` would pull a multi-GB CUDA build
@@ -45,8 +48,14 @@ format: $(STAMP)  ## apply ruff's formatting and safe fixes
 	$(BIN)/ruff check --fix .
 	$(BIN)/ruff format .
 
-ui: $(STAMP)  ## serve the MLflow UI on the local store (http://127.0.0.1:$(PORT))
+ui: $(STAMP)  ## serve the MLflow UI on the local store (http://127.0.0.1:$(PORT)); prints each experiment's runs link
+	@echo "Runs tables (open these; the UI's home page is MLflow's GenAI start page):"
+	@$(BIN)/python -m tdrg.report.ui --uri $(STORE) --host 127.0.0.1 --port $(PORT)
 	$(BIN)/mlflow ui --backend-store-uri $(STORE) --host 127.0.0.1 --port $(PORT)
+
+REPORT_ARGS ?=
+report: $(STAMP)  ## the paper's figures and a verdict per claim from the store: report/index.html
+	$(BIN)/python -m tdrg.report --uri $(STORE) --out report $(REPORT_ARGS)
 
 bench: $(STAMP)  ## speed and overhead tables (benchmarks/, about 33 min on 2 cores)
 	$(BIN)/python benchmarks/train_speed.py

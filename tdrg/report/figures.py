@@ -27,6 +27,13 @@ def color(method: str) -> str:
 
 
 def _save(fig, path: Path) -> None:
+    for ax in fig.axes:
+        if ax.get_yscale() == "linear" and ax.get_label() != "<colorbar>":
+            ax.ticklabel_format(axis="y", useOffset=False)
+            lo, hi = ax.get_ylim()
+            if ax.has_data() and hi - lo < 1e-9 * max(1.0, abs(lo)):
+                ax.set_ylim(lo - 1, hi + 1)  # a constant curve: no ±1e-12 ticks
+    fig.tight_layout(rect=(0, 0, 1, 0.94) if fig._suptitle is not None else None)
     fig.savefig(path, dpi=DPI, bbox_inches="tight", metadata={"Software": None})
     plt.close(fig)
 
@@ -109,8 +116,10 @@ def draw_map(ax, lay, values=None, greedy=None, title=""):
         im = ax.imshow(grid, cmap="viridis")
         plt.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="V = max Q")
     else:
-        colors = {"S": 0.6, "T": 0.15, "G": 0.9, ".": 1.0}
-        ax.imshow(np.array([[colors[c] for c in row] for row in lay]), cmap="RdYlGn", vmin=0, vmax=1)
+        from matplotlib.colors import to_rgb
+
+        colors = {"S": "#9ecae1", "T": "#fc9272", "G": "#a1d99b", ".": "#f7f7f7"}
+        ax.imshow(np.array([[to_rgb(colors[c]) for c in row] for row in lay]))
     for i, ch in enumerate(flat):
         r, c = divmod(i, w)
         label = {"S": "S", "T": "T", "G": "G"}.get(ch, "")
@@ -150,8 +159,8 @@ def f2(store, exp_runs, path):
     for ax, e in zip(axes, ENV_EXPS, strict=True):
         ax.set_title(e.replace("td_vs_rg_", ""), fontsize=10)
         if e not in exp_runs:
-            ax.text(0.5, 0.5, f"not run\n{command(e)}", ha="center", va="center", fontsize=7,
-                    transform=ax.transAxes, wrap=True)
+            ax.text(0.5, 0.5, "not run\n" + command(e).replace(" +", "\n+"), ha="center",
+                    va="center", fontsize=8, color="#666", transform=ax.transAxes)
             ax.set_xticks([])
             ax.set_yticks([])
             caps.append(f"{e}: not run (`{command(e)}`)")
@@ -172,7 +181,10 @@ def f3(store, exp_runs, path):
     for ax, e in zip(axes, ENV_EXPS, strict=True):
         ax.set_title(e.replace("td_vs_rg_", ""), fontsize=10)
         if e not in exp_runs:
-            ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes)
+            ax.text(0.5, 0.5, "not run\n" + command(e).replace(" +", "\n+"), ha="center",
+                    va="center", fontsize=8, color="#666", transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
             caps.append(f"{e}: not run (`{command(e)}`)")
             continue
         runs, group = exp_runs[e]
@@ -284,7 +296,6 @@ def f4(store, exp_runs, path, q=None):
     ax.set_title("policy outcome over all trials", fontsize=10)
     ax.legend(fontsize=8)
     fig.suptitle(f"F4 · Grid World, TD beside RG from one init ({why}; init {r['params.init_fingerprint']})")
-    fig.tight_layout()
     _save(fig, path)
     return f"Pair: seed {r['params.seed']} ({why}, matched by init_fingerprint). {caption(runs, group)}"
 
@@ -371,7 +382,7 @@ def f7(store, exp_runs, path):
     for ax in axes:
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
-    fig.suptitle(f"F7 · RG → TD: each RG model continued with TD (tdrg.init_run), {n} trials")
+    fig.suptitle(f"F7 · RG → TD: each RG model continued with TD (tdrg.init_run), {n} trial{'s' if n != 1 else ''}")
     _save(fig, path)
     return f"{n} continued trials (parent run from tag tdrg.init_run). {caption(runs, group)}"
 

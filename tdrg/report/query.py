@@ -113,9 +113,8 @@ def load(
     mlflow.set_tracking_uri(uri)
     exps = [e for e in client.search_experiments() if e.name != REPORT_EXPERIMENT]
     filt = [f"tags.`{TAG_EXPERIMENT}` != ''"]
-    if experiments:
-        names = ", ".join(f"'{e}'" for e in experiments)
-        filt = [f"tags.`{TAG_EXPERIMENT}` IN ({names})"]
+    if experiments and len(experiments) == 1:  # tags take = / != / LIKE, not IN
+        filt = [f"tags.`{TAG_EXPERIMENT}` = '{experiments[0]}'"]
     if sweep:
         filt.append(f"tags.`tdrg.sweep` = '{sweep}'")
     if commit:
@@ -130,7 +129,8 @@ def load(
         output_format="pandas",
         max_results=200000,
     )
-    runs = runs.rename(columns={"status": "status"})
+    if experiments and not runs.empty:
+        runs = runs[runs[f"tags.{TAG_EXPERIMENT}"].isin(experiments)].reset_index(drop=True)
     store = Store(uri, runs)
     if runs.empty:
         return store

@@ -162,6 +162,13 @@ def judge(c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame
             v = INCONCLUSIVE
         ours = (f"{k}/{n} = {_fmt(cnt['p_hat'])}, Clopper–Pearson 95% {_ci(cnt['ci'])}; "
                 f"Fisher's exact vs paper p={_fmt(pf)}")
+        other = {"td": "rg", "rg": "td"}.get(c.method)
+        if other is not None and (m == other).any():
+            mc = _mcnemar(runs, qi, c, other)
+            if mc is not None:
+                cnt["mcnemar"] = mc
+                ours += (f"; vs {other} on the same seeds: {mc['a_only']} only {c.method}, "
+                         f"{mc['b_only']} only {other} (n={mc['n']}), exact McNemar p={_fmt(mc['p'])}")
         return Verdict(c, group, v, ours, _paper_count(c), numbers={**cnt, "fisher_p": pf})
     if c.kind == "value":
         if c.condition and len(sub):
@@ -196,6 +203,19 @@ def judge(c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame
     ours = (f"late−early half mean {_fmt(t['mean'])}, t 95% CI {_ci(t['ci'])}, n={t['n']}, "
             f"Wilcoxon p={_fmt(pw)}")
     return Verdict(c, group, v, ours, c.direction, numbers={**t, "p": pw})
+
+
+def _mcnemar(runs, qi, c, other):
+    """The count's condition for `c.method` vs `other`, paired by seed (exact McNemar)."""
+    m = method_of(runs)
+    seed = runs["params.seed"].astype(str)
+    hold = qi.eval(c.condition).fillna(False).astype(bool)
+    x = dict(zip(seed[m == c.method], hold.loc[runs.loc[m == c.method, "run_id"]], strict=True))
+    y = dict(zip(seed[m == other], hold.loc[runs.loc[m == other, "run_id"]], strict=True))
+    common = sorted(set(x) & set(y))
+    if not common:
+        return None
+    return stats.mcnemar_exact([x[s] for s in common], [y[s] for s in common])
 
 
 def _paper_count(c) -> str:
