@@ -33,17 +33,23 @@ def build(args) -> dict:
 
     t0 = time.perf_counter()
     store = query.load(args.uri, args.experiment, args.sweep, args.commit, args.scale)
-    filters = {k: getattr(args, k) for k in ("experiment", "sweep", "commit", "scale") if getattr(args, k)}
+    filters = {
+        k: getattr(args, k) for k in ("experiment", "sweep", "commit", "scale") if getattr(args, k)
+    }
     if store.runs.empty:
         what = f" matching {filters}" if filters else ""
-        raise ReportError(f"no tdrg paper-experiment runs in {args.uri}{what} "
-                          "(run `make paper-quick`, or check the filters)")
+        raise ReportError(
+            f"no tdrg paper-experiment runs in {args.uri}{what} "
+            "(run `make paper-quick`, or check the filters)"
+        )
     claim_list = claims_mod.load()
     if args.experiment:
         known = {c.experiment for c in claim_list}
         unknown = sorted(set(args.experiment) - known)
         if unknown:
-            raise ReportError(f"unknown experiment {', '.join(unknown)} (known: {', '.join(sorted(known))})")
+            raise ReportError(
+                f"unknown experiment {', '.join(unknown)} (known: {', '.join(sorted(known))})"
+            )
         claim_list = [c for c in claim_list if c.experiment in args.experiment]
     vs, qs = verdicts.all_verdicts(store, claim_list)
     fin = verdicts.finished(store)
@@ -67,25 +73,42 @@ def build(args) -> dict:
         cap = fn(store, exp_runs, out / png, **kwargs)
         older = sorted({g for e, gs in others.items() for g in gs})
         if older:
-            cap += f" (Older groups not drawn: {', '.join(older)}; their verdicts are in the table.)"
+            cap += (
+                f" (Older groups not drawn: {', '.join(older)}; their verdicts are in the table.)"
+            )
         figs.append((name, png, cap))
     left = store.runs[store.runs["status"] != "FINISHED"]
     left_out = [
-        (r.get("tags.mlflow.runName", r["run_id"]), r.get("tags.tdrg.experiment", ""), r["status"],
-         r.get("tags.tdrg.status_reason", "") if isinstance(r.get("tags.tdrg.status_reason"), str) else "")
+        (
+            r.get("tags.mlflow.runName", r["run_id"]),
+            r.get("tags.tdrg.experiment", ""),
+            r["status"],
+            r.get("tags.tdrg.status_reason", "")
+            if isinstance(r.get("tags.tdrg.status_reason"), str)
+            else "",
+        )
         for _, r in left.iterrows()
     ]
     meta = {
-        "uri": args.uri, "filters": json.dumps(filters) if filters else "none",
-        "n_finished": len(fin), "groups": [g for g, _ in grs], "seed": stats.SEED,
+        "uri": args.uri,
+        "filters": json.dumps(filters) if filters else "none",
+        "n_finished": len(fin),
+        "groups": [g for g, _ in grs],
+        "seed": stats.SEED,
         "n_resamples": stats.N_RESAMPLES,
     }
     from tdrg.report import html
 
     (out / "index.html").write_text(html.page(meta, vs, figs, left_out))
     table = [
-        {"claim": v.claim.id, "figure": v.claim.figure, "group": v.group, "verdict": v.verdict,
-         "ours": v.ours, "paper": v.paper}
+        {
+            "claim": v.claim.id,
+            "figure": v.claim.figure,
+            "group": v.group,
+            "verdict": v.verdict,
+            "ours": v.ours,
+            "paper": v.paper,
+        }
         for v in vs
     ]
     (out / "verdicts.json").write_text(json.dumps(table, indent=1, ensure_ascii=False) + "\n")
@@ -111,8 +134,11 @@ def log_to_mlflow(args, out: Path, store, filters, vs) -> str:
     if found:
         rid = found[0].info.run_id
     else:
-        rid = client.create_run(exp_id, run_name=f"report-{key[:8]}", tags={
-            "tdrg.report_key": key, "mlflow.source.name": "tdrg.report"}).info.run_id
+        rid = client.create_run(
+            exp_id,
+            run_name=f"report-{key[:8]}",
+            tags={"tdrg.report_key": key, "mlflow.source.name": "tdrg.report"},
+        ).info.run_id
         client.log_param(rid, "filters", json.dumps(filters) or "{}")
         client.log_param(rid, "n_runs", len(ids))
         counts = {}
@@ -138,8 +164,11 @@ def main(argv=None) -> int:
     n = {}
     for v in s["verdicts"]:
         n[v["verdict"]] = n.get(v["verdict"], 0) + 1
-    print(f"report: {Path(args.out) / 'index.html'} ({', '.join(f'{k} {x}' for k, x in sorted(n.items()))}; "
-          f"{s['seconds']:.1f} s)")
+    print(
+        f"report: {Path(args.out) / 'index.html'} "
+        f"({', '.join(f'{k} {x}' for k, x in sorted(n.items()))}; "
+        f"{s['seconds']:.1f} s)"
+    )
     return 0
 
 

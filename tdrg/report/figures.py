@@ -3,7 +3,6 @@ returns its caption; an experiment without runs gives a "not run" panel with the
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import matplotlib
@@ -128,7 +127,15 @@ def draw_map(ax, lay, values=None, greedy=None, title=""):
             txt = f"{label} {ARROWS[int(greedy[i])]}".strip()
         if values is not None:
             txt += f"\n{grid[r, c]:.2f}"
-        ax.text(c, r, txt, ha="center", va="center", fontsize=9, color="w" if values is not None else "k")
+        ax.text(
+            c,
+            r,
+            txt,
+            ha="center",
+            va="center",
+            fontsize=9,
+            color="w" if values is not None else "k",
+        )
     ax.set_xticks(range(w))
     ax.set_yticks(range(h))
     ax.set_xlabel("column")
@@ -159,8 +166,16 @@ def f2(store, exp_runs, path):
     for ax, e in zip(axes, ENV_EXPS, strict=True):
         ax.set_title(e.replace("td_vs_rg_", ""), fontsize=10)
         if e not in exp_runs:
-            ax.text(0.5, 0.5, "not run\n" + command(e).replace(" +", "\n+"), ha="center",
-                    va="center", fontsize=8, color="#666", transform=ax.transAxes)
+            ax.text(
+                0.5,
+                0.5,
+                "not run\n" + command(e).replace(" +", "\n+"),
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="#666",
+                transform=ax.transAxes,
+            )
             ax.set_xticks([])
             ax.set_yticks([])
             caps.append(f"{e}: not run (`{command(e)}`)")
@@ -181,8 +196,16 @@ def f3(store, exp_runs, path):
     for ax, e in zip(axes, ENV_EXPS, strict=True):
         ax.set_title(e.replace("td_vs_rg_", ""), fontsize=10)
         if e not in exp_runs:
-            ax.text(0.5, 0.5, "not run\n" + command(e).replace(" +", "\n+"), ha="center",
-                    va="center", fontsize=8, color="#666", transform=ax.transAxes)
+            ax.text(
+                0.5,
+                0.5,
+                "not run\n" + command(e).replace(" +", "\n+"),
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="#666",
+                transform=ax.transAxes,
+            )
             ax.set_xticks([])
             ax.set_yticks([])
             caps.append(f"{e}: not run (`{command(e)}`)")
@@ -253,8 +276,13 @@ def f4(store, exp_runs, path, q=None):
         _, vals = quantities.value_history(store, run["run_id"], lay)
         sv = _state_values(store, run["run_id"])
         greedy = sv["greedy"].to_numpy() if sv is not None and len(sv) == vals.shape[1] else None
-        draw_map(ax, lay, vals[-1] if len(vals) else None, greedy,
-                 f"{meth.upper()} seed {run['params.seed']}: final values, greedy policy")
+        draw_map(
+            ax,
+            lay,
+            vals[-1] if len(vals) else None,
+            greedy,
+            f"{meth.upper()} seed {run['params.seed']}: final values, greedy policy",
+        )
     ax = axes[0, 2]
     for run, meth in ((t, "td"), (r, "rg")):
         s, v = store.history(run["run_id"], "loss")
@@ -295,9 +323,12 @@ def f4(store, exp_runs, path, q=None):
     ax.set_ylabel("trials")
     ax.set_title("policy outcome over all trials", fontsize=10)
     ax.legend(fontsize=8)
-    fig.suptitle(f"F4 · Grid World, TD beside RG from one init ({why}; init {r['params.init_fingerprint']})")
+    fig.suptitle(
+        f"F4 · Grid World, TD beside RG from one init ({why}; init {r['params.init_fingerprint']})"
+    )
     _save(fig, path)
-    return f"Pair: seed {r['params.seed']} ({why}, matched by init_fingerprint). {caption(runs, group)}"
+    seed = r["params.seed"]
+    return f"Pair: seed {seed} ({why}, matched by init_fingerprint). {caption(runs, group)}"
 
 
 def value_dynamics(store, exp_runs, path, e, title):
@@ -359,8 +390,12 @@ def f7(store, exp_runs, path):
         cs, cv = store.history(ch["run_id"], "loss")
         off = ps[-1] if len(ps) else 0
         lbl = n == 1
-        axes[0].plot(ps, quantities.finite(pv), color=color("rg"), label="RG stage" if lbl else None)
-        axes[0].plot(cs + off, quantities.finite(cv), color=color("td"), label="TD stage" if lbl else None)
+        axes[0].plot(
+            ps, quantities.finite(pv), color=color("rg"), label="RG stage" if lbl else None
+        )
+        axes[0].plot(
+            cs + off, quantities.finite(cv), color=color("td"), label="TD stage" if lbl else None
+        )
         axes[0].axvline(off, color="k", ls=":", lw=1)
         lay = quantities.layout(ch)
         if lay is not None:
@@ -368,11 +403,25 @@ def f7(store, exp_runs, path):
             s1, v1 = quantities.value_history(store, parent, lay)
             s2, v2 = quantities.value_history(store, ch["run_id"], lay)
             if len(v1):
-                axes[1].plot(s1, v1[:, c["nonterminal"]].mean(1), color=color("rg"), label="RG stage" if lbl else None)
+                axes[1].plot(
+                    s1,
+                    v1[:, c["nonterminal"]].mean(1),
+                    color=color("rg"),
+                    label="RG stage" if lbl else None,
+                )
             if len(v2):
-                axes[1].plot(s2 + off, v2[:, c["nonterminal"]].mean(1), color=color("td"), label="TD stage" if lbl else None)
+                axes[1].plot(
+                    s2 + off,
+                    v2[:, c["nonterminal"]].mean(1),
+                    color=color("td"),
+                    label="TD stage" if lbl else None,
+                )
             axes[1].axvline(off, color="k", ls=":", lw=1)
-    thr = float(runs["metrics.threshold"].dropna().iloc[0]) if runs["metrics.threshold"].notna().any() else np.nan
+    thr = (
+        float(runs["metrics.threshold"].dropna().iloc[0])
+        if runs["metrics.threshold"].notna().any()
+        else np.nan
+    )
     axes[1].axhline(thr, color="orange", lw=2, label=f"threshold {thr:.3g}")
     axes[0].set_yscale("log")
     axes[0].set_xlabel("training step (RG, then TD; dotted: the switch)")
@@ -382,7 +431,10 @@ def f7(store, exp_runs, path):
     for ax in axes:
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
-    fig.suptitle(f"F7 · RG → TD: each RG model continued with TD (tdrg.init_run), {n} trial{'s' if n != 1 else ''}")
+    fig.suptitle(
+        f"F7 · RG → TD: each RG model continued with TD (tdrg.init_run), "
+        f"{n} trial{'s' if n != 1 else ''}"
+    )
     _save(fig, path)
     return f"{n} continued trials (parent run from tag tdrg.init_run). {caption(runs, group)}"
 
@@ -397,10 +449,24 @@ def cartpole(store, exp_runs, path, e, title):
     for j, meth_r in enumerate(_by_method(runs)):
         meth, r = meth_r
         for i, key in enumerate(sets):
-            v = quantities.finite(r[f"metrics.{key}"].to_numpy(float)) if f"metrics.{key}" in r else []
+            v = (
+                quantities.finite(r[f"metrics.{key}"].to_numpy(float))
+                if f"metrics.{key}" in r
+                else []
+            )
             x = i + (j - 0.5) * 0.3 + np.linspace(-0.08, 0.08, max(len(v), 1))[: len(v)]
-            ax.scatter(x, v, color=color(meth), s=18, label=f"{meth.upper()} (n={len(r)})" if i == 0 else None)
-    thr = float(runs["metrics.threshold"].dropna().iloc[0]) if runs["metrics.threshold"].notna().any() else np.nan
+            ax.scatter(
+                x,
+                v,
+                color=color(meth),
+                s=18,
+                label=f"{meth.upper()} (n={len(r)})" if i == 0 else None,
+            )
+    thr = (
+        float(runs["metrics.threshold"].dropna().iloc[0])
+        if runs["metrics.threshold"].notna().any()
+        else np.nan
+    )
     ax.axhline(thr, color="orange", lw=2, label=f"threshold {thr:.3g}")
     ax.set_xticks(range(3), ["V_O", "V_pT", "V_T"])
     ax.set_ylabel("final mean V over the set")
@@ -415,7 +481,13 @@ def cartpole(store, exp_runs, path, e, title):
 
 
 def f8(store, exp_runs, path):
-    return cartpole(store, exp_runs, path, "td_vs_rg_cartpole", "F8 · Cart Pole: V_O, V_pT, V_T per trial, and loss")
+    return cartpole(
+        store,
+        exp_runs,
+        path,
+        "td_vs_rg_cartpole",
+        "F8 · Cart Pole: V_O, V_pT, V_T per trial, and loss",
+    )
 
 
 def f9(store, exp_runs, path):
@@ -455,6 +527,15 @@ def f11(store, exp_runs, path):
 
 
 FIGURES = {
-    "F1": f1, "F2": f2, "F3": f3, "F4": f4, "F5": f5, "F6": f6,
-    "F7": f7, "F8": f8, "F9": f9, "F10": f10, "F11": f11,
+    "F1": f1,
+    "F2": f2,
+    "F3": f3,
+    "F4": f4,
+    "F5": f5,
+    "F6": f6,
+    "F7": f7,
+    "F8": f8,
+    "F9": f9,
+    "F10": f10,
+    "F11": f11,
 }

@@ -4,17 +4,28 @@ from __future__ import annotations
 
 import html
 
-CSS = """
-body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1200px;margin:1.5em auto;
-padding:0 1em;color:#222;line-height:1.4}
-h1{font-size:1.6em;margin-bottom:.2em} h2{margin-top:1.6em;border-bottom:1px solid #ddd}
-table{border-collapse:collapse;width:100%;font-size:.85em} th,td{border:1px solid #ddd;padding:4px 6px;
-vertical-align:top;text-align:left} th{background:#f4f4f4;position:sticky;top:0}
-.reproduced{background:#d8f3dc} .contradicted{background:#ffd6d6} .inconclusive{background:#fff3c4}
-.notrun{background:#eee;color:#666} .v{font-weight:600;white-space:nowrap}
-figure{margin:1em 0} img{max-width:100%;border:1px solid #eee} figcaption{font-size:.85em;color:#444}
-code{background:#f4f4f4;padding:0 3px} .meta{color:#555;font-size:.9em} .summary span{margin-right:1em}
-"""
+CSS = "\n".join(
+    [
+        "body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1200px;"
+        "margin:1.5em auto;padding:0 1em;color:#222;line-height:1.4}",
+        "h1{font-size:1.6em;margin-bottom:.2em}",
+        "h2{margin-top:1.6em;border-bottom:1px solid #ddd}",
+        "table{border-collapse:collapse;width:100%;font-size:.85em}",
+        "th,td{border:1px solid #ddd;padding:4px 6px;vertical-align:top;text-align:left}",
+        "th{background:#f4f4f4;position:sticky;top:0}",
+        ".reproduced{background:#d8f3dc}",
+        ".contradicted{background:#ffd6d6}",
+        ".inconclusive{background:#fff3c4}",
+        ".notrun{background:#eee;color:#666}",
+        ".v{font-weight:600;white-space:nowrap}",
+        "figure{margin:1em 0}",
+        "img{max-width:100%;border:1px solid #eee}",
+        "figcaption{font-size:.85em;color:#444}",
+        "code{background:#f4f4f4;padding:0 3px}",
+        ".meta{color:#555;font-size:.9em}",
+        ".summary span{margin-right:1em}",
+    ]
+)
 
 
 def _cls(v: str) -> str:
@@ -36,7 +47,9 @@ def page(meta: dict, verdicts, figures: list[tuple[str, str, str]], left_out) ->
         f"{e(', '.join(meta['groups']) or 'none')} · bootstrap seed {meta['seed']}, "
         f"{meta['n_resamples']} resamples · 95% intervals throughout.</p>",
         "<p class='summary'>"
-        + "".join(f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in sorted(counts.items()))
+        + "".join(
+            f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in sorted(counts.items())
+        )
         + "</p>",
         "<h2 id='verdicts'>Verdicts</h2>",
         "<p class='meta'>One row per claim of <code>tdrg/conf/claims.yaml</code> and group of runs "
@@ -60,8 +73,10 @@ def page(meta: dict, verdicts, figures: list[tuple[str, str, str]], left_out) ->
         )
     out.append("<h2 id='left-out'>Runs left out (not FINISHED)</h2>")
     if left_out:
-        out.append("<table><thead><tr><th>run</th><th>experiment</th><th>status</th>"
-                   "<th>tdrg.status_reason</th></tr></thead><tbody>")
+        out.append(
+            "<table><thead><tr><th>run</th><th>experiment</th><th>status</th>"
+            "<th>tdrg.status_reason</th></tr></thead><tbody>"
+        )
         for r in left_out:
             out.append("<tr>" + "".join(f"<td>{e(str(x))}</td>" for x in r) + "</tr>")
         out.append("</tbody></table>")

@@ -13,9 +13,19 @@ from tdrg.report.query import Store
 
 FMAX = np.finfo(float).max
 FINAL = (
-    "final_loss", "final_reward", "V_O", "V_pT", "V_T", "regime_bad", "goal_reached",
-    "regime_VO_below", "regime_VpT_below", "regime_VT_below", "threshold",
-    "probe_pre_terminal_above", "probe_terminal_above",
+    "final_loss",
+    "final_reward",
+    "V_O",
+    "V_pT",
+    "V_T",
+    "regime_bad",
+    "goal_reached",
+    "regime_VO_below",
+    "regime_VpT_below",
+    "regime_VT_below",
+    "threshold",
+    "probe_pre_terminal_above",
+    "probe_terminal_above",
 )
 
 
@@ -71,7 +81,9 @@ def value_history(store: Store, rid: str, lay) -> tuple[np.ndarray, np.ndarray]:
 def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
     """One row per run: every quantity of claims.QUANTITIES that the run defines (else NaN)."""
     rows = []
-    final_loss = dict(zip(store.runs["run_id"], store.runs.get("metrics.final_loss", np.nan), strict=False))
+    final_loss = dict(
+        zip(store.runs["run_id"], store.runs.get("metrics.final_loss", np.nan), strict=False)
+    )
     for _, r in runs.iterrows():
         rid = r["run_id"]
         q: dict[str, float] = {"run_id": rid}
@@ -92,7 +104,9 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
             q["loss_max_early"] = float(np.nanmax(loss[ls <= cut]))
         parent = r.get("tags.tdrg.init_run")
         q["parent_final_loss"] = (
-            float(final_loss.get(parent, np.nan)) if isinstance(parent, str) and parent else math.nan
+            float(final_loss.get(parent, np.nan))
+            if isinstance(parent, str) and parent
+            else math.nan
         )
         for k in ("V_nonterminal_mean", "V_goal", "traps_highest", "goal_lowest"):
             q[k] = math.nan

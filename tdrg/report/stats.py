@@ -87,8 +87,14 @@ def paired(a, b, seed: int = SEED) -> dict:
     d = a - b
     out = {"n": n, "seed": seed, "iqm_a": iqm(a), "iqm_b": iqm(b)}
     if n == 0:
-        return {**out, "mean": math.nan, "ci": (math.nan, math.nan), "p": math.nan,
-                "p_improve": math.nan, "p_improve_ci": (math.nan, math.nan)}
+        return {
+            **out,
+            "mean": math.nan,
+            "ci": (math.nan, math.nan),
+            "p": math.nan,
+            "p_improve": math.nan,
+            "p_improve_ci": (math.nan, math.nan),
+        }
     out["mean"] = float(d.mean())
     out["ci"] = _boot_ci((a, b), lambda x, y: np.mean(x - y), True, seed)
     if n >= 2 and np.any(d != 0):
@@ -124,5 +130,7 @@ def band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     m = np.nanmean(c, axis=0)
     n = np.sum(np.isfinite(c), axis=0)
     sd = np.nanstd(c, axis=0, ddof=1) if c.shape[0] > 1 else np.zeros_like(m)
-    half = np.where(n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(np.maximum(n, 1)), 0)
+    half = np.where(
+        n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(np.maximum(n, 1)), 0
+    )
     return m, m - half, m + half

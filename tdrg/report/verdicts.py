@@ -13,7 +13,10 @@ from tdrg.report import quantities, stats
 from tdrg.report.query import Store
 
 REPRODUCED, CONTRADICTED, INCONCLUSIVE, NOT_RUN = (
-    "reproduced", "contradicted", "inconclusive", "not run",
+    "reproduced",
+    "contradicted",
+    "inconclusive",
+    "not run",
 )
 COUNT_MAX_WIDTH = 0.5
 """A count whose Clopper-Pearson interval is wider than this decides nothing (too few runs)."""
@@ -45,9 +48,11 @@ def finished(store: Store) -> pd.DataFrame:
 
 def groups_key(runs: pd.DataFrame) -> pd.Series:
     """'<scale> scale · commit <sha>' of each run."""
-    return runs["tags.tdrg.scale"].fillna("?") + " scale · commit " + runs[
-        "tags.tdrg.git_commit"
-    ].fillna("?").str.slice(0, 12)
+    return (
+        runs["tags.tdrg.scale"].fillna("?")
+        + " scale · commit "
+        + runs["tags.tdrg.git_commit"].fillna("?").str.slice(0, 12)
+    )
 
 
 def groups(runs: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
@@ -104,13 +109,23 @@ def _pairs(runs, q, c, values) -> tuple[np.ndarray, np.ndarray, list]:
     """Values of methods a and b, matched by seed."""
     m = method_of(runs)
     seeds = runs["params.seed"].astype(str)
-    va = {s: values(rid) for s, rid in zip(seeds[m == c.a], runs.loc[m == c.a, "run_id"], strict=True)}
-    vb = {s: values(rid) for s, rid in zip(seeds[m == c.b], runs.loc[m == c.b, "run_id"], strict=True)}
+    va = {
+        s: values(rid) for s, rid in zip(seeds[m == c.a], runs.loc[m == c.a, "run_id"], strict=True)
+    }
+    vb = {
+        s: values(rid) for s, rid in zip(seeds[m == c.b], runs.loc[m == c.b, "run_id"], strict=True)
+    }
     common = sorted(set(va) & set(vb), key=lambda s: (len(s), s))
-    return np.array([va[s] for s in common], float), np.array([vb[s] for s in common], float), common
+    return (
+        np.array([va[s] for s in common], float),
+        np.array([vb[s] for s in common], float),
+        common,
+    )
 
 
-def judge(c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame, group: str) -> Verdict:
+def judge(
+    c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame, group: str
+) -> Verdict:
     qi = q.set_index("run_id")
     m = method_of(runs)
     if c.kind == "paired":
@@ -123,24 +138,40 @@ def judge(c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame
             ok = [_sign(*p["ci"], c.direction) for p in per]
             frac_ok = ok.count(REPRODUCED) / len(ok)
             frac_bad = ok.count(CONTRADICTED) / len(ok)
-            v = (REPRODUCED if frac_ok >= c.share else CONTRADICTED if frac_bad > 1 - c.share
-                 else INCONCLUSIVE)
+            v = (
+                REPRODUCED
+                if frac_ok >= c.share
+                else CONTRADICTED
+                if frac_bad > 1 - c.share
+                else INCONCLUSIVE
+            )
             overall = stats.paired(np.nanmean(a, axis=1), np.nanmean(b, axis=1))
-            ours = (f"{c.a}−{c.b} holds at {ok.count(REPRODUCED)}/{len(al)} alphas, fails at "
-                    f"{ok.count(CONTRADICTED)}; mean over alphas {_fmt(overall['mean'])} "
-                    f"CI {_ci(overall['ci'])}, n={overall['n']} pairs, Wilcoxon p={_fmt(overall['p'])}, "
-                    f"bootstrap seed {overall['seed']}")
-            return Verdict(c, group, v, ours, f"{c.direction} at ≥ {c.share:.0%} of alphas",
-                           numbers={"per_alpha": per, "alphas": al, "overall": overall})
+            ours = (
+                f"{c.a}−{c.b} holds at {ok.count(REPRODUCED)}/{len(al)} alphas, fails at "
+                f"{ok.count(CONTRADICTED)}; mean over alphas {_fmt(overall['mean'])} "
+                f"CI {_ci(overall['ci'])}, n={overall['n']} pairs, "
+                f"Wilcoxon p={_fmt(overall['p'])}, "
+                f"bootstrap seed {overall['seed']}"
+            )
+            return Verdict(
+                c,
+                group,
+                v,
+                ours,
+                f"{c.direction} at ≥ {c.share:.0%} of alphas",
+                numbers={"per_alpha": per, "alphas": al, "overall": overall},
+            )
         a, b, seeds = _pairs(runs, q, c, lambda rid: qi.at[rid, c.metric])
         if len(seeds) == 0:
             return Verdict(c, group, INCONCLUSIVE, "no seed has both methods", "")
         p = stats.paired(a, b)
         v = _sign(*p["ci"], c.direction) if p["n"] >= 2 else INCONCLUSIVE
-        ours = (f"mean {c.a}−{c.b} = {_fmt(p['mean'])}, 95% CI {_ci(p['ci'])}, n={p['n']} pairs, "
-                f"Wilcoxon p={_fmt(p['p'])}; P({c.a}>{c.b}) = {_fmt(p['p_improve'])} "
-                f"CI {_ci(p['p_improve_ci'])}; IQM {c.a} {_fmt(p['iqm_a'])}, {c.b} "
-                f"{_fmt(p['iqm_b'])}; bootstrap seed {p['seed']}")
+        ours = (
+            f"mean {c.a}−{c.b} = {_fmt(p['mean'])}, 95% CI {_ci(p['ci'])}, n={p['n']} pairs, "
+            f"Wilcoxon p={_fmt(p['p'])}; P({c.a}>{c.b}) = {_fmt(p['p_improve'])} "
+            f"CI {_ci(p['p_improve_ci'])}; IQM {c.a} {_fmt(p['iqm_a'])}, {c.b} "
+            f"{_fmt(p['iqm_b'])}; bootstrap seed {p['seed']}"
+        )
         return Verdict(c, group, v, ours, f"{c.a} {c.direction.replace('_', ' ')} {c.b}", numbers=p)
     sub = qi.loc[runs.loc[m == c.method, "run_id"]]
     if c.kind == "count":
@@ -160,15 +191,19 @@ def judge(c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame
             v = REPRODUCED
         else:
             v = INCONCLUSIVE
-        ours = (f"{k}/{n} = {_fmt(cnt['p_hat'])}, Clopper–Pearson 95% {_ci(cnt['ci'])}; "
-                f"Fisher's exact vs paper p={_fmt(pf)}")
+        ours = (
+            f"{k}/{n} = {_fmt(cnt['p_hat'])}, Clopper–Pearson 95% {_ci(cnt['ci'])}; "
+            f"Fisher's exact vs paper p={_fmt(pf)}"
+        )
         other = {"td": "rg", "rg": "td"}.get(c.method)
         if other is not None and (m == other).any():
             mc = _mcnemar(runs, qi, c, other)
             if mc is not None:
                 cnt["mcnemar"] = mc
-                ours += (f"; vs {other} on the same seeds: {mc['a_only']} only {c.method}, "
-                         f"{mc['b_only']} only {other} (n={mc['n']}), exact McNemar p={_fmt(mc['p'])}")
+                ours += (
+                    f"; vs {other} on the same seeds: {mc['a_only']} only {c.method}, "
+                    f"{mc['b_only']} only {other} (n={mc['n']}), exact McNemar p={_fmt(mc['p'])}"
+                )
         return Verdict(c, group, v, ours, _paper_count(c), numbers={**cnt, "fisher_p": pf})
     if c.kind == "value":
         if c.condition and len(sub):
@@ -180,10 +215,8 @@ def judge(c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame
             target = math.log10(c.paper)
         t = stats.mean_t(x)
         lo, hi = t["ci"]
-        if t["n"] < 2:
-            v = INCONCLUSIVE
-        else:
-            v = REPRODUCED if lo <= target <= hi else CONTRADICTED
+        matched = lo <= target <= hi
+        v = INCONCLUSIVE if t["n"] < 2 else REPRODUCED if matched else CONTRADICTED
         unit = "log10 " if c.scale else ""
         ours = f"{unit}mean {_fmt(t['mean'])}, t 95% CI {_ci(t['ci'])}, n={t['n']}"
         if c.condition:
@@ -200,8 +233,10 @@ def judge(c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame
 
         pw = float(wilcoxon(x, zero_method="zsplit").pvalue)
     v = _sign(*t["ci"], c.direction) if t["n"] >= 2 else INCONCLUSIVE
-    ours = (f"late−early half mean {_fmt(t['mean'])}, t 95% CI {_ci(t['ci'])}, n={t['n']}, "
-            f"Wilcoxon p={_fmt(pw)}")
+    ours = (
+        f"late−early half mean {_fmt(t['mean'])}, t 95% CI {_ci(t['ci'])}, n={t['n']}, "
+        f"Wilcoxon p={_fmt(pw)}"
+    )
     return Verdict(c, group, v, ours, c.direction, numbers={**t, "p": pw})
 
 
@@ -240,5 +275,7 @@ def all_verdicts(store: Store, claim_list=None) -> tuple[list[Verdict], dict[str
             judged = True
             out.append(judge(c, r, store, qs[g], g))
         if not judged:
-            out.append(Verdict(c, "—", NOT_RUN, f"no finished runs; run `{command(c.experiment)}`", ""))
+            out.append(
+                Verdict(c, "—", NOT_RUN, f"no finished runs; run `{command(c.experiment)}`", "")
+            )
     return out, qs

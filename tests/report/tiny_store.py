@@ -34,8 +34,15 @@ def build(root: Path, experiments: dict[str, list[str]] = RUNS) -> str:
     uri = f"sqlite:///{root / 'mlflow.db'}"
     for name, extra in experiments.items():
         cmd = [
-            sys.executable, "-m", "tdrg.train", "-m", f"+experiment={name}", *COMMON, *extra,
-            f"tracking.uri={uri}", f"tracking.artifact_root={root / 'artifacts'}",
+            sys.executable,
+            "-m",
+            "tdrg.train",
+            "-m",
+            f"+experiment={name}",
+            *COMMON,
+            *extra,
+            f"tracking.uri={uri}",
+            f"tracking.artifact_root={root / 'artifacts'}",
             f"hydra.sweep.dir={root / 'multirun' / name}",
         ]
         done = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
@@ -46,4 +53,6 @@ def build(root: Path, experiments: dict[str, list[str]] = RUNS) -> str:
 
 if __name__ == "__main__":
     only = sys.argv[2:]
-    print(build(Path(sys.argv[1]).resolve(), {k: v for k, v in RUNS.items() if not only or k in only}))
+    print(
+        build(Path(sys.argv[1]).resolve(), {k: v for k, v in RUNS.items() if not only or k in only})
+    )
