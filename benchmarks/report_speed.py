@@ -40,7 +40,7 @@ def build(root: Path, runs: int, points: int) -> tuple[str, int]:
         + [("rg_then_td", "gridworld")] * int(0.1 * runs)
     )
     plan += [("bsg_gridworld", "gridworld")] * (runs - len(plan))
-    n_points, t0 = 0, 0
+    n_points, t0 = 0, time.perf_counter()
     seeds: dict[str, int] = {}
     parents: list[str] = []
     for i, (exp, env) in enumerate(plan):

@@ -27,10 +27,10 @@ def color(method: str) -> str:
 
 def _save(fig, path: Path) -> None:
     for ax in fig.axes:
-        if ax.get_yscale() == "linear" and ax.get_label() != "<colorbar>":
+        if ax.get_yscale() == "linear" and ax.get_label() != "<colorbar>" and not ax.images:
             ax.ticklabel_format(axis="y", useOffset=False)
             lo, hi = ax.get_ylim()
-            if ax.has_data() and hi - lo < 1e-9 * max(1.0, abs(lo)):
+            if ax.has_data() and abs(hi - lo) < 1e-9 * max(1.0, abs(lo)):
                 ax.set_ylim(lo - 1, hi + 1)  # a constant curve: no ±1e-12 ticks
     fig.tight_layout(rect=(0, 0, 1, 0.94) if fig._suptitle is not None else None)
     fig.savefig(path, dpi=DPI, bbox_inches="tight", metadata={"Software": None})
@@ -436,7 +436,8 @@ def f7(store, exp_runs, path):
         f"{n} trial{'s' if n != 1 else ''}"
     )
     _save(fig, path)
-    return f"{n} continued trials (parent run from tag tdrg.init_run). {caption(runs, group)}"
+    trials = f"{n} continued trial{'s' if n != 1 else ''}"
+    return f"{trials} (parent run from tag tdrg.init_run). {caption(runs, group)}"
 
 
 def cartpole(store, exp_runs, path, e, title):
