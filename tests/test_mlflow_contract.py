@@ -76,7 +76,9 @@ def test_a_run_logs_every_documented_name(tmp_path: Path, env: str, setting: str
             continue
         key = name.replace("{i}", "0")
         assert key in r.data.metrics, f"documented metric {key} missing"
-    for name, _ in documented("Params"):
+    for name, when in documented("Params"):
+        if "only with" in when:  # conditional params (init.from_run): tests/test_experiments.py
+            continue
         assert name in r.data.params, f"documented param {name} missing"
     for tag in ("tdrg.sweep", "tdrg.git_commit", "tdrg.regime", "tdrg.env", "tdrg.scale"):
         assert tag in r.data.tags
