@@ -158,6 +158,16 @@ def f1(store, exp_runs, path):
 ENV_EXPS = ("td_vs_rg_gridworld", "td_vs_rg_cartpole", "td_vs_rg_mountaincar", "td_vs_rg_acrobot")
 
 
+def _not_run_panel(ax, experiment: str) -> str:
+    """One env's panel of a four-env figure when its experiment has no runs; its caption."""
+    text = "not run\n" + command(experiment).replace(" +", "\n+")
+    ax.text(0.5, 0.5, text, ha="center", va="center", fontsize=8, color="#666",
+            transform=ax.transAxes)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    return f"{experiment}: not run (`{command(experiment)}`)"
+
+
 def f2(store, exp_runs, path):
     if not any(e in exp_runs for e in ENV_EXPS):
         return not_run(path, "F2 · reward during training", list(ENV_EXPS))
@@ -166,19 +176,7 @@ def f2(store, exp_runs, path):
     for ax, e in zip(axes, ENV_EXPS, strict=True):
         ax.set_title(e.replace("td_vs_rg_", ""), fontsize=10)
         if e not in exp_runs:
-            ax.text(
-                0.5,
-                0.5,
-                "not run\n" + command(e).replace(" +", "\n+"),
-                ha="center",
-                va="center",
-                fontsize=8,
-                color="#666",
-                transform=ax.transAxes,
-            )
-            ax.set_xticks([])
-            ax.set_yticks([])
-            caps.append(f"{e}: not run (`{command(e)}`)")
+            caps.append(_not_run_panel(ax, e))
             continue
         runs, group = exp_runs[e]
         training_panel(ax, store, runs, "reward", "accumulated reward", log=False)
@@ -196,19 +194,7 @@ def f3(store, exp_runs, path):
     for ax, e in zip(axes, ENV_EXPS, strict=True):
         ax.set_title(e.replace("td_vs_rg_", ""), fontsize=10)
         if e not in exp_runs:
-            ax.text(
-                0.5,
-                0.5,
-                "not run\n" + command(e).replace(" +", "\n+"),
-                ha="center",
-                va="center",
-                fontsize=8,
-                color="#666",
-                transform=ax.transAxes,
-            )
-            ax.set_xticks([])
-            ax.set_yticks([])
-            caps.append(f"{e}: not run (`{command(e)}`)")
+            caps.append(_not_run_panel(ax, e))
             continue
         runs, group = exp_runs[e]
         al = quantities.alphas(runs.iloc[0])

@@ -9,24 +9,11 @@ import math
 import numpy as np
 import pandas as pd
 
+from tdrg.claims import FINAL_METRICS
 from tdrg.report.query import Store
 
 FMAX = np.finfo(float).max
-FINAL = (
-    "final_loss",
-    "final_reward",
-    "V_O",
-    "V_pT",
-    "V_T",
-    "regime_bad",
-    "goal_reached",
-    "regime_VO_below",
-    "regime_VpT_below",
-    "regime_VT_below",
-    "threshold",
-    "probe_pre_terminal_above",
-    "probe_terminal_above",
-)
+FINAL = FINAL_METRICS
 
 
 def finite(v: np.ndarray) -> np.ndarray:
