@@ -161,8 +161,9 @@ ENV_EXPS = ("td_vs_rg_gridworld", "td_vs_rg_cartpole", "td_vs_rg_mountaincar", "
 def _not_run_panel(ax, experiment: str) -> str:
     """One env's panel of a four-env figure when its experiment has no runs; its caption."""
     text = "not run\n" + command(experiment).replace(" +", "\n+")
-    ax.text(0.5, 0.5, text, ha="center", va="center", fontsize=8, color="#666",
-            transform=ax.transAxes)
+    ax.text(
+        0.5, 0.5, text, ha="center", va="center", fontsize=8, color="#666", transform=ax.transAxes
+    )
     ax.set_xticks([])
     ax.set_yticks([])
     return f"{experiment}: not run (`{command(experiment)}`)"
