@@ -347,9 +347,11 @@ def main() -> None:
         help="also time the tdrg way on this many trials (80: the paper's Grid World sweep)",
     )
     p.add_argument("--no-sweep", action="store_true")
+    p.add_argument("--no-table", action="store_true", help="only the sweep comparison")
     args = p.parse_args()
     register()
-    step_table(args.envs, args.scales, args.steps, args.stacked)
+    if not args.no_table:
+        step_table(args.envs, args.scales, args.steps, args.stacked)
     if not args.no_sweep:
         sweep_table(args.sweep_trials, args.sweep_steps, args.sweep_all)
 
