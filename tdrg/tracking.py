@@ -36,6 +36,8 @@ EXPERIMENT_KIND = "custom_model_development"
 """The MLflow UI opens experiments of this kind on their runs table (not the GenAI onboarding)."""
 METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
 PARAM_BATCH = 100  # ... and of params
+DATASET_RETRIES = 5
+"""Two jobs logging one new dataset at the same moment race on its row; the loser retries."""
 
 
 class TrackingError(RuntimeError):
@@ -209,8 +211,16 @@ class TrackedRun:
 
         ds = Dataset(name, digest, "tdrg", source, profile=json.dumps({"num_rows": int(size)}))
         tag = InputTag("mlflow.data.context", "training")
-        with self._timed():
-            self.client.log_inputs(self.run_id, datasets=[DatasetInput(ds, [tag])])
+        for attempt in range(DATASET_RETRIES):
+            try:
+                with self._timed():
+                    self.client.log_inputs(self.run_id, datasets=[DatasetInput(ds, [tag])])
+                return
+            except Exception as e:  # parallel jobs creating the same dataset row at once
+                if attempt == DATASET_RETRIES - 1:
+                    log.warning("run %s: dataset input not logged: %s", self.run_id, e)
+                    return
+                time.sleep(0.1 * (attempt + 1))
 
     def text(self, text: str, artifact_file: str) -> None:
         with self._timed():

@@ -61,3 +61,34 @@ def test_unusable_sqlite_store_is_reported(tmp_path) -> None:
     with pytest.raises(tracking.TrackingError, match="not usable"):
         tracking.open_store(f"sqlite:///{bad}")
     assert bad.read_bytes().startswith(b"this is not a database")  # left as it was
+
+
+def _log_same_dataset(uri: str, i: int) -> str:
+    from tdrg import tracking
+
+    exp = tracking.open_experiment(
+        type("T", (), {"uri": uri, "experiment": "race", "artifact_root": ""})()
+    )
+    with exp.start_run(f"r{i}", {}) as tr:
+        tr.dataset("gridworld-grid", "abc123", 44, "tdrg:gridworld")
+        return tr.run_id
+
+
+@pytest.mark.slow
+def test_parallel_jobs_logging_one_new_dataset_all_get_it(tmp_path) -> None:
+    """Jobs of a sweep log the same dataset at once; each run ends with it as its input."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from mlflow.tracking import MlflowClient
+
+    from tdrg import tracking
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    tracking.open_store(uri)
+    with ProcessPoolExecutor(4) as pool:
+        ids = list(pool.map(_log_same_dataset, [uri] * 8, range(8)))
+    client = MlflowClient(uri)
+    for run_id in ids:
+        r = client.get_run(run_id)
+        assert r.info.status == "FINISHED"
+        assert [d.dataset.digest for d in r.inputs.dataset_inputs] == ["abc123"]
