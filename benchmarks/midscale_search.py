@@ -90,9 +90,9 @@ def load_runs(uri: str, env: str | None, sweeps: list[str], last: int, filt: str
 
     mlflow.set_tracking_uri(uri)
     client = MlflowClient(uri)
-    exps = [e.experiment_id for e in client.search_experiments()]
-    if env:
-        exps = [e.experiment_id for e in client.search_experiments() if e.name == f"tdrg-{env}"]
+    exps = [
+        e.experiment_id for e in client.search_experiments() if not env or e.name == f"tdrg-{env}"
+    ]
     if not exps:
         return pd.DataFrame()
     terms = ["attributes.status = 'FINISHED'", "params.`setting.name` = 'offline'"]
