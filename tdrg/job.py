@@ -323,11 +323,11 @@ def _net_params(net: torch.nn.Module, init: str, device: torch.device) -> dict[s
 
 def _log_dataset(tr: tracking.TrackedRun, cfg: Config, t: Transitions) -> None:
     """The run's data as an MLflow dataset input: name, content digest (the cache's), size."""
-    from tdrg.data.cache import _digest
+    from tdrg.data.cache import content_digest
 
-    online = cfg.setting.name != "offline"
-    name = f"{cfg.env.name}-{'replay' if online else 'random-play'}"
-    tr.dataset(name, _digest(t.arrays())[:20], len(t), f"tdrg.envs:{cfg.env.name}.dataset")
+    name = f"{cfg.env.name}-{'replay' if cfg.setting.name == 'online' else 'offline'}"
+    digest = content_digest(t.arrays())[:20]
+    tr.dataset(name, digest, len(t), f"tdrg.envs:{cfg.env.name}.dataset")
 
 
 def _data_params(t: Transitions, n_distinct: int) -> dict[str, int]:

@@ -25,7 +25,7 @@ def key_of(spec: dict[str, Any]) -> str:
     return hashlib.sha256(blob).hexdigest()[:20]
 
 
-def _digest(arrays: dict[str, np.ndarray]) -> str:
+def content_digest(arrays: dict[str, np.ndarray]) -> str:
     h = hashlib.sha256()
     for name in sorted(arrays):
         a = np.ascontiguousarray(arrays[name])
@@ -47,14 +47,14 @@ def _read(path: Path, spec: dict[str, Any]) -> dict[str, np.ndarray]:
     meta = json.loads(bytes(meta_raw).decode())
     if meta.get("spec") != json.loads(json.dumps({"format": FORMAT, **spec}, sort_keys=True)):
         raise ValueError("stale (built from a different definition)")
-    if meta.get("digest") != _digest(arrays):
+    if meta.get("digest") != content_digest(arrays):
         raise ValueError("corrupt (checksum mismatch)")
     return arrays
 
 
 def _write(path: Path, spec: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
     """Write to a temporary file beside `path`, then rename: readers never see half a file."""
-    meta = {"spec": {"format": FORMAT, **spec}, "digest": _digest(arrays)}
+    meta = {"spec": {"format": FORMAT, **spec}, "digest": content_digest(arrays)}
     payload = dict(arrays, __meta__=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
