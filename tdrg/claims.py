@@ -18,8 +18,7 @@ DIRECTIONS = {
     "paired": ("greater", "greater_equal", "less"),
     "trend": ("decreasing", "increasing"),
 }
-QUANTITIES = (
-    # the run's final logged metrics (docs/mlflow.md)
+FINAL_METRICS = (
     "final_loss",
     "final_reward",
     "V_O",
@@ -33,6 +32,10 @@ QUANTITIES = (
     "threshold",
     "probe_pre_terminal_above",
     "probe_terminal_above",
+)
+"""Quantities that are a run's last logged value of the metric of that name (docs/mlflow.md)."""
+QUANTITIES = (
+    *FINAL_METRICS,
     # histories, as a trend (late minus early half) or a late mean
     "reward",
     "loss",
