@@ -63,7 +63,7 @@ REPORT_ARGS ?=
 report: $(STAMP)  ## the paper's figures and a verdict per claim from the store: report/index.html
 	$(BIN)/python -m tdrg.report --uri $(STORE) --out report $(REPORT_ARGS)
 
-bench: $(STAMP)  ## speed and overhead tables (benchmarks/, about 33 min on 2 cores)
+bench: $(STAMP)  ## speed and overhead tables (benchmarks/; the three 16-trial sweeps take most of it)
 	$(BIN)/python benchmarks/train_speed.py
 	$(BIN)/python benchmarks/eval_overhead.py
 
