@@ -12,6 +12,10 @@ import tdrg
 MODULES = sorted(m.name for m in pkgutil.walk_packages(tdrg.__path__, "tdrg."))
 
 
+def test_the_walk_finds_the_package() -> None:
+    assert {"tdrg.job", "tdrg.training.loop", "tdrg.report.stats"} <= set(MODULES)
+
+
 @pytest.mark.parametrize("name", MODULES)
 def test_module_imports(name: str) -> None:
-    importlib.import_module(name)
+    assert importlib.import_module(name).__name__ == name
