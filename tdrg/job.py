@@ -77,6 +77,14 @@ class _Job:
     dtype: torch.dtype
     output_dir: str | None
     progress: bool
+    _distinct: DistinctStates | None = None
+
+    def distinct_states(self) -> DistinctStates:
+        """The offline dataset in distinct-state form, built once for every stage of the job."""
+        if self._distinct is None:
+            assert self.transitions is not None
+            self._distinct = distinct(self.transitions)
+        return self._distinct
 
     def train(
         self, members: list[Config], parents: list[Parent | None]
@@ -176,16 +184,23 @@ def _learner(
 ) -> tuple[Any, Callable[[], DistinctStates]]:
     """The learner for the members' nets, and what their state values are measured over."""
     if job.transitions is not None:
-        data = distinct(job.transitions)
+        data = job.distinct_states()
         layout = "distinct" if head.train.distinct_states else head.train.plain_layout
         problem = OfflineProblem.build(
             data, job.env, head.gamma, head.method.terminal, job.device, job.dtype, layout
-        )  # fmt: skip
+        )
         return OfflineLearner(nets, problem, weights, head.train, job.device), lambda: data
     learner = OnlineLearner(
-        nets[0], job.env, weights, head.gamma, head.method.terminal, head.train, head.setting,
-        head.seed, job.device,
-    )  # fmt: skip
+        nets[0],
+        job.env,
+        weights,
+        head.gamma,
+        head.method.terminal,
+        head.train,
+        head.setting,
+        head.seed,
+        job.device,
+    )
     return learner, learner.eval_data
 
 
