@@ -115,7 +115,8 @@ def cost(p: Plan) -> tuple[float, int]:
         rows = len(distinct(env.dataset(cfg.data)).states)
     else:
         rows = 2 * cfg.setting.batch_size
-    steps = cfg.train.steps + (cfg.then.steps or cfg.train.steps if cfg.then.method else 0)
+    second = (cfg.then.steps or cfg.train.steps) if cfg.then.method else 0
+    steps = cfg.train.steps + second
     return 3.0 * f * rows * steps, rows
 
 
