@@ -186,6 +186,18 @@ class TrackingConfig:
 
 
 @dataclass
+class CheckpointConfig:
+    """Periodic checkpoints of a job's training, so a killed job resumes where it stopped."""
+
+    dir: str = "mlruns/checkpoints"
+    """Where checkpoints are kept (one file per job group, removed when it finishes)."""
+    seconds: float = 60.0
+    """Write one at the first log step this many seconds after the last (0: never by time)."""
+    every: int = 0
+    """Also write one every this many steps (0: by time only)."""
+
+
+@dataclass
 class ExperimentConfig:
     """Which paper experiment a run belongs to (`+experiment=<name>`; conf/experiment/)."""
 
@@ -234,6 +246,7 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     probe: ProbeConfig = field(default_factory=ProbeConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     init: InitConfig = field(default_factory=InitConfig)
     then: ThenConfig = field(default_factory=ThenConfig)
@@ -249,6 +262,10 @@ class Config:
     """auto (cuda when present) | cpu | cuda."""
     threads: int = 1
     """torch CPU threads for this job (results are bitwise reproducible for a given value)."""
+    resume: bool = True
+    """Rerunning a job finds its runs by key (config, stack place, code): FINISHED ones are
+    kept, not retrained; a KILLED one goes on from its last checkpoint, in the same MLflow run.
+    False: train anew into new runs (the old checkpoint is dropped)."""
 
 
 def register() -> None:
@@ -335,6 +352,10 @@ def validate(cfg: Config) -> Config:
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
     _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")
+    _check(
+        cfg.checkpoint.seconds >= 0 and cfg.checkpoint.every >= 0,
+        "checkpoint.seconds and checkpoint.every must be non-negative",
+    )
     _check(
         cfg.train.loss_floor >= 0,
         f"train.loss_floor must be non-negative, got {cfg.train.loss_floor}",

@@ -8,6 +8,7 @@ objective, extra measurements), so nothing here branches on an env's name.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -31,7 +32,7 @@ class Final:
     metrics: dict[str, float]
     tags: dict[str, str]
     tables: dict[str, pd.DataFrame]
-    figures: dict[str, Figure]
+    figures: dict[str, Figure | bytes]
     series: dict[str, list[tuple[int, float]]] = field(default_factory=dict)
     """Metric series not indexed by training step (robustness: step = index into eval.alphas)."""
 
@@ -100,6 +101,15 @@ class Evaluator:
         self.last = out
         return out
 
+    def state_dict(self) -> dict[str, Any]:
+        """What evaluation accumulated so far (the latest point, the extras' tables)."""
+        return {"last": dict(self.last), "extras": [m.state_dict() for m in self.extras]}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.last = dict(state["last"])
+        for m, st in zip(self.extras, state["extras"], strict=True):
+            m.load_state_dict(st)
+
     def final(self, net: nn.Module, data: DistinctStates, final_loss: float) -> Final:
         """Summary metrics, regime label, robustness curve, extras' outputs at the end."""
         net.eval()
@@ -116,7 +126,7 @@ class Evaluator:
         if self.env.objective == "survival":
             metrics.update(survival_flags(set_means(point.values, point.sets), self.threshold))
         tables: dict[str, pd.DataFrame] = {}
-        figures: dict[str, Figure] = {}
+        figures: dict[str, Figure | bytes] = {}
         series: dict[str, list[tuple[int, float]]] = {}
         for extra in self.extras:
             out = extra.final(net, point)

@@ -15,6 +15,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from torch import nn
 
+from tdrg.checkpoint import frame_load, frame_state
 from tdrg.data.transitions import DistinctStates
 from tdrg.regimes import StateSets
 from tdrg.rollout import q_values, rollout
@@ -43,14 +44,25 @@ class Outputs:
 
     metrics: dict[str, float] = field(default_factory=dict)
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
-    figures: dict[str, Figure] = field(default_factory=dict)
+    figures: dict[str, Figure | bytes] = field(default_factory=dict)
+    """Pictures by artifact path: a figure, or its PNG already rendered."""
 
 
 class Measurement:
-    """An env's own measurement: metrics at each evaluation point, outputs at the end."""
+    """An env's own measurement: metrics at each evaluation point, outputs at the end.
+
+    What it accumulates between points is in `state_dict` (tensors, plain data), so a resumed
+    run ends with the same outputs as an uninterrupted one.
+    """
 
     def at(self, net: nn.Module, point: Point) -> dict[str, float]:
         return {}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        pass
 
     def final(self, net: nn.Module, point: Point) -> Outputs:
         return Outputs()
@@ -79,6 +91,12 @@ class ValueSnapshots(Measurement):
             )
         return {}
 
+    def state_dict(self) -> dict[str, Any]:
+        return {"rows": [frame_state(r) for r in self._rows]}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self._rows = [frame_load(r) for r in state["rows"]]
+
     def final(self, net: nn.Module, point: Point) -> Outputs:
         states = point.data.states
         cols = {f"s{i}": states[:, i] for i in range(states.shape[1])}
@@ -96,7 +114,7 @@ class GridCells(Measurement):
         self.world, self.gamma, self.terminal, self.horizon = world, gamma, terminal, horizon
         self.cell_states = world.as_states(np.arange(world.n_states))
         self._rows: list[pd.DataFrame] = []
-        self._figures: dict[str, Figure] = {}
+        self._figures: dict[str, bytes] = {}
 
     def at(self, net: nn.Module, point: Point) -> dict[str, float]:
         from tdrg.regimes import grid_truth
@@ -116,12 +134,20 @@ class GridCells(Measurement):
             )
         )
         if point.picture:
-            from tdrg.figures.gridworld import policy_values_figure
+            from tdrg.figures.gridworld import png_bytes, policy_values_figure
 
             title = f"step {point.step}: reward {point.reward:.2f}"
             name = f"figures/policy_values_step{point.step:06d}.png"
-            self._figures[name] = policy_values_figure(self.world, v_cell, a_cell, title)
+            fig = policy_values_figure(self.world, v_cell, a_cell, title)
+            self._figures[name] = png_bytes(fig)
         return out
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"rows": [frame_state(r) for r in self._rows], "figures": dict(self._figures)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self._rows = [frame_load(r) for r in state["rows"]]
+        self._figures = dict(state["figures"])
 
     def final(self, net: nn.Module, point: Point) -> Outputs:
         tables = {}

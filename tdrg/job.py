@@ -11,12 +11,12 @@ import logging
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import torch
 
-from tdrg import tracking
+from tdrg import checkpoint, tracking
 from tdrg.artifacts import log_outputs
 from tdrg.config import Config, ConfigError, InitConfig, ThenConfig, flatten
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
@@ -41,17 +41,21 @@ def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> li
     data = env.dataset(cfg.data) if offline else None
     store = tracking.open_experiment(cfg.tracking)
     job = _Job(env, data, store, device, dtype, output_dir, progress)
-    parent = load_parent(cfg.init.from_run, job.store.client) if cfg.init.from_run else None
-    trials = [replace(cfg, seed=cfg.seed + k, trials=1) for k in range(cfg.trials)]
-    results = job.train(trials, [parent] * len(trials))
-    if cfg.then.method:  # the second stage starts from each finished run's final model
-        done = [(t, r) for t, r in zip(trials, results, strict=True) if isinstance(r, dict)]
-        nexts = [_continuation(t, r["run_id"]) for t, r in done]
-        parents = [load_parent(r["run_id"], job.store.client) for _, r in done]
-        results += job.train(nexts, parents)
-    failures = [r for r in results if isinstance(r, BaseException)]
-    if failures:
-        raise failures[0]
+    try:
+        parent = load_parent(cfg.init.from_run, job.store.client) if cfg.init.from_run else None
+        trials = [replace(cfg, seed=cfg.seed + k, trials=1) for k in range(cfg.trials)]
+        results = job.train(trials, [parent] * len(trials))
+        if cfg.then.method:  # the second stage starts from each finished run's final model
+            done = [(t, r) for t, r in zip(trials, results, strict=True) if isinstance(r, dict)]
+            nexts = [_continuation(t, r["run_id"]) for t, r in done]
+            parents = [load_parent(r["run_id"], job.store.client) for _, r in done]
+            results += job.train(nexts, parents)
+        failures = [r for r in results if isinstance(r, BaseException)]
+        if failures:
+            raise failures[0]
+    except BaseException as e:
+        e.tdrg_runs = list(job.opened)  # type: ignore[attr-defined]  # for the CLI's message
+        raise
     return results  # type: ignore[return-value]
 
 
@@ -78,6 +82,8 @@ class _Job:
     output_dir: str | None
     progress: bool
     _distinct: DistinctStates | None = None
+    opened: list[str] = field(default_factory=list)
+    """Ids of the MLflow runs this job opened (what a failure message can point to)."""
 
     def distinct_states(self) -> DistinctStates:
         """The offline dataset in distinct-state form, built once for every stage of the job."""
@@ -101,9 +107,30 @@ class _Job:
 def _run_group(
     job: _Job, members: list[Config], parents: list[Parent | None]
 ) -> list[dict[str, Any] | BaseException]:
-    """Train members that share everything but the seed as one learner, one run each."""
+    """Train members that share everything but the seed as one learner, one run each.
+
+    Each run is found again by its key: rerun with `resume=true`, a group whose runs all
+    FINISHED is kept as it is, and one with KILLED runs goes on from its checkpoint.
+    """
     env, transitions, device, dtype = job.env, job.transitions, job.device, job.dtype
     head, k = members[0], len(members)
+    names = [name_of(m, p) for m, p in zip(members, parents, strict=True)]
+    code = tracking.code_version()
+    keys = [checkpoint.run_key(flatten(m), code, f"{i + 1}/{k}") for i, m in enumerate(members)]
+    found = [job.store.find(key) for key in keys]
+    if head.resume and all(f is not None and f.info.status == "FINISHED" for f in found):
+        log.info(
+            "%s: already FINISHED in run %s; kept (resume=false trains anew)",
+            names[0],
+            found[0].info.run_id,
+        )
+        return [_stored_summary(f) for f in found]
+    path = checkpoint.group_path(head.checkpoint.dir, keys)
+    reopen = [
+        f.info.run_id if head.resume and f is not None and f.info.status == "KILLED" else None
+        for f in found
+    ]
+    state = checkpoint.load(path) if head.resume and all(reopen) else None
     weights = method_weights(head.method.name, head.method.phi)
     nets = [
         build_qnet(env.feature_dim, head.train.hidden, env.n_actions, m.seed, dtype)
@@ -114,14 +141,18 @@ def _run_group(
             start_from(net, parent)
     nets = [net.to(device) for net in nets]
     inits = [fingerprint(net) for net in nets]
-    names = [name_of(m, p) for m, p in zip(members, parents, strict=True)]
     with ExitStack() as stack:
         runs = [
             stack.enter_context(
-                job.store.start_run(names[i], _tags(m, parents[i], job.output_dir, i, k))
+                job.store.start_run(
+                    names[i],
+                    {**_tags(m, parents[i], job.output_dir, i, k), tracking.TAG_RUN_KEY: keys[i]},
+                    reopen[i],
+                )
             )
             for i, m in enumerate(members)
         ]
+        job.opened += [tr.run_id for tr in runs]
         for tr, m, net, init, parent in zip(runs, members, nets, inits, parents, strict=True):
             tr.log_params({**flatten(m), **_net_params(net, init, device)})
             if parent is not None:
@@ -133,20 +164,41 @@ def _run_group(
         else:
             for tr in runs:
                 tr.log_params(_data_params(transitions, len(eval_data().states)))
-                _log_dataset(tr, head, transitions)
+                if not tr.resumed:
+                    _log_dataset(tr, head, transitions)
         evaluators = [
             Evaluator(env, m, device, fixed_data=transitions is not None) for m in members
         ]
         hooks = TrackingHooks(runs, evaluators, eval_data)
+        if state is not None:
+            learner.load_state_dict(state["learner"])
+            for ev, st in zip(evaluators, state["evaluators"], strict=True):
+                ev.load_state_dict(st)
+            hooks.eval_seconds = list(state["eval_seconds"])
+        resumed_at = int(state["loop"]["step"]) if state is not None else 0
+        for tr in runs:
+            if tr.resumed:
+                tr.set_tags({tracking.TAG_RESUMED: resumed_at})
         log.info(
-            "%s%s: init %s, on %s",
+            "%s%s: init %s, on %s%s",
             names[0],
             f" (+{k - 1} stacked trials)" if k > 1 else "",
             inits[0],
             device,
+            f", resumed at step {resumed_at}" if any(reopen) else "",
         )
+        saver = _Checkpoints(path, head, learner, evaluators, hooks, runs)
         t0, tracked0 = time.perf_counter(), sum(tr.seconds for tr in runs)
-        finals = fit(learner, head.train, hooks, head.eval.every, names[0], job.progress)
+        finals = fit(
+            learner,
+            head.train,
+            hooks,
+            head.eval.every,
+            names[0],
+            job.progress,
+            checkpoints=saver,
+            resume=state["loop"] if state is not None else None,
+        )
         if transitions is not None:
             learner.finish([i for i, f in enumerate(finals) if not isinstance(f, BaseException)])
         else:
@@ -176,7 +228,63 @@ def _run_group(
             except Exception as e:
                 tr.fail(e)
                 out.append(e)
+    checkpoint.remove(path)  # every run of the group has ended with its status
     return out
+
+
+class _Checkpoints:
+    """The group's checkpoints: due by time or steps; each first flushes the runs' metrics
+    (a resumed run skips points it already has), then writes the file atomically."""
+
+    def __init__(
+        self,
+        path: Any,
+        cfg: Config,
+        learner: Any,
+        evaluators: list[Evaluator],
+        hooks: TrackingHooks,
+        runs: list[tracking.TrackedRun],
+    ) -> None:
+        self.path, self.cfg = path, cfg.checkpoint
+        self.learner, self.evaluators, self.hooks, self.runs = learner, evaluators, hooks, runs
+        self.last = time.monotonic()
+
+    def due(self, step: int) -> bool:
+        by_steps = self.cfg.every > 0 and step % self.cfg.every == 0
+        by_time = self.cfg.seconds > 0 and time.monotonic() - self.last >= self.cfg.seconds
+        return by_steps or by_time
+
+    def save(self, step: int, loop: dict[str, Any]) -> None:
+        for tr in self.runs:
+            tr.flush()
+            tr.heartbeat(force=True)
+        state = {
+            "format": 1,
+            "loop": loop,
+            "learner": self.learner.state_dict(),
+            "evaluators": [ev.state_dict() for ev in self.evaluators],
+            "eval_seconds": list(self.hooks.eval_seconds),
+        }
+        checkpoint.save(self.path, state)
+        self.last = time.monotonic()
+        log.debug("checkpoint at step %d: %s", step, self.path)
+
+
+def _stored_summary(run: Any) -> dict[str, Any]:
+    """The summary of a run kept from an earlier command, read back from the store."""
+    m = run.data.metrics
+    return {
+        "run_id": run.info.run_id,
+        "name": run.data.tags.get("mlflow.runName", run.info.run_id),
+        "final_loss": m.get("final_loss", float("nan")),
+        "final_reward": m.get("final_reward", float("nan")),
+        "regime": run.data.tags.get("tdrg.regime", "?"),
+        "train_seconds": m.get("train_seconds", 0.0),
+        "eval_seconds": m.get("eval_seconds", 0.0),
+        "tracking_seconds": m.get("tracking_seconds", 0.0),
+        "init_fingerprint": run.data.params.get("init_fingerprint", ""),
+        "kept": True,
+    }
 
 
 def _learner(

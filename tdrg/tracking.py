@@ -5,6 +5,7 @@ The names written here are the contract in docs/mlflow.md; the report reads only
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import subprocess
@@ -31,6 +32,8 @@ TAG_STACK = "tdrg.stacked"
 TAG_EXPERIMENT = "tdrg.experiment"
 TAG_INIT_RUN = "tdrg.init_run"
 TAG_FINAL_FINGERPRINT = "tdrg.final_fingerprint"
+TAG_RUN_KEY = "tdrg.run_key"
+TAG_RESUMED = "tdrg.resumed_from_step"
 TAG_EXPERIMENT_KIND = "mlflow.experimentKind"
 EXPERIMENT_KIND = "custom_model_development"
 """The MLflow UI opens experiments of this kind on their runs table (not the GenAI onboarding)."""
@@ -136,22 +139,65 @@ def git_commit() -> str:
         return "unknown"
 
 
+@functools.cache
+def code_version() -> str:
+    """The commit, and for a dirty checkout a hash of its diff: what a run key ties runs to."""
+    import hashlib
+
+    commit = git_commit()
+    if not commit.endswith("+dirty"):
+        return commit
+    here = Path(__file__).resolve().parent
+    try:
+        diff = subprocess.run(
+            ["git", "diff", "HEAD"], cwd=here, capture_output=True, timeout=10
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        diff = str(time.time()).encode()  # unknown changes: never resume across them
+    return f"{commit}:{hashlib.sha256(diff).hexdigest()[:12]}"
+
+
 def sweep_id() -> str:
     """The id of the current Hydra multirun (set by StoreCallback), or a fresh single-run id."""
     return os.environ.get(SWEEP_ENV) or f"single-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
 class TrackedRun:
-    """One MLflow run: params, batched metrics and artifacts; FAILED with its reason on error."""
+    """One MLflow run: params, batched metrics and artifacts; FAILED with its reason on error.
 
-    def __init__(self, client: Any, experiment: str, name: str, tags: dict[str, str]) -> None:
+    With `run_id` it reopens that (KILLED) run to resume it: metric points the run already
+    has (up to each key's last logged step) are not logged again.
+    """
+
+    def __init__(
+        self,
+        client: Any,
+        experiment: str,
+        name: str,
+        tags: dict[str, str],
+        run_id: str | None = None,
+    ) -> None:
+        from tdrg import liveness
+
         self.client = client
-        self.run = client.create_run(experiment, run_name=name, tags=tags)
+        tags = {**tags, **liveness.owner_tags()}
+        self._skip: dict[str, int] = {}
+        if run_id is None:
+            self.run = client.create_run(experiment, run_name=name, tags=tags)
+        else:
+            self._skip = _last_steps(client, run_id)
+            client.update_run(run_id, status="RUNNING")
+            self.run = client.get_run(run_id)
         self.run_id: str = self.run.info.run_id
+        self.resumed = run_id is not None
         self._metrics: list[Any] = []
         self._error: BaseException | None = None
+        self._beat = time.monotonic()
+        self._artifacts: list[str] = []
         self.seconds = 0.0
         """Wall time spent in calls to the store (for the overhead benchmark)."""
+        if self.resumed:
+            self.set_tags(tags)
 
     def fail(self, error: BaseException) -> None:
         """Mark the run FAILED with `error` when it closes (one member of a stacked group)."""
@@ -185,6 +231,8 @@ class TrackedRun:
         """Queue one metric point; points go to the store in batches."""
         from mlflow.entities import Metric
 
+        if self._skip and int(step) <= self._skip.get(key, -1):
+            return  # a resumed run already has this point
         self._metrics.append(Metric(key, float(value), int(time.time() * 1000), int(step)))
         if len(self._metrics) >= METRIC_BATCH:
             self.flush()
@@ -199,7 +247,35 @@ class TrackedRun:
                 batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
                 self.client.log_batch(self.run_id, metrics=batch)
 
+    def heartbeat(self, force: bool = False) -> None:
+        """Refresh the run's heartbeat tag (at most every liveness.HEARTBEAT_SECONDS)."""
+        from tdrg import liveness
+
+        if force or time.monotonic() - self._beat >= liveness.HEARTBEAT_SECONDS:
+            self._beat = time.monotonic()
+            self.set_tags({liveness.TAG_HEARTBEAT: f"{time.time():.0f}"})
+
+    def missing_artifacts(self) -> list[str]:
+        """Artifacts this run logged that its store no longer lists (a removed folder)."""
+        listed: dict[str, set[str]] = {}
+        missing = []
+        for rel in self._artifacts:
+            folder = str(Path(rel).parent) if "/" in rel else None
+            if folder not in listed:
+                try:
+                    listed[folder] = {
+                        f.path for f in self.client.list_artifacts(self.run_id, folder)
+                    }
+                except Exception:
+                    listed[folder] = set()
+            if rel not in listed[folder]:
+                missing.append(rel)
+        return missing
+
     def artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
+        folder = (artifact_path or "").strip("/").removeprefix(".").strip("/")
+        name = Path(path).name
+        self._artifacts.append(f"{folder}/{name}" if folder else name)
         with self._timed():
             self.client.log_artifact(self.run_id, str(path), artifact_path)
 
@@ -223,6 +299,7 @@ class TrackedRun:
                 time.sleep(0.1 * (attempt + 1))
 
     def text(self, text: str, artifact_file: str) -> None:
+        self._artifacts.append(artifact_file)
         with self._timed():
             self.client.log_text(self.run_id, text, artifact_file)
 
@@ -236,6 +313,10 @@ class TrackedRun:
         tb: TracebackType | None,
     ) -> None:
         status = "FINISHED"
+        if exc is None and self._error is None and (missing := self.missing_artifacts()):
+            self._error = ArtifactsMissing(
+                f"artifacts missing from the store after logging: {', '.join(missing)}"
+            )
         if exc is None and self._error is not None:
             exc, exc_type, tb = self._error, type(self._error), self._error.__traceback__
         try:
@@ -250,15 +331,36 @@ class TrackedRun:
             self.client.set_terminated(self.run_id, status)
 
 
+class ArtifactsMissing(RuntimeError):
+    """An artifact the run wrote is not in the store at its end: the run fails, not FINISHED."""
+
+
+def _last_steps(client: Any, run_id: str) -> dict[str, int]:
+    """The last logged step of each metric key of a run."""
+    keys = client.get_run(run_id).data.metrics
+    return {k: max(m.step for m in client.get_metric_history(run_id, k)) for k in keys}
+
+
 class Experiment:
     """An MLflow experiment in an open store: where a job's runs are created."""
 
     def __init__(self, client: Any, experiment_id: str) -> None:
         self.client, self.experiment_id = client, experiment_id
 
-    def start_run(self, name: str, tags: dict[str, str]) -> TrackedRun:
-        """A new RUNNING run; use it as a context manager so it always ends with a status."""
-        return TrackedRun(self.client, self.experiment_id, name, tags)
+    def start_run(self, name: str, tags: dict[str, str], run_id: str | None = None) -> TrackedRun:
+        """A new RUNNING run (or `run_id` reopened to resume); use it as a context manager so
+        it always ends with a status."""
+        return TrackedRun(self.client, self.experiment_id, name, tags, run_id)
+
+    def find(self, key: str) -> Any | None:
+        """The newest run with run key `key` in this experiment, or None."""
+        runs = self.client.search_runs(
+            [self.experiment_id],
+            filter_string=f"tags.`{TAG_RUN_KEY}` = '{key}'",
+            order_by=["attributes.start_time DESC"],
+            max_results=1,
+        )
+        return runs[0] if runs else None
 
 
 def open_experiment(cfg: Any) -> Experiment:
@@ -277,13 +379,16 @@ class StoreCallback(Callback):
     at a sweep's start, give it an id and record its size for the progress lines."""
 
     def _prepare(self, config: DictConfig) -> None:
+        from tdrg.liveness import reap
+
         uri = OmegaConf.select(config, "tracking.uri")
         if uri:
             try:
-                open_store(str(uri))
+                client = open_store(str(uri))
             except TrackingError as e:
                 log.error("%s", e)
                 raise
+            reap(client)  # runs of killed processes: KILLED, before any job looks for its own
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
         self._prepare(config)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import traceback
 from pathlib import Path
@@ -25,8 +26,10 @@ register()
 def main(dcfg: DictConfig) -> float:
     """Validate the composed config, then train it (its trials) into MLflow runs."""
     cfg = to_config(dcfg)  # raises ConfigError (one line) before any run exists
-    from tdrg import progress
+    from tdrg import progress, signals
     from tdrg.job import name_of, run  # heavy imports only once the config is known to be good
+
+    signals.install()  # in a launcher's worker too: SIGTERM/SIGINT checkpoint, then KILLED
 
     hc = HydraConfig.get() if HydraConfig.initialized() else None
     output_dir = hc.runtime.output_dir if hc else None
@@ -34,6 +37,12 @@ def main(dcfg: DictConfig) -> float:
     bars = cfg.train.progress and progress.bars_allowed(hc)
     try:
         summaries = run(cfg, output_dir, progress=bars)
+    except signals.Interrupted as e:
+        if sweep_dir:
+            progress.job_done(sweep_dir, [f"{name_of(cfg)} KILLED: {e}"])
+        if signals.in_worker():  # its runs are closed: end the worker, its parent is waiting
+            signals.exit_worker(e)
+        raise
     except Exception as e:
         if sweep_dir:
             progress.job_done(sweep_dir, [f"{name_of(cfg)} FAILED: {_first_line(e)}"])
@@ -62,12 +71,24 @@ def one_line(e: BaseException) -> str:
 
 def cli() -> None:
     """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero."""
+    from tdrg import signals
     from tdrg.tracking import TrackingError
     from tdrg.training.loop import DivergedError
 
     os.environ.setdefault("HYDRA_FULL_ERROR", "1")  # let errors reach us instead of Hydra's printer
+    # workers ended by a signal leave semaphores that the resource tracker then warns about
+    os.environ.setdefault("PYTHONWARNINGS", "ignore:resource_tracker:UserWarning")
+    signals.install()
     try:
         main()
+    except KeyboardInterrupt as e:
+        signum = e.signum if isinstance(e, signals.Interrupted) else signal.SIGINT
+        print(
+            f"tdrg: stopped by {signal.Signals(signum).name}: open runs are marked KILLED "
+            "(checkpointed); run the same command again to resume them",
+            file=sys.stderr,
+        )
+        sys.exit(128 + signum)
     except (HydraException, OmegaConfBaseException, TrackingError) as e:
         print(f"tdrg: error: {one_line(e)}", file=sys.stderr)
         sys.exit(2)
@@ -76,11 +97,13 @@ def cli() -> None:
         sys.exit(1)
     except Exception as e:
         traceback.print_exc()
-        print(
-            f"tdrg: error: {type(e).__name__}: {_first_line(e)} "
-            "(the job's MLflow run is marked FAILED, with error.txt)",
-            file=sys.stderr,
+        runs = getattr(e, "tdrg_runs", [])
+        where = (
+            f"its MLflow run {', '.join(runs)} is marked FAILED, with error.txt"
+            if runs
+            else "no MLflow run was created"
         )
+        print(f"tdrg: error: {type(e).__name__}: {_first_line(e)} ({where})", file=sys.stderr)
         sys.exit(1)
 
 

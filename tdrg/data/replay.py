@@ -6,6 +6,8 @@ content can be analysed with the same tools as an offline dataset.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from tdrg.data.transitions import Transitions
@@ -98,3 +100,34 @@ class ReplayBuffer:
     def transitions(self) -> Transitions:
         """The current content as `Transitions`, oldest first (`episodes`: episode counter)."""
         return Transitions(**self._fields(self.order()))
+
+    _ARRAYS = (
+        "_states",
+        "_actions",
+        "_rewards",
+        "_next_states",
+        "_terminated",
+        "_truncated",
+        "_episodes",
+    )
+
+    def state_dict(self) -> dict[str, Any]:
+        """The content (as tensors), the write position and the sampling RNG's state."""
+        import torch
+
+        arrays = {k: torch.from_numpy(getattr(self, k)[: self._size].copy()) for k in self._ARRAYS}
+        return {
+            "arrays": arrays,
+            "next": self._next,
+            "size": self._size,
+            "rng": self._rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        size = int(state["size"])
+        if size > self.capacity:
+            raise ValueError(f"checkpoint buffer of {size} rows exceeds capacity {self.capacity}")
+        for k in self._ARRAYS:
+            getattr(self, k)[:size] = state["arrays"][k].numpy()
+        self._next, self._size = int(state["next"]), size
+        self._rng.bit_generator.state = state["rng"]

@@ -95,10 +95,23 @@ def policy_values_figure(
     return fig
 
 
-def save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write the figure (format from the suffix), then release it; returns the path."""
+def save(fig: Figure | bytes, path: str | Path, dpi: int = 120) -> Path:
+    """Write the figure (format from the suffix; bytes: a rendered PNG), then release it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(fig, bytes):
+        path.write_bytes(fig)
+        return path
     fig.savefig(path, dpi=dpi)
     fig.clear()
     return path
+
+
+def png_bytes(fig: Figure, dpi: int = 120) -> bytes:
+    """The figure rendered as PNG (as `save` would write it), then released."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    fig.clear()
+    return buf.getvalue()

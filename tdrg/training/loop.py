@@ -7,6 +7,7 @@ and evaluation, the divergence check, the progress bar and the final loss.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import Any, Protocol
 
@@ -72,6 +73,15 @@ class Learner(Protocol):
         ...
 
 
+class Checkpoints(Protocol):
+    """Where the loop's checkpoints go: `due` is asked at log steps, `save` at a step boundary
+    (before that step's losses) with the loop's own state beside the learner's."""
+
+    def due(self, step: int) -> bool: ...
+
+    def save(self, step: int, loop: dict[str, Any]) -> None: ...
+
+
 class Hooks(Protocol):
     """What a run does with the loop's progress; lists hold one entry per member."""
 
@@ -109,6 +119,8 @@ def fit(
     eval_every: int = 0,
     desc: str = "train",
     progress: bool = True,
+    checkpoints: Checkpoints | None = None,
+    resume: dict[str, Any] | None = None,
 ) -> list[float | DivergedError]:
     """Train for `cfg.steps`; return each member's final loss, or the error that stopped it.
 
@@ -116,12 +128,34 @@ def fit(
     update) is checked for divergence and logged; every `eval_every` steps (if > 0) the
     members are evaluated. After the last step: the final losses, checked and logged, and a
     last evaluation. A member that diverges stops alone; the others go on.
+
+    With `checkpoints`, a checkpoint is written at log steps where it is due, and at the next
+    step boundary after SIGTERM/SIGINT (then `signals.Interrupted` is raised). `resume` is the
+    loop state of a checkpoint whose learner state the caller has already loaded.
     """
+    from tdrg import signals
+
     k_all = learner.k
     guards = [DivergenceGuard(cfg.max_loss_ratio, cfg.loss_floor) for _ in range(k_all)]
     results: list[float | DivergedError | None] = [None] * k_all
     live = list(range(k_all))
-    live_idx: torch.Tensor | None = None  # None while every member is live
+    first_step = 0
+    if resume is not None:
+        first_step = int(resume["step"])
+        for g, first in zip(guards, resume["guards"], strict=True):
+            g.first = first
+        for k, message in resume["errors"].items():
+            results[int(k)] = DivergedError(message)
+        live = [int(k) for k in resume["live"]]
+    live_idx: torch.Tensor | None = None if len(live) == k_all else torch.tensor(live)
+
+    def loop_state(step: int) -> dict[str, Any]:
+        return {
+            "step": step,
+            "guards": [g.first for g in guards],
+            "live": list(live),
+            "errors": {k: str(r) for k, r in enumerate(results) if isinstance(r, DivergedError)},
+        }
 
     def check_and_log(step: int, values: list[float]) -> None:
         nonlocal live_idx
@@ -144,24 +178,46 @@ def fit(
         nets = learner.models()
         return [nets[k] if k in live else None for k in range(k_all)]
 
-    bar = tqdm(total=cfg.steps, desc=desc, unit="step", disable=not progress, mininterval=1.0)
+    bar = tqdm(
+        total=cfg.steps,
+        initial=first_step,
+        desc=desc,
+        unit="step",
+        disable=not progress,
+        mininterval=1.0,
+    )
+    signal_guard = signals.deferred() if checkpoints is not None else contextlib.nullcontext()
     try:
-        for step in range(cfg.steps):
-            losses = learner.losses(step)
-            if step % cfg.log_every == 0:
-                values = losses.tolist()
-                lr = learner.lr()
-                check_and_log(step, values)
-                shown = [values[k] for k in live]
-                best = f"{min(shown):.3g}" if shown else "nan"
-                bar.set_postfix(loss=best, lr=f"{lr:.2g}", refresh=False)
-            if not live:
-                break
-            if eval_every > 0 and step % eval_every == 0:
-                hooks.on_eval(step, models())
-            total = losses.sum() if live_idx is None else losses[live_idx.to(losses.device)].sum()
-            learner.update(total)
-            bar.update(1)
+        with signal_guard:
+            for step in range(first_step, cfg.steps):
+                if (
+                    checkpoints is not None
+                    and step > first_step
+                    and (
+                        signals.requested() is not None
+                        or (step % cfg.log_every == 0 and checkpoints.due(step))
+                    )
+                ):
+                    checkpoints.save(step, loop_state(step))
+                signals.check()
+                losses = learner.losses(step)
+                if step % cfg.log_every == 0:
+                    values = losses.tolist()
+                    lr = learner.lr()
+                    check_and_log(step, values)
+                    shown = [values[k] for k in live]
+                    best = f"{min(shown):.3g}" if shown else "nan"
+                    bar.set_postfix(loss=best, lr=f"{lr:.2g}", refresh=False)
+                if not live:
+                    break
+                if eval_every > 0 and step % eval_every == 0:
+                    hooks.on_eval(step, models())
+                if live_idx is None:
+                    total = losses.sum()
+                else:
+                    total = losses[live_idx.to(losses.device)].sum()
+                learner.update(total)
+                bar.update(1)
     finally:
         bar.close()
     if live:

@@ -104,17 +104,52 @@ class _Actor:
         self.episodes = 0  # finished episodes
         self.returns: list[float] = []
         self._ret = 0.0
+        self.seed = seed
         self._reset(seed)
 
     def _reset(self, seed: int | None) -> None:
+        unwrapped = self.gym_env.unwrapped
+        self._reset_rng = (
+            None if seed is not None else unwrapped.np_random.bit_generator.state  # type: ignore[attr-defined]
+        )
+        self._actions: list[int] = []  # this episode's actions, to restore the env on resume
         obs, _ = self.gym_env.reset(seed=seed)
         self.state = read_state(self.env, self.gym_env, obs)
         self._ret = 0.0
+
+    def state_dict(self) -> dict[str, Any]:
+        """Counters, returns and the current episode (its reset RNG state and actions)."""
+        return {
+            "steps": self.steps,
+            "episodes": self.episodes,
+            "returns": list(self.returns),
+            "ret": self._ret,
+            "reset_rng": self._reset_rng,
+            "actions": list(self._actions),
+            "state": torch.from_numpy(self.state.copy()),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Put the env back mid-episode: the same reset, then the episode's actions again."""
+        if state["reset_rng"] is None:
+            self._reset(self.seed)
+        else:
+            self.gym_env.unwrapped.np_random.bit_generator.state = state["reset_rng"]  # type: ignore[attr-defined]
+            self._reset(None)
+        for a in state["actions"]:
+            obs, *_ = self.gym_env.step(int(a))
+            self._actions.append(int(a))
+            self.state = read_state(self.env, self.gym_env, obs)
+        if not np.array_equal(self.state, state["state"].numpy()):
+            raise RuntimeError("checkpoint: the env did not return to its saved state on replay")
+        self.steps, self.episodes = int(state["steps"]), int(state["episodes"])
+        self.returns, self._ret = list(state["returns"]), float(state["ret"])
 
     def step(self, epsilon: float | None = None) -> None:
         """One env step with the behaviour action; a new episode starts after an end."""
         action = self.policy(self.state, epsilon)
         obs, reward, terminated, truncated, _ = self.gym_env.step(action)
+        self._actions.append(action)
         nxt = read_state(self.env, self.gym_env, obs)
         self.buffer.add(
             self.state, action, float(reward), nxt, terminated, truncated, self.episodes
@@ -277,6 +312,27 @@ class OnlineLearner:
             "episode_return": float(np.mean(recent)) if recent else math.nan,
             "buffer_fill": len(self.buffer) / self.buffer.capacity,
         }
+
+    def state_dict(self) -> dict[str, Any]:
+        """Network, Adam, schedule, replay, behaviour RNG and the env's episode so far."""
+        return {
+            "model": self.net.state_dict(),
+            "opt": self.opt.state_dict(),
+            "sched": self.sched.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "policy_rng": self.actor.policy.rng.bit_generator.state,
+            "actor": self.actor.state_dict(),
+            "seen": self._seen,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.net.load_state_dict(state["model"])
+        self.opt.load_state_dict(state["opt"])
+        self.sched.load_state_dict(state["sched"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.actor.load_state_dict(state["actor"])
+        self.actor.policy.rng.bit_generator.state = state["policy_rng"]
+        self._seen = int(state["seen"])
 
     def eval_data(self) -> DistinctStates:
         """The distinct states of the replay now: what state values and sets are over online."""

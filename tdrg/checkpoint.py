@@ -1,0 +1,87 @@
+"""Checkpoints of a job's training group: written atomically, read with weights_only=True.
+
+A checkpoint holds everything the next step depends on (the learner's networks, optimiser,
+schedule and, online, replay buffer, RNG streams and env episode; the loop's divergence
+guards; the evaluators' accumulated tables) so a resumed run ends bitwise where an
+uninterrupted one would. A run is found again by its key: a hash of its resolved config,
+its place in a stack and the code's commit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import torch
+
+VOLATILE = ("tracking.", "checkpoint.", "train.progress", "resume")
+"""Config keys that do not change a run's numbers (where it is logged, how it is resumed)."""
+
+
+def run_key(flat: dict[str, str], commit: str, place: str = "1/1") -> str:
+    """The deterministic key of a run: its numbers-defining config, stack place and commit."""
+    kept = {k: v for k, v in flat.items() if not k.startswith(VOLATILE)}
+    blob = json.dumps({"config": kept, "commit": commit, "place": place}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def group_path(directory: str | Path, keys: list[str]) -> Path:
+    """Where the checkpoint of the group of runs with these keys lives."""
+    name = keys[0] if len(keys) == 1 else hashlib.sha256("|".join(keys).encode()).hexdigest()[:20]
+    return Path(directory).expanduser() / f"{name}.pt"
+
+
+def save(path: Path, state: dict[str, Any]) -> None:
+    """Write `state` to `path` atomically: a kill leaves the old checkpoint or the new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(state, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def load(path: Path) -> dict[str, Any] | None:
+    """The checkpoint at `path` (None if there is none); tensors and plain data only."""
+    if not path.exists():
+        return None
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # truncated by a crash of the disk, or not ours
+        raise RuntimeError(f"checkpoint {path} is unreadable ({e}); delete it to start over") from e
+
+
+def remove(path: Path) -> None:
+    path.unlink(missing_ok=True)
+
+
+def frame_state(df: pd.DataFrame) -> dict[str, Any]:
+    """A DataFrame as tensors (numeric columns, dtype kept) and string lists."""
+    out: dict[str, Any] = {}
+    for c in df.columns:
+        col = df[c].to_numpy()
+        out[str(c)] = torch.from_numpy(col.copy()) if col.dtype.kind in "biuf" else list(col)
+    return out
+
+
+def frame_load(state: dict[str, Any]) -> pd.DataFrame:
+    return pd.DataFrame(
+        {k: v.numpy() if isinstance(v, torch.Tensor) else np.asarray(v) for k, v in state.items()}
+    )
+
+
+def rng_state(rng: np.random.Generator) -> dict[str, Any]:
+    return rng.bit_generator.state
+
+
+def set_rng_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
+    rng.bit_generator.state = state
