@@ -28,7 +28,10 @@ def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> 
     """Runs of every experiment (optionally one sweep, or the newest) as a DataFrame."""
     import mlflow
 
+    from tdrg.liveness import reap
+
     client = open_store(uri)
+    reap(client)  # a run whose process is gone shows as KILLED, not RUNNING
     exps = [e.experiment_id for e in client.search_experiments()]
     if not exps:
         return pd.DataFrame(columns=list(COLUMNS.values()))
