@@ -313,9 +313,11 @@ class TrackedRun:
         tb: TracebackType | None,
     ) -> None:
         status = "FINISHED"
+        lost: ArtifactsMissing | None = None
         if exc is None and self._error is None and (missing := self.missing_artifacts()):
-            self._error = ArtifactsMissing(
-                f"artifacts missing from the store after logging: {', '.join(missing)}"
+            lost = self._error = ArtifactsMissing(
+                f"run {self.run_id} is marked FAILED: artifacts it logged are missing from the "
+                f"store ({', '.join(missing)}); was its artifact folder removed?"
             )
         if exc is None and self._error is not None:
             exc, exc_type, tb = self._error, type(self._error), self._error.__traceback__
@@ -329,9 +331,11 @@ class TrackedRun:
             self.flush()
         finally:
             self.client.set_terminated(self.run_id, status)
+        if lost is not None:
+            raise lost  # the job fails too: its results are not all in the store
 
 
-class ArtifactsMissing(RuntimeError):
+class ArtifactsMissing(TrackingError):
     """An artifact the run wrote is not in the store at its end: the run fails, not FINISHED."""
 
 
