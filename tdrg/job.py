@@ -328,6 +328,7 @@ class TrackingHooks:
         for tr, values in zip(self.runs, logs, strict=True):
             if values is not None:
                 tr.metrics(values, step)
+                tr.heartbeat()  # at most every liveness.HEARTBEAT_SECONDS
 
     def on_eval(self, step: int, models: list[torch.nn.Module | None]) -> None:
         data: DistinctStates = self.data()
