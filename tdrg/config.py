@@ -183,6 +183,9 @@ class TrackingConfig:
     artifact_root: str = "mlruns/artifacts"
     """Artifact root for experiments this store creates (local path or URI)."""
     experiment: str = "tdrg-${env.name}"
+    retry_seconds: float = 30.0
+    """On a server (http URI): give up on a call after about this long (MLflow's HTTP retries
+    and timeouts are set from it); the run then spools its data locally (docs/server.md)."""
 
 
 @dataclass
@@ -332,6 +335,10 @@ def validate(cfg: Config) -> Config:
             st.max_episode_steps >= 0,
             f"setting.max_episode_steps must be non-negative, got {st.max_episode_steps}",
         )
+    _check(
+        cfg.tracking.retry_seconds > 0,
+        f"tracking.retry_seconds must be positive, got {cfg.tracking.retry_seconds}",
+    )
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
     _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")

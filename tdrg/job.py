@@ -16,7 +16,7 @@ from typing import Any
 
 import torch
 
-from tdrg import tracking
+from tdrg import spool, tracking
 from tdrg.artifacts import log_outputs
 from tdrg.config import Config, ConfigError, InitConfig, ThenConfig, flatten
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
@@ -34,7 +34,14 @@ log = logging.getLogger(__name__)
 
 
 def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> list[dict[str, Any]]:
-    """Train every trial of the job; return one summary per MLflow run (raise if one failed)."""
+    """Train every trial of the job; return one summary per MLflow run (raise if one failed).
+
+    If the tracking server went away, the runs' data is in spools: raise `spool.Unsent`."""
+    with spool.raise_if_unsent():
+        return _run(cfg, output_dir, progress)
+
+
+def _run(cfg: Config, output_dir: str | None, progress: bool) -> list[dict[str, Any]]:
     device, dtype = setup_torch(cfg)
     env = make_env(cfg.env)
     offline = cfg.setting.name == "offline"

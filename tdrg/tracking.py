@@ -11,7 +11,7 @@ import subprocess
 import time
 import traceback
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
@@ -19,6 +19,8 @@ from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
+
+from tdrg import spool
 
 log = logging.getLogger(__name__)
 
@@ -62,15 +64,21 @@ def _artifact_uri(root: str) -> str:
     return root if "://" in root else Path(root).resolve().as_uri()
 
 
-def open_store(uri: str) -> Any:
-    """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed."""
+def open_store(uri: str, retry_seconds: float = 30.0) -> Any:
+    """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed.
+
+    On a server (http URI), MLflow's HTTP retries are bounded so that a call to a dead server
+    gives up after about `retry_seconds` (tdrg/spool.py).
+    """
     from mlflow.tracking import MlflowClient
 
     db = _local_sqlite_path(uri)
     if db is not None:
         db.parent.mkdir(parents=True, exist_ok=True)
-    if uri.startswith(("http://", "https://")):
-        _check_server(uri)
+    if spool.is_remote(uri):
+        spool.bound_retries(retry_seconds)
+        _check_server(uri, timeout=min(5.0, retry_seconds))
+        spool.mark_up(uri)
     try:
         client = MlflowClient(tracking_uri=uri)
         client.search_experiments(max_results=1)
@@ -142,16 +150,79 @@ def sweep_id() -> str:
 
 
 class TrackedRun:
-    """One MLflow run: params, batched metrics and artifacts; FAILED with its reason on error."""
+    """One MLflow run: params, batched metrics and artifacts; FAILED with its reason on error.
 
-    def __init__(self, client: Any, experiment: str, name: str, tags: dict[str, str]) -> None:
+    When its server goes away, the run writes to a local spool instead (`_send`, tdrg/spool.py).
+    """
+
+    def __init__(
+        self,
+        client: Any,
+        experiment: str,
+        name: str,
+        tags: dict[str, str],
+        experiment_name: str = "",
+    ) -> None:
         self.client = client
-        self.run = client.create_run(experiment, run_name=name, tags=tags)
-        self.run_id: str = self.run.info.run_id
         self._metrics: list[Any] = []
         self._error: BaseException | None = None
         self.seconds = 0.0
         """Wall time spent in calls to the store (for the overhead benchmark)."""
+        self._start = (experiment, experiment_name, name, dict(tags))
+        """What a spool records so that a replay can re-create the run."""
+        self.spool: spool.Spool | None = None
+        """Set once the server is gone: where the run's data goes instead."""
+        self.run: Any = None
+        self.run_id: str = ""
+
+        def create() -> None:
+            self.run = client.create_run(experiment, run_name=name, tags=tags)
+            self.run_id = self.run.info.run_id
+
+        self._send(create, lambda s: None)  # no server: spooled under a placeholder id
+
+    def _send(self, call: Callable[[], Any], spooled: Callable[[spool.Spool], None]) -> None:
+        """`call` the store; once its server is gone (here or in another run of this process),
+        `spooled` writes the same data into the run's spool instead."""
+        uri = str(self.client.tracking_uri)
+        with self._timed():
+            if self.spool is None:
+                try:
+                    if not spool.is_down(uri):
+                        call()
+                        return
+                except Exception as e:
+                    if not (spool.is_remote(uri) and spool.server_down(e)):
+                        raise
+                    spool.mark_down(uri, e)
+                self.spool = self._open_spool(uri)
+            spooled(self.spool)
+
+    def _open_spool(self, uri: str) -> spool.Spool:
+        experiment, experiment_name, name, tags = self._start
+        placeholder = self.run is None
+        self.run_id = self.run_id or spool.placeholder_id()
+        sp = spool.Spool.create(
+            tags.get(TAG_OUTPUT_DIR) or ".",
+            uri=uri,
+            run_id=self.run_id,
+            run_name=name,
+            experiment_id=experiment,
+            experiment_name=experiment_name,
+            tags=tags,
+            start_time=int(time.time() * 1000) if placeholder else self.run.info.start_time,
+            placeholder=placeholder,
+            reason=spool.reason(uri),
+        )
+        log.warning(
+            "run %s (%s): tracking server %s unreachable (%s); spooling its data to %s",
+            name,
+            self.run_id,
+            uri,
+            spool.reason(uri),
+            sp.root,
+        )
+        return sp
 
     def fail(self, error: BaseException) -> None:
         """Mark the run FAILED with `error` when it closes (one member of a stacked group)."""
@@ -169,17 +240,23 @@ class TrackedRun:
         from mlflow.entities import Param
 
         items = [Param(k, str(v)[:6000]) for k, v in sorted(params.items())]
-        with self._timed():
-            for i in range(0, len(items), PARAM_BATCH):
-                self.client.log_batch(self.run_id, params=items[i : i + PARAM_BATCH])
+        for i in range(0, len(items), PARAM_BATCH):
+            batch = items[i : i + PARAM_BATCH]
+            self._send(
+                lambda b=batch: self.client.log_batch(self.run_id, params=b),
+                lambda s, b=batch: s.params({p.key: p.value for p in b}),
+            )
 
     def set_tags(self, tags: dict[str, Any]) -> None:
         from mlflow.entities import RunTag
 
         items = [RunTag(k, str(v)[:5000]) for k, v in tags.items()]
-        with self._timed():
-            for i in range(0, len(items), PARAM_BATCH):
-                self.client.log_batch(self.run_id, tags=items[i : i + PARAM_BATCH])
+        for i in range(0, len(items), PARAM_BATCH):
+            batch = items[i : i + PARAM_BATCH]
+            self._send(
+                lambda b=batch: self.client.log_batch(self.run_id, tags=b),
+                lambda s, b=batch: s.tags({t.key: t.value for t in b}),
+            )
 
     def metric(self, key: str, value: float, step: int = 0) -> None:
         """Queue one metric point; points go to the store in batches."""
@@ -194,14 +271,18 @@ class TrackedRun:
             self.metric(k, v, step)
 
     def flush(self) -> None:
-        with self._timed():
-            while self._metrics:
-                batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
-                self.client.log_batch(self.run_id, metrics=batch)
+        while self._metrics:
+            batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
+            self._send(
+                lambda b=batch: self.client.log_batch(self.run_id, metrics=b),
+                lambda s, b=batch: s.metrics(b),
+            )
 
     def artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
-        with self._timed():
-            self.client.log_artifact(self.run_id, str(path), artifact_path)
+        self._send(
+            lambda: self.client.log_artifact(self.run_id, str(path), artifact_path),
+            lambda s: s.artifact(path, artifact_path),
+        )
 
     def dataset(self, name: str, digest: str, size: int, source: str) -> None:
         """Log the training data as an MLflow dataset input (the UI's Dataset column)."""
@@ -213,8 +294,10 @@ class TrackedRun:
         tag = InputTag("mlflow.data.context", "training")
         for attempt in range(DATASET_RETRIES):
             try:
-                with self._timed():
-                    self.client.log_inputs(self.run_id, datasets=[DatasetInput(ds, [tag])])
+                self._send(
+                    lambda: self.client.log_inputs(self.run_id, datasets=[DatasetInput(ds, [tag])]),
+                    lambda s: s.dataset(name, digest, source, ds.profile, tag.value),
+                )
                 return
             except Exception as e:  # parallel jobs creating the same dataset row at once
                 if attempt == DATASET_RETRIES - 1:
@@ -223,8 +306,10 @@ class TrackedRun:
                 time.sleep(0.1 * (attempt + 1))
 
     def text(self, text: str, artifact_file: str) -> None:
-        with self._timed():
-            self.client.log_text(self.run_id, text, artifact_file)
+        self._send(
+            lambda: self.client.log_text(self.run_id, text, artifact_file),
+            lambda s: s.text(text, artifact_file),
+        )
 
     def __enter__(self) -> TrackedRun:
         return self
@@ -247,24 +332,28 @@ class TrackedRun:
                 self.text("".join(traceback.format_exception(exc_type, exc, tb)), "error.txt")
             self.flush()
         finally:
-            self.client.set_terminated(self.run_id, status)
+            self._send(
+                lambda: self.client.set_terminated(self.run_id, status),
+                lambda s: s.terminated(status),
+            )
 
 
 class Experiment:
     """An MLflow experiment in an open store: where a job's runs are created."""
 
-    def __init__(self, client: Any, experiment_id: str) -> None:
-        self.client, self.experiment_id = client, experiment_id
+    def __init__(self, client: Any, experiment_id: str, name: str = "") -> None:
+        self.client, self.experiment_id, self.name = client, experiment_id, name
 
     def start_run(self, name: str, tags: dict[str, str]) -> TrackedRun:
         """A new RUNNING run; use it as a context manager so it always ends with a status."""
-        return TrackedRun(self.client, self.experiment_id, name, tags)
+        return TrackedRun(self.client, self.experiment_id, name, tags, self.name)
 
 
 def open_experiment(cfg: Any) -> Experiment:
     """The experiment named by a TrackingConfig, in its store (both created if missing)."""
-    client = open_store(cfg.uri)
-    return Experiment(client, experiment_id(client, cfg.experiment, cfg.artifact_root))
+    client = open_store(cfg.uri, getattr(cfg, "retry_seconds", 30.0))
+    exp_id = experiment_id(client, cfg.experiment, cfg.artifact_root)
+    return Experiment(client, exp_id, cfg.experiment)
 
 
 def config_yaml(cfg: Any) -> str:
@@ -278,9 +367,10 @@ class StoreCallback(Callback):
 
     def _prepare(self, config: DictConfig) -> None:
         uri = OmegaConf.select(config, "tracking.uri")
+        seconds = OmegaConf.select(config, "tracking.retry_seconds") or 30.0
         if uri:
             try:
-                open_store(str(uri))
+                open_store(str(uri), max(float(seconds), 1.0))
             except TrackingError as e:
                 log.error("%s", e)
                 raise
@@ -296,3 +386,9 @@ class StoreCallback(Callback):
         params = OmegaConf.to_container(params, resolve=True) if params else {}
         start_sweep(params, list(OmegaConf.select(config, "hydra.overrides.task") or []))
         self._prepare(config)
+
+
+if __name__ == "__main__":  # python -m tdrg.tracking replay DIR [--uri URI]: tdrg/spool.py
+    from tdrg.spool import main
+
+    raise SystemExit(main())

@@ -61,13 +61,19 @@ def one_line(e: BaseException) -> str:
 
 
 def cli() -> None:
-    """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero."""
+    """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero: 2 for bad
+    input or an unusable store, 3 when the tracking server went away and runs were spooled
+    (docs/server.md), 1 for a run that failed."""
+    from tdrg.spool import Unsent
     from tdrg.tracking import TrackingError
     from tdrg.training.loop import DivergedError
 
     os.environ.setdefault("HYDRA_FULL_ERROR", "1")  # let errors reach us instead of Hydra's printer
     try:
         main()
+    except Unsent as e:  # trained, but the runs' data is in a local spool, not in the store
+        print(f"tdrg: error: {e}", file=sys.stderr)
+        sys.exit(3)
     except (HydraException, OmegaConfBaseException, TrackingError) as e:
         print(f"tdrg: error: {one_line(e)}", file=sys.stderr)
         sys.exit(2)

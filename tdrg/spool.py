@@ -1,0 +1,557 @@
+"""When the tracking server goes away: bounded retries, a local spool, and its replay.
+
+A `TrackedRun` on an http(s) store calls the server until one call fails after MLflow's
+retries (bounded by `tracking.retry_seconds`, `bound_retries`) with a sign that the server is
+gone (`server_down`: connection refused or reset, timeouts, 5xx). From then on the run, and
+every other run of the process on that URI, writes what it would have sent into
+`<job output dir>/unsent/<run_id>/` (`Spool`): `events.jsonl`, one JSON object a line (the
+first, `run`, says how to find or re-create the run), and `artifacts/`, copies of its files.
+The job goes on training, and ends with `Unsent` (one line, exit code 3 from the CLI).
+
+`python -m tdrg.tracking replay DIR [--uri URI]` (`main`) sends each spooled run under DIR to
+the server; see docs/server.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import os
+import shutil
+import sys
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+EVENTS = "events.jsonl"
+ARTIFACTS = "artifacts"
+REPLAYED = "replayed.json"
+"""Written into a spool folder once its replay succeeded; a later replay skips the folder."""
+CREATED = "created.json"
+"""The id of the run a replay created for a placeholder, so an interrupted replay reuses it."""
+PLACEHOLDER = "unsent-"
+"""Prefix of the local id of a run the server never created."""
+TAG_SPOOLED = "tdrg.spooled"
+"""Set by the replay: why the run's data was spooled, and from which folder it came."""
+FLOAT_MAX = sys.float_info.max
+
+
+def is_remote(uri: str) -> bool:
+    return str(uri).startswith(("http://", "https://"))
+
+
+# --- bounded retries ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RetryPlan:
+    """MLflow's HTTP knobs for a budget: a call gives up after at most about `seconds`."""
+
+    seconds: float
+    retries: int
+    """Retries after the first try (MLFLOW_HTTP_REQUEST_MAX_RETRIES)."""
+    timeout: int
+    """Seconds a try may wait to connect, then for the answer (MLFLOW_HTTP_REQUEST_TIMEOUT)."""
+    backoff: int = 1
+    """urllib3 sleeps 0, 2, 4, ... × this between tries (MLFLOW_HTTP_REQUEST_BACKOFF_FACTOR)."""
+
+    @property
+    def sleeps(self) -> int:
+        return self.backoff * (2**self.retries - 2) if self.retries else 0
+
+    @property
+    def worst(self) -> int:
+        """A call's longest wait: every try times out, plus the sleeps between them."""
+        return (self.retries + 1) * self.timeout + self.sleeps
+
+    def env(self) -> dict[str, str]:
+        return {
+            "MLFLOW_HTTP_REQUEST_MAX_RETRIES": str(self.retries),
+            "MLFLOW_HTTP_REQUEST_BACKOFF_FACTOR": str(self.backoff),
+            "MLFLOW_HTTP_REQUEST_BACKOFF_JITTER": "0",
+            "MLFLOW_HTTP_REQUEST_TIMEOUT": str(self.timeout),
+        }
+
+
+def retry_plan(seconds: float) -> RetryPlan:
+    """Spend at most a third of `seconds` sleeping between tries (what rides out a restart:
+    a refused connection fails at once), the rest on the tries' timeouts."""
+    retries = 0
+    while retries < 10 and 2 ** (retries + 1) - 2 <= seconds / 3:  # MLflow allows 10 at most
+        retries += 1
+    sleeps = 2**retries - 2 if retries else 0
+    timeout = max(1, int((seconds - sleeps) // (retries + 1)))
+    return RetryPlan(seconds, retries, timeout)
+
+
+def bound_retries(seconds: float) -> RetryPlan:
+    """Set MLflow's HTTP retry and timeout knobs (environment variables it reads on every
+    call; its sessions are cached per knob values, so a change takes effect at once)."""
+    plan = retry_plan(seconds)
+    os.environ.update(plan.env())
+    return plan
+
+
+# --- is the server gone? --------------------------------------------------------------------
+
+
+def server_down(error: BaseException) -> bool:
+    """Whether `error` (from an MLflow client call) means the server is unreachable or failing:
+    connection errors, timeouts, retries exhausted on 5xx, or a 5xx answer. A 4xx (a bad
+    request: the server is there) is not."""
+    import requests
+    import urllib3.exceptions as u3
+    from mlflow.exceptions import MlflowException, RestException
+
+    seen: set[int] = set()
+    stack: list[BaseException | None] = [error]
+    while stack:
+        e = stack.pop()
+        if e is None or id(e) in seen:
+            continue
+        seen.add(id(e))
+        if isinstance(
+            e,
+            requests.ConnectionError
+            | requests.Timeout
+            | requests.exceptions.RetryError
+            | u3.MaxRetryError
+            | u3.ProtocolError
+            | u3.NewConnectionError
+            | ConnectionError
+            | TimeoutError,
+        ):
+            return True
+        response = getattr(e, "response", None)
+        if isinstance(e, requests.HTTPError) and response is not None:
+            return response.status_code >= 500
+        if isinstance(e, MlflowException):
+            text = str(e.message)
+            if text.startswith("API request to") and " failed with exception " in text:
+                return True  # the catch-all of MLflow's http_request: no answer at all
+            if text.startswith("API request to") and " failed with timeout " in text:
+                return True
+            answered = isinstance(e, RestException) or text.startswith("API request to endpoint")
+            if answered and e.get_http_status_code() >= 500:
+                return True
+        stack += [e.__cause__, e.__context__]
+    return False
+
+
+def first_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return f"{type(error).__name__}: {text.splitlines()[0]}" if text else type(error).__name__
+
+
+# --- process state: which servers are down, which spools were written ---------------------
+
+_down: dict[str, str] = {}
+"""URI -> the first failure's reason: every run of the process skips a server once it is gone."""
+_written: list[Path] = []
+
+
+def mark_down(uri: str, error: BaseException) -> None:
+    _down.setdefault(uri, first_line(error))
+
+
+def is_down(uri: str) -> bool:
+    return uri in _down
+
+
+def reason(uri: str) -> str:
+    """Why the server at `uri` counts as gone (the first failed call's error)."""
+    return _down.get(uri, "")
+
+
+def mark_up(uri: str) -> None:
+    """The server answered again (a new job's store check): runs call it again."""
+    _down.pop(uri, None)
+
+
+class Unsent(RuntimeError):
+    """The job's runs trained, but some of their data is in a spool, not in the store."""
+
+    def __init__(self, uri: str, dirs: list[Path]) -> None:
+        where = dirs[0] if len(dirs) == 1 else dirs[0].parent
+        self.uri, self.dirs, self.where = uri, dirs, where
+        super().__init__(
+            f"tracking server {uri} unreachable; run data spooled to {where}; "
+            f"replay with: python -m tdrg.tracking replay {where}"
+        )
+
+    def __reduce__(self) -> tuple[Any, ...]:  # a sweep's launcher sends it between processes
+        return (type(self), (self.uri, self.dirs))
+
+
+@contextmanager
+def raise_if_unsent() -> Iterator[None]:
+    """Around a job: if any run spooled inside, log the one line and raise `Unsent` (from the
+    job's own error, if it raised one)."""
+    start = len(_written)
+    try:
+        yield
+    except Exception as e:
+        dirs = _written[start:]
+        if dirs:
+            unsent = _unsent(dirs)
+            log.error("%s", unsent)
+            raise unsent from e
+        raise
+    except BaseException:  # Ctrl-C: say where the data is, then stop as asked
+        if _written[start:]:
+            log.error("%s", _unsent(_written[start:]))
+        raise
+    dirs = _written[start:]
+    if dirs:
+        unsent = _unsent(dirs)
+        log.error("%s", unsent)
+        raise unsent
+
+
+def _unsent(dirs: list[Path]) -> Unsent:
+    uri = json.loads(Path(dirs[0], EVENTS).read_text().splitlines()[0])["uri"]
+    return Unsent(uri, list(dirs))
+
+
+# --- the spool ------------------------------------------------------------------------------
+
+
+def placeholder_id() -> str:
+    return PLACEHOLDER + uuid.uuid4().hex
+
+
+class Spool:
+    """One run's spool folder: `events.jsonl` (appended, flushed and synced per event) and
+    `artifacts/` (the run's artifact tree, as it would be in the store)."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.events = root / EVENTS
+
+    @classmethod
+    def create(
+        cls,
+        output_dir: str | Path,
+        *,
+        uri: str,
+        run_id: str,
+        run_name: str,
+        experiment_id: str,
+        experiment_name: str,
+        tags: dict[str, str],
+        start_time: int | None,
+        placeholder: bool,
+        reason: str,
+    ) -> Spool:
+        root = Path(output_dir or ".").resolve() / "unsent" / run_id
+        root.mkdir(parents=True, exist_ok=True)
+        spool = cls(root)
+        spool.write(
+            "run",
+            uri=uri,
+            run_id=run_id,
+            placeholder=placeholder,
+            run_name=run_name,
+            experiment_id=experiment_id,
+            experiment_name=experiment_name,
+            tags=tags,
+            start_time=start_time,
+            reason=reason,
+            spooled_at=int(time.time() * 1000),
+        )
+        _written.append(root)
+        return spool
+
+    def write(self, event: str, **data: Any) -> None:
+        with self.events.open("a") as f:  # NaN / ±Infinity: Python's JSON reads them back
+            f.write(json.dumps({"event": event, **data}) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+    def params(self, params: dict[str, str]) -> None:
+        self.write("params", params=params)
+
+    def tags(self, tags: dict[str, str]) -> None:
+        self.write("tags", tags=tags)
+
+    def metrics(self, metrics: list[Any]) -> None:
+        """MLflow `Metric`s as `[key, value, timestamp, step]`."""
+        self.write("metrics", metrics=[[m.key, m.value, m.timestamp, m.step] for m in metrics])
+
+    def artifact(self, path: str | Path, artifact_path: str | None) -> None:
+        """A copy of a file (or folder) the run logs as an artifact under `artifact_path`."""
+        src = Path(path)
+        rel = Path(artifact_path or ".") / src.name
+        dst = self.root / ARTIFACTS / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if src.is_dir():
+            shutil.copytree(src, dst, dirs_exist_ok=True)
+        else:
+            shutil.copyfile(src, dst)
+        self.write("artifact", file=rel.as_posix(), artifact_path=artifact_path)
+
+    def text(self, text: str, artifact_file: str) -> None:
+        dst = self.root / ARTIFACTS / artifact_file
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        dst.write_text(text)
+        parent = Path(artifact_file).parent.as_posix()
+        self.write("artifact", file=artifact_file, artifact_path=None if parent == "." else parent)
+
+    def dataset(self, name: str, digest: str, source: str, profile: str, context: str) -> None:
+        self.write(
+            "dataset", name=name, digest=digest, source=source, profile=profile, context=context
+        )
+
+    def terminated(self, status: str) -> None:
+        self.write("status", status=status, end_time=int(time.time() * 1000))
+
+
+@dataclass
+class Spooled:
+    """A spool folder read back: what `replay` sends."""
+
+    root: Path
+    run: dict[str, Any]
+    params: dict[str, str] = field(default_factory=dict)
+    tags: dict[str, str] = field(default_factory=dict)
+    metrics: list[tuple[str, float, int, int]] = field(default_factory=list)
+    artifacts: dict[str, str | None] = field(default_factory=dict)
+    """Spooled file (relative to artifacts/) -> its artifact_path; the last write wins."""
+    datasets: list[dict[str, str]] = field(default_factory=list)
+    status: str | None = None
+    end_time: int | None = None
+
+
+def read(root: str | Path) -> Spooled:
+    root = Path(root)
+    lines = [json.loads(x) for x in (root / EVENTS).read_text().splitlines() if x.strip()]
+    if not lines or lines[0]["event"] != "run":
+        raise ValueError(f"{root / EVENTS} does not start with a run event")
+    out = Spooled(root, lines[0])
+    for e in lines[1:]:
+        kind = e["event"]
+        if kind == "params":
+            out.params.update(e["params"])
+        elif kind == "tags":
+            out.tags.update(e["tags"])
+        elif kind == "metrics":
+            out.metrics += [(k, float(v), int(t), int(s)) for k, v, t, s in e["metrics"]]
+        elif kind == "artifact":
+            out.artifacts.pop(e["file"], None)
+            out.artifacts[e["file"]] = e["artifact_path"]
+        elif kind == "dataset":
+            out.datasets.append({k: v for k, v in e.items() if k != "event"})
+        elif kind == "status":
+            out.status, out.end_time = e["status"], e["end_time"]
+    return out
+
+
+def find(root: str | Path) -> list[Path]:
+    """The spool folders at or under `root`."""
+    root = Path(root)
+    if (root / EVENTS).is_file():
+        return [root]
+    return sorted(p.parent for p in root.rglob(EVENTS))
+
+
+# --- replay ---------------------------------------------------------------------------------
+
+
+@dataclass
+class Replayed:
+    root: Path
+    run_id: str
+    run_name: str
+    created: bool = False
+    params: int = 0
+    params_present: int = 0
+    params_conflicting: int = 0
+    tags: int = 0
+    metrics: int = 0
+    metrics_present: int = 0
+    artifacts: int = 0
+    datasets: int = 0
+    status: str = ""
+    skipped: bool = False
+
+    def line(self) -> str:
+        if self.skipped:
+            return f"{self.run_name} ({self.run_id}): already replayed ({self.root / REPLAYED})"
+        how = "created" if self.created else "existing run"
+        differ = self.params_conflicting
+        conflict = f", {differ} differing (the store's kept)" if differ else ""
+        return (
+            f"{self.run_name} ({self.run_id}, {how}): {self.params} params sent "
+            f"({self.params_present} already there{conflict}), {self.tags} tags, "
+            f"{self.metrics} metric points sent ({self.metrics_present} already there), "
+            f"{self.artifacts} artifact files, {self.datasets} datasets, status {self.status}"
+        )
+
+
+def _point(value: float, timestamp: int, step: int) -> tuple[int, int, str]:
+    """A metric point as the store gives it back: NaN as such, ±inf as ±float max."""
+    if math.isnan(value):
+        v = "nan"
+    elif math.isinf(value):
+        v = repr(math.copysign(FLOAT_MAX, value))
+    else:
+        v = repr(float(value))
+    return (int(timestamp), int(step), v)
+
+
+def replay_one(root: Path, client: Any, force: bool = False) -> Replayed:
+    """Send one spool folder's run to `client`'s store; idempotent (see module docs)."""
+    from mlflow.entities import Dataset, DatasetInput, InputTag, Metric, Param, RunTag
+    from mlflow.exceptions import MlflowException
+
+    from tdrg import tracking
+
+    sp = read(root)
+    meta = sp.run
+    done = root / REPLAYED
+    if done.exists() and not force:
+        prev = json.loads(done.read_text())
+        return Replayed(root, prev.get("run_id", meta["run_id"]), meta["run_name"], skipped=True)
+
+    run_id, created = meta["run_id"], False
+    if (root / CREATED).exists():
+        run_id = json.loads((root / CREATED).read_text())["run_id"]
+    run = None
+    if not run_id.startswith(PLACEHOLDER):
+        try:
+            run = client.get_run(run_id)
+        except MlflowException as e:
+            if e.error_code != "RESOURCE_DOES_NOT_EXIST":
+                raise
+    if run is None:  # the server never got the run (or it is another server): re-create it
+        exp = None
+        if meta.get("experiment_id"):
+            try:
+                exp = client.get_experiment(meta["experiment_id"])
+            except MlflowException:
+                exp = None
+            if exp is not None and meta.get("experiment_name"):
+                exp = exp if exp.name == meta["experiment_name"] else None
+        if exp is not None:
+            exp_id = exp.experiment_id
+        else:
+            exp_id = tracking.experiment_id(client, meta["experiment_name"] or "Default", None)
+        run = client.create_run(
+            exp_id, start_time=meta.get("start_time"), tags=meta["tags"], run_name=meta["run_name"]
+        )
+        run_id, created = run.info.run_id, True
+        (root / CREATED).write_text(json.dumps({"run_id": run_id}))
+    out = Replayed(root, run_id, meta["run_name"], created=created)
+
+    have = run.data.params
+    new = {}
+    for k, v in sp.params.items():
+        if k not in have:
+            new[k] = v
+        elif have[k] == v:
+            out.params_present += 1
+        else:
+            out.params_conflicting += 1
+            log.warning("run %s: param %s is %r in the store, %r spooled", run_id, k, have[k], v)
+    items = [Param(k, v) for k, v in sorted(new.items())]
+    for i in range(0, len(items), tracking.PARAM_BATCH):
+        client.log_batch(run_id, params=items[i : i + tracking.PARAM_BATCH])
+    out.params = len(items)
+
+    tags = {**sp.tags, TAG_SPOOLED: f"{meta['reason']}; replayed from {root}"}
+    titems = [RunTag(k, v) for k, v in tags.items()]
+    for i in range(0, len(titems), tracking.PARAM_BATCH):
+        client.log_batch(run_id, tags=titems[i : i + tracking.PARAM_BATCH])
+    out.tags = len(sp.tags)
+
+    by_key: dict[str, list[tuple[str, float, int, int]]] = {}
+    for m in sp.metrics:
+        by_key.setdefault(m[0], []).append(m)
+    send: list[Any] = []
+    for key, points in by_key.items():
+        history = client.get_metric_history(run_id, key)
+        known = {_point(h.value, h.timestamp, h.step) for h in history}
+        for _, value, ts, step in points:
+            p = _point(value, ts, step)
+            if p in known:
+                out.metrics_present += 1
+            else:
+                known.add(p)
+                send.append(Metric(key, value, ts, step))
+    for i in range(0, len(send), tracking.METRIC_BATCH):
+        client.log_batch(run_id, metrics=send[i : i + tracking.METRIC_BATCH])
+    out.metrics = len(send)
+
+    for rel, artifact_path in sp.artifacts.items():
+        client.log_artifact(run_id, str(root / ARTIFACTS / rel), artifact_path)
+        out.artifacts += 1
+
+    inputs = client.get_run(run_id).inputs
+    logged = inputs.dataset_inputs if inputs else []
+    present = {(d.dataset.name, d.dataset.digest) for d in logged}
+    for d in sp.datasets:
+        if (d["name"], d["digest"]) in present:
+            continue
+        ds = Dataset(d["name"], d["digest"], "tdrg", d["source"], profile=d["profile"])
+        tag = InputTag("mlflow.data.context", d["context"])
+        client.log_inputs(run_id, datasets=[DatasetInput(ds, [tag])])
+        out.datasets += 1
+
+    status, end_time = sp.status, sp.end_time
+    if status is None:  # the job died before it could close the run
+        status, end_time = "FAILED", None
+        reason = "the job ended before closing the run (its spool has no final status)"
+        client.set_tag(run_id, tracking.TAG_REASON, reason)
+    client.set_terminated(run_id, status, end_time)
+    out.status = status
+    done.write_text(json.dumps({**out.__dict__, "root": str(root), "uri": client.tracking_uri}))
+    return out
+
+
+def replay(root: str | Path, uri: str | None = None, force: bool = False) -> list[Replayed]:
+    """Replay every spool folder at or under `root` (to `uri`, or each one's own server)."""
+    from tdrg import tracking
+
+    dirs = find(root)
+    if not dirs:
+        raise FileNotFoundError(f"no spooled runs ({EVENTS}) at or under {root}")
+    clients: dict[str, Any] = {}
+    out = []
+    for d in dirs:
+        target = uri or read(d).run["uri"]
+        if target not in clients:
+            clients[target] = tracking.open_store(target)
+        out.append(replay_one(d, clients[target], force))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m tdrg.tracking replay DIR [--uri URI] [--force]`."""
+    from tdrg.tracking import TrackingError
+
+    p = argparse.ArgumentParser(prog="python -m tdrg.tracking", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("replay", help="send spooled runs (a spool folder, or all under DIR)")
+    r.add_argument("dir", type=Path)
+    r.add_argument("--uri", help="tracking URI to send to (default: each run's own server)")
+    r.add_argument(
+        "--force", action="store_true", help="replay folders already replayed (still no duplicates)"
+    )
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        results = replay(args.dir, args.uri, args.force)
+    except (TrackingError, FileNotFoundError) as e:
+        print(f"tdrg: error: {e}", file=sys.stderr)
+        return 2
+    for res in results:
+        print(res.line())
+    return 0
