@@ -85,8 +85,11 @@ def retry_plan(seconds: float) -> RetryPlan:
     """Spend at most a third of `seconds` sleeping between tries (what rides out a restart:
     a refused connection fails at once), the rest on the tries' timeouts."""
     retries = 0
-    while retries < 10 and 2 ** (retries + 1) - 2 <= seconds / 3:  # MLflow allows 10 at most
-        retries += 1
+    while retries < 10:  # MLflow allows 10 at most
+        more, sleeps = retries + 1, 2 ** (retries + 1) - 2
+        if sleeps > seconds / 3 or (more + 1) + sleeps > seconds:  # each try 1 s at least
+            break
+        retries = more
     sleeps = 2**retries - 2 if retries else 0
     timeout = max(1, int((seconds - sleeps) // (retries + 1)))
     return RetryPlan(seconds, retries, timeout)
@@ -546,6 +549,7 @@ def main(argv: list[str] | None = None) -> int:
         "--force", action="store_true", help="replay folders already replayed (still no duplicates)"
     )
     args = p.parse_args(argv)
+    os.environ.setdefault("MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT", "true")  # one line a run
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         results = replay(args.dir, args.uri, args.force)
