@@ -11,7 +11,15 @@ STORE  := sqlite:///mlruns/mlflow.db
 # one job per core (the joblib launcher). Override e.g. `make demo DEMO_ARGS="env=cartpole seed='range(5)'"`.
 DEMO_ARGS ?= env=gridworld method=td,rg seed='range(2)'
 
-.PHONY: help install demo test test-fast lint format ui report bench paper-quick paper clean
+# `make server`: a real MLflow tracking server (REST API + UI) on 127.0.0.1:$(PORT), artifacts
+# served through it. Any SQLAlchemy URI works as the store (postgresql://user@host/db needs
+# psycopg2 in .venv); SERVER_STORE=$(STORE) serves the local store. docs/server.md.
+SERVER_STORE     ?= sqlite:///mlruns/server.db
+SERVER_ARTIFACTS ?= mlruns/server-artifacts
+SERVER_HOST      ?= 127.0.0.1
+SERVER_ARGS      ?=
+
+.PHONY: help install demo test test-fast lint format ui server report bench paper-quick paper clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -58,6 +66,13 @@ ui: $(STAMP)  ## serve the MLflow UI on the local store (http://127.0.0.1:$(PORT
 	@echo "Runs tables (open these; the UI's home page is MLflow's GenAI start page):"
 	@$(BIN)/python -m tdrg.report.ui --uri $(STORE) --host 127.0.0.1 --port $(PORT)
 	$(BIN)/mlflow ui --backend-store-uri $(STORE) --host 127.0.0.1 --port $(PORT)
+
+server: $(STAMP)  ## an MLflow tracking server on http://$(SERVER_HOST):$(PORT) over $(SERVER_STORE) (docs/server.md)
+	@mkdir -p mlruns $(SERVER_ARTIFACTS)
+	@echo "Train against it with: python -m tdrg.train tracking.uri=http://127.0.0.1:$(PORT) ..."
+	$(BIN)/mlflow server --backend-store-uri $(SERVER_STORE) \
+	  --serve-artifacts --artifacts-destination $(SERVER_ARTIFACTS) \
+	  --host $(SERVER_HOST) --port $(PORT) $(SERVER_ARGS)
 
 REPORT_ARGS ?=
 report: $(STAMP)  ## the paper's figures and a verdict per claim from the store: report/index.html
