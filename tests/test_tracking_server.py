@@ -135,6 +135,20 @@ def test_retry_plan_fits_the_budget(seconds: float) -> None:
     assert plan.sleeps <= seconds / 3 and 0 <= plan.retries <= 10 and plan.timeout >= 1
 
 
+@pytest.mark.parametrize("value", ["0", "-5"])
+def test_retry_seconds_must_be_positive(value: str) -> None:
+    from hydra import compose, initialize_config_dir
+
+    from tdrg.config import ConfigError, register, to_config
+    from tdrg.train import CONF_DIR
+
+    register()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        d = compose(config_name="config", overrides=[f"tracking.retry_seconds={value}"])
+    with pytest.raises(ConfigError, match="tracking.retry_seconds must be positive"):
+        to_config(d)
+
+
 def test_knobs_reach_mlflow_and_a_dead_server_is_given_up_on_in_time() -> None:
     from mlflow.environment_variables import (
         MLFLOW_HTTP_REQUEST_MAX_RETRIES,
