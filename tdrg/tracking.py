@@ -181,49 +181,6 @@ class TrackedRun:
 
         self._send(create, lambda s: None)  # no server: spooled under a placeholder id
 
-    def _send(self, call: Callable[[], Any], spooled: Callable[[spool.Spool], None]) -> None:
-        """`call` the store; once its server is gone (here or in another run of this process),
-        `spooled` writes the same data into the run's spool instead."""
-        uri = str(self.client.tracking_uri)
-        with self._timed():
-            if self.spool is None:
-                try:
-                    if not spool.is_down(uri):
-                        call()
-                        return
-                except Exception as e:
-                    if not (spool.is_remote(uri) and spool.server_down(e)):
-                        raise
-                    spool.mark_down(uri, e)
-                self.spool = self._open_spool(uri)
-            spooled(self.spool)
-
-    def _open_spool(self, uri: str) -> spool.Spool:
-        experiment, experiment_name, name, tags = self._start
-        placeholder = self.run is None
-        self.run_id = self.run_id or spool.placeholder_id()
-        sp = spool.Spool.create(
-            tags.get(TAG_OUTPUT_DIR) or ".",
-            uri=uri,
-            run_id=self.run_id,
-            run_name=name,
-            experiment_id=experiment,
-            experiment_name=experiment_name,
-            tags=tags,
-            start_time=int(time.time() * 1000) if placeholder else self.run.info.start_time,
-            placeholder=placeholder,
-            reason=spool.reason(uri),
-        )
-        log.warning(
-            "run %s (%s): tracking server %s unreachable (%s); spooling its data to %s",
-            name,
-            self.run_id,
-            uri,
-            spool.reason(uri),
-            sp.root,
-        )
-        return sp
-
     def fail(self, error: BaseException) -> None:
         """Mark the run FAILED with `error` when it closes (one member of a stacked group)."""
         self._error = error
@@ -336,6 +293,49 @@ class TrackedRun:
                 lambda: self.client.set_terminated(self.run_id, status),
                 lambda s: s.terminated(status),
             )
+
+    def _send(self, call: Callable[[], Any], spooled: Callable[[spool.Spool], None]) -> None:
+        """`call` the store; once its server is gone (here or in another run of this process),
+        `spooled` writes the same data into the run's spool instead."""
+        uri = str(self.client.tracking_uri)
+        with self._timed():
+            if self.spool is None:
+                try:
+                    if not spool.is_down(uri):
+                        call()
+                        return
+                except Exception as e:
+                    if not (spool.is_remote(uri) and spool.server_down(e)):
+                        raise
+                    spool.mark_down(uri, e)
+                self.spool = self._open_spool(uri)
+            spooled(self.spool)
+
+    def _open_spool(self, uri: str) -> spool.Spool:
+        experiment, experiment_name, name, tags = self._start
+        placeholder = self.run is None
+        self.run_id = self.run_id or spool.placeholder_id()
+        sp = spool.Spool.create(
+            tags.get(TAG_OUTPUT_DIR) or ".",
+            uri=uri,
+            run_id=self.run_id,
+            run_name=name,
+            experiment_id=experiment,
+            experiment_name=experiment_name,
+            tags=tags,
+            start_time=int(time.time() * 1000) if placeholder else self.run.info.start_time,
+            placeholder=placeholder,
+            reason=spool.reason(uri),
+        )
+        log.warning(
+            "run %s (%s): tracking server %s unreachable (%s); spooling its data to %s",
+            name,
+            self.run_id,
+            uri,
+            spool.reason(uri),
+            sp.root,
+        )
+        return sp
 
 
 class Experiment:

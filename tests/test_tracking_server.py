@@ -251,6 +251,9 @@ def test_run_without_a_server_is_spooled_under_a_placeholder(tmp_path: Path) -> 
         f"tracking server {uri} unreachable; run data spooled to {where}; "
         f"replay with: python -m tdrg.tracking replay {where}"
     )
+    import pickle  # a sweep's joblib launcher sends a job's error back to the parent process
+
+    assert str(pickle.loads(pickle.dumps(err.value))) == str(err.value)
     back = spool.read(where / tr.run_id)
     assert back.run["placeholder"] and back.run["run_name"] == "r0"
     assert back.params == {"seed": "0"} and back.metrics[0][:2] == ("loss", 1.0)
