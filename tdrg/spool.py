@@ -182,16 +182,20 @@ def mark_up(uri: str) -> None:
 class Unsent(RuntimeError):
     """The job's runs trained, but some of their data is in a spool, not in the store."""
 
-    def __init__(self, uri: str, dirs: list[Path]) -> None:
-        where = dirs[0] if len(dirs) == 1 else dirs[0].parent
-        self.uri, self.dirs, self.where = uri, dirs, where
+    def __init__(self, uri: str, dirs: list[Path], sweep: Path | None = None) -> None:
+        where = sweep or (dirs[0] if len(dirs) == 1 else dirs[0].parent)
+        self.uri, self.dirs, self.sweep, self.where = uri, dirs, sweep, where
         super().__init__(
             f"tracking server {uri} unreachable; run data spooled to {where}; "
             f"replay with: python -m tdrg.tracking replay {where}"
         )
 
     def __reduce__(self) -> tuple[Any, ...]:  # a sweep's launcher sends it between processes
-        return (type(self), (self.uri, self.dirs))
+        return (type(self), (self.uri, self.dirs, self.sweep))
+
+    def in_sweep(self, sweep_dir: str | Path) -> Unsent:
+        """The same, naming the sweep's folder: one replay there sends every job's spool."""
+        return Unsent(self.uri, self.dirs, Path(sweep_dir).resolve())
 
 
 @contextmanager

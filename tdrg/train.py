@@ -14,6 +14,7 @@ from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from tdrg.config import register, to_config
+from tdrg.spool import Unsent
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
 """The configs ship inside the package (the checkout's top-level `conf/` links to them)."""
@@ -37,6 +38,8 @@ def main(dcfg: DictConfig) -> float:
     except Exception as e:
         if sweep_dir:
             progress.job_done(sweep_dir, [f"{name_of(cfg)} FAILED: {_first_line(e)}"])
+            if isinstance(e, Unsent):  # the sweep's last line: one replay for all its jobs
+                raise e.in_sweep(sweep_dir) from e
         raise
     if sweep_dir:
         progress.job_done(sweep_dir, [progress.summary_line(s) for s in summaries])
@@ -64,7 +67,6 @@ def cli() -> None:
     """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero: 2 for bad
     input or an unusable store, 3 when the tracking server went away and runs were spooled
     (docs/server.md), 1 for a run that failed."""
-    from tdrg.spool import Unsent
     from tdrg.tracking import TrackingError
     from tdrg.training.loop import DivergedError
 

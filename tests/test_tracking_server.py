@@ -40,6 +40,7 @@ JOB = [
     "eval.every=200",
     "train.progress=false",
 ]
+REPLAY = "python -m tdrg.tracking replay"
 LINE = re.compile(
     r"tdrg: error: tracking server (\S+) unreachable; run data spooled to (\S+); "
     r"replay with: python -m tdrg\.tracking replay (\S+)"
@@ -254,6 +255,9 @@ def test_run_without_a_server_is_spooled_under_a_placeholder(tmp_path: Path) -> 
     import pickle  # a sweep's joblib launcher sends a job's error back to the parent process
 
     assert str(pickle.loads(pickle.dumps(err.value))) == str(err.value)
+    in_sweep = err.value.in_sweep(tmp_path)
+    assert str(in_sweep).endswith(f"spooled to {tmp_path}; replay with: {REPLAY} {tmp_path}")
+    assert str(pickle.loads(pickle.dumps(in_sweep))) == str(in_sweep)
     back = spool.read(where / tr.run_id)
     assert back.run["placeholder"] and back.run["run_name"] == "r0"
     assert back.params == {"seed": "0"} and back.metrics[0][:2] == ("loss", 1.0)
