@@ -4,8 +4,9 @@ A `TrackedRun` on an http(s) store calls the server until one call fails after M
 retries (bounded by `tracking.retry_seconds`, `bound_retries`) with a sign that the server is
 gone (`server_down`: connection refused or reset, timeouts, 5xx). From then on the run, and
 every other run of the process on that URI, writes what it would have sent into
-`<job output dir>/unsent/<run_id>/` (`Spool`): `events.jsonl`, one JSON object a line (the
-first, `run`, says how to find or re-create the run), and `artifacts/`, copies of its files.
+`<job output dir>/unsent/<run_id>/` (`Spool`; the current folder stands in for a missing output
+dir): `events.jsonl`, one JSON object a line (the first, `run`, says how to find or re-create
+the run), and `artifacts/`, copies of its files.
 The job goes on training, and ends with `Unsent` (one line, exit code 3 from the CLI).
 
 `python -m tdrg.tracking replay DIR [--uri URI]` (`main`) sends each spooled run under DIR to
