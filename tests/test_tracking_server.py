@@ -169,6 +169,22 @@ def test_knobs_reach_mlflow_and_a_dead_server_is_given_up_on_in_time() -> None:
     assert spool.server_down(err.value)
 
 
+def test_a_server_that_never_answers_is_given_up_on_in_time() -> None:
+    """A listening socket nobody reads: connections open, no answer ever comes (a hung or
+    stopped server). The tries' timeouts bound the wait."""
+    plan = spool.bound_retries(6)  # 3 tries of 1 s each + 2 s of sleep: 5 s at worst
+    with socket.socket() as hung:
+        hung.bind(("127.0.0.1", 0))
+        hung.listen(16)
+        client = MlflowClient(f"http://127.0.0.1:{hung.getsockname()[1]}")
+        t0 = time.monotonic()
+        with pytest.raises(MlflowException) as err:  # log_batch: MLflow retries it on timeouts
+            client.log_batch("abc", metrics=[Metric("loss", 1.0, 0, 0)])
+        took = time.monotonic() - t0
+    assert plan.worst - 2 < took < plan.worst + 3, took  # MLflow's default: 8 tries of 120 s
+    assert spool.server_down(err.value)
+
+
 def test_an_answer_that_is_a_bad_request_is_not_a_dead_server() -> None:
     assert not spool.server_down(MlflowException("bad", error_code="INVALID_PARAMETER_VALUE"))
     assert not spool.server_down(
