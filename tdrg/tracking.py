@@ -12,7 +12,7 @@ import subprocess
 import time
 import traceback
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
@@ -20,6 +20,8 @@ from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
+
+from tdrg import spool
 
 log = logging.getLogger(__name__)
 
@@ -65,15 +67,21 @@ def _artifact_uri(root: str) -> str:
     return root if "://" in root else Path(root).resolve().as_uri()
 
 
-def open_store(uri: str) -> Any:
-    """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed."""
+def open_store(uri: str, retry_seconds: float = 30.0) -> Any:
+    """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed.
+
+    On a server (http URI), MLflow's HTTP retries are bounded so that a call to a dead server
+    gives up after about `retry_seconds` (tdrg/spool.py).
+    """
     from mlflow.tracking import MlflowClient
 
     db = _local_sqlite_path(uri)
     if db is not None:
         db.parent.mkdir(parents=True, exist_ok=True)
-    if uri.startswith(("http://", "https://")):
-        _check_server(uri)
+    if spool.is_remote(uri):
+        spool.bound_retries(retry_seconds)
+        _check_server(uri, timeout=min(5.0, retry_seconds))
+        spool.mark_up(uri)
     try:
         client = MlflowClient(tracking_uri=uri)
         client.search_experiments(max_results=1)
@@ -166,7 +174,8 @@ class TrackedRun:
     """One MLflow run: params, batched metrics and artifacts; FAILED with its reason on error.
 
     With `run_id` it reopens that (KILLED) run to resume it: metric points the run already
-    has (up to each key's last logged step) are not logged again.
+    has (up to each key's last logged step) are not logged again. When its server goes away,
+    the run writes to a local spool instead (`_send`, tdrg/spool.py).
     """
 
     def __init__(
@@ -175,6 +184,7 @@ class TrackedRun:
         experiment: str,
         name: str,
         tags: dict[str, str],
+        experiment_name: str = "",
         run_id: str | None = None,
     ) -> None:
         from tdrg import liveness
@@ -182,21 +192,31 @@ class TrackedRun:
         self.client = client
         tags = {**tags, **liveness.owner_tags()}
         self._skip: dict[str, int] = {}
-        if run_id is None:
-            self.run = client.create_run(experiment, run_name=name, tags=tags)
-        else:
-            self._skip = _last_steps(client, run_id)
-            client.update_run(run_id, status="RUNNING")
-            self.run = client.get_run(run_id)
-        self.run_id: str = self.run.info.run_id
-        self.resumed = run_id is not None
         self._metrics: list[Any] = []
         self._error: BaseException | None = None
         self._beat = time.monotonic()
         self._artifacts: list[str] = []
         self.seconds = 0.0
         """Wall time spent in calls to the store (for the overhead benchmark)."""
-        if self.resumed:
+        self._start = (experiment, experiment_name, name, dict(tags))
+        """What a spool records so that a replay can re-create the run."""
+        self.spool: spool.Spool | None = None
+        """Set once the server is gone: where the run's data goes instead."""
+        self.run: Any = None
+        self.run_id: str = ""
+        self.resumed = run_id is not None
+        if run_id is None:
+
+            def create() -> None:
+                self.run = client.create_run(experiment, run_name=name, tags=tags)
+                self.run_id = self.run.info.run_id
+
+            self._send(create, lambda s: None)  # no server: spooled under a placeholder id
+        else:
+            self._skip = _last_steps(client, run_id)
+            client.update_run(run_id, status="RUNNING")
+            self.run = client.get_run(run_id)
+            self.run_id = run_id
             self.set_tags(tags)
 
     def fail(self, error: BaseException) -> None:
@@ -215,17 +235,23 @@ class TrackedRun:
         from mlflow.entities import Param
 
         items = [Param(k, str(v)[:6000]) for k, v in sorted(params.items())]
-        with self._timed():
-            for i in range(0, len(items), PARAM_BATCH):
-                self.client.log_batch(self.run_id, params=items[i : i + PARAM_BATCH])
+        for i in range(0, len(items), PARAM_BATCH):
+            batch = items[i : i + PARAM_BATCH]
+            self._send(
+                lambda b=batch: self.client.log_batch(self.run_id, params=b),
+                lambda s, b=batch: s.params({p.key: p.value for p in b}),
+            )
 
     def set_tags(self, tags: dict[str, Any]) -> None:
         from mlflow.entities import RunTag
 
         items = [RunTag(k, str(v)[:5000]) for k, v in tags.items()]
-        with self._timed():
-            for i in range(0, len(items), PARAM_BATCH):
-                self.client.log_batch(self.run_id, tags=items[i : i + PARAM_BATCH])
+        for i in range(0, len(items), PARAM_BATCH):
+            batch = items[i : i + PARAM_BATCH]
+            self._send(
+                lambda b=batch: self.client.log_batch(self.run_id, tags=b),
+                lambda s, b=batch: s.tags({t.key: t.value for t in b}),
+            )
 
     def metric(self, key: str, value: float, step: int = 0) -> None:
         """Queue one metric point; points go to the store in batches."""
@@ -242,10 +268,12 @@ class TrackedRun:
             self.metric(k, v, step)
 
     def flush(self) -> None:
-        with self._timed():
-            while self._metrics:
-                batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
-                self.client.log_batch(self.run_id, metrics=batch)
+        while self._metrics:
+            batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
+            self._send(
+                lambda b=batch: self.client.log_batch(self.run_id, metrics=b),
+                lambda s, b=batch: s.metrics(b),
+            )
 
     def heartbeat(self, force: bool = False) -> None:
         """Refresh the run's heartbeat tag (at most every liveness.HEARTBEAT_SECONDS)."""
@@ -257,6 +285,8 @@ class TrackedRun:
 
     def missing_artifacts(self) -> list[str]:
         """Artifacts this run logged that its store no longer lists (a removed folder)."""
+        if self.spool is not None or spool.is_down(str(self.client.tracking_uri)):
+            return []  # the spool holds them; a replay sends them
         listed: dict[str, set[str]] = {}
         missing = []
         for rel in self._artifacts:
@@ -276,8 +306,10 @@ class TrackedRun:
         folder = (artifact_path or "").strip("/").removeprefix(".").strip("/")
         name = Path(path).name
         self._artifacts.append(f"{folder}/{name}" if folder else name)
-        with self._timed():
-            self.client.log_artifact(self.run_id, str(path), artifact_path)
+        self._send(
+            lambda: self.client.log_artifact(self.run_id, str(path), artifact_path),
+            lambda s: s.artifact(path, artifact_path),
+        )
 
     def dataset(self, name: str, digest: str, size: int, source: str) -> None:
         """Log the training data as an MLflow dataset input (the UI's Dataset column)."""
@@ -289,8 +321,10 @@ class TrackedRun:
         tag = InputTag("mlflow.data.context", "training")
         for attempt in range(DATASET_RETRIES):
             try:
-                with self._timed():
-                    self.client.log_inputs(self.run_id, datasets=[DatasetInput(ds, [tag])])
+                self._send(
+                    lambda: self.client.log_inputs(self.run_id, datasets=[DatasetInput(ds, [tag])]),
+                    lambda s: s.dataset(name, digest, source, ds.profile, tag.value),
+                )
                 return
             except Exception as e:  # parallel jobs creating the same dataset row at once
                 if attempt == DATASET_RETRIES - 1:
@@ -300,8 +334,10 @@ class TrackedRun:
 
     def text(self, text: str, artifact_file: str) -> None:
         self._artifacts.append(artifact_file)
-        with self._timed():
-            self.client.log_text(self.run_id, text, artifact_file)
+        self._send(
+            lambda: self.client.log_text(self.run_id, text, artifact_file),
+            lambda s: s.text(text, artifact_file),
+        )
 
     def __enter__(self) -> TrackedRun:
         return self
@@ -330,9 +366,55 @@ class TrackedRun:
                 self.text("".join(traceback.format_exception(exc_type, exc, tb)), "error.txt")
             self.flush()
         finally:
-            self.client.set_terminated(self.run_id, status)
+            self._send(
+                lambda: self.client.set_terminated(self.run_id, status),
+                lambda s: s.terminated(status),
+            )
         if lost is not None:
             raise lost  # the job fails too: its results are not all in the store
+
+    def _send(self, call: Callable[[], Any], spooled: Callable[[spool.Spool], None]) -> None:
+        """`call` the store; once its server is gone (here or in another run of this process),
+        `spooled` writes the same data into the run's spool instead."""
+        uri = str(self.client.tracking_uri)
+        with self._timed():
+            if self.spool is None:
+                try:
+                    if not spool.is_down(uri):
+                        call()
+                        return
+                except Exception as e:
+                    if not (spool.is_remote(uri) and spool.server_down(e)):
+                        raise
+                    spool.mark_down(uri, e)
+                self.spool = self._open_spool(uri)
+            spooled(self.spool)
+
+    def _open_spool(self, uri: str) -> spool.Spool:
+        experiment, experiment_name, name, tags = self._start
+        placeholder = self.run is None
+        self.run_id = self.run_id or spool.placeholder_id()
+        sp = spool.Spool.create(
+            tags.get(TAG_OUTPUT_DIR) or ".",
+            uri=uri,
+            run_id=self.run_id,
+            run_name=name,
+            experiment_id=experiment,
+            experiment_name=experiment_name,
+            tags=tags,
+            start_time=int(time.time() * 1000) if placeholder else self.run.info.start_time,
+            placeholder=placeholder,
+            reason=spool.reason(uri),
+        )
+        log.warning(
+            "run %s (%s): tracking server %s unreachable (%s); spooling its data to %s",
+            name,
+            self.run_id,
+            uri,
+            spool.reason(uri),
+            sp.root,
+        )
+        return sp
 
 
 class ArtifactsMissing(TrackingError):
@@ -348,13 +430,13 @@ def _last_steps(client: Any, run_id: str) -> dict[str, int]:
 class Experiment:
     """An MLflow experiment in an open store: where a job's runs are created."""
 
-    def __init__(self, client: Any, experiment_id: str) -> None:
-        self.client, self.experiment_id = client, experiment_id
+    def __init__(self, client: Any, experiment_id: str, name: str = "") -> None:
+        self.client, self.experiment_id, self.name = client, experiment_id, name
 
     def start_run(self, name: str, tags: dict[str, str], run_id: str | None = None) -> TrackedRun:
         """A new RUNNING run (or `run_id` reopened to resume); use it as a context manager so
         it always ends with a status."""
-        return TrackedRun(self.client, self.experiment_id, name, tags, run_id)
+        return TrackedRun(self.client, self.experiment_id, name, tags, self.name, run_id)
 
     def find(self, key: str) -> Any | None:
         """The newest run with run key `key` in this experiment, or None."""
@@ -369,8 +451,9 @@ class Experiment:
 
 def open_experiment(cfg: Any) -> Experiment:
     """The experiment named by a TrackingConfig, in its store (both created if missing)."""
-    client = open_store(cfg.uri)
-    return Experiment(client, experiment_id(client, cfg.experiment, cfg.artifact_root))
+    client = open_store(cfg.uri, getattr(cfg, "retry_seconds", 30.0))
+    exp_id = experiment_id(client, cfg.experiment, cfg.artifact_root)
+    return Experiment(client, exp_id, cfg.experiment)
 
 
 def config_yaml(cfg: Any) -> str:
@@ -386,9 +469,10 @@ class StoreCallback(Callback):
         from tdrg.liveness import reap
 
         uri = OmegaConf.select(config, "tracking.uri")
+        seconds = OmegaConf.select(config, "tracking.retry_seconds") or 30.0
         if uri:
             try:
-                client = open_store(str(uri))
+                client = open_store(str(uri), max(float(seconds), 1.0))
             except TrackingError as e:
                 log.error("%s", e)
                 raise
@@ -405,3 +489,9 @@ class StoreCallback(Callback):
         params = OmegaConf.to_container(params, resolve=True) if params else {}
         start_sweep(params, list(OmegaConf.select(config, "hydra.overrides.task") or []))
         self._prepare(config)
+
+
+if __name__ == "__main__":  # python -m tdrg.tracking replay DIR [--uri URI]: tdrg/spool.py
+    from tdrg.spool import main
+
+    raise SystemExit(main())

@@ -15,6 +15,7 @@ from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from tdrg.config import register, to_config
+from tdrg.spool import Unsent
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
 """The configs ship inside the package (the checkout's top-level `conf/` links to them)."""
@@ -46,6 +47,8 @@ def main(dcfg: DictConfig) -> float:
     except Exception as e:
         if sweep_dir:
             progress.job_done(sweep_dir, [f"{name_of(cfg)} FAILED: {_first_line(e)}"])
+            if isinstance(e, Unsent):  # the sweep's last line: one replay for all its jobs
+                raise e.in_sweep(sweep_dir) from e
         raise
     if sweep_dir:
         progress.job_done(sweep_dir, [progress.summary_line(s) for s in summaries])
@@ -70,7 +73,9 @@ def one_line(e: BaseException) -> str:
 
 
 def cli() -> None:
-    """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero."""
+    """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero: 2 for bad
+    input or an unusable store, 3 when the tracking server went away and runs were spooled
+    (docs/server.md), 1 for a run that failed."""
     from tdrg import signals
     from tdrg.tracking import TrackingError
     from tdrg.training.loop import DivergedError
@@ -89,6 +94,9 @@ def cli() -> None:
             file=sys.stderr,
         )
         sys.exit(128 + signum)
+    except Unsent as e:  # trained, but the runs' data is in a local spool, not in the store
+        print(f"tdrg: error: {e}", file=sys.stderr)
+        sys.exit(3)
     except (HydraException, OmegaConfBaseException, TrackingError) as e:
         print(f"tdrg: error: {one_line(e)}", file=sys.stderr)
         sys.exit(2)
