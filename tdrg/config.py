@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import secrets
+import sys
+import time
+import typing
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from hydra.errors import CompactHydraException
+from hydra.experimental.callback import Callback
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 METHODS = ("td", "rg", "bsg", "residual")
@@ -251,9 +258,53 @@ class Config:
     """torch CPU threads for this job (results are bitwise reproducible for a given value)."""
 
 
+def stamp() -> str:
+    """`2026-12-15_03-21-19-3f9a1c`: the time and 6 random hex digits, so two sweeps (or runs)
+    started in the same second get different folders. `${tdrg.stamp:}` in config.yaml; cached
+    per config, and Hydra hands the cache to every job, so all jobs of a sweep see one value."""
+    return f"{time.strftime('%Y-%m-%d_%H-%M-%S')}-{secrets.token_hex(3)}"
+
+
 def register() -> None:
-    """Make the schema available to Hydra as `tdrg_schema` (config.yaml builds on it)."""
+    """Make the schema available to Hydra as `tdrg_schema` (config.yaml builds on it), and the
+    `tdrg.stamp` resolver its output folders use (before Hydra resolves them)."""
     ConfigStore.instance().store(name="tdrg_schema", node=Config)
+    if not OmegaConf.has_resolver("tdrg.stamp"):
+        OmegaConf.register_new_resolver("tdrg.stamp", stamp, use_cache=True)
+
+
+def check_fresh_dir(path: str, key: str) -> None:
+    """Refuse to write jobs into a folder that already holds anything: earlier runs'
+    `tdrg.output_dir` tags point at their job folders, which a second sweep would overwrite."""
+    p = Path(path)
+    if p.is_file() or (p.is_dir() and any(p.iterdir())):
+        held = sorted(x.name for x in p.iterdir())[:3] if p.is_dir() else []
+        what = f" (holds {', '.join(held)}{', ...' if len(held) == 3 else ''})" if held else ""
+        raise ConfigError(
+            f"{key}={path} already exists{what}; its job folders belong to earlier runs: "
+            f"name a new folder, or leave {key} at its default (a fresh folder each time)"
+        )
+
+
+class FreshDirCallback(Callback):
+    """Stop a sweep (or run) before it writes anything when its output folder is in use.
+
+    Hydra turns a callback's exceptions into warnings and goes on, so this one prints the
+    reason as the CLI would and exits (SystemExit is not an Exception: it gets through)."""
+
+    @staticmethod
+    def _check(path: str, key: str) -> None:
+        try:
+            check_fresh_dir(path, key)
+        except ConfigError as e:
+            print(f"tdrg: error: {e}", file=sys.stderr)
+            raise SystemExit(2) from e
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._check(str(config.hydra.run.dir), "hydra.run.dir")
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._check(str(config.hydra.sweep.dir), "hydra.sweep.dir")
 
 
 def _choice(what: str, value: str, choices: tuple[str, ...]) -> None:
@@ -348,8 +399,42 @@ def validate(cfg: Config) -> Config:
     return cfg
 
 
+def unknown_keys(cfg: DictConfig, schema: type = Config, prefix: str = "") -> list[tuple[str, str]]:
+    """(dotted key, schema class name) for each key of `cfg` its schema does not declare.
+
+    A `+key=` override adds keys even to a structured config, and `to_object` would drop them
+    silently. Dict-valued fields (`experiment.trials`) take any key; the top-level `hydra`
+    node is Hydra's."""
+    hints = typing.get_type_hints(schema)
+    out: list[tuple[str, str]] = []
+    for key in cfg:
+        k = str(key)
+        if not prefix and k == "hydra":
+            continue
+        if k not in hints:
+            out.append((f"{prefix}{k}", schema.__name__))
+            continue
+        sub, node = hints[k], cfg._get_node(k)
+        nested = isinstance(sub, type) and dataclasses.is_dataclass(sub)
+        if nested and isinstance(node, DictConfig) and not (node._is_missing() or node._is_none()):
+            out += unknown_keys(node, sub, f"{prefix}{k}.")
+    return out
+
+
+def check_known(cfg: DictConfig) -> None:
+    """Refuse keys the schema does not know, in one line like Hydra's for `key=` overrides."""
+    bad = unknown_keys(cfg)
+    if bad:
+        key, owner = bad[0]
+        more = f" (and {len(bad) - 1} more unknown keys)" if len(bad) > 1 else ""
+        raise ConfigError(
+            f"Could not add '+{key}': Key '{key.rpartition('.')[2]}' not in '{owner}'{more}"
+        )
+
+
 def to_config(cfg: DictConfig) -> Config:
     """Resolve a composed DictConfig into a validated `Config` object."""
+    check_known(cfg)  # before to_object, which would drop an unknown `+key=` silently
     obj: Any = OmegaConf.to_object(cfg)
     if not isinstance(obj, Config):  # composed without the schema (e.g. a bare yaml)
         obj = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(Config), cfg))

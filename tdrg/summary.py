@@ -28,7 +28,7 @@ def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> 
     """Runs of every experiment (optionally one sweep, or the newest) as a DataFrame."""
     import mlflow
 
-    client = open_store(uri)
+    client = open_store(uri, write=False)
     exps = [e.experiment_id for e in client.search_experiments()]
     if not exps:
         return pd.DataFrame(columns=list(COLUMNS.values()))

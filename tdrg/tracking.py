@@ -62,13 +62,18 @@ def _artifact_uri(root: str) -> str:
     return root if "://" in root else Path(root).resolve().as_uri()
 
 
-def open_store(uri: str) -> Any:
-    """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed."""
+def open_store(uri: str, write: bool = True) -> Any:
+    """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed.
+
+    `write=False` (readers: the summary) skips the checks that the store can be written."""
     from mlflow.tracking import MlflowClient
 
+    from tdrg import store_setup  # checks and atomic schema set-up, in one line each
+
+    store_setup.check_scheme(uri)
     db = _local_sqlite_path(uri)
-    if db is not None:
-        db.parent.mkdir(parents=True, exist_ok=True)
+    if db is not None and (write or not db.exists()):
+        store_setup.prepare_sqlite(db, uri)
     if uri.startswith(("http://", "https://")):
         _check_server(uri)
     try:

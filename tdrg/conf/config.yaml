@@ -13,13 +13,17 @@ defaults:
   - _self_
 
 hydra:
+  # A fresh folder per sweep (run): the time and a random suffix. A folder that already holds
+  # anything is refused (tdrg.config.FreshDirCallback), so no job overwrites an earlier one's.
   run:
-    dir: multirun/single/${now:%Y-%m-%d_%H-%M-%S}
+    dir: multirun/single/${tdrg.stamp:}
   sweep:
-    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    dir: multirun/${tdrg.stamp:}
     subdir: ${hydra.job.num}
   job:
     chdir: false
   callbacks:
+    fresh_dirs:
+      _target_: tdrg.config.FreshDirCallback
     tracking_store:
       _target_: tdrg.tracking.StoreCallback

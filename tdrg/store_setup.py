@@ -1,0 +1,208 @@
+"""Checks and set-up of a tracking store before MLflow touches it, so a bad store fails in
+seconds with one true line, and a fresh SQLite store never exists half-made.
+
+- The URI's scheme must be one MLflow's tracking store knows (not a model-registry message).
+- A local SQLite store's folder must be a folder we can write in, and its database a file we
+  can write: MLflow would otherwise retry an unopenable database for minutes, or fail only at
+  the first write, after the job's run exists.
+- A fresh store's schema (MLflow's ~50 migrations, which SQLite runs outside transactions) is
+  built in a temporary file next to it and linked into place when complete: a kill during the
+  build leaves only the temporary file, never a database that every later command refuses
+  (`table _alembic_tmp_... already exists`). A store a killed build of an older tdrg left
+  half-made, with no runs in it, is moved aside and built again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import logging
+import os
+import sqlite3
+import tempfile
+import time
+from pathlib import Path
+
+from tdrg.tracking import TrackingError
+
+log = logging.getLogger(__name__)
+
+TMP_PREFIX = ".tdrg-new-"
+"""Temporary schema files next to the store: `.tdrg-new-<random>.db`."""
+STALE_TMP_SECONDS = 600
+"""A temporary schema file older than this belongs to a killed set-up and is removed."""
+FALLBACK_SCHEMES = (
+    "file",
+    "sqlite",
+    "postgresql",
+    "mysql",
+    "mssql",
+    "http",
+    "https",
+    "databricks",
+)
+
+
+def supported_schemes() -> list[str]:
+    """The URI schemes MLflow's tracking store accepts (its registry; a fixed list if that
+    private registry moves)."""
+    try:
+        from mlflow.tracking._tracking_service.utils import _tracking_store_registry
+
+        names = [s for s in _tracking_store_registry._registry if s]
+        return sorted(names) or list(FALLBACK_SCHEMES)
+    except Exception:
+        return list(FALLBACK_SCHEMES)
+
+
+def check_scheme(uri: str) -> None:
+    """Refuse a URI whose scheme MLflow cannot track into, naming the ones it can."""
+    if "://" not in uri and ":" not in uri.split("/")[0]:
+        return  # a plain path: MLflow's file store
+    scheme = uri.split(":", 1)[0].split("+", 1)[0].lower()  # postgresql+psycopg2 -> postgresql
+    ok = supported_schemes()
+    if scheme not in ok:
+        raise TrackingError(
+            f"tracking.uri {uri!r}: scheme {scheme!r} is not supported; use one of: "
+            + ", ".join(f"{s}://" for s in ok)
+        )
+
+
+def _why(e: OSError) -> str:
+    return e.strerror or type(e).__name__
+
+
+def check_writable(db: Path, uri: str) -> None:
+    """The store's folder is a folder we can create files in, and its database (if any) a
+    regular file we can open for writing. Really tries both: as root, permission bits say
+    nothing, but an immutable (`chattr +i`) or read-only-mounted path still refuses."""
+    folder = db.parent
+    if folder.exists() and not folder.is_dir():
+        raise TrackingError(f"tracking store {uri}: {folder} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        why = _why(e)
+        raise TrackingError(f"tracking store {uri}: cannot create folder {folder}: {why}") from e
+    try:
+        fd, probe = tempfile.mkstemp(prefix=TMP_PREFIX, suffix=".probe", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise TrackingError(
+            f"tracking store {uri}: cannot write in folder {folder} ({_why(e)}); "
+            "SQLite needs it for its journal"
+        ) from e
+    if db.exists():
+        if not db.is_file():
+            raise TrackingError(f"tracking store {uri}: {db} is not a file")
+        try:
+            with open(db, "r+b"):
+                pass
+        except OSError as e:
+            raise TrackingError(f"tracking store {uri}: cannot write {db}: {_why(e)}") from e
+
+
+def _tables(db: Path) -> set[str]:
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
+    try:
+        return {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    finally:
+        con.close()
+
+
+def _count(db: Path, table: str) -> int:
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
+    try:
+        return int(con.execute(f"SELECT count(*) FROM {table}").fetchone()[0])
+    finally:
+        con.close()
+
+
+def _remove_stale(folder: Path) -> None:
+    now = time.time()
+    for p in folder.glob(f"{TMP_PREFIX}*"):
+        with contextlib.suppress(OSError):
+            if now - p.stat().st_mtime > STALE_TMP_SECONDS:
+                p.unlink()
+
+
+def _build_schema(path: Path) -> None:
+    """MLflow's full schema (and its Default experiment) in the SQLite file `path`."""
+    from mlflow.store.tracking import DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH
+    from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+    store = SqlAlchemyStore(f"sqlite:///{path}", DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH)
+    store.engine.dispose()  # MLflow's default for a local store, as MlflowClient would pass
+
+
+def repair_half_made(db: Path, uri: str) -> None:
+    """A store whose schema build was killed (leftover `_alembic_tmp_*` tables, or no
+    `alembic_version` row): moved aside when it holds no runs; refused in one line otherwise."""
+    try:
+        tables = _tables(db)
+    except sqlite3.DatabaseError:
+        return  # not a database at all: MLflow's own message says so, and we leave it be
+    if not tables:
+        half = db.stat().st_size > 0  # an empty file is a fresh store for SQLite
+        if not half:
+            return
+    leftovers = sorted(t for t in tables if t.startswith("_alembic_tmp_"))
+    unversioned = tables and "alembic_version" in tables and _count(db, "alembic_version") == 0
+    no_version = tables and "alembic_version" not in tables
+    if not (leftovers or unversioned or no_version):
+        return
+    runs = _count(db, "runs") if "runs" in tables else 0
+    what = f"table {leftovers[0]}" if leftovers else "no schema version"
+    if runs:
+        raise TrackingError(
+            f"tracking store {uri}: {db} is half-migrated ({what}) and holds {runs} runs; "
+            "back it up and run `mlflow db upgrade` on it"
+        )
+    aside = db.with_name(f"{db.name}.half-made-{time.strftime('%Y%m%d-%H%M%S')}")
+    for suffix in ("-journal", "-wal", "-shm"):  # SQLite pairs these with the db by name
+        side = db.with_name(db.name + suffix)
+        if side.exists():
+            os.replace(side, aside.with_name(aside.name + suffix))
+    os.replace(db, aside)
+    log.warning("tracking store %s was half-made (%s, no runs): moved to %s", uri, what, aside)
+
+
+def prepare_sqlite(db: Path, uri: str) -> None:
+    """Make `db` a usable SQLite store, or raise TrackingError with one line.
+
+    A fresh store is built next to `db` and linked into place only when complete; when two
+    commands build one at once, the first link wins and the other discards its copy, so
+    neither writes into a file the other has replaced."""
+    check_writable(db, uri)
+    folder = db.parent
+    _remove_stale(folder)
+    if db.exists():
+        repair_half_made(db, uri)
+    if db.exists() and db.stat().st_size > 0:
+        return  # an existing store: MLflow upgrades it in place if it is older
+    fd, name = tempfile.mkstemp(prefix=TMP_PREFIX, suffix=".db", dir=folder)
+    os.close(fd)
+    tmp = Path(name)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # as SQLite would create it (mkstemp's is owner-only)
+    try:
+        _build_schema(tmp)
+        if db.exists() and db.stat().st_size == 0:
+            os.replace(tmp, db)  # an empty file is no store: nothing of anyone's is lost
+            return
+        try:
+            os.link(tmp, db)  # atomic, and fails if another command's store is there
+        except FileExistsError:
+            pass
+        except OSError as e:
+            if e.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV):
+                raise
+            if not db.exists():  # no hard links on this file system
+                os.replace(tmp, db)
+    except OSError as e:
+        raise TrackingError(f"tracking store {uri}: cannot create {db}: {_why(e)}") from e
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()

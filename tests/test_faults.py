@@ -1,0 +1,357 @@
+"""Every fault a user can meet, through the real CLI: one row per fault, one true line each.
+
+A row is a `Fault`: its set-up (run in the test's empty working folder), the command's
+arguments, the exit status and last stderr line it must give, and a check of what it left
+(the store, the folders). Add a fault by adding a row.
+
+Read-only stores: the tests run as root, whom permission bits do not stop, so they use
+`chattr +i` (an immutable file or folder refuses writes even to root) and a plain file where
+the store's folder should be. Rows that need `chattr` skip where it is not available.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import sqlite3
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from tests.test_train_cli import TINY, cli, runs_in
+
+DB = Path("mlruns/mlflow.db")
+
+
+@dataclass(frozen=True)
+class Fault:
+    name: str
+    args: list[str]
+    setup: Callable[[Path], None] | None = None
+    rc: int = 2
+    line: str | None = None
+    """A regex the last line of stderr must match (`tdrg: error: ` is prepended)."""
+    check: Callable[[Path], None] | None = None
+    seconds: float = 120.0
+    """Upper bound on the command's wall time (this 2-core machine is shared: generous)."""
+    needs_chattr: bool = False
+    slow: bool = False
+
+
+# --- set-ups and checks ------------------------------------------------------------------
+
+
+def chattr(*paths: Path, flag: str = "+i") -> None:
+    subprocess.run(["chattr", flag, *map(str, paths)], check=True)
+
+
+def has_chattr(tmp: Path) -> bool:
+    if shutil.which("chattr") is None:
+        return False
+    probe = tmp / ".chattr-probe"
+    probe.write_text("x")
+    try:
+        ok = subprocess.run(["chattr", "+i", str(probe)], capture_output=True).returncode == 0
+        if ok:
+            chattr(probe, flag="-i")
+        return ok
+    finally:
+        probe.unlink()
+
+
+def unfreeze(root: Path) -> None:
+    if shutil.which("chattr"):
+        subprocess.run(["chattr", "-R", "-i", str(root)], capture_output=True)
+
+
+def make_store(cwd: Path) -> None:
+    from tdrg.tracking import open_store
+
+    open_store(f"sqlite:///{cwd / DB}")
+
+
+def frozen_empty_store_folder(cwd: Path) -> None:
+    (cwd / "mlruns").mkdir()
+    chattr(cwd / "mlruns")
+
+
+def frozen_store(cwd: Path) -> None:
+    make_store(cwd)
+    chattr(cwd / DB, cwd / "mlruns")
+
+
+def frozen_db_only(cwd: Path) -> None:
+    make_store(cwd)
+    chattr(cwd / DB)
+
+
+def file_named_mlruns(cwd: Path) -> None:
+    (cwd / "mlruns").write_text("not a folder\n")
+
+
+def earlier_job_folder(folder: str) -> Callable[[Path], None]:
+    def setup(cwd: Path) -> None:
+        job = cwd / folder / "0"
+        job.mkdir(parents=True)
+        (job / "train.log").write_text("an earlier job's log\n")
+
+    return setup
+
+
+def earlier_log_kept(folder: str) -> Callable[[Path], None]:
+    def check(cwd: Path) -> None:
+        assert (cwd / folder / "0" / "train.log").read_text() == "an earlier job's log\n"
+        assert sorted(p.name for p in (cwd / folder).iterdir()) == ["0"]
+
+    return check
+
+
+def tables(db: Path) -> set[str]:
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        return {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    finally:
+        con.close()
+
+
+KILLER = r"""
+import sqlite3, subprocess, sys, time
+from pathlib import Path
+cwd, code = Path(sys.argv[1]), sys.argv[2]
+p = subprocess.Popen([sys.executable, "-c", code], cwd=cwd, stderr=subprocess.DEVNULL)
+while p.poll() is None:
+    for f in (cwd / "mlruns").glob("*.db") if (cwd / "mlruns").is_dir() else []:
+        try:
+            con = sqlite3.connect(f"file:{f}?mode=ro", uri=True, timeout=0.01)
+            names = [r[0] for r in con.execute("SELECT name FROM sqlite_master")]
+            con.close()
+        except sqlite3.Error:
+            continue
+        if any(n.startswith("_alembic_tmp_") for n in names):
+            p.kill()
+            p.wait()
+            print("killed", f.name)
+            sys.exit(0)
+    time.sleep(0.002)
+print("not killed: schema creation finished first")
+sys.exit(1)
+"""
+"""Start `code` in `cwd`, and SIGKILL it the moment a batch migration's temporary table
+(`_alembic_tmp_*`) exists in any database under mlruns/: the middle of schema creation."""
+
+
+def kill_during_schema_creation(code: str) -> Callable[[Path], None]:
+    def setup(cwd: Path) -> None:
+        out = subprocess.run(
+            [sys.executable, "-c", KILLER, str(cwd), code],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert out.returncode == 0, out.stdout + out.stderr
+
+    return setup
+
+
+OPEN_STORE = "from tdrg.tracking import open_store; open_store('sqlite:///mlruns/mlflow.db')"
+PLAIN_MLFLOW = (  # what tdrg did before the atomic set-up: MLflow builds the schema in place
+    "from mlflow.tracking import MlflowClient; "
+    "MlflowClient('sqlite:///mlruns/mlflow.db').search_experiments()"
+)
+
+
+def no_runs(cwd: Path) -> None:
+    if (cwd / DB).is_file():
+        assert runs_in(cwd) == []
+
+
+def store_untouched(cwd: Path) -> None:
+    unfreeze(cwd)
+    assert runs_in(cwd) == []
+
+
+def mlruns_file_kept(cwd: Path) -> None:
+    assert (cwd / "mlruns").read_text() == "not a folder\n"
+
+
+def one_finished_run(cwd: Path) -> None:
+    runs = runs_in(cwd)
+    assert [r.info.status for r in runs] == ["FINISHED"]
+    assert not any(t.startswith("_alembic_tmp_") for t in tables(cwd / DB))
+
+
+def half_made_moved_aside(cwd: Path) -> None:
+    one_finished_run(cwd)
+    (aside,) = (cwd / "mlruns").glob("mlflow.db.half-made-*")
+    assert any(t.startswith("_alembic_tmp_") for t in tables(aside))
+
+
+# --- the table ---------------------------------------------------------------------------
+
+FAULTS = [
+    Fault(
+        "unknown +key in a group",
+        ["+train.stpes=500"],
+        line=r"Could not add '\+train\.stpes': Key 'stpes' not in 'TrainConfig'$",
+        check=no_runs,
+    ),
+    Fault(
+        "unknown +key at the top",
+        ["+nonsense=1"],
+        line=r"Could not add '\+nonsense': Key 'nonsense' not in 'Config'$",
+        check=no_runs,
+    ),
+    Fault(
+        "unknown +key in a sweep",
+        ["-m", "+eval.evry=5", "seed=0,1"],
+        line=r"Could not add '\+eval\.evry': Key 'evry' not in 'EvalConfig'$",
+        check=no_runs,
+    ),
+    Fault(
+        "empty store folder is read-only",
+        [],
+        setup=frozen_empty_store_folder,
+        line=r"tracking store sqlite:///mlruns/mlflow\.db: cannot write in folder mlruns "
+        r"\(Operation not permitted\)",
+        check=no_runs,
+        seconds=90,  # MLflow alone retries an unopenable database for minutes
+        needs_chattr=True,
+    ),
+    Fault(
+        "populated store is read-only",
+        [],
+        setup=frozen_store,
+        line=r"tracking store sqlite:///mlruns/mlflow\.db: cannot write in folder mlruns",
+        check=store_untouched,
+        seconds=90,
+        needs_chattr=True,
+    ),
+    Fault(
+        "store database is read-only",
+        [],
+        setup=frozen_db_only,
+        line=r"tracking store sqlite:///mlruns/mlflow\.db: cannot write mlruns/mlflow\.db: "
+        r"Operation not permitted$",
+        check=store_untouched,
+        seconds=90,
+        needs_chattr=True,
+    ),
+    Fault(
+        "a file named mlruns",
+        [],
+        setup=file_named_mlruns,
+        line=r"tracking store sqlite:///mlruns/mlflow\.db: mlruns is a file, not a folder$",
+        check=mlruns_file_kept,
+        seconds=90,
+    ),
+    Fault(
+        "unsupported tracking scheme",
+        ["tracking.uri=garbage://x"],
+        line=r"tracking\.uri 'garbage://x': scheme 'garbage' is not supported; "
+        r"use one of: .*\bhttp://.*\bsqlite://",
+        check=no_runs,
+        seconds=90,
+    ),
+    Fault(
+        "re-used sweep folder",
+        ["-m", "hydra.sweep.dir=multirun/mine", "seed=0,1"],
+        setup=earlier_job_folder("multirun/mine"),
+        line=r"hydra\.sweep\.dir=multirun/mine already exists \(holds 0\); ",
+        check=earlier_log_kept("multirun/mine"),
+    ),
+    Fault(
+        "re-used run folder",
+        ["hydra.run.dir=multirun/single/mine"],
+        setup=earlier_job_folder("multirun/single/mine"),
+        line=r"hydra\.run\.dir=multirun/single/mine already exists \(holds 0\); ",
+        check=earlier_log_kept("multirun/single/mine"),
+    ),
+    Fault(
+        "killed during the store's schema creation",
+        [],
+        setup=kill_during_schema_creation(OPEN_STORE),
+        rc=0,
+        check=one_finished_run,
+        slow=True,
+    ),
+    Fault(
+        "store half-made by a killed older set-up",
+        [],
+        setup=kill_during_schema_creation(PLAIN_MLFLOW),
+        rc=0,
+        check=half_made_moved_aside,
+        slow=True,
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    "fault",
+    [pytest.param(f, id=f.name, marks=[pytest.mark.slow] if f.slow else []) for f in FAULTS],
+)
+def test_fault(tmp_path: Path, fault: Fault) -> None:
+    if fault.needs_chattr and not has_chattr(tmp_path):
+        pytest.skip("needs chattr +i (root on a file system with immutable files)")
+    try:
+        if fault.setup:
+            fault.setup(tmp_path)
+        flags = [a for a in fault.args if a.startswith("-")]
+        t0 = time.monotonic()
+        out = cli(tmp_path, *flags, *TINY, *[a for a in fault.args if a not in flags])
+        seconds = time.monotonic() - t0
+        assert out.returncode == fault.rc, out.stderr[-3000:]
+        assert seconds < fault.seconds, f"took {seconds:.0f} s"
+        if fault.line is not None:
+            last = out.stderr.strip().splitlines()[-1]
+            assert re.match("tdrg: error: " + fault.line, last), last
+            assert "Traceback" not in out.stderr and "marked FAILED" not in out.stderr
+        if fault.check:
+            fault.check(tmp_path)
+    finally:
+        unfreeze(tmp_path)
+
+
+@pytest.mark.slow
+def test_two_sweeps_started_together_get_their_own_folders(tmp_path: Path) -> None:
+    """Same second, same default sweep dir pattern: no job folder is shared or overwritten,
+    and every run's `tdrg.output_dir` holds that run's own config and log."""
+    args = ["-m", "hydra/launcher=basic", "method=td,rg", *TINY]
+    env = dict(os.environ)
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "tdrg.train", *args, f"seed={s}"],
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        for s in (0, 1)
+    ]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [e[-2000:] for _, e in outs]
+    sweeps = sorted((tmp_path / "multirun").iterdir())
+    assert len(sweeps) == 2
+    runs = runs_in(tmp_path)
+    assert len(runs) == 4
+    dirs = {r.data.tags["tdrg.output_dir"]: r for r in runs}
+    assert len(dirs) == 4
+    for job_dir, r in dirs.items():
+        overrides = (Path(job_dir) / ".hydra" / "overrides.yaml").read_text()
+        assert f"seed={r.data.params['seed']}" in overrides
+        assert f"method={r.data.params['method.name']}" in overrides
+        assert f"{r.info.run_name}: final loss" in (Path(job_dir) / "train.log").read_text()
+
+
+def test_stamps_differ_within_one_second() -> None:
+    from tdrg.config import stamp
+
+    stamps = {stamp() for _ in range(50)}
+    assert len(stamps) == 50
+    assert all(re.fullmatch(r"\d{4}-\d\d-\d\d_\d\d-\d\d-\d\d-[0-9a-f]{6}", s) for s in stamps)
