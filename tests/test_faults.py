@@ -112,8 +112,8 @@ def earlier_log_kept(folder: str) -> Callable[[Path], None]:
     return check
 
 
-def tables(db: Path) -> set[str]:
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+def tables(db: Path, mode: str = "ro") -> set[str]:
+    con = sqlite3.connect(f"file:{db}?mode={mode}", uri=True)
     try:
         return {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")}
     finally:
@@ -188,8 +188,9 @@ def one_finished_run(cwd: Path) -> None:
 
 def half_made_moved_aside(cwd: Path) -> None:
     one_finished_run(cwd)
-    (aside,) = (cwd / "mlruns").glob("mlflow.db.half-made-*")
-    assert any(t.startswith("_alembic_tmp_") for t in tables(aside))
+    moved = (cwd / "mlruns").glob("mlflow.db.half-made-*")
+    (aside,) = [p for p in moved if not p.name.endswith(("-journal", "-wal", "-shm"))]
+    assert any(t.startswith("_alembic_tmp_") for t in tables(aside, mode="rw"))
 
 
 # --- the table ---------------------------------------------------------------------------
