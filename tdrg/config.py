@@ -278,7 +278,11 @@ def check_fresh_dir(path: str, key: str) -> None:
     `tdrg.output_dir` tags point at their job folders, which a second sweep would overwrite."""
     p = Path(path)
     if p.is_file() or (p.is_dir() and any(p.iterdir())):
-        held = sorted(x.name for x in p.iterdir())[:3] if p.is_dir() else []
+        held = (
+            sorted((x.name for x in p.iterdir()), key=lambda n: (n.startswith("."), n))[:3]
+            if p.is_dir()
+            else []
+        )
         what = f" (holds {', '.join(held)}{', ...' if len(held) == 3 else ''})" if held else ""
         raise ConfigError(
             f"{key}={path} already exists{what}; its job folders belong to earlier runs: "

@@ -225,6 +225,15 @@ FAULTS = [
         needs_chattr=True,
     ),
     Fault(
+        "read-only store folder in a sweep",
+        ["-m", "seed=0,1"],
+        setup=frozen_empty_store_folder,
+        line=r"tracking store sqlite:///mlruns/mlflow\.db: cannot write in folder mlruns ",
+        check=no_runs,
+        seconds=90,
+        needs_chattr=True,
+    ),
+    Fault(
         "populated store is read-only",
         [],
         setup=frozen_store,
