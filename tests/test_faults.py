@@ -186,6 +186,12 @@ def one_finished_run(cwd: Path) -> None:
     assert not any(t.startswith("_alembic_tmp_") for t in tables(cwd / DB))
 
 
+def store_never_half_made(cwd: Path) -> None:
+    """The next command works, and not by repairing: the kill left no half-made store."""
+    one_finished_run(cwd)
+    assert not list((cwd / "mlruns").glob("mlflow.db.half-made-*"))
+
+
 def half_made_moved_aside(cwd: Path) -> None:
     one_finished_run(cwd)
     moved = (cwd / "mlruns").glob("mlflow.db.half-made-*")
@@ -287,7 +293,7 @@ FAULTS = [
         [],
         setup=kill_during_schema_creation(OPEN_STORE),
         rc=0,
-        check=one_finished_run,
+        check=store_never_half_made,
         slow=True,
     ),
     Fault(
