@@ -290,25 +290,30 @@ def check_fresh_dir(path: str, key: str) -> None:
         )
 
 
-class FreshDirCallback(Callback):
-    """Stop a sweep (or run) before it writes anything when its output folder is in use.
+def refuse(reason: str) -> typing.NoReturn:
+    """Stop from inside a Hydra callback: print the reason as the CLI would, exit 2. Hydra turns
+    a callback's exceptions into warnings and goes on; SystemExit is no Exception, it gets out."""
+    print(f"tdrg: error: {reason}", file=sys.stderr)
+    raise SystemExit(2)
 
-    Hydra turns a callback's exceptions into warnings and goes on, so this one prints the
-    reason as the CLI would and exits (SystemExit is not an Exception: it gets through)."""
+
+class PreflightCallback(Callback):
+    """What can be refused before any job starts (or is submitted to a cluster), refused there,
+    in one line: a key the schema does not know, an output folder already in use."""
 
     @staticmethod
-    def _check(path: str, key: str) -> None:
+    def _check(config: DictConfig, path: str, key: str) -> None:
         try:
+            check_known(config)
             check_fresh_dir(path, key)
         except ConfigError as e:
-            print(f"tdrg: error: {e}", file=sys.stderr)
-            raise SystemExit(2) from e
+            refuse(str(e))
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        self._check(str(config.hydra.run.dir), "hydra.run.dir")
+        self._check(config, str(config.hydra.run.dir), "hydra.run.dir")
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        self._check(str(config.hydra.sweep.dir), "hydra.sweep.dir")
+        self._check(config, str(config.hydra.sweep.dir), "hydra.sweep.dir")
 
 
 def _choice(what: str, value: str, choices: tuple[str, ...]) -> None:

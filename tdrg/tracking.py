@@ -286,9 +286,10 @@ class StoreCallback(Callback):
         if uri:
             try:
                 open_store(str(uri))
-            except TrackingError as e:
-                log.error("%s", e)
-                raise
+            except TrackingError as e:  # stop before any job starts (or is submitted)
+                from tdrg.config import refuse
+
+                refuse(str(e))
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
         self._prepare(config)

@@ -324,9 +324,10 @@ def test_fault(tmp_path: Path, fault: Fault) -> None:
         assert out.returncode == fault.rc, out.stderr[-3000:]
         assert seconds < fault.seconds, f"took {seconds:.0f} s"
         if fault.line is not None:
-            last = out.stderr.strip().splitlines()[-1]
-            assert re.match("tdrg: error: " + fault.line, last), last
-            assert "Traceback" not in out.stderr and "marked FAILED" not in out.stderr
+            lines = out.stderr.strip().splitlines()
+            assert re.match("tdrg: error: " + fault.line, lines[-1]), lines[-1]
+            said = [ln for ln in lines if " INFO mlflow." not in ln]  # MLflow's set-up notes
+            assert said == lines[-1:], out.stderr[-3000:]  # one line: no warning, no traceback
         if fault.check:
             fault.check(tmp_path)
     finally:

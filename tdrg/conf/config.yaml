@@ -14,7 +14,7 @@ defaults:
 
 hydra:
   # A fresh folder per sweep (run): the time and a random suffix. A folder that already holds
-  # anything is refused (tdrg.config.FreshDirCallback), so no job overwrites an earlier one's.
+  # anything is refused (tdrg.config.PreflightCallback), so no job overwrites an earlier one's.
   run:
     dir: multirun/single/${tdrg.stamp:}
   sweep:
@@ -23,7 +23,7 @@ hydra:
   job:
     chdir: false
   callbacks:
-    fresh_dirs:
-      _target_: tdrg.config.FreshDirCallback
+    preflight:  # unknown keys and used output folders, refused before any job starts
+      _target_: tdrg.config.PreflightCallback
     tracking_store:
       _target_: tdrg.tracking.StoreCallback
