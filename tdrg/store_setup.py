@@ -119,6 +119,17 @@ def _count(db: Path, table: str) -> int:
         con.close()
 
 
+def _holds_tables(db: Path) -> bool:
+    """False for an empty file or an empty database; True otherwise (a file that is no
+    database counts as holding something: it is left for MLflow to report)."""
+    if db.stat().st_size == 0:
+        return False
+    try:
+        return bool(_tables(db))
+    except sqlite3.DatabaseError:
+        return True
+
+
 def _remove_stale(folder: Path) -> None:
     now = time.time()
     for p in folder.glob(f"{TMP_PREFIX}*"):
@@ -144,13 +155,10 @@ def repair_half_made(db: Path, uri: str) -> None:
     except sqlite3.DatabaseError:
         return  # not a database at all: MLflow's own message says so, and we leave it be
     if not tables:
-        half = db.stat().st_size > 0  # an empty file is a fresh store for SQLite
-        if not half:
-            return
+        return  # an empty file: a fresh store for SQLite, built below
     leftovers = sorted(t for t in tables if t.startswith("_alembic_tmp_"))
-    unversioned = tables and "alembic_version" in tables and _count(db, "alembic_version") == 0
-    no_version = tables and "alembic_version" not in tables
-    if not (leftovers or unversioned or no_version):
+    unversioned = "alembic_version" not in tables or _count(db, "alembic_version") == 0
+    if not (leftovers or unversioned):
         return
     runs = _count(db, "runs") if "runs" in tables else 0
     what = f"table {leftovers[0]}" if leftovers else "no schema version"
@@ -160,11 +168,12 @@ def repair_half_made(db: Path, uri: str) -> None:
             "back it up and run `mlflow db upgrade` on it"
         )
     aside = db.with_name(f"{db.name}.half-made-{time.strftime('%Y%m%d-%H%M%S')}")
-    for suffix in ("-journal", "-wal", "-shm"):  # SQLite pairs these with the db by name
-        side = db.with_name(db.name + suffix)
-        if side.exists():
-            os.replace(side, aside.with_name(aside.name + suffix))
-    os.replace(db, aside)
+    with contextlib.suppress(FileNotFoundError):  # another command moved it first
+        for suffix in ("-journal", "-wal", "-shm"):  # SQLite pairs these with the db by name
+            side = db.with_name(db.name + suffix)
+            if side.exists():
+                os.replace(side, aside.with_name(aside.name + suffix))
+        os.replace(db, aside)
     log.warning("tracking store %s was half-made (%s, no runs): moved to %s", uri, what, aside)
 
 
@@ -179,7 +188,7 @@ def prepare_sqlite(db: Path, uri: str) -> None:
     _remove_stale(folder)
     if db.exists():
         repair_half_made(db, uri)
-    if db.exists() and db.stat().st_size > 0:
+    if db.exists() and _holds_tables(db):
         return  # an existing store: MLflow upgrades it in place if it is older
     fd, name = tempfile.mkstemp(prefix=TMP_PREFIX, suffix=".db", dir=folder)
     os.close(fd)
@@ -189,8 +198,8 @@ def prepare_sqlite(db: Path, uri: str) -> None:
     os.chmod(tmp, 0o666 & ~umask)  # as SQLite would create it (mkstemp's is owner-only)
     try:
         _build_schema(tmp)
-        if db.exists() and db.stat().st_size == 0:
-            os.replace(tmp, db)  # an empty file is no store: nothing of anyone's is lost
+        if db.exists() and not _holds_tables(db):
+            os.replace(tmp, db)  # an empty database is no store: nothing of anyone's is lost
             return
         try:
             os.link(tmp, db)  # atomic, and fails if another command's store is there

@@ -35,6 +35,7 @@ def test_installed_package_finds_its_configs_and_trains(tmp_path: Path) -> None:
         timeout=300,
     )
     assert (site / "tdrg" / "conf" / "config.yaml").is_file()
+    assert (site / "tdrg" / "conf" / "hydra" / "launcher" / "slurm.yaml").is_file()
     env = {**os.environ, "PYTHONPATH": str(site)}
     work = tmp_path / "elsewhere"
     work.mkdir()
