@@ -30,8 +30,13 @@ def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> 
 
     from tdrg.liveness import reap
 
-    client = open_store(uri)
-    reap(client)  # a run whose process is gone shows as KILLED, not RUNNING
+    client = open_store(uri, write=False)
+    try:
+        reap(client)  # a run whose process is gone shows as KILLED, not RUNNING
+    except Exception as e:  # a read-only store: show the runs as they are
+        print(
+            f"note: runs of gone processes not marked KILLED ({type(e).__name__})", file=sys.stderr
+        )
     exps = [e.experiment_id for e in client.search_experiments()]
     if not exps:
         return pd.DataFrame(columns=list(COLUMNS.values()))

@@ -67,17 +67,21 @@ def _artifact_uri(root: str) -> str:
     return root if "://" in root else Path(root).resolve().as_uri()
 
 
-def open_store(uri: str, retry_seconds: float = 30.0) -> Any:
+def open_store(uri: str, retry_seconds: float = 30.0, write: bool = True) -> Any:
     """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed.
 
     On a server (http URI), MLflow's HTTP retries are bounded so that a call to a dead server
-    gives up after about `retry_seconds` (tdrg/spool.py).
+    gives up after about `retry_seconds` (tdrg/spool.py). `write=False` (readers: the summary)
+    skips the checks that the store can be written.
     """
     from mlflow.tracking import MlflowClient
 
+    from tdrg import store_setup  # checks and atomic schema set-up, in one line each
+
+    store_setup.check_scheme(uri)
     db = _local_sqlite_path(uri)
-    if db is not None:
-        db.parent.mkdir(parents=True, exist_ok=True)
+    if db is not None and (write or not db.exists()):
+        store_setup.prepare_sqlite(db, uri)
     if spool.is_remote(uri):
         spool.bound_retries(retry_seconds)
         _check_server(uri, timeout=min(5.0, retry_seconds))
@@ -473,9 +477,10 @@ class StoreCallback(Callback):
         if uri:
             try:
                 client = open_store(str(uri), max(float(seconds), 1.0))
-            except TrackingError as e:
-                log.error("%s", e)
-                raise
+            except TrackingError as e:  # stop before any job starts (or is submitted)
+                from tdrg.config import refuse
+
+                refuse(str(e))
             reap(client)  # runs of killed processes: KILLED, before any job looks for its own
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
