@@ -153,7 +153,8 @@ def git_commit() -> str:
 
 @functools.cache
 def code_version() -> str:
-    """The commit, and for a dirty checkout a hash of its diff: what a run key ties runs to."""
+    """The commit, and for a dirty checkout a hash of the package's diff (code and configs,
+    not docs or tests): what a run key ties runs to."""
     import hashlib
 
     commit = git_commit()
@@ -162,7 +163,7 @@ def code_version() -> str:
     here = Path(__file__).resolve().parent
     try:
         diff = subprocess.run(
-            ["git", "diff", "HEAD"], cwd=here, capture_output=True, timeout=10
+            ["git", "diff", "HEAD", "--", "."], cwd=here, capture_output=True, timeout=10
         ).stdout
     except (OSError, subprocess.SubprocessError):
         diff = str(time.time()).encode()  # unknown changes: never resume across them

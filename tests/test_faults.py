@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import sqlite3
 import subprocess
 import sys
@@ -21,6 +22,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -42,6 +44,13 @@ class Fault:
     """Upper bound on the command's wall time (this 2-core machine is shared: generous)."""
     needs_chattr: bool = False
     slow: bool = False
+    during: Callable[[Path, subprocess.Popen[str]], None] | None = None
+    """Acts on the command while it runs (a signal, a removed folder, a killed server)."""
+    tiny: bool = True
+    """Prepend the tiny training size (rows that must train a while bring their own)."""
+    prefix: str = "tdrg: error: "
+    only_line: bool = True
+    """stderr holds that one line only (False: Hydra's "Error executing job" may precede it)."""
 
 
 # --- set-ups and checks ------------------------------------------------------------------
@@ -199,6 +208,160 @@ def half_made_moved_aside(cwd: Path) -> None:
     assert any(t.startswith("_alembic_tmp_") for t in tables(aside, mode="rw"))
 
 
+# --- faults while a job trains: kills, signals, a removed folder, a dead server -----------
+
+SHORT = [  # trains for some seconds, with a checkpoint every 200 steps
+    "train.steps=4000",
+    "train.hidden=[16,16]",
+    "train.log_every=10",
+    "train.progress=false",
+    "eval.every=500",
+    "checkpoint.every=200",
+    "checkpoint.dir=ck",
+]
+
+
+def start(cwd: Path, *args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "tdrg.train", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def checkpoints(n: int) -> Callable[[Path, subprocess.Popen[str]], None]:
+    """Wait until `n` checkpoints exist (the jobs are mid-run), then a little more."""
+
+    def wait(cwd: Path, proc: subprocess.Popen[str]) -> None:
+        end = time.monotonic() + 300
+        while len(list((cwd / "ck").glob("*.pt"))) < n:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < end, "no checkpoint in time"
+            time.sleep(0.2)
+        time.sleep(1.0)
+
+    return wait
+
+
+def then(*steps: Callable[[Path, subprocess.Popen[str]], None]):
+    def run(cwd: Path, proc: subprocess.Popen[str]) -> None:
+        for step in steps:
+            step(cwd, proc)
+
+    return run
+
+
+def send(sig: int) -> Callable[[Path, subprocess.Popen[str]], None]:
+    def act(cwd: Path, proc: subprocess.Popen[str]) -> None:
+        import psutil
+
+        family = psutil.Process(proc.pid).children(recursive=True)
+        (cwd / "family.txt").write_text("\n".join(str(p.pid) for p in family))
+        proc.send_signal(sig)
+
+    return act
+
+
+def remove_artifacts(cwd: Path, proc: subprocess.Popen[str]) -> None:
+    shutil.rmtree(cwd / "mlruns" / "artifacts")
+
+
+def killed_job(cwd: Path) -> None:
+    """A job of SHORT killed with SIGKILL mid-run: its run is left RUNNING."""
+    proc = start(cwd, *SHORT)
+    checkpoints(1)(cwd, proc)
+    proc.kill()
+    proc.wait(30)
+    assert [r.info.status for r in runs_in(cwd)] == ["RUNNING"]
+
+
+def resumed_into_one_run(cwd: Path) -> None:
+    (run,) = runs_in(cwd)
+    assert run.info.status == "FINISHED" and int(run.data.tags["tdrg.resumed_from_step"]) > 0
+
+
+def statuses(*expected: str) -> Callable[[Path], None]:
+    def check(cwd: Path) -> None:
+        assert sorted(r.info.status for r in runs_in(cwd)) == sorted(expected)
+
+    return check
+
+
+def stopped_whole(*expected: str) -> Callable[[Path], None]:
+    """The runs end KILLED with the signal as reason, and no process of the command is left."""
+
+    def check(cwd: Path) -> None:
+        import psutil
+
+        statuses(*expected)(cwd)
+        assert all("stopped by SIG" in r.data.tags["tdrg.status_reason"] for r in runs_in(cwd))
+        time.sleep(1.0)
+        pids = [int(p) for p in (cwd / "family.txt").read_text().split()]
+        left = [p for p in pids if psutil.pid_exists(p) and psutil.Process(p).status() != "zombie"]
+        assert not left, left
+
+    return check
+
+
+SERVERS: dict[Path, Any] = {}
+
+
+def server_up(cwd: Path) -> None:
+    from tests.test_tracking_server import Server
+
+    srv = SERVERS[cwd] = Server(cwd / "server").start()
+    (cwd / "uri").write_text(srv.uri)
+
+
+def server_killed_once_the_run_logs(cwd: Path, proc: subprocess.Popen[str]) -> None:
+    from mlflow.tracking import MlflowClient
+
+    srv = SERVERS[cwd]
+    client, end = MlflowClient(srv.uri), time.monotonic() + 240
+    while time.monotonic() < end and proc.poll() is None:
+        exps = client.search_experiments()
+        runs = client.search_runs([e.experiment_id for e in exps]) if exps else []
+        if runs and client.get_metric_history(runs[0].info.run_id, "loss"):
+            break
+        time.sleep(0.2)
+    srv.kill()
+
+
+def replayed_into_the_restarted_server(cwd: Path) -> None:
+    from mlflow.tracking import MlflowClient
+
+    srv = SERVERS.pop(cwd).start()
+    try:
+        (where,) = cwd.glob("multirun/single/*/unsent/*")
+        out = subprocess.run(
+            [sys.executable, "-m", "tdrg.tracking", "replay", str(where)],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert out.returncode == 0, out.stderr[-2000:]
+        client = MlflowClient(srv.uri)
+        runs = client.search_runs([e.experiment_id for e in client.search_experiments()])
+        assert [r.info.status for r in runs] == ["FINISHED"]
+    finally:
+        srv.kill()
+
+
+def corrupt_cache(cwd: Path) -> None:
+    """Build the default dataset into a private cache, then overwrite every entry."""
+    cache = cwd / "cache"
+    os.environ["TDRG_CACHE_DIR"] = str(cache)
+    assert cli(cwd, *TINY).returncode == 0
+    entries = [p for p in cache.rglob("*") if p.is_file()]
+    assert entries
+    for p in entries:
+        p.write_bytes(b"garbage")
+    shutil.rmtree(cwd / "mlruns")
+
+
 # --- the table ---------------------------------------------------------------------------
 
 FAULTS = [
@@ -288,6 +451,104 @@ FAULTS = [
         line=r"hydra\.run\.dir=multirun/single/mine already exists \(holds 0\); ",
         check=earlier_log_kept("multirun/single/mine"),
     ),
+    Fault("unknown env", ["env=nope"], line=r"Could not find 'env/nope'", check=no_runs),
+    Fault("gamma at 1", ["gamma=1.0"], line=r"gamma must be in \[0, 1\), got 1\.0$", check=no_runs),
+    Fault(
+        "negative steps",
+        ["train.steps=-3"],
+        line=r"train\.steps must be positive, got -3$",
+        check=no_runs,
+    ),
+    Fault(
+        "phi outside [0, 1] in a sweep",
+        ["-m", "method=residual", "method.phi=2"],
+        line=r"method\.phi must be in \[0, 1\], got 2\.0$",
+        check=no_runs,
+        only_line=False,
+    ),
+    Fault(
+        "unreachable tracking server",
+        ["tracking.uri=http://127.0.0.1:9"],
+        line=r"tracking server http://127\.0\.0\.1:9 is unreachable",
+        check=no_runs,
+    ),
+    Fault(
+        "a diverging run",
+        ["train.lr=1e30"],
+        rc=1,
+        line=r"run diverged \(loss is .*\); its MLflow run is marked FAILED$",
+        check=statuses("FAILED"),
+        only_line=False,
+    ),
+    Fault(
+        "corrupt dataset cache",
+        [],
+        setup=corrupt_cache,
+        rc=0,
+        check=statuses("FINISHED"),
+        slow=True,
+    ),
+    Fault(
+        "SIGKILL of a job, then the same command",
+        SHORT,
+        setup=killed_job,
+        rc=0,
+        check=resumed_into_one_run,
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "SIGTERM to a sweep's parent",
+        ["-m", "method=td,rg", *SHORT],
+        during=then(checkpoints(2), send(signal.SIGTERM)),
+        rc=128 + signal.SIGTERM,
+        prefix="tdrg: stopped by SIGTERM",
+        line=r": open runs are marked KILLED \(checkpointed\); run the same command again",
+        check=stopped_whole("KILLED", "KILLED"),
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "Ctrl-C (SIGINT) to a single run",
+        SHORT,
+        during=then(checkpoints(1), send(signal.SIGINT)),
+        rc=128 + signal.SIGINT,
+        prefix="tdrg: stopped by SIGINT",
+        line=r": open runs are marked KILLED",
+        check=stopped_whole("KILLED"),
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "artifact folder removed mid-run",
+        SHORT,
+        during=then(checkpoints(1), remove_artifacts),
+        rc=2,
+        line=r"run \w+ is marked FAILED: artifacts it logged are missing from the store "
+        r"\(config\.yaml",
+        check=statuses("FAILED"),
+        tiny=False,
+        seconds=300,
+        only_line=False,
+        slow=True,
+    ),
+    Fault(
+        "tracking server killed mid-run",
+        [*SHORT, "tracking.uri={uri}", "tracking.retry_seconds=5"],
+        setup=server_up,
+        during=server_killed_once_the_run_logs,
+        rc=3,
+        line=r"tracking server http://127\.0\.0\.1:\d+ unreachable; run data spooled to "
+        r".*/unsent/\w+; replay with: python -m tdrg\.tracking replay ",
+        check=replayed_into_the_restarted_server,
+        tiny=False,
+        seconds=400,
+        only_line=False,
+        slow=True,
+    ),
     Fault(
         "killed during the store's schema creation",
         [],
@@ -314,24 +575,41 @@ FAULTS = [
 def test_fault(tmp_path: Path, fault: Fault) -> None:
     if fault.needs_chattr and not has_chattr(tmp_path):
         pytest.skip("needs chattr +i (root on a file system with immutable files)")
+    cache = os.environ.get("TDRG_CACHE_DIR")
     try:
         if fault.setup:
             fault.setup(tmp_path)
-        flags = [a for a in fault.args if a.startswith("-")]
+        uri = tmp_path / "uri"
+        args = [a.format(uri=uri.read_text()) if uri.exists() else a for a in fault.args]
+        flags = [a for a in args if a.startswith("-")]
+        args = [*flags, *(TINY if fault.tiny else []), *[a for a in args if a not in flags]]
         t0 = time.monotonic()
-        out = cli(tmp_path, *flags, *TINY, *[a for a in fault.args if a not in flags])
+        if fault.during is None:
+            out = cli(tmp_path, *args)
+            rc, err = out.returncode, out.stderr
+        else:
+            proc = start(tmp_path, *args)
+            fault.during(tmp_path, proc)
+            _, err = proc.communicate(timeout=fault.seconds)
+            rc = proc.returncode
         seconds = time.monotonic() - t0
-        assert out.returncode == fault.rc, out.stderr[-3000:]
+        assert rc == fault.rc, err[-3000:]
         assert seconds < fault.seconds, f"took {seconds:.0f} s"
         if fault.line is not None:
-            lines = out.stderr.strip().splitlines()
-            assert re.match("tdrg: error: " + fault.line, lines[-1]), lines[-1]
+            lines = err.strip().splitlines()
+            assert re.match(re.escape(fault.prefix) + fault.line, lines[-1]), lines[-1]
+            assert "Traceback" not in err, err[-3000:]
             said = [ln for ln in lines if " INFO mlflow." not in ln]  # MLflow's set-up notes
-            assert said == lines[-1:], out.stderr[-3000:]  # one line: no warning, no traceback
+            if fault.only_line:  # one line: no warning, no traceback
+                assert said == lines[-1:], err[-3000:]
         if fault.check:
             fault.check(tmp_path)
     finally:
         unfreeze(tmp_path)
+        if cache is not None:
+            os.environ["TDRG_CACHE_DIR"] = cache  # a set-up may point it elsewhere
+        if (srv := SERVERS.pop(tmp_path, None)) is not None:
+            srv.kill()
 
 
 @pytest.mark.slow
