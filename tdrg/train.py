@@ -7,6 +7,7 @@ import signal
 import sys
 import traceback
 from pathlib import Path
+from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -72,6 +73,24 @@ def one_line(e: BaseException) -> str:
     return line
 
 
+class _QuietHydra:
+    """stderr without Hydra's "Error executing job with overrides: [...]" line: the failure's
+    own line follows it (and a sweep's progress names the job), so one line is said once."""
+
+    NOISE = "Error executing job with overrides:"
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        if text.startswith(self.NOISE):
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
 def cli() -> None:
     """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero: 2 for bad
     input or an unusable store, 3 when the tracking server went away and runs were spooled
@@ -84,6 +103,7 @@ def cli() -> None:
     # workers ended by a signal leave semaphores that the resource tracker then warns about
     os.environ.setdefault("PYTHONWARNINGS", "ignore:resource_tracker:UserWarning")
     signals.install()
+    sys.stderr = _QuietHydra(sys.stderr)
     try:
         main()
     except KeyboardInterrupt as e:

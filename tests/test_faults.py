@@ -354,7 +354,7 @@ def corrupt_cache(cwd: Path) -> None:
     """Build the default dataset into a private cache, then overwrite every entry."""
     cache = cwd / "cache"
     os.environ["TDRG_CACHE_DIR"] = str(cache)
-    assert cli(cwd, *TINY).returncode == 0
+    assert cli(cwd, "env=cartpole", *TINY).returncode == 0
     entries = [p for p in cache.rglob("*") if p.is_file()]
     assert entries
     for p in entries:
@@ -451,7 +451,7 @@ FAULTS = [
         line=r"hydra\.run\.dir=multirun/single/mine already exists \(holds 0\); ",
         check=earlier_log_kept("multirun/single/mine"),
     ),
-    Fault("unknown env", ["env=nope"], line=r"Could not find 'env/nope'", check=no_runs),
+    Fault("unknown env", ["env=nope"], line=r".*Could not find 'env/nope'", check=no_runs),
     Fault("gamma at 1", ["gamma=1.0"], line=r"gamma must be in \[0, 1\), got 1\.0$", check=no_runs),
     Fault(
         "negative steps",
@@ -464,7 +464,6 @@ FAULTS = [
         ["-m", "method=residual", "method.phi=2"],
         line=r"method\.phi must be in \[0, 1\], got 2\.0$",
         check=no_runs,
-        only_line=False,
     ),
     Fault(
         "unreachable tracking server",
@@ -478,11 +477,10 @@ FAULTS = [
         rc=1,
         line=r"run diverged \(loss is .*\); its MLflow run is marked FAILED$",
         check=statuses("FAILED"),
-        only_line=False,
     ),
     Fault(
         "corrupt dataset cache",
-        [],
+        ["env=cartpole"],
         setup=corrupt_cache,
         rc=0,
         check=statuses("FINISHED"),
@@ -532,7 +530,6 @@ FAULTS = [
         check=statuses("FAILED"),
         tiny=False,
         seconds=300,
-        only_line=False,
         slow=True,
     ),
     Fault(

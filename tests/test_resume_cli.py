@@ -1,5 +1,6 @@
 """Killed jobs through the real CLI: SIGKILL then rerun resumes one run to the same numbers;
-SIGTERM to a sweep's parent stops every process and leaves its runs KILLED, then resumable."""
+SIGTERM to a sweep's parent stops every process and leaves its runs KILLED, and the rerun
+resumes them to the numbers of a sweep never stopped."""
 
 from __future__ import annotations
 
@@ -139,3 +140,13 @@ def test_sigterm_to_a_sweep_stops_every_process_and_its_runs_resume(tmp_path: Pa
     assert sorted(r.info.run_id for r in after) == sorted(r.info.run_id for r in runs)
     assert all(r.info.status == "FINISHED" for r in after)
     assert os.path.isdir(tmp_path / "ck") and not list((tmp_path / "ck").glob("*.pt"))
+
+    ref_dir = tmp_path / "ref"  # the same sweep, never stopped
+    ref_dir.mkdir()
+    ref = cli(ref_dir, *args)
+    assert ref.returncode == 0, ref.stderr[-2000:]
+    by_name = {r.info.run_name: r for r in runs_in(ref_dir)}
+    for r in after:
+        assert histories(client_of(tmp_path), r) == histories(
+            client_of(ref_dir), by_name[r.info.run_name]
+        ), r.info.run_name
