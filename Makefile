@@ -48,11 +48,11 @@ paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (re
 paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its cost estimate first)
 	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)
 
-test: $(STAMP)  ## the whole suite, slow end-to-end tests included
-	$(BIN)/pytest
+test: $(STAMP)  ## the whole suite, slow end-to-end tests included (one pytest worker per core)
+	$(BIN)/pytest -n auto
 
 test-fast: $(STAMP)  ## the suite without the slow tests
-	$(BIN)/pytest -m "not slow"
+	$(BIN)/pytest -n auto -m "not slow"
 
 lint: $(STAMP)  ## ruff lint and format check
 	$(BIN)/ruff check .
