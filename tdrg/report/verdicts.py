@@ -147,8 +147,8 @@ def judge(
             )
             overall = stats.paired(np.nanmean(a, axis=1), np.nanmean(b, axis=1))
             ours = (
-                f"{c.a}−{c.b} holds at {ok.count(REPRODUCED)}/{len(al)} alphas, fails at "
-                f"{ok.count(CONTRADICTED)}; mean over alphas {_fmt(overall['mean'])} "
+                f"{c.a}−{c.b} holds at {ok.count(REPRODUCED)}/{len(al)} alphas, is reversed "
+                f"at {ok.count(CONTRADICTED)}; mean over alphas {_fmt(overall['mean'])} "
                 f"CI {_ci(overall['ci'])}, n={overall['n']} pairs, "
                 f"Wilcoxon p={_fmt(overall['p'])}, "
                 f"bootstrap seed {overall['seed']}"
