@@ -308,8 +308,9 @@ def f4(store, exp_runs, path, q=None):
         ax.text(i, good[i] + bad[i], f"{bad[i]}/{good[i] + bad[i]} bad", ha="center", va="bottom")
     ax.set_xticks(x, labels)
     ax.set_ylabel("trials")
+    ax.set_ylim(0, max([g + b for g, b in zip(good, bad, strict=True)] + [1]) * 1.35)
     ax.set_title("policy outcome over all trials", fontsize=10)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper right")
     fig.suptitle(
         f"F4 · Grid World, TD beside RG from one init ({why}; init {r['params.init_fingerprint']})"
     )
