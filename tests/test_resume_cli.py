@@ -16,27 +16,8 @@ import psutil
 import pytest
 from mlflow.tracking import MlflowClient
 
+from tests.test_faults import SHORT, start
 from tests.test_train_cli import cli, runs_in
-
-SHORT = [
-    "train.steps=4000",
-    "train.hidden=[16,16]",
-    "train.log_every=10",
-    "train.progress=false",
-    "eval.every=500",
-    "checkpoint.every=200",
-    "checkpoint.dir=ck",
-]
-
-
-def start(cwd: Path, *args: str) -> subprocess.Popen[str]:
-    return subprocess.Popen(
-        [sys.executable, "-m", "tdrg.train", *args],
-        cwd=cwd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
 
 
 def wait_for_checkpoints(
