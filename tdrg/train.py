@@ -124,6 +124,9 @@ def cli() -> None:
         print(f"tdrg: error: run diverged ({e}); its MLflow run is marked FAILED", file=sys.stderr)
         sys.exit(1)
     except Exception as e:
+        if isinstance(e, ValueError) and _from_hydra_command_line(e):  # e.g. -m with --cfg
+            print(f"tdrg: error: {_first_line(e)} (see --hydra-help)", file=sys.stderr)
+            sys.exit(2)
         traceback.print_exc()
         runs = getattr(e, "tdrg_runs", [])
         where = (
@@ -133,6 +136,14 @@ def cli() -> None:
         )
         print(f"tdrg: error: {type(e).__name__}: {_first_line(e)} ({where})", file=sys.stderr)
         sys.exit(1)
+
+
+def _from_hydra_command_line(e: BaseException) -> bool:
+    """Whether Hydra raised `e` itself while reading its flags (a usage error, not a failure)."""
+    tb = e.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb is not None and tb.tb_frame.f_code.co_name == "_run_hydra"
 
 
 if __name__ == "__main__":

@@ -384,6 +384,13 @@ FAULTS = [
         check=no_runs,
     ),
     Fault(
+        "Hydra flags that exclude each other",
+        ["-m", "--cfg=hydra", "seed=0,1"],
+        line=r"Only one of --run, --multirun, --cfg, --info and --shell_completion can be "
+        r"specified \(see --hydra-help\)$",
+        check=no_runs,
+    ),
+    Fault(
         "empty store folder is read-only",
         [],
         setup=frozen_empty_store_folder,
