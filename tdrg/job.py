@@ -216,6 +216,8 @@ def _run_group(
         shared = wall - sum(hooks.eval_seconds) - (sum(tr.seconds for tr in runs) - tracked0)
         out: list[dict[str, Any] | BaseException] = []
         for i, (tr, m, net, final) in enumerate(zip(runs, members, nets, finals, strict=True)):
+            for other in runs[i:]:  # members still waiting their turn are alive too
+                other.heartbeat()
             try:
                 if isinstance(final, DivergedError):
                     raise final
