@@ -89,6 +89,15 @@ def build(args) -> dict:
         )
         for _, r in left.iterrows()
     ]
+    left_out += [
+        (
+            r.get("tags.mlflow.runName", r["run_id"]),
+            r.get("tags.tdrg.experiment", ""),
+            "FINISHED",
+            "repeated by a later run with the same run key; only the latest counts",
+        )
+        for _, r in verdicts.superseded(store.runs[store.runs["status"] == "FINISHED"]).iterrows()
+    ]
     meta = {
         "uri": args.uri,
         "filters": json.dumps(filters) if filters else "none",

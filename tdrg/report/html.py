@@ -71,7 +71,7 @@ def page(meta: dict, verdicts, figures: list[tuple[str, str, str]], left_out) ->
             f"<figure id='{e(name)}'><img src='{e(png)}' alt='{e(name)}'>"
             f"<figcaption><b>{e(name)}.</b> {e(cap)}</figcaption></figure>"
         )
-    out.append("<h2 id='left-out'>Runs left out (not FINISHED)</h2>")
+    out.append("<h2 id='left-out'>Runs left out (not FINISHED, or repeated)</h2>")
     if left_out:
         out.append(
             "<table><thead><tr><th>run</th><th>experiment</th><th>status</th>"

@@ -40,10 +40,22 @@ class Verdict:
 
 
 def finished(store: Store) -> pd.DataFrame:
+    """The FINISHED runs that count: of runs repeating one run key, only the latest."""
     r = store.runs
     if r.empty:
         return r
-    return r[r["status"] == "FINISHED"]
+    fin = r[r["status"] == "FINISHED"]
+    return fin.drop(superseded(fin).index)
+
+
+def superseded(fin: pd.DataFrame) -> pd.DataFrame:
+    """FINISHED runs that a later FINISHED run with the same `tdrg.run_key` repeats (the same
+    config, seed, stack place and code, e.g. rerun with `resume=false`): counted once, not twice."""
+    col = "tags.tdrg.run_key"
+    if col not in fin or fin.empty:
+        return fin.iloc[0:0]
+    keyed = fin[fin[col].fillna("").astype(str) != ""].sort_values("start_time", kind="stable")
+    return keyed[keyed.duplicated(col, keep="last")]
 
 
 def groups_key(runs: pd.DataFrame) -> pd.Series:
