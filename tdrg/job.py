@@ -111,13 +111,18 @@ class _Job:
         return out
 
 
+RESUMABLE = ("KILLED", "FINISHED")
+"""Statuses a rerun reopens (FINISHED only beside KILLED members of the same group)."""
+
+
 def _run_group(
     job: _Job, members: list[Config], parents: list[Parent | None]
 ) -> list[dict[str, Any] | BaseException]:
     """Train members that share everything but the seed as one learner, one run each.
 
     Each run is found again by its key: rerun with `resume=true`, a group whose runs all
-    FINISHED is kept as it is, and one with KILLED runs goes on from its checkpoint.
+    FINISHED is kept as it is, and one with KILLED runs goes on from its checkpoint in the
+    same runs.
     """
     env, transitions, device, dtype = job.env, job.transitions, job.device, job.dtype
     head, k = members[0], len(members)
@@ -133,8 +138,13 @@ def _run_group(
         )
         return [_stored_summary(f) for f in found]
     path = checkpoint.group_path(head.checkpoint.dir, keys)
+    # killed while its members were being finished: reopen the FINISHED ones too (their points
+    # are kept, not logged twice) so that the group trains on without new runs beside them
+    ended = head.resume and all(f is not None and f.info.status in RESUMABLE for f in found)
     reopen = [
-        f.info.run_id if head.resume and f is not None and f.info.status == "KILLED" else None
+        f.info.run_id
+        if head.resume and f is not None and (f.info.status == "KILLED" or ended)
+        else None
         for f in found
     ]
     state = checkpoint.load(path) if head.resume and all(reopen) else None
