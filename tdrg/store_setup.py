@@ -143,7 +143,15 @@ def _build_schema(path: Path) -> None:
     from mlflow.store.tracking import DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH
     from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
 
-    store = SqlAlchemyStore(f"sqlite:///{path}", DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH)
+    quiet = [logging.getLogger(n) for n in ("mlflow.store.db.utils", "alembic")]
+    levels = [q.level for q in quiet]
+    for q in quiet:  # "Creating initial MLflow database tables...": not news to the user
+        q.setLevel(logging.WARNING)
+    try:
+        store = SqlAlchemyStore(f"sqlite:///{path}", DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH)
+    finally:
+        for q, level in zip(quiet, levels, strict=True):
+            q.setLevel(level)
     store.engine.dispose()  # MLflow's default for a local store, as MlflowClient would pass
 
 
