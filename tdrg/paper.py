@@ -197,8 +197,10 @@ def main(argv: list[str] | None = None) -> int:
             return 0
     uri = plans[0].cfg.tracking.uri
     commit = git_commit()
-    total = sum(p.runs for p in plans)
-    done_runs, failed = 0, []
+    # the ETA weighs each experiment by the cost model's FLOPs, not by its count of runs
+    work = {p.name: p.runs * cost(p)[0] for p in plans}
+    total = sum(work.values())
+    done_work, failed = 0.0, []
     t0 = time.time()
     for i, p in enumerate(plans, 1):
         try:
@@ -209,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
         head = f"[{i}/{len(plans)}] {p.name}: {p.runs} runs ({p.jobs} jobs x {p.trials} trials)"
         if have >= p.runs:
             print(f"{head}: already FINISHED for {commit[:12]} at {args.scale} scale, skipped")
-            total -= p.runs
+            total -= work[p.name]
             continue
         print(f"{head} ...", flush=True)
         extra = [f"trials={p.cfg.experiment.trials[args.scale]}"] if args.stack else []
@@ -225,9 +227,9 @@ def main(argv: list[str] | None = None) -> int:
         ]
         t = time.time()
         rc = subprocess.call(cmd)
-        done_runs += p.runs
+        done_work += work[p.name]
         elapsed = time.time() - t0
-        eta = elapsed / done_runs * (total - done_runs) if done_runs else math.nan
+        eta = elapsed / done_work * (total - done_work) if done_work else math.nan
         status = "done" if rc == 0 else f"FAILED (exit {rc})"
         print(
             f"{head}: {status} in {(time.time() - t) / 60:.1f} min | "
