@@ -42,7 +42,7 @@ demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, then 
 	@echo "Runs are in mlruns/ (SQLite store mlruns/mlflow.db); Hydra's job folders in multirun/."
 	@echo "Browse them with: make ui   (then open http://127.0.0.1:$(PORT))"
 
-paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; sized for about an hour)
+paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; 49 min on 2 cores)
 	$(BIN)/python -m tdrg.paper --scale quick $(PAPER_ARGS)
 
 paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its cost estimate first)
