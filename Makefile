@@ -8,8 +8,9 @@ PORT   ?= 5000
 STORE  := sqlite:///mlruns/mlflow.db
 
 # The demo: the paper's headline comparison, TD vs RG on Grid World, quick scale, 2 trials,
-# one job per core (the joblib launcher). Override e.g. `make demo DEMO_ARGS="env=cartpole seed='range(5)'"`.
-DEMO_ARGS ?= env=gridworld method=td,rg seed='range(2)'
+# one job per core (the joblib launcher), then the report over the store. Any preset works, e.g.
+# `make demo DEMO_ARGS="+experiment=td_vs_rg_cartpole experiment.trials.quick=3"`.
+DEMO_ARGS ?= +experiment=td_vs_rg_gridworld experiment.trials.quick=2
 
 # `make server`: a real MLflow tracking server (REST API + UI) on 127.0.0.1:$(PORT), artifacts
 # served through it. Any SQLAlchemy URI works as the store (postgresql://user@host/db needs
@@ -36,11 +37,12 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)  ## create .venv with torch (CPU) first, then tdrg and its dev tools
 
-demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, then a summary
+demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, a summary, the report
 	$(BIN)/python -m tdrg.train -m $(DEMO_ARGS)
 	$(BIN)/python -m tdrg.summary --last-sweep
+	$(BIN)/python -m tdrg.report --uri $(STORE) --out report $(REPORT_ARGS)
 	@echo "Runs are in mlruns/ (SQLite store mlruns/mlflow.db); Hydra's job folders in multirun/."
-	@echo "Browse them with: make ui   (then open http://127.0.0.1:$(PORT))"
+	@echo "The report is report/index.html. Browse the runs with: make ui   (then open http://127.0.0.1:$(PORT))"
 
 paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; 49 min on 2 cores)
 	$(BIN)/python -m tdrg.paper --scale quick $(PAPER_ARGS)
