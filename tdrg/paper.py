@@ -120,6 +120,12 @@ def cost(p: Plan) -> tuple[float, int]:
     return 3.0 * f * rows * steps, rows
 
 
+def _cuda() -> bool:
+    import torch
+
+    return torch.cuda.is_available()
+
+
 def device_flops(device: str) -> tuple[str, float]:
     """The detected device and its measured fp32 matmul throughput (FLOP/s)."""
     import torch
@@ -190,7 +196,15 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"tdrg.paper: error: {e}", file=sys.stderr)
         return 2
-    device = next((o.split("=", 1)[1] for o in args.overrides if o.startswith("device=")), "auto")
+    devices = [o.split("=", 1)[1] for o in args.overrides if o.startswith("device=")]
+    device = devices[-1] if devices else "auto"  # Hydra's rule: the last override wins
+    if device == "cuda" and not _cuda():
+        print(
+            "tdrg.paper: error: device=cuda but no CUDA device is available here; "
+            "pass device=cpu (or device=auto) to run or estimate on this machine",
+            file=sys.stderr,
+        )
+        return 2
     if args.scale == "paper" or args.estimate:
         estimate(plans, device)
         if args.estimate:

@@ -221,3 +221,19 @@ def test_paper_runner_skips_finished_experiments(tmp_path: Path) -> None:
     again = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "already FINISHED" in again.stdout
     assert len(runs_in(tmp_path)) == 1
+
+
+def test_paper_on_a_machine_without_cuda_says_so_in_one_line(tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    args = [sys.executable, "-m", "tdrg.paper", "--scale", "paper", "--stack", "device=cuda"]
+    env = {**os.environ, "CUDA_VISIBLE_DEVICES": ""}  # no CUDA device, GPU machine or not
+    out = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "tdrg.paper: error: device=cuda but no CUDA device is available here; "
+        "pass device=cpu (or device=auto) to run or estimate on this machine"
+    ]
+    assert not (tmp_path / "mlruns").exists()
