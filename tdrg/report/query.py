@@ -104,12 +104,16 @@ def load(
 ) -> Store:
     """The runs of tdrg's paper experiments in `uri` (one search_runs), with histories."""
     import mlflow
-    from mlflow.tracking import MlflowClient
+
+    from tdrg.tracking import TrackingError, open_store
 
     db = sqlite_path(uri)
     if db is not None and not db.exists():
         raise ReportError(f"no MLflow store at {db} (run `make paper-quick` first)")
-    client = MlflowClient(tracking_uri=uri)
+    try:  # a bad scheme or an unreachable server: one line in seconds, not MLflow's retries
+        client = open_store(uri, write=False)
+    except TrackingError as e:
+        raise ReportError(str(e)) from e
     mlflow.set_tracking_uri(uri)
     exps = [e for e in client.search_experiments() if e.name != REPORT_EXPERIMENT]
     filt = [f"tags.`{TAG_EXPERIMENT}` != ''"]
