@@ -111,10 +111,6 @@ class _Job:
         return out
 
 
-RESUMABLE = ("KILLED", "FINISHED")
-"""Statuses a rerun reopens (FINISHED only beside KILLED members of the same group)."""
-
-
 def _run_group(
     job: _Job, members: list[Config], parents: list[Parent | None]
 ) -> list[dict[str, Any] | BaseException]:
@@ -140,7 +136,9 @@ def _run_group(
     path = checkpoint.group_path(head.checkpoint.dir, keys)
     # killed while its members were being finished: reopen the FINISHED ones too (their points
     # are kept, not logged twice) so that the group trains on without new runs beside them
-    ended = head.resume and all(f is not None and f.info.status in RESUMABLE for f in found)
+    ended = head.resume and all(
+        f is not None and f.info.status in ("KILLED", "FINISHED") for f in found
+    )
     reopen = [
         f.info.run_id
         if head.resume and f is not None and (f.info.status == "KILLED" or ended)

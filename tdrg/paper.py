@@ -120,12 +120,6 @@ def cost(p: Plan) -> tuple[float, int]:
     return 3.0 * f * rows * steps, rows
 
 
-def _cuda() -> bool:
-    import torch
-
-    return torch.cuda.is_available()
-
-
 def device_flops(device: str) -> tuple[str, float]:
     """The detected device and its measured fp32 matmul throughput (FLOP/s)."""
     import torch
@@ -178,6 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for every experiment")
     args = ap.parse_args(argv)
+    import torch
+
     from tdrg.config import ConfigError
     from tdrg.tracking import TrackingError, git_commit
 
@@ -198,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     devices = [o.split("=", 1)[1] for o in args.overrides if o.startswith("device=")]
     device = devices[-1] if devices else "auto"  # Hydra's rule: the last override wins
-    if device == "cuda" and not _cuda():
+    if device == "cuda" and not torch.cuda.is_available():
         print(
             "tdrg.paper: error: device=cuda but no CUDA device is available here; "
             "pass device=cpu (or device=auto) to run or estimate on this machine",

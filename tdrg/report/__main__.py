@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
+
 from tdrg.report import query, stats, verdicts
 from tdrg.report.query import ReportError
 
@@ -24,6 +26,14 @@ def parse(argv=None):
     p.add_argument("--out", default="report", help="output folder (default report/)")
     p.add_argument("--no-mlflow", action="store_true", help="do not log the report as a run")
     return p.parse_args(argv)
+
+
+REPEATED = "repeated by a later run with the same run key; only the latest counts"
+
+
+def _reason(run) -> str:
+    reason = run.get("tags.tdrg.status_reason", "")
+    return reason if isinstance(reason, str) else ""
 
 
 def build(args) -> dict:
@@ -77,26 +87,16 @@ def build(args) -> dict:
                 f" (Older groups not drawn: {', '.join(older)}; their verdicts are in the table.)"
             )
         figs.append((name, png, cap))
-    left = store.runs[store.runs["status"] != "FINISHED"]
+    done = store.runs["status"] == "FINISHED"
+    repeated = verdicts.superseded(store.runs[done])
     left_out = [
         (
             r.get("tags.mlflow.runName", r["run_id"]),
             r.get("tags.tdrg.experiment", ""),
             r["status"],
-            r.get("tags.tdrg.status_reason", "")
-            if isinstance(r.get("tags.tdrg.status_reason"), str)
-            else "",
+            REPEATED if i in repeated.index else _reason(r),
         )
-        for _, r in left.iterrows()
-    ]
-    left_out += [
-        (
-            r.get("tags.mlflow.runName", r["run_id"]),
-            r.get("tags.tdrg.experiment", ""),
-            "FINISHED",
-            "repeated by a later run with the same run key; only the latest counts",
-        )
-        for _, r in verdicts.superseded(store.runs[store.runs["status"] == "FINISHED"]).iterrows()
+        for i, r in pd.concat([store.runs[~done], repeated]).iterrows()
     ]
     meta = {
         "uri": args.uri,
