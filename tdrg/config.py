@@ -14,13 +14,14 @@ from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from hydra.errors import CompactHydraException
-from hydra.experimental.callback import Callback
 from omegaconf import MISSING, DictConfig, OmegaConf
 
 METHODS = ("td", "rg", "bsg", "residual")
 SETTINGS = ("offline", "online")
 DEVICES = ("auto", "cpu", "cuda")
 DTYPES = ("float32", "float64")
+DEFAULT_STORE_URI = "sqlite:///mlruns/mlflow.db"
+"""The local SQLite store every command uses unless told otherwise (`tracking.uri`, `--uri`)."""
 DEFAULT_ALPHAS = (0.0, 1e-4, 3e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1, 0.3, 1.0)
 """Robustness noise scales: log-spaced from no visible effect to collapse, finer where Grid
 World policies break (about 3e-3 to 3e-2 at the paper's width)."""
@@ -185,7 +186,7 @@ class ScaleConfig:
 class TrackingConfig:
     """Where runs go (see docs/mlflow.md)."""
 
-    uri: str = "sqlite:///mlruns/mlflow.db"
+    uri: str = DEFAULT_STORE_URI
     """MLflow tracking URI; a SQLite store inside mlruns/ by default."""
     artifact_root: str = "mlruns/artifacts"
     """Artifact root for experiments this store creates (local path or URI)."""
@@ -317,25 +318,6 @@ def refuse(reason: str) -> typing.NoReturn:
     raise SystemExit(2)
 
 
-class PreflightCallback(Callback):
-    """What can be refused before any job starts (or is submitted to a cluster), refused there,
-    in one line: a key the schema does not know, an output folder already in use."""
-
-    @staticmethod
-    def _check(config: DictConfig, path: str, key: str) -> None:
-        try:
-            check_known(config)
-            check_fresh_dir(path, key)
-        except ConfigError as e:
-            refuse(str(e))
-
-    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        self._check(config, str(config.hydra.run.dir), "hydra.run.dir")
-
-    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        self._check(config, str(config.hydra.sweep.dir), "hydra.sweep.dir")
-
-
 def _choice(what: str, value: str, choices: tuple[str, ...]) -> None:
     if value not in choices:
         raise ConfigError(f"unknown {what} {value!r}; choose one of: {', '.join(choices)}")
@@ -347,10 +329,9 @@ def _check(ok: bool, message: str) -> None:
 
 
 def validate(cfg: Config) -> Config:
-    """Range checks Hydra's type checks cannot do; raise ConfigError with a one-line reason."""
-    from tdrg.envs.registry import env_names
+    """Range checks Hydra's type checks cannot do; raise ConfigError with a one-line reason.
 
-    _choice("env", cfg.env.name, env_names())
+    The env name is checked where envs are registered (tdrg/run/registry.py, `make_env`)."""
     _choice("method", cfg.method.name, METHODS)
     _choice("setting", cfg.setting.name, SETTINGS)
     _choice("device", cfg.device, DEVICES)

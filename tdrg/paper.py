@@ -50,7 +50,7 @@ def plan(name: str, scale: str, overrides: list[str]) -> Plan:
     from omegaconf import OmegaConf
 
     from tdrg.config import register, to_config
-    from tdrg.progress import count_jobs, sweep_overrides
+    from tdrg.run.progress import count_jobs, sweep_overrides
     from tdrg.train import CONF_DIR
 
     register()
@@ -105,7 +105,7 @@ def finished_runs(uri: str, name: str, scale: str, commit: str) -> int:
 def cost(p: Plan) -> tuple[float, int]:
     """Training FLOPs of one run of the plan (3·F·U per step offline, 3·F·2B online) and U."""
     from tdrg.data.transitions import distinct
-    from tdrg.envs.registry import make_env
+    from tdrg.run.registry import make_env
 
     cfg = p.cfg
     env = make_env(cfg.env)

@@ -28,7 +28,7 @@ def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> 
     """Runs of every experiment (optionally one sweep, or the newest) as a DataFrame."""
     import mlflow
 
-    from tdrg.liveness import reap
+    from tdrg.tracking.liveness import reap
 
     client = open_store(uri, write=False)
     try:

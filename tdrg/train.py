@@ -16,7 +16,8 @@ from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from tdrg.config import register, to_config
-from tdrg.spool import Unsent
+from tdrg.run.failures import JobFailed
+from tdrg.tracking.spool import Unsent
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
 """The configs ship inside the package (the checkout's top-level `conf/` links to them)."""
@@ -28,8 +29,8 @@ register()
 def main(dcfg: DictConfig) -> float:
     """Validate the composed config, then train it (its trials) into MLflow runs."""
     cfg = to_config(dcfg)  # raises ConfigError (one line) before any run exists
-    from tdrg import progress, signals
-    from tdrg.job import name_of, run  # heavy imports only once the config is known to be good
+    from tdrg.run import progress, signals
+    from tdrg.run.job import name_of, run  # heavy imports only once the config is known to be good
 
     signals.install()  # in a launcher's worker too: SIGTERM/SIGINT checkpoint, then KILLED
 
@@ -95,9 +96,7 @@ def cli() -> None:
     """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero: 2 for bad
     input or an unusable store, 3 when the tracking server went away and runs were spooled
     (docs/server.md), 1 for a run that failed."""
-    from tdrg import signals
-    from tdrg.tracking import TrackingError
-    from tdrg.training.loop import DivergedError
+    from tdrg.run import signals
 
     os.environ.setdefault("HYDRA_FULL_ERROR", "1")  # let errors reach us instead of Hydra's printer
     # workers ended by a signal leave semaphores that the resource tracker then warns about
@@ -106,36 +105,52 @@ def cli() -> None:
     sys.stderr = _QuietHydra(sys.stderr)
     try:
         main()
-    except KeyboardInterrupt as e:
+    except BaseException as e:
+        runs: list[str] = []
+        if isinstance(e, JobFailed):  # the job's own error, and the runs it had opened
+            e, runs = e.error, e.run_ids
+        sys.exit(_exit_code(e, runs))
+
+
+def _exit_code(e: BaseException, runs: list[str]) -> int:
+    """Say why the command stopped, in one line (a traceback only for a run's own failure),
+    and the exit code that goes with it."""
+    from tdrg.run import signals
+    from tdrg.tracking import TrackingError
+    from tdrg.training.loop import DivergedError
+
+    if isinstance(e, SystemExit):
+        raise e
+    if isinstance(e, KeyboardInterrupt):
         signum = e.signum if isinstance(e, signals.Interrupted) else signal.SIGINT
         print(
             f"tdrg: stopped by {signal.Signals(signum).name}: open runs are marked KILLED "
             "(checkpointed); run the same command again to resume them",
             file=sys.stderr,
         )
-        sys.exit(128 + signum)
-    except Unsent as e:  # trained, but the runs' data is in a local spool, not in the store
+        return 128 + signum
+    if isinstance(e, Unsent):  # trained, but the runs' data is in a local spool, not in the store
         print(f"tdrg: error: {e}", file=sys.stderr)
-        sys.exit(3)
-    except (HydraException, OmegaConfBaseException, TrackingError) as e:
+        return 3
+    if isinstance(e, (HydraException, OmegaConfBaseException, TrackingError)):
         print(f"tdrg: error: {one_line(e)}", file=sys.stderr)
-        sys.exit(2)
-    except DivergedError as e:
+        return 2
+    if isinstance(e, DivergedError):
         print(f"tdrg: error: run diverged ({e}); its MLflow run is marked FAILED", file=sys.stderr)
-        sys.exit(1)
-    except Exception as e:
-        if isinstance(e, ValueError) and _from_hydra_command_line(e):  # e.g. -m with --cfg
-            print(f"tdrg: error: {_first_line(e)} (see --hydra-help)", file=sys.stderr)
-            sys.exit(2)
-        traceback.print_exc()
-        runs = getattr(e, "tdrg_runs", [])
-        where = (
-            f"its MLflow run {', '.join(runs)} is marked FAILED, with error.txt"
-            if runs
-            else "no MLflow run was created"
-        )
-        print(f"tdrg: error: {type(e).__name__}: {_first_line(e)} ({where})", file=sys.stderr)
-        sys.exit(1)
+        return 1
+    if not isinstance(e, Exception):
+        raise e
+    if isinstance(e, ValueError) and _from_hydra_command_line(e):  # e.g. -m with --cfg
+        print(f"tdrg: error: {_first_line(e)} (see --hydra-help)", file=sys.stderr)
+        return 2
+    traceback.print_exception(e)
+    where = (
+        f"its MLflow run {', '.join(runs)} is marked FAILED, with error.txt"
+        if runs
+        else "no MLflow run was created"
+    )
+    print(f"tdrg: error: {type(e).__name__}: {_first_line(e)} ({where})", file=sys.stderr)
+    return 1
 
 
 def _from_hydra_command_line(e: BaseException) -> bool:

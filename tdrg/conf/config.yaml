@@ -14,7 +14,7 @@ defaults:
 
 hydra:
   # A fresh folder per sweep (run): the time and a random suffix. A folder that already holds
-  # anything is refused (tdrg.config.PreflightCallback), so no job overwrites an earlier one's.
+  # anything is refused (tdrg.run.callbacks.PreflightCallback), so no job overwrites an earlier one's.
   run:
     dir: multirun/single/${tdrg.stamp:}
   sweep:
@@ -24,6 +24,6 @@ hydra:
     chdir: false
   callbacks:
     preflight:  # unknown keys and used output folders, refused before any job starts
-      _target_: tdrg.config.PreflightCallback
+      _target_: tdrg.run.callbacks.PreflightCallback
     tracking_store:
-      _target_: tdrg.tracking.StoreCallback
+      _target_: tdrg.run.callbacks.StoreCallback

@@ -1,21 +1,18 @@
-"""What every paper environment offers the rest of tdrg: dynamics, data, and its own facts.
+"""What every paper environment offers the rest of tdrg: its dynamics, rewards and facts.
 
-An env carries everything that differs between environments (evaluation horizon, objective,
-success rule, evaluation starts, dataset, extra measurements), so the trainers and the
-evaluator never branch on an env's name. Adding an env is one module plus `register_env`
-(tdrg/envs/registry.py) and its presets.
+An env carries the facts that differ between environments (evaluation horizon, objective,
+success rule, evaluation starts), so the trainers and the evaluator never branch on an env's
+name. What builds its dataset and its extra measurements (higher layers) is wired at
+registration: `register_env` in tdrg/run/registry.py. Adding an env is one module, one
+`register_env` call and its presets.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import Literal, Protocol
 
 import gymnasium as gym
 import numpy as np
-
-if TYPE_CHECKING:
-    from tdrg.config import DataConfig
-    from tdrg.data.transitions import Transitions
 
 Objective = Literal["goal", "survival"]
 """goal: episodes end well at a goal (Grid World, Mountain Car, Acrobot); survival: a good
@@ -63,13 +60,4 @@ class PaperEnv(Protocol):
         self, final_states: np.ndarray, terminated: np.ndarray, lengths: np.ndarray, horizon: int
     ) -> np.ndarray:
         """Per-episode success (bool) of greedy episodes that ended as given."""
-        ...
-
-    def dataset(self, data: DataConfig) -> Transitions:
-        """The paper's offline dataset for this env (ConfigError if `data` cannot define one)."""
-        ...
-
-    def measurements(self, cfg: Any) -> list[Any]:
-        """Extra measurements (tdrg.extras.Measurement) for a run of config `cfg`, which the
-        evaluator calls at every evaluation point and at the end."""
         ...

@@ -76,18 +76,6 @@ class _Classic:
         """Goal envs: terminated within the horizon (their only terminal states are goals)."""
         return np.asarray(terminated, dtype=bool).copy()
 
-    def dataset(self, data: Any) -> Any:
-        """The paper's random play: `data.episodes` episodes under seed `data.seed`, cached."""
-        from tdrg.data.offline import random_play_dataset
-
-        return random_play_dataset(self.name, data, exact_math=data.exact_math and self.exact_math)
-
-    def measurements(self, cfg: Any) -> list[Any]:
-        """Value snapshots over the dataset's states."""
-        from tdrg.extras import ValueSnapshots
-
-        return [ValueSnapshots()]
-
     def observations(self, states: np.ndarray) -> np.ndarray:
         """Gymnasium's observation of each state, in float64 (before the float32 cast)."""
         return np.asarray(states, dtype=np.float64)
@@ -158,13 +146,6 @@ class CartPole(_Classic):
     ) -> np.ndarray:
         """Survived: never terminated and ran all `horizon` steps."""
         return ~np.asarray(terminated, dtype=bool) & (lengths >= horizon)
-
-    def measurements(self, cfg: Any) -> list[Any]:
-        """Value snapshots and the paper's terminal-value probe."""
-        from tdrg.extras import TerminalProbe
-
-        probe = TerminalProbe(self, cfg.gamma, cfg.probe, cfg.eval.probe_episodes)
-        return [*super().measurements(cfg), probe]
 
     def simulate(
         self, states: np.ndarray, actions: np.ndarray

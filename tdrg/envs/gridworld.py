@@ -227,19 +227,6 @@ class GridWorld:
         cells = final_states[:, 0].astype(np.int64)
         return terminated & np.isin(cells, self.layout.goals)
 
-    def dataset(self, data: Any) -> Any:
-        """Every non-terminal cell × every action (`data` is not needed)."""
-        from tdrg.data.grid_dataset import grid_dataset
-
-        return grid_dataset(self)
-
-    def measurements(self, cfg: Any) -> list[Any]:
-        """Per-cell values, V* distance, policy agreement, pictures, goal reached."""
-        from tdrg.extras import GridCells
-
-        horizon = cfg.eval.horizon or self.horizon
-        return [GridCells(self, cfg.gamma, cfg.method.terminal, horizon)]
-
     def make(self, max_episode_steps: int = 100) -> GridWorldEnv:
         """A fresh gymnasium env on this map (not registered globally)."""
         return GridWorldEnv(self, max_episode_steps=max_episode_steps)

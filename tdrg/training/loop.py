@@ -82,6 +82,18 @@ class Checkpoints(Protocol):
     def save(self, step: int, loop: dict[str, Any]) -> None: ...
 
 
+class Stop(Protocol):
+    """How a stop request (a signal, tdrg/run/signals.py) reaches the loop: while `deferred()`
+    a request only sets a flag; the loop writes a checkpoint at the next step boundary when
+    `requested()`, then `check()` raises."""
+
+    def deferred(self) -> contextlib.AbstractContextManager[None]: ...
+
+    def requested(self) -> int | None: ...
+
+    def check(self) -> None: ...
+
+
 class Hooks(Protocol):
     """What a run does with the loop's progress; lists hold one entry per member."""
 
@@ -121,6 +133,7 @@ def fit(
     progress: bool = True,
     checkpoints: Checkpoints | None = None,
     resume: dict[str, Any] | None = None,
+    stop: Stop | None = None,
 ) -> list[float | DivergedError]:
     """Train for `cfg.steps`; return each member's final loss, or the error that stopped it.
 
@@ -129,12 +142,11 @@ def fit(
     members are evaluated. After the last step: the final losses, checked and logged, and a
     last evaluation. A member that diverges stops alone; the others go on.
 
-    With `checkpoints`, a checkpoint is written at log steps where it is due, and at the next
-    step boundary after SIGTERM/SIGINT (then `signals.Interrupted` is raised). `resume` is the
-    loop state of a checkpoint whose learner state the caller has already loaded.
+    With `checkpoints`, a checkpoint is written at log steps where it is due, and with `stop`
+    (the run layer passes tdrg.run.signals) at the next step boundary after SIGTERM/SIGINT,
+    after which `stop.check()` raises. `resume` is the loop state of a checkpoint whose
+    learner state the caller has already loaded.
     """
-    from tdrg import signals
-
     k_all = learner.k
     guards = [DivergenceGuard(cfg.max_loss_ratio, cfg.loss_floor) for _ in range(k_all)]
     results: list[float | DivergedError | None] = [None] * k_all
@@ -186,7 +198,8 @@ def fit(
         disable=not progress,
         mininterval=1.0,
     )
-    signal_guard = signals.deferred() if checkpoints is not None else contextlib.nullcontext()
+    deferring = checkpoints is not None and stop is not None
+    signal_guard = stop.deferred() if deferring else contextlib.nullcontext()  # type: ignore[union-attr]
     try:
         with signal_guard:
             for step in range(first_step, cfg.steps):
@@ -194,12 +207,13 @@ def fit(
                     checkpoints is not None
                     and step > first_step
                     and (
-                        signals.requested() is not None
+                        (stop is not None and stop.requested() is not None)
                         or (step % cfg.log_every == 0 and checkpoints.due(step))
                     )
                 ):
                     checkpoints.save(step, loop_state(step))
-                signals.check()
+                if stop is not None:
+                    stop.check()
                 losses = learner.losses(step)
                 if step % cfg.log_every == 0:
                     values = losses.tolist()

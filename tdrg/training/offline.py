@@ -10,9 +10,9 @@ import torch
 from torch import nn
 
 from tdrg.config import TrainConfig
-from tdrg.data.transitions import DistinctStates
+from tdrg.data.transitions import DistinctStates, Transitions
 from tdrg.envs.base import PaperEnv
-from tdrg.gradients import MethodWeights, bellman_loss
+from tdrg.training.gradients import MethodWeights, bellman_loss
 from tdrg.training.loop import descend, make_optimizer
 
 
@@ -101,8 +101,12 @@ class OfflineLearner:
 
     K = 1 trains the network itself; K > 1 stacks the
     members' weights (tdrg.training.stacked) so each step is one batched program. One Adam
-    over the (stacked) parameters is K independent Adams: it is elementwise.
+    over the (stacked) parameters is K independent Adams: it is elementwise. `data` and
+    `transitions` are the dataset it trains on (what evaluation and tracking read).
     """
+
+    fixed_data = True
+    """The states measured are the dataset's, the same at every evaluation."""
 
     def __init__(
         self,
@@ -111,8 +115,11 @@ class OfflineLearner:
         weights: MethodWeights,
         cfg: TrainConfig,
         device: torch.device,
+        data: DistinctStates | None = None,
+        transitions: Transitions | None = None,
     ) -> None:
         self.nets, self.problem, self.weights = nets, problem, weights
+        self._data, self._transitions = data, transitions
         self.k = len(nets)
         if self.k == 1:
             self.model: nn.Module = nets[0]
@@ -164,6 +171,19 @@ class OfflineLearner:
         self.model.load_state_dict(state["model"])
         self.opt.load_state_dict(state["opt"])
         self.sched.load_state_dict(state["sched"])
+
+    def eval_data(self) -> DistinctStates:
+        """The dataset in distinct-state form: what state values and sets are over."""
+        assert self._data is not None, "OfflineLearner(data=...) was not given"
+        return self._data
+
+    def transitions(self) -> Transitions:
+        """The dataset's transitions (its size and digest are logged)."""
+        assert self._transitions is not None, "OfflineLearner(transitions=...) was not given"
+        return self._transitions
+
+    def close(self) -> None:
+        """Nothing to release (online learners close their env)."""
 
     def finish(self, live: list[int]) -> None:
         """Copy the live stacked members' trained parameters back into their networks."""

@@ -24,9 +24,9 @@ from torch import nn
 
 from tdrg.config import SettingConfig, TrainConfig
 from tdrg.data.replay import ReplayBuffer
-from tdrg.data.transitions import DistinctStates, distinct
+from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
-from tdrg.gradients import MethodWeights, bellman_loss
+from tdrg.training.gradients import MethodWeights, bellman_loss
 from tdrg.training.loop import descend, make_optimizer
 
 LOSS_CHUNK = 8192
@@ -232,6 +232,8 @@ class OnlineLearner:
     """
 
     k = 1
+    fixed_data = False
+    """The states measured are the replay's, which grows between evaluations."""
 
     def __init__(
         self,
@@ -337,6 +339,13 @@ class OnlineLearner:
     def eval_data(self) -> DistinctStates:
         """The distinct states of the replay now: what state values and sets are over online."""
         return distinct(self.buffer.transitions())
+
+    def transitions(self) -> Transitions:
+        """The replay's content now (at the end: what the run's data params describe)."""
+        return self.buffer.transitions()
+
+    def finish(self, live: list[int]) -> None:
+        """Nothing to copy back: the network is trained in place."""
 
     def close(self) -> None:
         self.gym_env.close()

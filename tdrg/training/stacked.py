@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from tdrg.qnet import mlp
+from tdrg.training.qnet import mlp
 
 
 def _linears(net: nn.Sequential) -> list[nn.Linear]:
@@ -22,7 +22,7 @@ def _linears(net: nn.Sequential) -> list[nn.Linear]:
         isinstance(m, nn.Linear if i % 2 == 0 else nn.ReLU) for i, m in enumerate(mods)
     )
     if not ok:
-        raise ValueError("expected a ReLU MLP as built by tdrg.qnet.mlp")
+        raise ValueError("expected a ReLU MLP as built by tdrg.training.qnet.mlp")
     return [m for m in mods if isinstance(m, nn.Linear)]
 
 

@@ -11,42 +11,34 @@ import os
 import subprocess
 import time
 import traceback
-import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from hydra.experimental.callback import Callback
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import OmegaConf
 
-from tdrg import spool
+from tdrg.tracking import spool
+from tdrg.tracking.names import (
+    DATASET_RETRIES,
+    EXPERIMENT_KIND,
+    METRIC_BATCH,
+    PARAM_BATCH,
+    SWEEP_ENV,
+    TAG_EXPERIMENT_KIND,
+    TAG_HEARTBEAT,
+    TAG_OUTPUT_DIR,
+    TAG_REASON,
+    TAG_RUN_KEY,
+    TrackingError,
+    sqlite_path,
+)
 
 log = logging.getLogger(__name__)
 
-SWEEP_ENV = "TDRG_SWEEP_ID"
-TAG_SWEEP = "tdrg.sweep"
-TAG_COMMIT = "tdrg.git_commit"
-TAG_REASON = "tdrg.status_reason"
-TAG_OUTPUT_DIR = "tdrg.output_dir"
-TAG_STACK = "tdrg.stacked"
-TAG_EXPERIMENT = "tdrg.experiment"
-TAG_INIT_RUN = "tdrg.init_run"
-TAG_FINAL_FINGERPRINT = "tdrg.final_fingerprint"
-TAG_RUN_KEY = "tdrg.run_key"
-TAG_RESUMED = "tdrg.resumed_from_step"
-TAG_EXPERIMENT_KIND = "mlflow.experimentKind"
-EXPERIMENT_KIND = "custom_model_development"
-"""The MLflow UI opens experiments of this kind on their runs table (not the GenAI onboarding)."""
-METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
-PARAM_BATCH = 100  # ... and of params
-DATASET_RETRIES = 5
-"""Two jobs logging one new dataset at the same moment race on its row; the loser retries."""
-
-
-class TrackingError(RuntimeError):
-    """The tracking store cannot be used (unreachable server, bad URI)."""
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+"""tdrg/: where the commit and the code's diff are read (`git_commit`, `code_version`)."""
 
 
 def run_name(
@@ -55,12 +47,6 @@ def run_name(
     """`{env}-{method}-g{gamma}-{setting}-s{seed}`; residual carries its phi: `residual0.5`."""
     m = f"{method}{phi:g}" if method == "residual" and phi is not None else method
     return f"{env}-{m}-g{gamma:g}-{setting}-s{seed}"
-
-
-def _local_sqlite_path(uri: str) -> Path | None:
-    if uri.startswith("sqlite:///"):
-        return Path(uri[len("sqlite:///") :])
-    return None
 
 
 def _artifact_uri(root: str) -> str:
@@ -76,10 +62,10 @@ def open_store(uri: str, retry_seconds: float = 30.0, write: bool = True) -> Any
     """
     from mlflow.tracking import MlflowClient
 
-    from tdrg import store_setup  # checks and atomic schema set-up, in one line each
+    from tdrg.tracking import store_setup  # checks and atomic schema set-up, in one line each
 
     store_setup.check_scheme(uri)
-    db = _local_sqlite_path(uri)
+    db = sqlite_path(uri)
     if db is not None and (write or not db.exists()):
         store_setup.prepare_sqlite(db, uri)
     if spool.is_remote(uri):
@@ -132,7 +118,7 @@ def experiment_id(client: Any, name: str, artifact_root: str | None) -> str:
 
 def git_commit() -> str:
     """The commit of the tdrg checkout ('+dirty' when it has changes), or 'unknown'."""
-    here = Path(__file__).resolve().parent
+    here = PACKAGE_DIR
     try:
         sha = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
@@ -160,7 +146,7 @@ def code_version() -> str:
     commit = git_commit()
     if not commit.endswith("+dirty"):
         return commit
-    here = Path(__file__).resolve().parent
+    here = PACKAGE_DIR
     try:
         diff = subprocess.run(
             ["git", "diff", "HEAD", "--", "."], cwd=here, capture_output=True, timeout=10
@@ -180,7 +166,7 @@ class TrackedRun:
 
     With `run_id` it reopens that (KILLED) run to resume it: metric points the run already
     has (up to each key's last logged step) are not logged again. When its server goes away,
-    the run writes to a local spool instead (`_send`, tdrg/spool.py).
+    the run writes to a local spool instead (`_send`, tdrg/tracking/spool.py).
     """
 
     def __init__(
@@ -192,7 +178,7 @@ class TrackedRun:
         experiment_name: str = "",
         run_id: str | None = None,
     ) -> None:
-        from tdrg import liveness
+        from tdrg.tracking import liveness
 
         self.client = client
         tags = {**tags, **liveness.owner_tags()}
@@ -282,11 +268,11 @@ class TrackedRun:
 
     def heartbeat(self, force: bool = False) -> None:
         """Refresh the run's heartbeat tag (at most every liveness.HEARTBEAT_SECONDS)."""
-        from tdrg import liveness
+        from tdrg.tracking import liveness
 
         if force or time.monotonic() - self._beat >= liveness.HEARTBEAT_SECONDS:
             self._beat = time.monotonic()
-            self.set_tags({liveness.TAG_HEARTBEAT: f"{time.time():.0f}"})
+            self.set_tags({TAG_HEARTBEAT: f"{time.time():.0f}"})
 
     def missing_artifacts(self) -> list[str]:
         """Artifacts this run logged that its store no longer lists (a removed folder)."""
@@ -464,40 +450,3 @@ def open_experiment(cfg: Any) -> Experiment:
 def config_yaml(cfg: Any) -> str:
     """The resolved config of a run as YAML (its `config.yaml` artifact)."""
     return OmegaConf.to_yaml(OmegaConf.structured(cfg))
-
-
-class StoreCallback(Callback):
-    """Create the tracking store before any job starts, so parallel jobs never race for it;
-    at a sweep's start, give it an id and record its size for the progress lines."""
-
-    def _prepare(self, config: DictConfig) -> None:
-        from tdrg.liveness import reap
-
-        uri = OmegaConf.select(config, "tracking.uri")
-        seconds = OmegaConf.select(config, "tracking.retry_seconds") or 30.0
-        if uri:
-            try:
-                client = open_store(str(uri), max(float(seconds), 1.0))
-            except TrackingError as e:  # stop before any job starts (or is submitted)
-                from tdrg.config import refuse
-
-                refuse(str(e))
-            reap(client)  # runs of killed processes: KILLED, before any job looks for its own
-
-    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        self._prepare(config)
-
-    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        from tdrg.progress import start_sweep
-
-        os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
-        params = OmegaConf.select(config, "hydra.sweeper.params") or {}
-        params = OmegaConf.to_container(params, resolve=True) if params else {}
-        start_sweep(params, list(OmegaConf.select(config, "hydra.overrides.task") or []))
-        self._prepare(config)
-
-
-if __name__ == "__main__":  # python -m tdrg.tracking replay DIR [--uri URI]: tdrg/spool.py
-    from tdrg.spool import main
-
-    raise SystemExit(main())

@@ -2,7 +2,8 @@
 
 Reads the network and the env/data; returns plain metrics, tags, tables and figures for
 tracking to write. What differs between envs comes from the env (horizon, starts, success,
-objective, extra measurements), so nothing here branches on an env's name.
+objective) and the measurements it is registered with, so nothing here branches on an env's
+name.
 """
 
 from __future__ import annotations
@@ -19,10 +20,10 @@ from torch import nn
 from tdrg.config import Config
 from tdrg.data.transitions import DistinctStates
 from tdrg.envs.base import PaperEnv
-from tdrg.extras import Measurement, Point
-from tdrg.regimes import regime, set_means, state_sets, survival_flags, threshold
-from tdrg.robustness import perturbation_curve
-from tdrg.rollout import q_values, rollout, rollout_many
+from tdrg.evaluation.measurements import Measurement, Point
+from tdrg.evaluation.regimes import regime, set_means, state_sets, survival_flags, threshold
+from tdrg.evaluation.robustness import perturbation_curve
+from tdrg.evaluation.rollout import q_values, rollout, rollout_many
 
 
 @dataclass
@@ -48,6 +49,8 @@ class Evaluator:
     device: torch.device
     fixed_data: bool = True
     """False when the measured states change between evaluations (online: the replay)."""
+    extras: list[Measurement] = field(default_factory=list)
+    """The env's own measurements (tdrg/run/registry.py wires them), called at every point."""
     last: dict[str, float] = field(default_factory=dict)
     """The metrics of the latest evaluation point."""
 
@@ -63,7 +66,6 @@ class Evaluator:
         k = self.cfg.value_snapshots if self.fixed_data else min(1, self.cfg.value_snapshots)
         self._snapshot_steps = _spread(points, k)
         self._figure_steps = _spread(points, self.cfg.figures) | {self.steps}
-        self.extras: list[Measurement] = self.env.measurements(self.run)
 
     def _point(self, step: int, net: nn.Module, data: DistinctStates, reward: float) -> Point:
         q = q_values(net, self.env, data.states, self.device)

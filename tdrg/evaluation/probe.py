@@ -15,8 +15,8 @@ from torch import nn
 from tdrg.data.random_play import random_play
 from tdrg.data.transitions import DistinctStates
 from tdrg.envs.base import PaperEnv
-from tdrg.regimes import threshold
-from tdrg.rollout import q_values
+from tdrg.evaluation.regimes import threshold
+from tdrg.evaluation.rollout import q_values
 
 PROBE_SEED = 12345
 """Not the dataset's seed (100), so the probe episodes are unseen."""

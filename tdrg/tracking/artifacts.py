@@ -9,7 +9,7 @@ from typing import Any
 
 import torch
 
-from tdrg.figures.gridworld import save
+from tdrg.evaluation.figures import save
 
 
 def log_outputs(tr: Any, fin: Any, net: torch.nn.Module, in_dim: int, cfg: Any) -> None:
@@ -35,7 +35,7 @@ def log_outputs(tr: Any, fin: Any, net: torch.nn.Module, in_dim: int, cfg: Any) 
             "env": cfg.env.name,
             "encoding": cfg.env.encoding,
             "obs_scale": cfg.env.obs_scale,
-            "builder": "tdrg.qnet.mlp",
+            "builder": "tdrg.training.qnet.mlp",
         }
         (Path(d) / "model.json").write_text(json.dumps(spec, indent=2))
         tr.artifact(Path(d) / "state_dict.pt", "model")

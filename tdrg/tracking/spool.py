@@ -1,4 +1,4 @@
-"""When the tracking server goes away: bounded retries, a local spool, and its replay.
+"""When the tracking server goes away: bounded retries and a local spool (written here).
 
 A `TrackedRun` on an http(s) store calls the server until one call fails after MLflow's
 retries (bounded by `tracking.retry_seconds`, `bound_retries`) with a sign that the server is
@@ -9,19 +9,16 @@ dir): `events.jsonl`, one JSON object a line (the first, `run`, says how to find
 the run), and `artifacts/`, copies of its files.
 The job goes on training, and ends with `Unsent` (one line, exit code 3 from the CLI).
 
-`python -m tdrg.tracking replay DIR [--uri URI]` (`main`) sends each spooled run under DIR to
-the server; see docs/server.md.
+`python -m tdrg.tracking replay DIR [--uri URI]` (tdrg/tracking/replay.py) sends each spooled
+run under DIR to the server; see docs/server.md.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
-import math
 import os
 import shutil
-import sys
 import time
 import uuid
 from collections.abc import Iterator
@@ -34,15 +31,8 @@ log = logging.getLogger(__name__)
 
 EVENTS = "events.jsonl"
 ARTIFACTS = "artifacts"
-REPLAYED = "replayed.json"
-"""Written into a spool folder once its replay succeeded; a later replay skips the folder."""
-CREATED = "created.json"
-"""The id of the run a replay created for a placeholder, so an interrupted replay reuses it."""
 PLACEHOLDER = "unsent-"
 """Prefix of the local id of a run the server never created."""
-TAG_SPOOLED = "tdrg.spooled"
-"""Set by the replay: why the run's data was spooled, and from which folder it came."""
-FLOAT_MAX = sys.float_info.max
 
 
 def is_remote(uri: str) -> bool:
@@ -368,199 +358,3 @@ def find(root: str | Path) -> list[Path]:
     if (root / EVENTS).is_file():
         return [root]
     return sorted(p.parent for p in root.rglob(EVENTS))
-
-
-# --- replay ---------------------------------------------------------------------------------
-
-
-@dataclass
-class Replayed:
-    root: Path
-    run_id: str
-    run_name: str
-    created: bool = False
-    params: int = 0
-    params_present: int = 0
-    params_conflicting: int = 0
-    tags: int = 0
-    metrics: int = 0
-    metrics_present: int = 0
-    artifacts: int = 0
-    datasets: int = 0
-    status: str = ""
-    skipped: bool = False
-
-    def line(self) -> str:
-        if self.skipped:
-            return f"{self.run_name} ({self.run_id}): already replayed ({self.root / REPLAYED})"
-        how = "created" if self.created else "existing run"
-        differ = self.params_conflicting
-        conflict = f", {differ} differing (the store's kept)" if differ else ""
-        return (
-            f"{self.run_name} ({self.run_id}, {how}): {self.params} params sent "
-            f"({self.params_present} already there{conflict}), {self.tags} tags, "
-            f"{self.metrics} metric points sent ({self.metrics_present} already there), "
-            f"{self.artifacts} artifact files, {self.datasets} datasets, status {self.status}"
-        )
-
-
-def _point(value: float, timestamp: int, step: int) -> tuple[int, int, str]:
-    """A metric point as the store gives it back: NaN as such, ±inf as ±float max."""
-    if math.isnan(value):
-        v = "nan"
-    elif math.isinf(value):
-        v = repr(math.copysign(FLOAT_MAX, value))
-    else:
-        v = repr(float(value))
-    return (int(timestamp), int(step), v)
-
-
-def replay_one(root: Path, client: Any, force: bool = False) -> Replayed:
-    """Send one spool folder's run to `client`'s store; idempotent (see module docs)."""
-    from mlflow.entities import Dataset, DatasetInput, InputTag, Metric, Param, RunTag
-    from mlflow.exceptions import MlflowException
-
-    from tdrg import tracking
-
-    sp = read(root)
-    meta = sp.run
-    done = root / REPLAYED
-    if done.exists() and not force:
-        prev = json.loads(done.read_text())
-        return Replayed(root, prev.get("run_id", meta["run_id"]), meta["run_name"], skipped=True)
-
-    run_id, created = meta["run_id"], False
-    if (root / CREATED).exists():
-        run_id = json.loads((root / CREATED).read_text())["run_id"]
-    run = None
-    if not run_id.startswith(PLACEHOLDER):
-        try:
-            run = client.get_run(run_id)
-        except MlflowException as e:
-            if e.error_code != "RESOURCE_DOES_NOT_EXIST":
-                raise
-    if run is None:  # the server never got the run (or it is another server): re-create it
-        exp = None
-        if meta.get("experiment_id"):
-            try:
-                exp = client.get_experiment(meta["experiment_id"])
-            except MlflowException:
-                exp = None
-            if exp is not None and meta.get("experiment_name"):
-                exp = exp if exp.name == meta["experiment_name"] else None
-        if exp is not None:
-            exp_id = exp.experiment_id
-        else:
-            exp_id = tracking.experiment_id(client, meta["experiment_name"] or "Default", None)
-        run = client.create_run(
-            exp_id, start_time=meta.get("start_time"), tags=meta["tags"], run_name=meta["run_name"]
-        )
-        run_id, created = run.info.run_id, True
-        (root / CREATED).write_text(json.dumps({"run_id": run_id}))
-    out = Replayed(root, run_id, meta["run_name"], created=created)
-
-    have = run.data.params
-    new = {}
-    for k, v in sp.params.items():
-        if k not in have:
-            new[k] = v
-        elif have[k] == v:
-            out.params_present += 1
-        else:
-            out.params_conflicting += 1
-            log.warning("run %s: param %s is %r in the store, %r spooled", run_id, k, have[k], v)
-    items = [Param(k, v) for k, v in sorted(new.items())]
-    for i in range(0, len(items), tracking.PARAM_BATCH):
-        client.log_batch(run_id, params=items[i : i + tracking.PARAM_BATCH])
-    out.params = len(items)
-
-    tags = {**sp.tags, TAG_SPOOLED: f"{meta['reason']}; replayed from {root}"}
-    titems = [RunTag(k, v) for k, v in tags.items()]
-    for i in range(0, len(titems), tracking.PARAM_BATCH):
-        client.log_batch(run_id, tags=titems[i : i + tracking.PARAM_BATCH])
-    out.tags = len(sp.tags)
-
-    by_key: dict[str, list[tuple[str, float, int, int]]] = {}
-    for m in sp.metrics:
-        by_key.setdefault(m[0], []).append(m)
-    send: list[Any] = []
-    for key, points in by_key.items():
-        history = client.get_metric_history(run_id, key)
-        known = {_point(h.value, h.timestamp, h.step) for h in history}
-        for _, value, ts, step in points:
-            p = _point(value, ts, step)
-            if p in known:
-                out.metrics_present += 1
-            else:
-                known.add(p)
-                send.append(Metric(key, value, ts, step))
-    for i in range(0, len(send), tracking.METRIC_BATCH):
-        client.log_batch(run_id, metrics=send[i : i + tracking.METRIC_BATCH])
-    out.metrics = len(send)
-
-    for rel, artifact_path in sp.artifacts.items():
-        client.log_artifact(run_id, str(root / ARTIFACTS / rel), artifact_path)
-        out.artifacts += 1
-
-    inputs = client.get_run(run_id).inputs
-    logged = inputs.dataset_inputs if inputs else []
-    present = {(d.dataset.name, d.dataset.digest) for d in logged}
-    for d in sp.datasets:
-        if (d["name"], d["digest"]) in present:
-            continue
-        ds = Dataset(d["name"], d["digest"], "tdrg", d["source"], profile=d["profile"])
-        tag = InputTag("mlflow.data.context", d["context"])
-        client.log_inputs(run_id, datasets=[DatasetInput(ds, [tag])])
-        out.datasets += 1
-
-    status, end_time = sp.status, sp.end_time
-    if status is None:  # the job died before it could close the run
-        status, end_time = "FAILED", None
-        reason = "the job ended before closing the run (its spool has no final status)"
-        client.set_tag(run_id, tracking.TAG_REASON, reason)
-    client.set_terminated(run_id, status, end_time)
-    out.status = status
-    done.write_text(json.dumps({**out.__dict__, "root": str(root), "uri": client.tracking_uri}))
-    return out
-
-
-def replay(root: str | Path, uri: str | None = None, force: bool = False) -> list[Replayed]:
-    """Replay every spool folder at or under `root` (to `uri`, or each one's own server)."""
-    from tdrg import tracking
-
-    dirs = find(root)
-    if not dirs:
-        raise FileNotFoundError(f"no spooled runs ({EVENTS}) at or under {root}")
-    clients: dict[str, Any] = {}
-    out = []
-    for d in dirs:
-        target = uri or read(d).run["uri"]
-        if target not in clients:
-            clients[target] = tracking.open_store(target)
-        out.append(replay_one(d, clients[target], force))
-    return out
-
-
-def main(argv: list[str] | None = None) -> int:
-    """`python -m tdrg.tracking replay DIR [--uri URI] [--force]`."""
-    from tdrg.tracking import TrackingError
-
-    p = argparse.ArgumentParser(prog="python -m tdrg.tracking", description=__doc__.split("\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("replay", help="send spooled runs (a spool folder, or all under DIR)")
-    r.add_argument("dir", type=Path)
-    r.add_argument("--uri", help="tracking URI to send to (default: each run's own server)")
-    r.add_argument(
-        "--force", action="store_true", help="replay folders already replayed (still no duplicates)"
-    )
-    args = p.parse_args(argv)
-    os.environ.setdefault("MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT", "true")  # one line a run
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        results = replay(args.dir, args.uri, args.force)
-    except (TrackingError, FileNotFoundError) as e:
-        print(f"tdrg: error: {e}", file=sys.stderr)
-        return 2
-    for res in results:
-        print(res.line())
-    return 0

@@ -13,12 +13,10 @@ import socket
 import time
 from typing import Any
 
+from tdrg.tracking.names import TAG_HEARTBEAT, TAG_HOST, TAG_PID, TAG_PID_STARTED, TAG_REASON
+
 log = logging.getLogger(__name__)
 
-TAG_HOST = "tdrg.host"
-TAG_PID = "tdrg.pid"
-TAG_PID_STARTED = "tdrg.pid_started"
-TAG_HEARTBEAT = "tdrg.heartbeat"
 HEARTBEAT_SECONDS = 30.0
 """A running job refreshes its heartbeat at most this often (at metric flushes)."""
 STALE_SECONDS = 15 * 60.0
@@ -67,8 +65,6 @@ def gone_reason(tags: dict[str, str], now: float | None = None) -> str | None:
 
 def reap(client: Any) -> list[tuple[str, str, str]]:
     """Mark every RUNNING run whose process is gone KILLED, with the reason; return them."""
-    from tdrg.tracking import TAG_REASON
-
     exps = [e.experiment_id for e in client.search_experiments()]
     if not exps:
         return []

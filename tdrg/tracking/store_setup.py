@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tdrg.tracking import TrackingError
+from tdrg.tracking.names import TrackingError
 
 log = logging.getLogger(__name__)
 

@@ -9,26 +9,33 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
 from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import torch
 
-from tdrg import checkpoint, spool, tracking
-from tdrg.artifacts import log_outputs
+from tdrg import tracking
 from tdrg.config import Config, ConfigError, InitConfig, ThenConfig, flatten
+from tdrg.data.cache import content_digest
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
-from tdrg.envs.registry import make_env
-from tdrg.evaluator import Evaluator
-from tdrg.gradients import method_weights
-from tdrg.qnet import build_qnet, fingerprint
-from tdrg.training.loop import DivergedError, fit
-from tdrg.training.offline import OfflineLearner, OfflineProblem
-from tdrg.training.online import OnlineLearner
-from tdrg.warm_start import Parent, load_parent, start_from
+from tdrg.evaluation.evaluator import Evaluator
+from tdrg.run import checkpoint, registry, signals
+from tdrg.run.failures import JobFailed
+from tdrg.run.warm_start import Parent, load_parent, start_from
+from tdrg.tracking import spool
+from tdrg.tracking.artifacts import log_outputs
+from tdrg.tracking.names import (
+    TAG_ENV,
+    TAG_METHOD,
+    TAG_REGIME,
+    TAG_SCALE,
+    TAG_SETTING,
+)
+from tdrg.training import api
+from tdrg.training.loop import DivergedError
+from tdrg.training.qnet import fingerprint
 
 log = logging.getLogger(__name__)
 
@@ -43,26 +50,29 @@ def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> li
 
 def _run(cfg: Config, output_dir: str | None, progress: bool) -> list[dict[str, Any]]:
     device, dtype = setup_torch(cfg)
-    env = make_env(cfg.env)
-    offline = cfg.setting.name == "offline"
-    data = env.dataset(cfg.data) if offline else None
+    env = registry.make_env(cfg.env)
+    data = registry.dataset(env, cfg.data) if api.stacks(cfg) else None
     store = tracking.open_experiment(cfg.tracking)
     job = _Job(env, data, store, device, dtype, output_dir, progress)
     try:
-        parent = load_parent(cfg.init.from_run, job.store.client) if cfg.init.from_run else None
-        trials = [replace(cfg, seed=cfg.seed + k, trials=1) for k in range(cfg.trials)]
-        results = job.train(trials, [parent] * len(trials))
-        if cfg.then.method:  # the second stage starts from each finished run's final model
-            done = [(t, r) for t, r in zip(trials, results, strict=True) if isinstance(r, dict)]
-            nexts = [_continuation(t, r["run_id"]) for t, r in done]
-            parents = [load_parent(r["run_id"], job.store.client) for _, r in done]
-            results += job.train(nexts, parents)
-        failures = [r for r in results if isinstance(r, BaseException)]
-        if failures:
-            raise failures[0]
-    except BaseException as e:
-        e.tdrg_runs = list(job.opened)  # type: ignore[attr-defined]  # for the CLI's message
-        raise
+        return _stages(job, cfg)
+    except Exception as e:
+        raise JobFailed(e, job.opened) from e
+
+
+def _stages(job: _Job, cfg: Config) -> list[dict[str, Any]]:
+    """The job's trials, then (`then.method`) each finished one's second stage."""
+    parent = load_parent(cfg.init.from_run, job.store.client) if cfg.init.from_run else None
+    trials = [replace(cfg, seed=cfg.seed + k, trials=1) for k in range(cfg.trials)]
+    results = job.train(trials, [parent] * len(trials))
+    if cfg.then.method:  # the second stage starts from each finished run's final model
+        done = [(t, r) for t, r in zip(trials, results, strict=True) if isinstance(r, dict)]
+        nexts = [_continuation(t, r["run_id"]) for t, r in done]
+        parents = [load_parent(r["run_id"], job.store.client) for _, r in done]
+        results += job.train(nexts, parents)
+    failures = [r for r in results if isinstance(r, BaseException)]
+    if failures:
+        raise failures[0]
     return results  # type: ignore[return-value]
 
 
@@ -83,6 +93,7 @@ class _Job:
 
     env: PaperEnv
     transitions: Transitions | None
+    """The offline dataset (None online: each run fills its own replay)."""
     store: tracking.Experiment
     device: torch.device
     dtype: torch.dtype
@@ -92,10 +103,9 @@ class _Job:
     opened: list[str] = field(default_factory=list)
     """Ids of the MLflow runs this job opened (what a failure message can point to)."""
 
-    def distinct_states(self) -> DistinctStates:
+    def distinct_states(self) -> DistinctStates | None:
         """The offline dataset in distinct-state form, built once for every stage of the job."""
-        if self._distinct is None:
-            assert self.transitions is not None
+        if self._distinct is None and self.transitions is not None:
             self._distinct = distinct(self.transitions)
         return self._distinct
 
@@ -103,12 +113,34 @@ class _Job:
         self, members: list[Config], parents: list[Parent | None]
     ) -> list[dict[str, Any] | BaseException]:
         """Offline: all members as one stacked group; online: one by one."""
-        if self.transitions is not None:
-            return _run_group(self, members, parents)
+        if not members or api.stacks(members[0]):
+            return _run_group(self, members, parents) if members else []
         out: list[dict[str, Any] | BaseException] = []
         for m, p in zip(members, parents, strict=True):
             out += _run_group(self, [m], [p])
         return out
+
+
+@dataclass
+class _Group:
+    """Members that share everything but the seed, found again in the store by their keys."""
+
+    members: list[Config]
+    parents: list[Parent | None]
+    names: list[str]
+    keys: list[str]
+    reopen: list[str | None]
+    """Per member: the run to reopen (resume), or None for a new run."""
+    path: Any
+    """Where the group's checkpoint lives."""
+
+    @property
+    def head(self) -> Config:
+        return self.members[0]
+
+    @property
+    def k(self) -> int:
+        return len(self.members)
 
 
 def _run_group(
@@ -120,20 +152,76 @@ def _run_group(
     FINISHED is kept as it is, and one with KILLED runs goes on from its checkpoint in the
     same runs.
     """
-    env, transitions, device, dtype = job.env, job.transitions, job.device, job.dtype
+    group, kept = _find_group(job, members, parents)
+    if kept is not None:
+        return kept
+    state = checkpoint.load(group.path) if group.head.resume and all(group.reopen) else None
+    nets, inits = _nets(job, group)
+    with ExitStack() as stack:
+        runs = _open_runs(job, group, stack)
+        _log_start(runs, group, nets, inits, job.device)
+        learner = api.make_learner(
+            group.head, job.env, nets, job.device, job.dtype, job.transitions, job.distinct_states()
+        )
+        stack.callback(learner.close)
+        if learner.fixed_data:
+            _log_data(runs, group.head, learner, skip_resumed=True)
+        evaluators = [
+            Evaluator(job.env, m, job.device, learner.fixed_data, registry.measurements(job.env, m))
+            for m in members
+        ]
+        hooks = TrackingHooks(runs, evaluators, learner.eval_data)
+        resumed_at = _restore(state, learner, evaluators, hooks, runs)
+        log.info(
+            "%s%s: init %s, on %s%s",
+            group.names[0],
+            f" (+{group.k - 1} stacked trials)" if group.k > 1 else "",
+            inits[0],
+            job.device,
+            f", resumed at step {resumed_at}" if any(group.reopen) else "",
+        )
+        t0, tracked0 = time.perf_counter(), sum(tr.seconds for tr in runs)
+        history = api.train(
+            learner,
+            group.head.train,
+            hooks,
+            group.head.eval.every,
+            desc=group.names[0],
+            progress=job.progress,
+            checkpoints=_Checkpoints(group.path, group.head, learner, evaluators, hooks, runs),
+            resume=state["loop"] if state is not None else None,
+            stop=signals,
+        )
+        if not learner.fixed_data:
+            _log_data(runs, group.head, learner, skip_resumed=False)
+        wall = time.perf_counter() - t0
+        shared = wall - sum(hooks.eval_seconds) - (sum(tr.seconds for tr in runs) - tracked0)
+        ended = _Ended(job.env, learner.eval_data(), shared / group.k)
+        out = _finish_all(runs, group, nets, inits, evaluators, hooks, history.finals, ended)
+    checkpoint.remove(group.path)  # every run of the group has ended with its status
+    return out
+
+
+def _find_group(
+    job: _Job, members: list[Config], parents: list[Parent | None]
+) -> tuple[_Group, list[dict[str, Any] | BaseException] | None]:
+    """The group's names, keys and runs to reopen; and its summaries if all runs FINISHED
+    earlier and `resume` keeps them."""
     head, k = members[0], len(members)
     names = [name_of(m, p) for m, p in zip(members, parents, strict=True)]
     code = tracking.code_version()
     keys = [checkpoint.run_key(flatten(m), code, f"{i + 1}/{k}") for i, m in enumerate(members)]
     found = [job.store.find(key) for key in keys]
+    path = checkpoint.group_path(head.checkpoint.dir, keys)
     if head.resume and all(f is not None and f.info.status == "FINISHED" for f in found):
         log.info(
             "%s: already FINISHED in run %s; kept (resume=false trains anew)",
             names[0],
             found[0].info.run_id,
         )
-        return [_stored_summary(f) for f in found]
-    path = checkpoint.group_path(head.checkpoint.dir, keys)
+        return _Group(members, parents, names, keys, [None] * k, path), [
+            _stored_summary(f) for f in found
+        ]
     # killed while its members were being finished: reopen the FINISHED ones too (their points
     # are kept, not logged twice) so that the group trains on without new runs beside them
     ended = head.resume and all(
@@ -145,107 +233,137 @@ def _run_group(
         else None
         for f in found
     ]
-    state = checkpoint.load(path) if head.resume and all(reopen) else None
-    weights = method_weights(head.method.name, head.method.phi)
-    nets = [
-        build_qnet(env.feature_dim, head.train.hidden, env.n_actions, m.seed, dtype)
-        for m in members
-    ]
-    for net, parent in zip(nets, parents, strict=True):
+    return _Group(members, parents, names, keys, reopen, path), None
+
+
+def _nets(job: _Job, group: _Group) -> tuple[list[torch.nn.Module], list[str]]:
+    """The members' networks (from their parents' models if any) on the device, and their
+    init fingerprints."""
+    nets = api.build_nets(group.head, job.env, [m.seed for m in group.members], job.dtype)
+    for net, parent in zip(nets, group.parents, strict=True):
         if parent is not None:
             start_from(net, parent)
-    nets = [net.to(device) for net in nets]
-    inits = [fingerprint(net) for net in nets]
-    with ExitStack() as stack:
-        runs = [
-            stack.enter_context(
-                job.store.start_run(
-                    names[i],
-                    {**_tags(m, parents[i], job.output_dir, i, k), tracking.TAG_RUN_KEY: keys[i]},
-                    reopen[i],
-                )
+    nets = [net.to(job.device) for net in nets]
+    return nets, [fingerprint(net) for net in nets]
+
+
+def _open_runs(job: _Job, group: _Group, stack: ExitStack) -> list[tracking.TrackedRun]:
+    """Start (or reopen) one run per member; each ends with a status when `stack` closes."""
+    runs = []
+    for i, m in enumerate(group.members):
+        tags = {
+            **_tags(m, group.parents[i], job.output_dir, i, group.k),
+            tracking.TAG_RUN_KEY: group.keys[i],
+        }
+        run = job.store.start_run(group.names[i], tags, group.reopen[i])
+        runs.append(stack.enter_context(run))
+    job.opened += [tr.run_id for tr in runs]
+    return runs
+
+
+def _log_start(
+    runs: list[tracking.TrackedRun],
+    group: _Group,
+    nets: list[torch.nn.Module],
+    inits: list[str],
+    device: torch.device,
+) -> None:
+    """Each run's params (config, net, parent) and its config.yaml."""
+    for tr, m, net, init, parent in zip(
+        runs, group.members, nets, inits, group.parents, strict=True
+    ):
+        tr.log_params({**flatten(m), **_net_params(net, init, device)})
+        if parent is not None:
+            tr.log_params({"init.parent_fingerprint": parent.fingerprint})
+        tr.text(tracking.config_yaml(m), "config.yaml")
+
+
+def _log_data(
+    runs: list[tracking.TrackedRun], cfg: Config, learner: Any, skip_resumed: bool
+) -> None:
+    """The data params and dataset input of each run: offline before training (a resumed run
+    has them already), online at the end (the replay's content)."""
+    t = learner.transitions()
+    params = _data_params(t, len(learner.eval_data().states))
+    for tr in runs:
+        tr.log_params(params)
+        if not (skip_resumed and tr.resumed):
+            _log_dataset(tr, cfg, t)
+
+
+def _restore(
+    state: dict[str, Any] | None,
+    learner: Any,
+    evaluators: list[Evaluator],
+    hooks: TrackingHooks,
+    runs: list[tracking.TrackedRun],
+) -> int:
+    """Load a checkpoint's learner and evaluators; tag reopened runs; the step resumed at."""
+    if state is not None:
+        learner.load_state_dict(state["learner"])
+        for ev, st in zip(evaluators, state["evaluators"], strict=True):
+            ev.load_state_dict(st)
+        hooks.eval_seconds = list(state["eval_seconds"])
+    resumed_at = int(state["loop"]["step"]) if state is not None else 0
+    for tr in runs:
+        if tr.resumed:
+            tr.set_tags({tracking.TAG_RESUMED: resumed_at})
+    return resumed_at
+
+
+@dataclass(frozen=True)
+class _Ended:
+    """What every member's end shares: the env, the states measured, its training seconds."""
+
+    env: PaperEnv
+    data: DistinctStates
+    train_seconds: float
+
+
+@dataclass(frozen=True)
+class _Member:
+    """One member at its end: what `_finish` measures, logs and sums up."""
+
+    cfg: Config
+    name: str
+    net: torch.nn.Module
+    evaluator: Evaluator
+    final_loss: float
+    eval_seconds: float
+    ended: _Ended
+
+
+def _finish_all(
+    runs: list[tracking.TrackedRun],
+    group: _Group,
+    nets: list[torch.nn.Module],
+    inits: list[str],
+    evaluators: list[Evaluator],
+    hooks: TrackingHooks,
+    finals: list[float | DivergedError],
+    ended: _Ended,
+) -> list[dict[str, Any] | BaseException]:
+    """End each member's run in turn: its summary, or the error it failed with."""
+    out: list[dict[str, Any] | BaseException] = []
+    for i, (tr, final) in enumerate(zip(runs, finals, strict=True)):
+        for other in runs[i:]:  # members still waiting their turn are alive too
+            other.heartbeat()
+        try:
+            if isinstance(final, DivergedError):
+                raise final
+            member = _Member(
+                group.members[i],
+                group.names[i],
+                nets[i],
+                evaluators[i],
+                final,
+                hooks.eval_seconds[i],
+                ended,
             )
-            for i, m in enumerate(members)
-        ]
-        job.opened += [tr.run_id for tr in runs]
-        for tr, m, net, init, parent in zip(runs, members, nets, inits, parents, strict=True):
-            tr.log_params({**flatten(m), **_net_params(net, init, device)})
-            if parent is not None:
-                tr.log_params({"init.parent_fingerprint": parent.fingerprint})
-            tr.text(tracking.config_yaml(m), "config.yaml")
-        learner, eval_data = _learner(job, head, nets, weights)
-        if isinstance(learner, OnlineLearner):
-            stack.callback(learner.close)
-        else:
-            for tr in runs:
-                tr.log_params(_data_params(transitions, len(eval_data().states)))
-                if not tr.resumed:
-                    _log_dataset(tr, head, transitions)
-        evaluators = [
-            Evaluator(env, m, device, fixed_data=transitions is not None) for m in members
-        ]
-        hooks = TrackingHooks(runs, evaluators, eval_data)
-        if state is not None:
-            learner.load_state_dict(state["learner"])
-            for ev, st in zip(evaluators, state["evaluators"], strict=True):
-                ev.load_state_dict(st)
-            hooks.eval_seconds = list(state["eval_seconds"])
-        resumed_at = int(state["loop"]["step"]) if state is not None else 0
-        for tr in runs:
-            if tr.resumed:
-                tr.set_tags({tracking.TAG_RESUMED: resumed_at})
-        log.info(
-            "%s%s: init %s, on %s%s",
-            names[0],
-            f" (+{k - 1} stacked trials)" if k > 1 else "",
-            inits[0],
-            device,
-            f", resumed at step {resumed_at}" if any(reopen) else "",
-        )
-        saver = _Checkpoints(path, head, learner, evaluators, hooks, runs)
-        t0, tracked0 = time.perf_counter(), sum(tr.seconds for tr in runs)
-        finals = fit(
-            learner,
-            head.train,
-            hooks,
-            head.eval.every,
-            names[0],
-            job.progress,
-            checkpoints=saver,
-            resume=state["loop"] if state is not None else None,
-        )
-        if transitions is not None:
-            learner.finish([i for i, f in enumerate(finals) if not isinstance(f, BaseException)])
-        else:
-            for tr in runs:
-                tr.log_params(_data_params(learner.buffer.transitions(), len(eval_data().states)))
-                _log_dataset(tr, head, learner.buffer.transitions())
-        wall = time.perf_counter() - t0
-        shared = wall - sum(hooks.eval_seconds) - (sum(tr.seconds for tr in runs) - tracked0)
-        out: list[dict[str, Any] | BaseException] = []
-        for i, (tr, m, net, final) in enumerate(zip(runs, members, nets, finals, strict=True)):
-            for other in runs[i:]:  # members still waiting their turn are alive too
-                other.heartbeat()
-            try:
-                if isinstance(final, DivergedError):
-                    raise final
-                summary = _finish(
-                    tr,
-                    m,
-                    names[i],
-                    net,
-                    evaluators[i],
-                    eval_data(),
-                    final,
-                    env,
-                    shared / k,
-                    hooks.eval_seconds[i],
-                )
-                out.append({**summary, "init_fingerprint": inits[i]})
-            except Exception as e:
-                tr.fail(e)
-                out.append(e)
-    checkpoint.remove(path)  # every run of the group has ended with its status
+            out.append({**_finish(tr, member), "init_fingerprint": inits[i]})
+        except Exception as e:
+            tr.fail(e)
+            out.append(e)
     return out
 
 
@@ -295,38 +413,13 @@ def _stored_summary(run: Any) -> dict[str, Any]:
         "name": run.data.tags.get("mlflow.runName", run.info.run_id),
         "final_loss": m.get("final_loss", float("nan")),
         "final_reward": m.get("final_reward", float("nan")),
-        "regime": run.data.tags.get("tdrg.regime", "?"),
+        "regime": run.data.tags.get(TAG_REGIME, "?"),
         "train_seconds": m.get("train_seconds", 0.0),
         "eval_seconds": m.get("eval_seconds", 0.0),
         "tracking_seconds": m.get("tracking_seconds", 0.0),
         "init_fingerprint": run.data.params.get("init_fingerprint", ""),
         "kept": True,
     }
-
-
-def _learner(
-    job: _Job, head: Config, nets: list[torch.nn.Module], weights: Any
-) -> tuple[Any, Callable[[], DistinctStates]]:
-    """The learner for the members' nets, and what their state values are measured over."""
-    if job.transitions is not None:
-        data = job.distinct_states()
-        layout = "distinct" if head.train.distinct_states else head.train.plain_layout
-        problem = OfflineProblem.build(
-            data, job.env, head.gamma, head.method.terminal, job.device, job.dtype, layout
-        )
-        return OfflineLearner(nets, problem, weights, head.train, job.device), lambda: data
-    learner = OnlineLearner(
-        nets[0],
-        job.env,
-        weights,
-        head.gamma,
-        head.method.terminal,
-        head.train,
-        head.setting,
-        head.seed,
-        job.device,
-    )
-    return learner, learner.eval_data
 
 
 class TrackingHooks:
@@ -357,34 +450,23 @@ class TrackingHooks:
                 tr.metrics(values, step)
 
 
-def _finish(
-    tr: tracking.TrackedRun,
-    cfg: Config,
-    name: str,
-    net: torch.nn.Module,
-    ev: Evaluator,
-    data: DistinctStates,
-    final_loss: float,
-    env: PaperEnv,
-    train_seconds: float,
-    eval_seconds: float,
-) -> dict[str, Any]:
+def _finish(tr: tracking.TrackedRun, m: _Member) -> dict[str, Any]:
     """End-of-run measurements, artifacts and summary metrics of one run."""
     t = time.perf_counter()
-    fin = ev.final(net, data, final_loss)
-    eval_seconds += time.perf_counter() - t
-    steps = cfg.train.steps
+    fin = m.evaluator.final(m.net, m.ended.data, m.final_loss)
+    eval_seconds = m.eval_seconds + time.perf_counter() - t
+    steps = m.cfg.train.steps
     tr.metrics(fin.metrics, steps)
     for key, points in fin.series.items():
         for i, v in points:
             tr.metric(key, v, i)
-    tr.set_tags({**fin.tags, tracking.TAG_FINAL_FINGERPRINT: fingerprint(net)})
-    log_outputs(tr, fin, net, env.feature_dim, cfg)
+    tr.set_tags({**fin.tags, tracking.TAG_FINAL_FINGERPRINT: fingerprint(m.net)})
+    log_outputs(tr, fin, m.net, m.ended.env.feature_dim, m.cfg)
     summary = {
-        "final_loss": final_loss,
+        "final_loss": m.final_loss,
         "final_reward": fin.metrics["final_reward"],
-        "regime": fin.tags["tdrg.regime"],
-        "train_seconds": train_seconds,
+        "regime": fin.tags[TAG_REGIME],
+        "train_seconds": m.ended.train_seconds,
         "eval_seconds": eval_seconds,
         "tracking_seconds": tr.seconds,
     }
@@ -393,14 +475,14 @@ def _finish(
     )
     log.info(
         "%s: final loss %.3g, reward %.3g, regime %s, %.1f s training (run %s)",
-        name,
-        final_loss,
+        m.name,
+        m.final_loss,
         fin.metrics["final_reward"],
         summary["regime"],
-        train_seconds,
+        m.ended.train_seconds,
         tr.run_id,
     )
-    return {"run_id": tr.run_id, "name": name, **summary}
+    return {"run_id": tr.run_id, "name": m.name, **summary}
 
 
 def setup_torch(cfg: Config) -> tuple[torch.device, torch.dtype]:
@@ -440,10 +522,10 @@ def _tags(
         "mlflow.source.name": "tdrg.train",
         "mlflow.source.type": "LOCAL",
         tracking.TAG_OUTPUT_DIR: output_dir or "",
-        "tdrg.env": cfg.env.name,
-        "tdrg.method": cfg.method.name,
-        "tdrg.setting": cfg.setting.name,
-        "tdrg.scale": cfg.scale.name,
+        TAG_ENV: cfg.env.name,
+        TAG_METHOD: cfg.method.name,
+        TAG_SETTING: cfg.setting.name,
+        TAG_SCALE: cfg.scale.name,
     }
     if k > 1:
         tags[tracking.TAG_STACK] = f"{i + 1}/{k}"
@@ -464,8 +546,6 @@ def _net_params(net: torch.nn.Module, init: str, device: torch.device) -> dict[s
 
 def _log_dataset(tr: tracking.TrackedRun, cfg: Config, t: Transitions) -> None:
     """The run's data as an MLflow dataset input: name, content digest (the cache's), size."""
-    from tdrg.data.cache import content_digest
-
     name = f"{cfg.env.name}-{'replay' if cfg.setting.name == 'online' else 'offline'}"
     digest = content_digest(t.arrays())[:20]
     tr.dataset(name, digest, len(t), f"tdrg.envs:{cfg.env.name}.dataset")

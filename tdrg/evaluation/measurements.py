@@ -1,7 +1,8 @@
 """Per-env extra measurements, called by the evaluator through one protocol.
 
-An env lists its own in `env.measurements(...)`: Grid World adds per-cell values, the distance
-to V* and policy pictures; classic control stores value snapshots over the dataset's states;
+Each env's are wired at registration (tdrg/run/registry.py): Grid World adds per-cell values,
+the distance to V* and policy pictures; classic control stores value snapshots over the
+dataset's states;
 Cart Pole adds the paper's terminal-value probe. Names: docs/mlflow.md.
 """
 
@@ -12,13 +13,29 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import torch
 from matplotlib.figure import Figure
 from torch import nn
 
-from tdrg.checkpoint import frame_load, frame_state
 from tdrg.data.transitions import DistinctStates
-from tdrg.regimes import StateSets
-from tdrg.rollout import q_values, rollout
+from tdrg.evaluation.regimes import StateSets
+from tdrg.evaluation.rollout import q_values, rollout
+
+
+def frame_state(df: pd.DataFrame) -> dict[str, Any]:
+    """A DataFrame as tensors (numeric columns, dtype kept) and string lists."""
+    out: dict[str, Any] = {}
+    for c in df.columns:
+        col = df[c].to_numpy()
+        out[str(c)] = torch.from_numpy(col.copy()) if col.dtype.kind in "biuf" else list(col)
+    return out
+
+
+def frame_load(state: dict[str, Any]) -> pd.DataFrame:
+    """The DataFrame `frame_state` made tensors of (a checkpoint holds tensors and lists)."""
+    return pd.DataFrame(
+        {k: v.numpy() if isinstance(v, torch.Tensor) else np.asarray(v) for k, v in state.items()}
+    )
 
 
 @dataclass(frozen=True)
@@ -117,7 +134,7 @@ class GridCells(Measurement):
         self._figures: dict[str, bytes] = {}
 
     def at(self, net: nn.Module, point: Point) -> dict[str, float]:
-        from tdrg.regimes import grid_truth
+        from tdrg.evaluation.regimes import grid_truth
 
         qc = q_values(net, self.world, self.cell_states)
         v_cell, a_cell = qc.max(axis=1), qc.argmax(axis=1)
@@ -134,7 +151,7 @@ class GridCells(Measurement):
             )
         )
         if point.picture:
-            from tdrg.figures.gridworld import png_bytes, policy_values_figure
+            from tdrg.evaluation.figures import png_bytes, policy_values_figure
 
             title = f"step {point.step}: reward {point.reward:.2f}"
             name = f"figures/policy_values_step{point.step:06d}.png"
@@ -167,7 +184,7 @@ class TerminalProbe(Measurement):
         self.env, self.gamma, self.probe, self.fresh_episodes = env, gamma, probe, fresh_episodes
 
     def final(self, net: nn.Module, point: Point) -> Outputs:
-        from tdrg.probe import dataset_probe, terminal_probe
+        from tdrg.evaluation.probe import dataset_probe, terminal_probe
 
         wanted = {self.probe.episodes} | ({"dataset", "fresh"} if self.probe.log_both else set())
         if self.fresh_episodes <= 0:

@@ -15,8 +15,6 @@ import os
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import pandas as pd
 import torch
 
 VOLATILE = ("tracking.", "checkpoint.", "train.progress", "resume")
@@ -62,26 +60,3 @@ def load(path: Path) -> dict[str, Any] | None:
 
 def remove(path: Path) -> None:
     path.unlink(missing_ok=True)
-
-
-def frame_state(df: pd.DataFrame) -> dict[str, Any]:
-    """A DataFrame as tensors (numeric columns, dtype kept) and string lists."""
-    out: dict[str, Any] = {}
-    for c in df.columns:
-        col = df[c].to_numpy()
-        out[str(c)] = torch.from_numpy(col.copy()) if col.dtype.kind in "biuf" else list(col)
-    return out
-
-
-def frame_load(state: dict[str, Any]) -> pd.DataFrame:
-    return pd.DataFrame(
-        {k: v.numpy() if isinstance(v, torch.Tensor) else np.asarray(v) for k, v in state.items()}
-    )
-
-
-def rng_state(rng: np.random.Generator) -> dict[str, Any]:
-    return rng.bit_generator.state
-
-
-def set_rng_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
-    rng.bit_generator.state = state

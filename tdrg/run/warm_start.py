@@ -12,7 +12,7 @@ import torch
 from torch import nn
 
 from tdrg.config import ConfigError
-from tdrg.qnet import state_fingerprint
+from tdrg.training.qnet import state_fingerprint
 
 MODEL_FILE = "model/state_dict.pt"
 

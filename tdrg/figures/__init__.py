@@ -1,1 +1,0 @@
-"""Figures of the report, drawn off-screen (Agg) and returned as matplotlib Figures."""

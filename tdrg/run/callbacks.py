@@ -1,0 +1,64 @@
+"""The Hydra callbacks (conf/config.yaml): what is refused, and what is set up, before any job.
+
+Hydra turns a callback's exceptions into warnings and goes on, so a refusal here is one line
+and exit 2 (`config.refuse`)."""
+
+from __future__ import annotations
+
+import os
+import time
+import uuid
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+from tdrg.config import ConfigError, check_fresh_dir, check_known, refuse
+from tdrg.run.progress import start_sweep
+from tdrg.tracking.liveness import reap
+from tdrg.tracking.names import SWEEP_ENV, TrackingError
+from tdrg.tracking.runs import open_store
+
+
+class PreflightCallback(Callback):
+    """What can be refused before any job starts (or is submitted to a cluster), refused there,
+    in one line: a key the schema does not know, an output folder already in use."""
+
+    @staticmethod
+    def _check(config: DictConfig, path: str, key: str) -> None:
+        try:
+            check_known(config)
+            check_fresh_dir(path, key)
+        except ConfigError as e:
+            refuse(str(e))
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._check(config, str(config.hydra.run.dir), "hydra.run.dir")
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._check(config, str(config.hydra.sweep.dir), "hydra.sweep.dir")
+
+
+class StoreCallback(Callback):
+    """Create the tracking store before any job starts, so parallel jobs never race for it;
+    at a sweep's start, give it an id and record its size for the progress lines."""
+
+    def _prepare(self, config: DictConfig) -> None:
+        uri = OmegaConf.select(config, "tracking.uri")
+        seconds = OmegaConf.select(config, "tracking.retry_seconds") or 30.0
+        if uri:
+            try:
+                client = open_store(str(uri), max(float(seconds), 1.0))
+            except TrackingError as e:  # stop before any job starts (or is submitted)
+                refuse(str(e))
+            reap(client)  # runs of killed processes: KILLED, before any job looks for its own
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._prepare(config)
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
+        params = OmegaConf.select(config, "hydra.sweeper.params") or {}
+        params = OmegaConf.to_container(params, resolve=True) if params else {}
+        start_sweep(params, list(OmegaConf.select(config, "hydra.overrides.task") or []))
+        self._prepare(config)

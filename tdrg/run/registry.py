@@ -1,0 +1,124 @@
+"""Which envs exist, and what each is wired to: its factory, its dataset, its measurements.
+
+Env classes (tdrg/envs) know their dynamics, rewards and facts; the data and evaluation
+layers know how to build a dataset and what to measure. This table, above all of them, puts
+the three together by env name, and configs are checked against it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from tdrg.config import Config, ConfigError, DataConfig, EnvConfig
+from tdrg.data.grid_dataset import grid_dataset
+from tdrg.data.offline import random_play_dataset
+from tdrg.data.transitions import Transitions
+from tdrg.envs.base import PaperEnv
+from tdrg.envs.classic import make_classic
+from tdrg.envs.gridworld import GridWorld
+from tdrg.evaluation.measurements import GridCells, Measurement, TerminalProbe, ValueSnapshots
+
+EnvFactory = Callable[[EnvConfig], PaperEnv]
+DatasetBuilder = Callable[[Any, DataConfig], Transitions]
+"""(env, data config) -> the env's offline dataset (ConfigError if `data` cannot define one)."""
+MeasurementsBuilder = Callable[[Any, Config], list[Measurement]]
+"""(env, run config) -> the extra measurements the evaluator calls at every point and the end."""
+
+
+@dataclass(frozen=True)
+class EnvEntry:
+    """What `env=<name>` is wired to."""
+
+    make: EnvFactory
+    dataset: DatasetBuilder | None = None
+    """None: the env has no offline dataset (online only)."""
+    measurements: MeasurementsBuilder | None = None
+    """None: no measurements beyond the evaluator's own."""
+
+
+def _gridworld(cfg: EnvConfig) -> PaperEnv:
+    return GridWorld(layout=tuple(cfg.layout), encoding=cfg.encoding)
+
+
+def _classic(cfg: EnvConfig) -> PaperEnv:
+    return make_classic(cfg.name, obs_scale=cfg.obs_scale)
+
+
+def _grid_cells(env: GridWorld, cfg: Config) -> list[Measurement]:
+    """Per-cell values, V* distance, policy agreement, pictures, goal reached."""
+    horizon = cfg.eval.horizon or env.horizon
+    return [GridCells(env, cfg.gamma, cfg.method.terminal, horizon)]
+
+
+def _random_play(env: Any, data: DataConfig) -> Transitions:
+    """The paper's random play: `data.episodes` episodes under seed `data.seed`, cached."""
+    return random_play_dataset(env.name, data, exact_math=data.exact_math and env.exact_math)
+
+
+def _snapshots(env: Any, cfg: Config) -> list[Measurement]:
+    """Value snapshots over the dataset's states."""
+    return [ValueSnapshots()]
+
+
+def _snapshots_and_probe(env: Any, cfg: Config) -> list[Measurement]:
+    """Value snapshots and the paper's terminal-value probe (Cart Pole)."""
+    probe = TerminalProbe(env, cfg.gamma, cfg.probe, cfg.eval.probe_episodes)
+    return [*_snapshots(env, cfg), probe]
+
+
+_ENTRIES: dict[str, EnvEntry] = {
+    "gridworld": EnvEntry(_gridworld, lambda env, data: grid_dataset(env), _grid_cells),
+    "cartpole": EnvEntry(_classic, _random_play, _snapshots_and_probe),
+    "mountaincar": EnvEntry(_classic, _random_play, _snapshots),
+    "acrobot": EnvEntry(_classic, _random_play, _snapshots),
+}
+
+
+def register_env(
+    name: str,
+    factory: EnvFactory,
+    dataset: DatasetBuilder | None = None,
+    measurements: MeasurementsBuilder | None = None,
+) -> None:
+    """Make `env=<name>` (env.name) buildable: `factory(EnvConfig)` returns the PaperEnv,
+    `dataset(env, DataConfig)` its offline data, `measurements(env, Config)` its extras."""
+    _ENTRIES[name] = EnvEntry(factory, dataset, measurements)
+
+
+def env_names() -> tuple[str, ...]:
+    """Registered env names, in registration order."""
+    return tuple(_ENTRIES)
+
+
+def _entry(name: str) -> EnvEntry:
+    try:
+        return _ENTRIES[name]
+    except KeyError:
+        raise ConfigError(
+            f"unknown env {name!r}; choose one of: {', '.join(env_names())}"
+        ) from None
+
+
+def make_env(cfg: EnvConfig) -> PaperEnv:
+    """The PaperEnv for `cfg.name` with its encoding / observation-scaling options."""
+    factory = _entry(cfg.name).make
+    try:
+        return factory(cfg)
+    except ValueError as e:
+        raise ConfigError(f"env: {e}") from e
+
+
+def dataset(env: PaperEnv, data: DataConfig) -> Transitions:
+    """The paper's offline dataset of `env` (ConfigError if it has none or `data` is bad)."""
+    build = _entry(env.name).dataset
+    if build is None:
+        raise ConfigError(f"env {env.name!r} has no offline dataset; use setting=online")
+    return build(env, data)
+
+
+def measurements(env: PaperEnv, cfg: Config) -> list[Measurement]:
+    """The extra measurements of a run of `cfg` on `env`, in the order they are registered."""
+    build = _entry(env.name).measurements
+    return [] if build is None else build(env, cfg)
