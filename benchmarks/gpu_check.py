@@ -20,9 +20,10 @@ from hydra import compose, initialize_config_dir
 
 from tdrg.config import register, to_config
 from tdrg.data.transitions import distinct
-from tdrg.envs.registry import make_env
-from tdrg.gradients import method_weights
-from tdrg.qnet import build_qnet
+from tdrg.run import registry
+from tdrg.run.registry import make_env
+from tdrg.training.gradients import method_weights
+from tdrg.training.qnet import build_qnet
 from tdrg.train import CONF_DIR
 from tdrg.training.loop import fit, make_optimizer
 from tdrg.training.offline import OfflineLearner, OfflineProblem
@@ -38,7 +39,7 @@ def setup(env_name: str, overrides: tuple[str, ...] = ()):
             )
         )
     env = make_env(cfg.env)
-    return cfg, env, distinct(env.dataset(cfg.data))
+    return cfg, env, distinct(registry.dataset(env, cfg.data))
 
 
 class LossLog:

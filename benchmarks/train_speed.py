@@ -38,9 +38,10 @@ from hydra import compose, initialize_config_dir
 
 from tdrg.config import register, to_config
 from tdrg.data.transitions import distinct
-from tdrg.envs.registry import make_env
-from tdrg.gradients import method_weights
-from tdrg.qnet import build_qnet
+from tdrg.run import registry
+from tdrg.run.registry import make_env
+from tdrg.training.gradients import method_weights
+from tdrg.training.qnet import build_qnet
 from tdrg.train import CONF_DIR
 from tdrg.training.loop import make_optimizer
 from tdrg.training.offline import OfflineProblem
@@ -92,7 +93,7 @@ def load(env_name: str, scale: str):
             compose(config_name="config", overrides=[f"env={env_name}", f"scale={scale}"])
         )
     env = make_env(cfg.env)
-    return cfg, env, env.dataset(cfg.data)
+    return cfg, env, registry.dataset(env, cfg.data)
 
 
 def time_steps(step, n: int) -> float:

@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 import torch
 
-from tdrg import checkpoint
+from tdrg.evaluation.measurements import frame_load, frame_state
+from tdrg.run import checkpoint
 from tdrg.data.replay import ReplayBuffer
 
 
@@ -55,7 +56,7 @@ def test_frames_round_trip_with_their_dtypes() -> None:
             "set": np.where([True, False, True], "T", "O"),
         }
     )
-    back = checkpoint.frame_load(checkpoint.frame_state(df))
+    back = frame_load(frame_state(df))
     assert list(back.dtypes[:2]) == [np.int64, np.float32]
     pd.testing.assert_frame_equal(back, df)
 

@@ -10,7 +10,7 @@ from torch import nn
 
 from tdrg.envs.classic import PaperReward, make_classic
 from tdrg.envs.gridworld import GridWorld
-from tdrg.rollout import (
+from tdrg.evaluation.rollout import (
     greedy_actions,
     greedy_return,
     q_values,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from tdrg.gradients import bellman_loss, method_weights
-from tdrg.qnet import mlp
+from tdrg.training.gradients import bellman_loss, method_weights
+from tdrg.training.qnet import mlp
 
 GAMMA = 0.9
 N, D, A = 7, 3, 2

@@ -13,7 +13,7 @@ MODULES = sorted(m.name for m in pkgutil.walk_packages(tdrg.__path__, "tdrg."))
 
 
 def test_the_walk_finds_the_package() -> None:
-    assert {"tdrg.job", "tdrg.training.loop", "tdrg.report.stats"} <= set(MODULES)
+    assert {"tdrg.run.job", "tdrg.training.loop", "tdrg.report.stats"} <= set(MODULES)
 
 
 @pytest.mark.parametrize("name", MODULES)

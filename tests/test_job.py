@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from tdrg import job
+from tdrg.run import job
 from tests.test_mlflow_contract import config
 
 

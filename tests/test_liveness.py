@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from tdrg import job, liveness
+from tdrg.run import job
+from tdrg.tracking import liveness
 from tdrg.tracking import TAG_REASON
 from tests.test_mlflow_contract import config
 

@@ -10,7 +10,7 @@ from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 
 from tdrg.config import register, to_config
-from tdrg.job import run
+from tdrg.run.job import run
 from tdrg.train import CONF_DIR
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "mlflow.md"

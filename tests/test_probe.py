@@ -10,9 +10,9 @@ from tdrg.config import EvalConfig, ProbeConfig
 from tdrg.data.random_play import random_play
 from tdrg.data.transitions import distinct
 from tdrg.envs.classic import make_classic
-from tdrg.extras import Point, TerminalProbe
-from tdrg.probe import PROBE_SEED, dataset_probe, terminal_probe
-from tdrg.regimes import state_sets
+from tdrg.evaluation.measurements import Point, TerminalProbe
+from tdrg.evaluation.probe import PROBE_SEED, dataset_probe, terminal_probe
+from tdrg.evaluation.regimes import state_sets
 
 EPISODES = 20
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from tdrg import progress
+from tdrg.run import progress
 
 
 def test_count_jobs_multiplies_the_sweeps() -> None:

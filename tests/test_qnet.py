@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from tdrg.qnet import build_qnet, fingerprint
+from tdrg.training.qnet import build_qnet, fingerprint
 
 
 def test_same_seed_same_parameters_and_fingerprint() -> None:

@@ -14,8 +14,8 @@ from tdrg.data.random_play import random_play
 from tdrg.data.transitions import Transitions, distinct
 from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld, value_iteration
-from tdrg.qnet import build_qnet
-from tdrg.regimes import (
+from tdrg.training.qnet import build_qnet
+from tdrg.evaluation.regimes import (
     StateSets,
     bootstrapped_values,
     grid_truth,
@@ -25,7 +25,7 @@ from tdrg.regimes import (
     survival_flags,
     threshold,
 )
-from tdrg.rollout import greedy_actions, q_values
+from tdrg.evaluation.rollout import greedy_actions, q_values
 from tests.tables import TableQ, qstar_table
 
 GAMMA = 0.95

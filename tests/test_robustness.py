@@ -10,16 +10,16 @@ import torch
 from torch import nn
 
 from tdrg.envs.gridworld import GridWorld, value_iteration
-from tdrg.qnet import build_qnet, fingerprint
-from tdrg.regimes import grid_truth
-from tdrg.robustness import (
+from tdrg.training.qnet import build_qnet, fingerprint
+from tdrg.evaluation.regimes import grid_truth
+from tdrg.evaluation.robustness import (
     DEFAULT_ALPHAS,
     noise_seed,
     perturbation_curve,
     perturbed,
     summarise,
 )
-from tdrg.rollout import greedy_actions, greedy_return
+from tdrg.evaluation.rollout import greedy_actions, greedy_return
 
 GAMMA = 0.95
 

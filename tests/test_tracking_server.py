@@ -1,4 +1,4 @@
-"""A tracking server that goes away: bounded retries, the spool, its replay (tdrg/spool.py).
+"""A tracking server that goes away: bounded retries, the spool, its replay (tdrg/tracking/spool.py).
 
 The slow tests start a real `mlflow server` on a free loopback port with a tmp SQLite store,
 kill it (SIGKILL) under a real training job, restart it on the same store and replay.
@@ -22,7 +22,8 @@ from mlflow.entities import Metric
 from mlflow.exceptions import MlflowException, RestException
 from mlflow.tracking import MlflowClient
 
-from tdrg import spool, tracking
+from tdrg import tracking
+from tdrg.tracking import replay, spool
 
 KNOBS = [
     "MLFLOW_HTTP_REQUEST_MAX_RETRIES",
@@ -367,7 +368,7 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
 
     after = client.get_run(run_id)
     assert after.info.status == "FINISHED"
-    assert after.data.tags[spool.TAG_SPOOLED].endswith(f"replayed from {where}")
+    assert after.data.tags[tracking.TAG_SPOOLED].endswith(f"replayed from {where}")
     replayed = _points(client, run_id)
     spooled = {(k, s, _v(v)) for k, v, _, s in sp.metrics}
     on_server = {(k, s, v) for k, pts in replayed.items() for s, v in pts}
@@ -450,7 +451,7 @@ def test_a_run_the_server_never_got_is_created_by_the_replay(
         "error.txt",
     }
     assert run.inputs.dataset_inputs[0].dataset.digest == "d1g"
-    (where / spool.REPLAYED).unlink()  # without the marker: the same run, nothing twice
+    (where / replay.REPLAYED).unlink()  # without the marker: the same run, nothing twice
     again = _replay(tmp_path, str(where), "--uri", server.uri)
     assert again.returncode == 0 and "existing run" in again.stdout, again.stderr[-2000:]
     assert "0 metric points sent" in again.stdout

@@ -10,9 +10,9 @@ from mlflow.tracking import MlflowClient
 
 from tdrg.config import Config, EnvConfig, EvalConfig, TrackingConfig, TrainConfig, validate
 from tdrg.data.transitions import Transitions
-from tdrg.envs import registry
-from tdrg.envs.registry import env_names, register_env
-from tdrg.job import run
+from tdrg.run import registry
+from tdrg.run.registry import env_names, register_env
+from tdrg.run.job import run
 
 
 class Chain:
@@ -52,13 +52,10 @@ class Chain:
         n = len(a)
         return Transitions(s, a, r, nxt, term, np.zeros(n, bool), np.zeros(n, np.int64))
 
-    def measurements(self, cfg) -> list:
-        return []
-
 
 def test_a_registered_toy_env_trains_end_to_end(tmp_path: Path, monkeypatch) -> None:
-    monkeypatch.setattr(registry, "_FACTORIES", dict(registry._FACTORIES))  # this test alone
-    register_env("chain", lambda cfg: Chain())
+    monkeypatch.setattr(registry, "_ENTRIES", dict(registry._ENTRIES))  # this test alone
+    register_env("chain", lambda cfg: Chain(), dataset=lambda env, data: env.dataset(data))
     assert "chain" in env_names()
     cfg = validate(
         Config(

@@ -9,7 +9,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from tdrg.envs.gridworld import ARROWS, GridWorld, value_iteration
-from tdrg.figures.gridworld import policy_values_figure, save
+from tdrg.evaluation.figures import policy_values_figure, save
 
 
 def texts(fig: Figure) -> list[str]:

@@ -12,7 +12,7 @@ from torch import nn
 from tdrg.config import SettingConfig, TrainConfig
 from tdrg.data.replay import ReplayBuffer
 from tdrg.envs.base import PaperEnv
-from tdrg.gradients import MethodWeights
+from tdrg.training.gradients import MethodWeights
 from tdrg.training.loop import DivergedError, fit
 from tdrg.training.offline import OfflineLearner, OfflineProblem
 from tdrg.training.online import OnlineLearner

@@ -10,8 +10,8 @@ from tdrg.data.random_play import random_play
 from tdrg.data.transitions import distinct
 from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld
-from tdrg.gradients import bellman_loss, method_weights
-from tdrg.qnet import build_qnet
+from tdrg.training.gradients import bellman_loss, method_weights
+from tdrg.training.qnet import build_qnet
 from tdrg.training.offline import OfflineProblem
 
 CPU = torch.device("cpu")

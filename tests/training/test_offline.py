@@ -9,8 +9,8 @@ from tdrg.config import TrainConfig
 from tdrg.data.grid_dataset import grid_dataset
 from tdrg.data.transitions import distinct
 from tdrg.envs.gridworld import GridWorld
-from tdrg.gradients import method_weights
-from tdrg.qnet import build_qnet
+from tdrg.training.gradients import method_weights
+from tdrg.training.qnet import build_qnet
 from tdrg.training.loop import DivergedError, DivergenceGuard
 from tdrg.training.offline import OfflineProblem
 from tests.training.helpers import train_offline

@@ -12,8 +12,8 @@ from torch import nn
 from tdrg.config import SettingConfig, TrainConfig
 from tdrg.envs.classic import CartPole
 from tdrg.envs.gridworld import GridWorld
-from tdrg.gradients import method_weights
-from tdrg.qnet import build_qnet
+from tdrg.training.gradients import method_weights
+from tdrg.training.qnet import build_qnet
 from tdrg.training.loop import DivergedError
 from tdrg.training.online import (
     EpsilonGreedy,

@@ -14,8 +14,8 @@ from tdrg.data.grid_dataset import grid_dataset
 from tdrg.data.transitions import distinct
 from tdrg.envs.classic import CartPole
 from tdrg.envs.gridworld import GridWorld
-from tdrg.gradients import method_weights
-from tdrg.qnet import build_qnet
+from tdrg.training.gradients import method_weights
+from tdrg.training.qnet import build_qnet
 from tdrg.training.loop import fit
 from tdrg.training.offline import OfflineLearner, OfflineProblem
 from tdrg.training.online import OnlineLearner
