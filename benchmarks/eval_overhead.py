@@ -15,8 +15,8 @@ import time
 from hydra import compose, initialize_config_dir
 
 from tdrg.config import register, to_config
-from tdrg.run.registry import env_names
 from tdrg.run.job import run
+from tdrg.run.registry import env_names
 from tdrg.train import CONF_DIR
 
 

@@ -40,11 +40,11 @@ from tdrg.config import register, to_config
 from tdrg.data.transitions import distinct
 from tdrg.run import registry
 from tdrg.run.registry import make_env
-from tdrg.training.gradients import method_weights
-from tdrg.training.qnet import build_qnet
 from tdrg.train import CONF_DIR
+from tdrg.training.gradients import method_weights
 from tdrg.training.loop import make_optimizer
 from tdrg.training.offline import OfflineProblem
+from tdrg.training.qnet import build_qnet
 from tdrg.training.stacked import StackedMLP
 
 CPU = torch.device("cpu")

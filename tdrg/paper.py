@@ -105,14 +105,14 @@ def finished_runs(uri: str, name: str, scale: str, commit: str) -> int:
 def cost(p: Plan) -> tuple[float, int]:
     """Training FLOPs of one run of the plan (3·F·U per step offline, 3·F·2B online) and U."""
     from tdrg.data.transitions import distinct
-    from tdrg.run.registry import make_env
+    from tdrg.run.registry import dataset, make_env
 
     cfg = p.cfg
     env = make_env(cfg.env)
     widths = [env.feature_dim, *cfg.train.hidden, env.n_actions]
     f = sum(2 * a * b for a, b in zip(widths[:-1], widths[1:], strict=True))
     if cfg.setting.name == "offline":
-        rows = len(distinct(env.dataset(cfg.data)).states)
+        rows = len(distinct(dataset(env, cfg.data)).states)
     else:
         rows = 2 * cfg.setting.batch_size
     second = (cfg.then.steps or cfg.train.steps) if cfg.then.method else 0
@@ -160,7 +160,7 @@ def estimate(plans: list[Plan], device: str) -> None:
     print(f"{'total':<22}{'':>25}{total:>8.2f} h (one run at a time; parallel jobs divide it)")
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scale", default="quick", choices=("quick", "paper"))
     ap.add_argument("--only", default="", help="a comma-separated subset (run in paper order)")
@@ -171,40 +171,47 @@ def main(argv: list[str] | None = None) -> int:
         help="train all trials of a config as one stacked job (trials=N; for a GPU)",
     )
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for every experiment")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def _error(message: str) -> int:
+    print(f"tdrg.paper: error: {message}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
     import torch
 
     from tdrg.config import ConfigError
-    from tdrg.tracking import TrackingError, git_commit
 
     only = [n for n in args.only.split(",") if n]
     unknown = sorted(set(only) - set(EXPERIMENTS))
     if unknown:
-        print(
-            f"tdrg.paper: error: unknown experiment {unknown[0]!r}; choose from "
-            f"{', '.join(EXPERIMENTS)}",
-            file=sys.stderr,
-        )
-        return 2
+        return _error(f"unknown experiment {unknown[0]!r}; choose from {', '.join(EXPERIMENTS)}")
     names = [n for n in EXPERIMENTS if not only or n in only]
     try:
         plans = [plan(n, args.scale, args.overrides) for n in names]
     except ConfigError as e:
-        print(f"tdrg.paper: error: {e}", file=sys.stderr)
-        return 2
+        return _error(str(e))
     devices = [o.split("=", 1)[1] for o in args.overrides if o.startswith("device=")]
     device = devices[-1] if devices else "auto"  # Hydra's rule: the last override wins
     if device == "cuda" and not torch.cuda.is_available():
-        print(
-            "tdrg.paper: error: device=cuda but no CUDA device is available here; "
-            "pass device=cpu (or device=auto) to run or estimate on this machine",
-            file=sys.stderr,
+        return _error(
+            "device=cuda but no CUDA device is available here; "
+            "pass device=cpu (or device=auto) to run or estimate on this machine"
         )
-        return 2
     if args.scale == "paper" or args.estimate:
         estimate(plans, device)
         if args.estimate:
             return 0
+    return _run_all(plans, args)
+
+
+def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
+    """Each experiment not yet FINISHED for this commit, as one sweep; a line per experiment."""
+    from tdrg.tracking import TrackingError, git_commit
+
     uri = plans[0].cfg.tracking.uri
     commit = git_commit()
     # the ETA weighs each experiment by the cost model's FLOPs, not by its count of runs
@@ -216,27 +223,15 @@ def main(argv: list[str] | None = None) -> int:
         try:
             have = finished_runs(uri, p.name, args.scale, commit)
         except TrackingError as e:
-            print(f"tdrg.paper: error: {e}", file=sys.stderr)
-            return 2
+            return _error(str(e))
         head = f"[{i}/{len(plans)}] {p.name}: {p.runs} runs ({p.jobs} jobs x {p.trials} trials)"
         if have >= p.runs:
             print(f"{head}: already FINISHED for {commit[:12]} at {args.scale} scale, skipped")
             total -= work[p.name]
             continue
         print(f"{head} ...", flush=True)
-        extra = [f"trials={p.cfg.experiment.trials[args.scale]}"] if args.stack else []
-        cmd = [
-            sys.executable,
-            "-m",
-            "tdrg.train",
-            "-m",
-            f"+experiment={p.name}",
-            f"scale={args.scale}",
-            *extra,
-            *args.overrides,
-        ]
         t = time.time()
-        rc = subprocess.call(cmd)
+        rc = subprocess.call(_command(p, args))
         done_work += work[p.name]
         elapsed = time.time() - t0
         eta = elapsed / done_work * (total - done_work) if done_work else math.nan
@@ -253,6 +248,21 @@ def main(argv: list[str] | None = None) -> int:
     ok = len(plans) - len(failed)
     print(f"tdrg.paper: {ok} of {len(plans)} experiments complete in {minutes:.1f} min{tail}")
     return 1 if failed else 0
+
+
+def _command(p: Plan, args: argparse.Namespace) -> list[str]:
+    """The sweep of one experiment: `python -m tdrg.train -m +experiment=... scale=...`."""
+    extra = [f"trials={p.cfg.experiment.trials[args.scale]}"] if args.stack else []
+    return [
+        sys.executable,
+        "-m",
+        "tdrg.train",
+        "-m",
+        f"+experiment={p.name}",
+        f"scale={args.scale}",
+        *extra,
+        *args.overrides,
+    ]
 
 
 if __name__ == "__main__":

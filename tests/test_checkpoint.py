@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 import torch
 
+from tdrg.data.replay import ReplayBuffer
 from tdrg.evaluation.measurements import frame_load, frame_state
 from tdrg.run import checkpoint
-from tdrg.data.replay import ReplayBuffer
 
 
 def test_run_key_changes_with_what_defines_the_numbers_only() -> None:

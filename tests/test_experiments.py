@@ -11,8 +11,8 @@ from omegaconf import OmegaConf, open_dict
 
 from tdrg import claims
 from tdrg.config import register, to_config
-from tdrg.run.job import run
 from tdrg.paper import EXPERIMENTS, plan
+from tdrg.run.job import run
 from tdrg.train import CONF_DIR
 from tests.test_train_cli import cli, runs_in
 

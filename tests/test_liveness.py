@@ -12,8 +12,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from tdrg.run import job
-from tdrg.tracking import liveness
-from tdrg.tracking import TAG_REASON
+from tdrg.tracking import TAG_REASON, liveness
 from tests.test_mlflow_contract import config
 
 HERE = socket.gethostname()

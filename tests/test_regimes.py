@@ -14,7 +14,6 @@ from tdrg.data.random_play import random_play
 from tdrg.data.transitions import Transitions, distinct
 from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld, value_iteration
-from tdrg.training.qnet import build_qnet
 from tdrg.evaluation.regimes import (
     StateSets,
     bootstrapped_values,
@@ -26,6 +25,7 @@ from tdrg.evaluation.regimes import (
     threshold,
 )
 from tdrg.evaluation.rollout import greedy_actions, q_values
+from tdrg.training.qnet import build_qnet
 from tests.tables import TableQ, qstar_table
 
 GAMMA = 0.95

@@ -10,7 +10,6 @@ import torch
 from torch import nn
 
 from tdrg.envs.gridworld import GridWorld, value_iteration
-from tdrg.training.qnet import build_qnet, fingerprint
 from tdrg.evaluation.regimes import grid_truth
 from tdrg.evaluation.robustness import (
     DEFAULT_ALPHAS,
@@ -20,6 +19,7 @@ from tdrg.evaluation.robustness import (
     summarise,
 )
 from tdrg.evaluation.rollout import greedy_actions, greedy_return
+from tdrg.training.qnet import build_qnet, fingerprint
 
 GAMMA = 0.95
 

@@ -1,4 +1,4 @@
-"""A tracking server that goes away: bounded retries, the spool, its replay (tdrg/tracking/spool.py).
+"""A tracking server that goes away: bounded retries, the spool, its replay (tdrg/tracking/).
 
 The slow tests start a real `mlflow server` on a free loopback port with a tmp SQLite store,
 kill it (SIGKILL) under a real training job, restart it on the same store and replay.

@@ -19,7 +19,7 @@ from typing import Any
 
 from tdrg.tracking.names import METRIC_BATCH, PARAM_BATCH, TAG_REASON, TAG_SPOOLED, TrackingError
 from tdrg.tracking.runs import experiment_id, open_store
-from tdrg.tracking.spool import ARTIFACTS, EVENTS, PLACEHOLDER, find, read
+from tdrg.tracking.spool import ARTIFACTS, EVENTS, PLACEHOLDER, Spooled, find, read
 
 REPLAYED = "replayed.json"
 """Written into a spool folder once its replay succeeded; a later replay skips the folder."""
@@ -74,47 +74,72 @@ def _point(value: float, timestamp: int, step: int) -> tuple[int, int, str]:
 
 def replay_one(root: Path, client: Any, force: bool = False) -> Replayed:
     """Send one spool folder's run to `client`'s store; idempotent (see module docs)."""
-    from mlflow.entities import Dataset, DatasetInput, InputTag, Metric, Param, RunTag
-    from mlflow.exceptions import MlflowException
-
     sp = read(root)
     meta = sp.run
     done = root / REPLAYED
     if done.exists() and not force:
         prev = json.loads(done.read_text())
         return Replayed(root, prev.get("run_id", meta["run_id"]), meta["run_name"], skipped=True)
+    run, created = _target_run(root, client, meta)
+    run_id = run.info.run_id
+    out = Replayed(root, run_id, meta["run_name"], created=created)
+    _send_params(client, run, sp, out)
+    _send_tags(client, run_id, sp, out)
+    _send_metrics(client, run_id, sp, out)
+    for rel, artifact_path in sp.artifacts.items():
+        client.log_artifact(run_id, str(root / ARTIFACTS / rel), artifact_path)
+        out.artifacts += 1
+    _send_datasets(client, run_id, sp, out)
+    status, end_time = sp.status, sp.end_time
+    if status is None:  # the job died before it could close the run
+        status, end_time = "FAILED", None
+        reason = "the job ended before closing the run (its spool has no final status)"
+        client.set_tag(run_id, TAG_REASON, reason)
+    client.set_terminated(run_id, status, end_time)
+    out.status = status
+    done.write_text(json.dumps({**out.__dict__, "root": str(root), "uri": client.tracking_uri}))
+    return out
 
-    run_id, created = meta["run_id"], False
+
+def _target_run(root: Path, client: Any, meta: dict[str, Any]) -> tuple[Any, bool]:
+    """The store's run for this spool (found by id, or the one an earlier replay created),
+    or a new one in its experiment; and whether it was created now."""
+    from mlflow.exceptions import MlflowException
+
+    run_id = meta["run_id"]
     if (root / CREATED).exists():
         run_id = json.loads((root / CREATED).read_text())["run_id"]
-    run = None
     if not run_id.startswith(PLACEHOLDER):
         try:
-            run = client.get_run(run_id)
+            return client.get_run(run_id), False
         except MlflowException as e:
             if e.error_code != "RESOURCE_DOES_NOT_EXIST":
                 raise
-    if run is None:  # the server never got the run (or it is another server): re-create it
-        exp = None
-        if meta.get("experiment_id"):
-            try:
-                exp = client.get_experiment(meta["experiment_id"])
-            except MlflowException:
-                exp = None
-            if exp is not None and meta.get("experiment_name"):
-                exp = exp if exp.name == meta["experiment_name"] else None
-        if exp is not None:
-            exp_id = exp.experiment_id
-        else:
-            exp_id = experiment_id(client, meta["experiment_name"] or "Default", None)
-        run = client.create_run(
-            exp_id, start_time=meta.get("start_time"), tags=meta["tags"], run_name=meta["run_name"]
-        )
-        run_id, created = run.info.run_id, True
-        (root / CREATED).write_text(json.dumps({"run_id": run_id}))
-    out = Replayed(root, run_id, meta["run_name"], created=created)
+    # the server never got the run (or it is another server): re-create it
+    exp = None
+    if meta.get("experiment_id"):
+        try:
+            exp = client.get_experiment(meta["experiment_id"])
+        except MlflowException:
+            exp = None
+        if exp is not None and meta.get("experiment_name"):
+            exp = exp if exp.name == meta["experiment_name"] else None
+    if exp is not None:
+        exp_id = exp.experiment_id
+    else:
+        exp_id = experiment_id(client, meta["experiment_name"] or "Default", None)
+    run = client.create_run(
+        exp_id, start_time=meta.get("start_time"), tags=meta["tags"], run_name=meta["run_name"]
+    )
+    (root / CREATED).write_text(json.dumps({"run_id": run.info.run_id}))
+    return run, True
 
-    have = run.data.params
+
+def _send_params(client: Any, run: Any, sp: Spooled, out: Replayed) -> None:
+    """Params the run lacks; one already there is kept (a differing one is counted, warned)."""
+    from mlflow.entities import Param
+
+    run_id, have = run.info.run_id, run.data.params
     new = {}
     for k, v in sp.params.items():
         if k not in have:
@@ -129,11 +154,21 @@ def replay_one(root: Path, client: Any, force: bool = False) -> Replayed:
         client.log_batch(run_id, params=items[i : i + PARAM_BATCH])
     out.params = len(items)
 
-    tags = {**sp.tags, TAG_SPOOLED: f"{meta['reason']}; replayed from {root}"}
+
+def _send_tags(client: Any, run_id: str, sp: Spooled, out: Replayed) -> None:
+    """The spooled tags, and `tdrg.spooled`: why, and from where."""
+    from mlflow.entities import RunTag
+
+    tags = {**sp.tags, TAG_SPOOLED: f"{sp.run['reason']}; replayed from {sp.root}"}
     titems = [RunTag(k, v) for k, v in tags.items()]
     for i in range(0, len(titems), PARAM_BATCH):
         client.log_batch(run_id, tags=titems[i : i + PARAM_BATCH])
     out.tags = len(sp.tags)
+
+
+def _send_metrics(client: Any, run_id: str, sp: Spooled, out: Replayed) -> None:
+    """Metric points the store does not have yet (same value, timestamp and step)."""
+    from mlflow.entities import Metric
 
     by_key: dict[str, list[tuple[str, float, int, int]]] = {}
     for m in sp.metrics:
@@ -153,9 +188,10 @@ def replay_one(root: Path, client: Any, force: bool = False) -> Replayed:
         client.log_batch(run_id, metrics=send[i : i + METRIC_BATCH])
     out.metrics = len(send)
 
-    for rel, artifact_path in sp.artifacts.items():
-        client.log_artifact(run_id, str(root / ARTIFACTS / rel), artifact_path)
-        out.artifacts += 1
+
+def _send_datasets(client: Any, run_id: str, sp: Spooled, out: Replayed) -> None:
+    """Dataset inputs the run does not have yet (by name and digest)."""
+    from mlflow.entities import Dataset, DatasetInput, InputTag
 
     inputs = client.get_run(run_id).inputs
     logged = inputs.dataset_inputs if inputs else []
@@ -167,16 +203,6 @@ def replay_one(root: Path, client: Any, force: bool = False) -> Replayed:
         tag = InputTag("mlflow.data.context", d["context"])
         client.log_inputs(run_id, datasets=[DatasetInput(ds, [tag])])
         out.datasets += 1
-
-    status, end_time = sp.status, sp.end_time
-    if status is None:  # the job died before it could close the run
-        status, end_time = "FAILED", None
-        reason = "the job ended before closing the run (its spool has no final status)"
-        client.set_tag(run_id, TAG_REASON, reason)
-    client.set_terminated(run_id, status, end_time)
-    out.status = status
-    done.write_text(json.dumps({**out.__dict__, "root": str(root), "uri": client.tracking_uri}))
-    return out
 
 
 def replay(root: str | Path, uri: str | None = None, force: bool = False) -> list[Replayed]:

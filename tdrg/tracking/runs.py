@@ -57,8 +57,8 @@ def open_store(uri: str, retry_seconds: float = 30.0, write: bool = True) -> Any
     """An MlflowClient on `uri`, creating a local SQLite store (and its schema) if needed.
 
     On a server (http URI), MLflow's HTTP retries are bounded so that a call to a dead server
-    gives up after about `retry_seconds` (tdrg/tracking/spool.py). `write=False` (readers: the summary)
-    skips the checks that the store can be written.
+    gives up after about `retry_seconds` (tdrg/tracking/spool.py). `write=False` (readers: the
+    summary) skips the checks that the store can be written.
     """
     from mlflow.tracking import MlflowClient
 

@@ -124,6 +124,64 @@ def descend(loss: torch.Tensor, opt: torch.optim.Optimizer, sched: Any) -> None:
     sched.step()
 
 
+class _Members:
+    """The K members' standing in the loop: divergence guards, who is live, results so far."""
+
+    def __init__(self, learner: Learner, cfg: TrainConfig, hooks: Hooks) -> None:
+        self.learner, self.hooks, self.k = learner, hooks, learner.k
+        self.guards = [DivergenceGuard(cfg.max_loss_ratio, cfg.loss_floor) for _ in range(self.k)]
+        self.results: list[float | DivergedError | None] = [None] * self.k
+        self.live = list(range(self.k))
+        self.live_idx: torch.Tensor | None = None
+
+    def restore(self, resume: dict[str, Any]) -> int:
+        """Take a checkpoint's loop state; the step to go on from."""
+        for g, first in zip(self.guards, resume["guards"], strict=True):
+            g.first = first
+        for k, message in resume["errors"].items():
+            self.results[int(k)] = DivergedError(message)
+        self.live = [int(k) for k in resume["live"]]
+        self.live_idx = None if len(self.live) == self.k else torch.tensor(self.live)
+        return int(resume["step"])
+
+    def state(self, step: int) -> dict[str, Any]:
+        return {
+            "step": step,
+            "guards": [g.first for g in self.guards],
+            "live": list(self.live),
+            "errors": {
+                k: str(r) for k, r in enumerate(self.results) if isinstance(r, DivergedError)
+            },
+        }
+
+    def check_and_log(self, step: int, values: list[float]) -> None:
+        """Check each live member's loss; drop the diverged, log the rest."""
+        logs: list[dict[str, float] | None] = [None] * self.k
+        extras = self.learner.extras()
+        for k in list(self.live):
+            try:
+                self.guards[k].check(values[k], step)
+            except DivergedError as err:
+                self.results[k] = err
+                self.learner.drop(k)
+                self.live.remove(k)
+                self.live_idx = torch.tensor(self.live, dtype=torch.long)
+                continue
+            logs[k] = {"loss": values[k], "lr": self.learner.lr(), **extras}
+        if any(log is not None for log in logs):
+            self.hooks.on_log(step, logs)
+
+    def models(self) -> list[nn.Module | None]:
+        nets = self.learner.models()
+        return [nets[k] if k in self.live else None for k in range(self.k)]
+
+    def total(self, losses: torch.Tensor) -> torch.Tensor:
+        """The sum of the live members' losses (what one step descends)."""
+        if self.live_idx is None:
+            return losses.sum()
+        return losses[self.live_idx.to(losses.device)].sum()
+
+
 def fit(
     learner: Learner,
     cfg: TrainConfig,
@@ -147,49 +205,8 @@ def fit(
     after which `stop.check()` raises. `resume` is the loop state of a checkpoint whose
     learner state the caller has already loaded.
     """
-    k_all = learner.k
-    guards = [DivergenceGuard(cfg.max_loss_ratio, cfg.loss_floor) for _ in range(k_all)]
-    results: list[float | DivergedError | None] = [None] * k_all
-    live = list(range(k_all))
-    first_step = 0
-    if resume is not None:
-        first_step = int(resume["step"])
-        for g, first in zip(guards, resume["guards"], strict=True):
-            g.first = first
-        for k, message in resume["errors"].items():
-            results[int(k)] = DivergedError(message)
-        live = [int(k) for k in resume["live"]]
-    live_idx: torch.Tensor | None = None if len(live) == k_all else torch.tensor(live)
-
-    def loop_state(step: int) -> dict[str, Any]:
-        return {
-            "step": step,
-            "guards": [g.first for g in guards],
-            "live": list(live),
-            "errors": {k: str(r) for k, r in enumerate(results) if isinstance(r, DivergedError)},
-        }
-
-    def check_and_log(step: int, values: list[float]) -> None:
-        nonlocal live_idx
-        logs: list[dict[str, float] | None] = [None] * k_all
-        extras = learner.extras()
-        for k in list(live):
-            try:
-                guards[k].check(values[k], step)
-            except DivergedError as err:
-                results[k] = err
-                learner.drop(k)
-                live.remove(k)
-                live_idx = torch.tensor(live, dtype=torch.long)
-                continue
-            logs[k] = {"loss": values[k], "lr": learner.lr(), **extras}
-        if any(log is not None for log in logs):
-            hooks.on_log(step, logs)
-
-    def models() -> list[nn.Module | None]:
-        nets = learner.models()
-        return [nets[k] if k in live else None for k in range(k_all)]
-
+    members = _Members(learner, cfg, hooks)
+    first_step = members.restore(resume) if resume is not None else 0
     bar = tqdm(
         total=cfg.steps,
         initial=first_step,
@@ -203,42 +220,49 @@ def fit(
     try:
         with signal_guard:
             for step in range(first_step, cfg.steps):
-                if (
-                    checkpoints is not None
-                    and step > first_step
-                    and (
-                        (stop is not None and stop.requested() is not None)
-                        or (step % cfg.log_every == 0 and checkpoints.due(step))
-                    )
-                ):
-                    checkpoints.save(step, loop_state(step))
+                if checkpoints is not None and step > first_step:
+                    asked = stop is not None and stop.requested() is not None
+                    if asked or (step % cfg.log_every == 0 and checkpoints.due(step)):
+                        checkpoints.save(step, members.state(step))
                 if stop is not None:
                     stop.check()
-                losses = learner.losses(step)
-                if step % cfg.log_every == 0:
-                    values = losses.tolist()
-                    lr = learner.lr()
-                    check_and_log(step, values)
-                    shown = [values[k] for k in live]
-                    best = f"{min(shown):.3g}" if shown else "nan"
-                    bar.set_postfix(loss=best, lr=f"{lr:.2g}", refresh=False)
-                if not live:
+                if not _step(learner, cfg, hooks, members, step, eval_every, bar):
                     break
-                if eval_every > 0 and step % eval_every == 0:
-                    hooks.on_eval(step, models())
-                if live_idx is None:
-                    total = losses.sum()
-                else:
-                    total = losses[live_idx.to(losses.device)].sum()
-                learner.update(total)
-                bar.update(1)
     finally:
         bar.close()
-    if live:
+    if members.live:
         finals = learner.final_losses()
-        for k in live:
-            results[k] = finals[k]
-        check_and_log(cfg.steps, finals)
-        hooks.on_eval(cfg.steps, models())
-    assert all(r is not None for r in results)
-    return results  # type: ignore[return-value]
+        for k in members.live:
+            members.results[k] = finals[k]
+        members.check_and_log(cfg.steps, finals)
+        hooks.on_eval(cfg.steps, members.models())
+    assert all(r is not None for r in members.results)
+    return members.results  # type: ignore[return-value]
+
+
+def _step(
+    learner: Learner,
+    cfg: TrainConfig,
+    hooks: Hooks,
+    members: _Members,
+    step: int,
+    eval_every: int,
+    bar: Any,
+) -> bool:
+    """One step: losses (logged and checked at log steps), evaluation when due, the update.
+    False when no member is left to train."""
+    losses = learner.losses(step)
+    if step % cfg.log_every == 0:
+        values = losses.tolist()
+        lr = learner.lr()
+        members.check_and_log(step, values)
+        shown = [values[k] for k in members.live]
+        best = f"{min(shown):.3g}" if shown else "nan"
+        bar.set_postfix(loss=best, lr=f"{lr:.2g}", refresh=False)
+    if not members.live:
+        return False
+    if eval_every > 0 and step % eval_every == 0:
+        hooks.on_eval(step, members.models())
+    learner.update(members.total(losses))
+    bar.update(1)
+    return True

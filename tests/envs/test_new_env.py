@@ -11,8 +11,8 @@ from mlflow.tracking import MlflowClient
 from tdrg.config import Config, EnvConfig, EvalConfig, TrackingConfig, TrainConfig, validate
 from tdrg.data.transitions import Transitions
 from tdrg.run import registry
-from tdrg.run.registry import env_names, register_env
 from tdrg.run.job import run
+from tdrg.run.registry import env_names, register_env
 
 
 class Chain:

@@ -11,8 +11,8 @@ from tdrg.data.transitions import distinct
 from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld
 from tdrg.training.gradients import bellman_loss, method_weights
-from tdrg.training.qnet import build_qnet
 from tdrg.training.offline import OfflineProblem
+from tdrg.training.qnet import build_qnet
 
 CPU = torch.device("cpu")
 

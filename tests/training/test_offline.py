@@ -10,9 +10,9 @@ from tdrg.data.grid_dataset import grid_dataset
 from tdrg.data.transitions import distinct
 from tdrg.envs.gridworld import GridWorld
 from tdrg.training.gradients import method_weights
-from tdrg.training.qnet import build_qnet
 from tdrg.training.loop import DivergedError, DivergenceGuard
 from tdrg.training.offline import OfflineProblem
+from tdrg.training.qnet import build_qnet
 from tests.training.helpers import train_offline
 
 CPU = torch.device("cpu")

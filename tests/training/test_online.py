@@ -13,13 +13,13 @@ from tdrg.config import SettingConfig, TrainConfig
 from tdrg.envs.classic import CartPole
 from tdrg.envs.gridworld import GridWorld
 from tdrg.training.gradients import method_weights
-from tdrg.training.qnet import build_qnet
 from tdrg.training.loop import DivergedError
 from tdrg.training.online import (
     EpsilonGreedy,
     buffer_loss,
     replay_loss,
 )
+from tdrg.training.qnet import build_qnet
 from tests.training.helpers import OnlineResult, train_online
 
 CPU = torch.device("cpu")

@@ -15,10 +15,10 @@ from tdrg.data.transitions import distinct
 from tdrg.envs.classic import CartPole
 from tdrg.envs.gridworld import GridWorld
 from tdrg.training.gradients import method_weights
-from tdrg.training.qnet import build_qnet
 from tdrg.training.loop import fit
 from tdrg.training.offline import OfflineLearner, OfflineProblem
 from tdrg.training.online import OnlineLearner
+from tdrg.training.qnet import build_qnet
 from tests.training.helpers import CallbackHooks
 
 CPU = torch.device("cpu")
