@@ -49,6 +49,12 @@ class Layout:
         """Traps and goals, sorted."""
         return tuple(sorted(self.traps + self.goals))
 
+    @property
+    def nonterminal(self) -> tuple[int, ...]:
+        """Every cell that is neither a trap nor a goal (the start included), row-major."""
+        ends = set(self.terminals)
+        return tuple(c for c in self.cells if c not in ends)
+
     def index(self, row: int, col: int) -> int:
         """Cell index of (row, col)."""
         return row * self.width + col
@@ -86,6 +92,20 @@ def parse_layout(rows: Sequence[str] | str) -> Layout:
     return Layout(
         rows=rows, height=len(rows), width=width, start=starts[0], traps=traps, goals=goals
     )
+
+
+def layout_from_param(raw: str) -> Layout:
+    """The map of a run from its `env.layout` MLflow param (`str` of the list of rows, as
+    `config.flatten` writes it); ValueError if it is not a map."""
+    import ast
+
+    try:
+        rows = ast.literal_eval(raw)
+    except (ValueError, SyntaxError):
+        rows = raw.strip("[]").replace("'", "").replace('"', "").split(",")
+    if isinstance(rows, str):
+        rows = [rows]
+    return parse_layout([str(r).strip() for r in rows])
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
