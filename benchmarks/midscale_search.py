@@ -26,6 +26,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from tdrg.config import DEFAULT_STORE_URI
+
 SETTING_KEYS = (
     "env.name",
     "train.hidden",
@@ -217,7 +219,7 @@ def markdown(rows: list[Row]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--uri", default="sqlite:///mlruns/mlflow.db", help="MLflow tracking URI")
+    p.add_argument("--uri", default=DEFAULT_STORE_URI, help="MLflow tracking URI")
     p.add_argument("--env", help="only this env's experiment (tdrg-ENV)")
     p.add_argument("--sweep", nargs="*", default=[], help="only runs with these tdrg.sweep tags")
     p.add_argument("--last-sweeps", type=int, default=0, help="only the N newest sweeps")

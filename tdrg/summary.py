@@ -7,6 +7,7 @@ import sys
 
 import pandas as pd
 
+from tdrg.config import DEFAULT_STORE_URI
 from tdrg.tracking import TAG_SWEEP, TrackingError, open_store
 
 COLUMNS = {
@@ -55,7 +56,7 @@ def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--uri", default="sqlite:///mlruns/mlflow.db", help="MLflow tracking URI")
+    p.add_argument("--uri", default=DEFAULT_STORE_URI, help="MLflow tracking URI")
     p.add_argument("--sweep", help="only runs with this tdrg.sweep tag")
     p.add_argument("--last-sweep", action="store_true", help="only the newest run's sweep")
     args = p.parse_args(argv)
