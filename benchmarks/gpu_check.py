@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 
 import torch
 from hydra import compose, initialize_config_dir
@@ -23,11 +24,7 @@ from tdrg.data.transitions import distinct
 from tdrg.run import registry
 from tdrg.run.registry import make_env
 from tdrg.train import CONF_DIR
-from tdrg.training.gradients import method_weights
-from tdrg.training.loop import fit, make_optimizer
-from tdrg.training.offline import OfflineLearner, OfflineProblem
-from tdrg.training.qnet import build_qnet
-from tdrg.training.stacked import StackedMLP
+from tdrg.training import api
 
 
 def setup(env_name: str, overrides: tuple[str, ...] = ()):
@@ -42,44 +39,24 @@ def setup(env_name: str, overrides: tuple[str, ...] = ()):
     return cfg, env, distinct(registry.dataset(env, cfg.data))
 
 
-class LossLog:
-    """Hooks that keep each logged loss of the one member."""
-
-    def __init__(self) -> None:
-        self.losses: list[float] = []
-
-    def on_log(self, step: int, logs: list) -> None:
-        self.losses.append(logs[0]["loss"])
-
-    def on_eval(self, step: int, models: list) -> None:
-        pass
+def learner_on(device: torch.device, cfg, env, data, method: str, k: int = 1):
+    """The product's learner (tdrg.training.api) for k stacked members on `device`."""
+    run = replace(cfg, method=replace(cfg.method, name=method), trials=k)
+    nets = [net.to(device) for net in api.build_nets(run, env, list(range(k)))]
+    return api.make_learner(run, env, nets, device, torch.float32, data=data)
 
 
 def losses_on(device: torch.device, cfg, env, data, method: str) -> list[float]:
-    problem = OfflineProblem.build(data, env, cfg.gamma, "bootstrap", device, torch.float32)
-    net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32).to(device)
-    log = LossLog()
-    learner = OfflineLearner([net], problem, method_weights(method), cfg.train, device)
-    fit(learner, cfg.train, log, progress=False)
-    return log.losses
+    history = api.train(learner_on(device, cfg, env, data, method), cfg.train)
+    return [values["loss"] for _, values in history.logs[0]]
 
 
 def timed(device: torch.device, cfg, env, data, method: str, n: int, k: int = 1) -> float:
-    """Seconds per trial-step (k stacked members share one step)."""
-    problem = OfflineProblem.build(data, env, cfg.gamma, "bootstrap", device, torch.float32)
-    nets = [
-        build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, i, torch.float32)
-        for i in range(k)
-    ]
-    model = nets[0].to(device) if k == 1 else StackedMLP.from_members(nets).to(device)
-    opt, _ = make_optimizer(model.parameters(), cfg.train, device)
-    w = method_weights(method)
+    """Seconds per trial-step (k stacked members share one step, lr schedule included)."""
+    learner = learner_on(device, cfg, env, data, method, k)
 
     def step() -> None:
-        loss = problem.loss(model, w).sum()
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
+        learner.update(learner.losses(0).sum())
 
     sync = torch.cuda.synchronize if device.type == "cuda" else (lambda: None)
     for _ in range(3):

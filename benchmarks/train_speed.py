@@ -13,7 +13,8 @@ and times (--sweep-all) or extrapolates tdrg's way to 80 trials. See docs/perfor
 two-pass = what the paper's authors' code and CleanRL write: Q over all N states, then all N
   next states (TD's target under no_grad), torch's default Adam, no denormal flushing.
 joined = the same, one pass over the 2N rows [s; s'] (fewer, larger matmuls).
-tdrg = one pass over the U distinct states, fused Adam, denormals flushed.
+tdrg = the product's step (tdrg.training.api): one pass over the U distinct states, fused Adam,
+  the lr schedule, denormals flushed.
 stackedK = tdrg with K trials stacked (`trials=K`, tdrg.training.stacked), per trial-step.
 
 The floor is the larger of the FLOP floor (3·F·U per step at the measured fp32 matmul peak)
@@ -30,6 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -41,11 +43,8 @@ from tdrg.data.transitions import distinct
 from tdrg.run import registry
 from tdrg.run.registry import make_env
 from tdrg.train import CONF_DIR
-from tdrg.training.gradients import method_weights
-from tdrg.training.loop import make_optimizer
-from tdrg.training.offline import OfflineProblem
+from tdrg.training import api
 from tdrg.training.qnet import build_qnet
-from tdrg.training.stacked import StackedMLP
 
 CPU = torch.device("cpu")
 MEM_BYTES_PER_PARAM = 28 + 8
@@ -138,41 +137,27 @@ def plain_way(cfg, env, t, method: str, n: int, joined: bool = False) -> float:
     return time_steps(step, n)
 
 
-def tdrg_way(cfg, env, t, method: str, n: int) -> float:
+def product_step(cfg, env, t, method: str, k: int = 1):
+    """One training step as tdrg takes it (tdrg.training.api): the learner's losses, then one
+    Adam and lr-schedule step down their sum."""
     torch.set_flush_denormal(True)
-    problem = OfflineProblem.build(distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32)
-    net = build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, 0, torch.float32)
-    opt, _ = make_optimizer(net.parameters(), cfg.train, CPU)
-    w = method_weights(method)
+    run = replace(cfg, method=replace(cfg.method, name=method), trials=k)
+    nets = api.build_nets(run, env, list(range(k)))
+    learner = api.make_learner(run, env, nets, CPU, torch.float32, transitions=t)
 
     def step() -> None:
-        loss = problem.loss(net, w)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
+        learner.update(learner.losses(0).sum())
 
-    return time_steps(step, n)
+    return step
+
+
+def tdrg_way(cfg, env, t, method: str, n: int) -> float:
+    return time_steps(product_step(cfg, env, t, method), n)
 
 
 def stacked_way(cfg, env, t, method: str, n: int, k: int) -> float:
     """Seconds per trial-step with k stacked trials."""
-    torch.set_flush_denormal(True)
-    problem = OfflineProblem.build(distinct(t), env, cfg.gamma, "bootstrap", CPU, torch.float32)
-    nets = [
-        build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, i, torch.float32)
-        for i in range(k)
-    ]
-    stacked = StackedMLP.from_members(nets)
-    opt, _ = make_optimizer(stacked.parameters(), cfg.train, CPU)
-    w = method_weights(method)
-
-    def step() -> None:
-        loss = problem.loss(stacked, w).sum()
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-
-    return time_steps(step, n) / k
+    return time_steps(product_step(cfg, env, t, method, k), n) / k
 
 
 def step_table(envs: list[str], scales: list[str], n: int, k: int) -> None:

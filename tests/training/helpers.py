@@ -1,4 +1,5 @@
-"""Drive `fit` as the tests need: callbacks in, final losses (or the raised error) out."""
+"""Drive the training API (tdrg.training.api) as the tests need: callbacks in, final losses (or
+the raised error) out."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from tdrg.config import SettingConfig, TrainConfig
 from tdrg.data.replay import ReplayBuffer
 from tdrg.envs.base import PaperEnv
 from tdrg.training.gradients import MethodWeights
-from tdrg.training.loop import DivergedError, fit
+from tdrg.training import api
+from tdrg.training.loop import DivergedError
 from tdrg.training.offline import OfflineLearner, OfflineProblem
 from tdrg.training.online import OnlineLearner
 
@@ -60,7 +62,7 @@ def train_offline(
 ) -> float:
     """One net, full batch: its final loss; DivergedError is raised."""
     learner = OfflineLearner([net], problem, weights, cfg, device)
-    (final,) = fit(learner, cfg, CallbackHooks(on_log, on_eval), eval_every, progress=False)
+    (final,) = api.train(learner, cfg, CallbackHooks(on_log, on_eval), eval_every).finals
     if isinstance(final, DivergedError):
         raise final
     return final
@@ -79,9 +81,7 @@ def train_ensemble(
     """K stacked nets: each final loss or its error; trained parameters copied back."""
     learner = OfflineLearner(nets, problem, weights, cfg, device)
     hooks = CallbackHooks(on_log, on_eval, stacked=True)
-    results = fit(learner, cfg, hooks, eval_every, progress=False)
-    learner.finish([k for k, r in enumerate(results) if not isinstance(r, DivergedError)])
-    return results
+    return api.train(learner, cfg, hooks, eval_every).finals
 
 
 @dataclass
@@ -112,7 +112,7 @@ def train_online(
     learner = OnlineLearner(net, env, weights, gamma, terminal, train, setting, seed, device)
     try:
         hooks = CallbackHooks(on_log, on_eval, on_env)
-        (final,) = fit(learner, train, hooks, eval_every, progress=False)
+        (final,) = api.train(learner, train, hooks, eval_every).finals
     finally:
         learner.close()
     if isinstance(final, DivergedError):
