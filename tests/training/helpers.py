@@ -13,8 +13,8 @@ from torch import nn
 from tdrg.config import SettingConfig, TrainConfig
 from tdrg.data.replay import ReplayBuffer
 from tdrg.envs.base import PaperEnv
-from tdrg.training.gradients import MethodWeights
 from tdrg.training import api
+from tdrg.training.gradients import MethodWeights
 from tdrg.training.loop import DivergedError
 from tdrg.training.offline import OfflineLearner, OfflineProblem
 from tdrg.training.online import OnlineLearner
