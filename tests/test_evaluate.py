@@ -12,11 +12,11 @@ from tdrg.envs.classic import PaperReward, make_classic
 from tdrg.envs.gridworld import GridWorld
 from tdrg.evaluation.rollout import (
     greedy_actions,
-    greedy_return,
     q_values,
     rollout,
     rollout_many,
 )
+from tests.helpers import greedy_return
 from tests.tables import TableQ, qstar_table
 
 GAMMA = 0.95

@@ -16,10 +16,10 @@ from tdrg.evaluation.robustness import (
     noise_seed,
     perturbation_curve,
     perturbed,
-    summarise,
 )
-from tdrg.evaluation.rollout import greedy_actions, greedy_return
+from tdrg.evaluation.rollout import greedy_actions
 from tdrg.training.qnet import build_qnet, fingerprint
+from tests.helpers import greedy_return, summarise
 
 GAMMA = 0.95
 

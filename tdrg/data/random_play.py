@@ -144,8 +144,3 @@ def random_play(
         truncated=np.zeros(len(term), dtype=bool),
         episodes=np.asarray(episode_ids, dtype=np.int64),
     )
-
-
-def episode_lengths(t: Transitions) -> list[int]:
-    """Number of transitions in each episode of a random-play dataset."""
-    return np.bincount(t.episodes).tolist() if len(t) else []

@@ -103,10 +103,6 @@ class _Classic:
         """The internal state of an (unwrapped) gymnasium env as a float64 row."""
         return np.asarray(env.unwrapped.state, dtype=np.float64).copy()
 
-    def set_state(self, env: gym.Env, state: np.ndarray) -> None:
-        """Put a state into an (unwrapped, already reset) gymnasium env."""
-        env.unwrapped.state = np.asarray(state, dtype=np.float64).copy()
-
     def __repr__(self) -> str:
         return f"{type(self).__name__}(obs_scale={self.obs_scale})"
 

@@ -83,9 +83,3 @@ def perturbation_curve(
         scores = score_many(copies) if score_many is not None else [score(c) for c in copies]
         rows += [(float(alpha), d, float(r)) for d, r in enumerate(scores)]
     return pd.DataFrame(rows, columns=["alpha", "draw", "reward"])
-
-
-def summarise(df: pd.DataFrame) -> pd.DataFrame:
-    """Per α: mean, std (ddof 1; NaN for one draw), min and max of the reward."""
-    out = df.groupby("alpha", sort=True)["reward"].agg(["mean", "std", "min", "max"])
-    return out.reset_index()

@@ -139,15 +139,3 @@ def rollout_many(
         Rollout(returns[sl], lengths[sl], terminated[sl], success[sl], states[sl])
         for sl in (slice(j * e, (j + 1) * e) for j in range(k))
     ]
-
-
-def greedy_return(
-    net: nn.Module,
-    env: PaperEnv,
-    starts: np.ndarray,
-    horizon: int | None = None,
-    device: torch.device | str | None = None,
-) -> float:
-    """Mean accumulated reward of the greedy policy from `starts` (horizon: the env's)."""
-    h = env.horizon if horizon is None else horizon
-    return rollout(net, env, starts, h, device).mean_return

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from tdrg.data.legacy_seeding import legacy_np_random
-from tdrg.data.random_play import episode_lengths, exact_cos, exact_sin, random_play
+from tdrg.data.random_play import exact_cos, exact_sin, random_play
 from tdrg.data.transitions import Transitions
 from tdrg.envs.classic import make_classic
+from tests.helpers import episode_lengths
 
 LIBM_MEASURED = (("glibc", "2.36"), "2.4")
 """(libc, numpy major.minor) on which libm Acrobot seed 190 gave 13838 samples and episode
