@@ -50,13 +50,13 @@ paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (re
 paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its cost estimate first)
 	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)
 
-test: $(STAMP)  ## the whole suite, slow end-to-end tests included (one pytest worker per core)
+test: $(STAMP) lint  ## lint and format check, then the whole suite, slow tests included (one worker per core)
 	$(BIN)/pytest -n auto
 
-test-fast: $(STAMP)  ## the suite without the slow tests
+test-fast: $(STAMP) lint  ## lint, then the suite without the slow tests
 	$(BIN)/pytest -n auto -m "not slow"
 
-lint: $(STAMP)  ## ruff lint and format check
+lint: $(STAMP)  ## ruff lint (complexity rules included) and format check
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 

@@ -26,6 +26,15 @@ LAYOUT = "['.....', '.....', 'STTTG']"
 ALPHAS = [0.0, 0.01, 0.03, 0.1, 0.3, 1.0]
 
 
+def _method(exp: str, i: int) -> str:
+    """The method of the i-th synthetic run of an experiment: pairs alternate."""
+    if exp == "bsg_gridworld":
+        return "bsg"
+    if exp == "rg_then_td":
+        return "rg" if i % 2 == 0 else "td"
+    return "td" if i % 2 == 0 else "rg"
+
+
 def build(root: Path, runs: int, points: int) -> tuple[str, int]:
     from mlflow.entities import Metric, Param, RunTag
     from mlflow.tracking import MlflowClient
@@ -44,12 +53,7 @@ def build(root: Path, runs: int, points: int) -> tuple[str, int]:
     seeds: dict[str, int] = {}
     parents: list[str] = []
     for i, (exp, env) in enumerate(plan):
-        if exp == "bsg_gridworld":
-            method = "bsg"
-        elif exp == "rg_then_td":
-            method = "rg" if i % 2 == 0 else "td"
-        else:
-            method = "td" if i % 2 == 0 else "rg"
+        method = _method(exp, i)
         seed = seeds.get(exp, 0) // 2 if method != "bsg" else seeds.get(exp, 0)
         seeds[exp] = seeds.get(exp, 0) + 1
         gamma = 0.95 if env == "gridworld" else 0.87

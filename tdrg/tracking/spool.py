@@ -235,36 +235,16 @@ class Spool:
         self.events = root / EVENTS
 
     @classmethod
-    def create(
-        cls,
-        output_dir: str | Path,
-        *,
-        uri: str,
-        run_id: str,
-        run_name: str,
-        experiment_id: str,
-        experiment_name: str,
-        tags: dict[str, str],
-        start_time: int | None,
-        placeholder: bool,
-        reason: str,
-    ) -> Spool:
-        root = Path(output_dir or ".").resolve() / "unsent" / run_id
+    def create(cls, output_dir: str | Path, **run: Any) -> Spool:
+        """A new spool folder under `output_dir`/unsent/ whose first event says how to find or
+        re-create the run: `run` holds uri, run_id, placeholder, run_name, experiment_id,
+        experiment_name, tags, start_time and reason (the `run` event's fields)."""
+        root = Path(output_dir or ".").resolve() / "unsent" / run["run_id"]
         root.mkdir(parents=True, exist_ok=True)
         spool = cls(root)
-        spool.write(
-            "run",
-            uri=uri,
-            run_id=run_id,
-            placeholder=placeholder,
-            run_name=run_name,
-            experiment_id=experiment_id,
-            experiment_name=experiment_name,
-            tags=tags,
-            start_time=start_time,
-            reason=reason,
-            spooled_at=int(time.time() * 1000),
-        )
+        keys = ("uri", "run_id", "placeholder", "run_name", "experiment_id", "experiment_name")
+        head = {k: run[k] for k in (*keys, "tags", "start_time", "reason")}
+        spool.write("run", **head, spooled_at=int(time.time() * 1000))
         _written.append(root)
         return spool
 

@@ -103,15 +103,14 @@ def train_online(
     setting: SettingConfig,
     seed: int,
     device: torch.device,
-    on_log: Callable[..., Any] | None = None,
-    on_eval: Callable[..., Any] | None = None,
-    eval_every: int = 0,
-    on_env: Callable[..., Any] | None = None,
+    **callbacks: Any,
 ) -> OnlineResult:
-    """One online run: the final full-buffer loss and behaviour counts; errors raised."""
+    """One online run: the final full-buffer loss and behaviour counts; errors raised.
+    `callbacks`: on_log, on_eval, on_env (CallbackHooks) and eval_every."""
     learner = OnlineLearner(net, env, weights, gamma, terminal, train, setting, seed, device)
+    eval_every = callbacks.pop("eval_every", 0)
     try:
-        hooks = CallbackHooks(on_log, on_eval, on_env)
+        hooks = CallbackHooks(**callbacks)
         (final,) = api.train(learner, train, hooks, eval_every).finals
     finally:
         learner.close()
