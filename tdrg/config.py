@@ -332,6 +332,35 @@ def validate(cfg: Config) -> Config:
     """Range checks Hydra's type checks cannot do; raise ConfigError with a one-line reason.
 
     The env name is checked where envs are registered (tdrg/run/registry.py, `make_env`)."""
+    _check_choices(cfg)
+    _check_training(cfg)
+    _check_eval(cfg)
+    _check_setting(cfg)
+    _check(
+        cfg.tracking.retry_seconds > 0,
+        f"tracking.retry_seconds must be positive, got {cfg.tracking.retry_seconds}",
+    )
+    _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
+    _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
+    _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")
+    _check(
+        cfg.checkpoint.seconds >= 0 and cfg.checkpoint.every >= 0,
+        "checkpoint.seconds and checkpoint.every must be non-negative",
+    )
+    _check(
+        cfg.train.loss_floor >= 0,
+        f"train.loss_floor must be non-negative, got {cfg.train.loss_floor}",
+    )
+    if cfg.then.method:
+        _choice("then.method", cfg.then.method, METHODS)
+        _check(cfg.then.steps >= 0, f"then.steps must be non-negative, got {cfg.then.steps}")
+    if cfg.train.reference:
+        t = cfg.train
+        t.distinct_states = t.fused_adam = t.flush_denormal = False
+    return cfg
+
+
+def _check_choices(cfg: Config) -> None:
     _choice("method", cfg.method.name, METHODS)
     _choice("setting", cfg.setting.name, SETTINGS)
     _choice("device", cfg.device, DEVICES)
@@ -340,6 +369,9 @@ def validate(cfg: Config) -> Config:
     _choice("env.encoding", cfg.env.encoding, ("onehot", "coords"))
     _choice("train.plain_layout", cfg.train.plain_layout, ("two_pass", "joined"))
     _choice("probe.episodes", cfg.probe.episodes, PROBE_SOURCES)
+
+
+def _check_training(cfg: Config) -> None:
     _check(
         math.isfinite(cfg.gamma) and 0.0 <= cfg.gamma < 1.0,
         f"gamma must be in [0, 1), got {cfg.gamma}",
@@ -363,6 +395,9 @@ def validate(cfg: Config) -> Config:
         len(cfg.train.hidden) > 0 and all(w > 0 for w in cfg.train.hidden),
         f"train.hidden must be positive widths, got {list(cfg.train.hidden)}",
     )
+
+
+def _check_eval(cfg: Config) -> None:
     _check(cfg.eval.every >= 0, f"eval.every must be non-negative, got {cfg.eval.every}")
     _check(cfg.eval.episodes > 0, f"eval.episodes must be positive, got {cfg.eval.episodes}")
     _check(cfg.eval.horizon >= 0, f"eval.horizon must be non-negative, got {cfg.eval.horizon}")
@@ -379,6 +414,9 @@ def validate(cfg: Config) -> Config:
         all(math.isfinite(a) and a >= 0 for a in cfg.eval.alphas),
         f"eval.alphas must be finite and non-negative, got {list(cfg.eval.alphas)}",
     )
+
+
+def _check_setting(cfg: Config) -> None:
     st = cfg.setting
     if st.name == "online":
         _check(st.batch_size > 0, f"setting.batch_size must be positive, got {st.batch_size}")
@@ -393,28 +431,6 @@ def validate(cfg: Config) -> Config:
             st.max_episode_steps >= 0,
             f"setting.max_episode_steps must be non-negative, got {st.max_episode_steps}",
         )
-    _check(
-        cfg.tracking.retry_seconds > 0,
-        f"tracking.retry_seconds must be positive, got {cfg.tracking.retry_seconds}",
-    )
-    _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
-    _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
-    _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")
-    _check(
-        cfg.checkpoint.seconds >= 0 and cfg.checkpoint.every >= 0,
-        "checkpoint.seconds and checkpoint.every must be non-negative",
-    )
-    _check(
-        cfg.train.loss_floor >= 0,
-        f"train.loss_floor must be non-negative, got {cfg.train.loss_floor}",
-    )
-    if cfg.then.method:
-        _choice("then.method", cfg.then.method, METHODS)
-        _check(cfg.then.steps >= 0, f"then.steps must be non-negative, got {cfg.then.steps}")
-    if cfg.train.reference:
-        t = cfg.train
-        t.distinct_states = t.fused_adam = t.flush_denormal = False
-    return cfg
 
 
 def unknown_keys(cfg: DictConfig, schema: type = Config, prefix: str = "") -> list[tuple[str, str]]:

@@ -91,6 +91,9 @@ def random_play(
     with correctly rounded sin, cos and squares; Cart Pole and Mountain Car ignore `exact_math`
     (their sizes do not depend on it). An episode longer than `max_episode_steps` raises
     RuntimeError, so a bad seed cannot hang.
+
+    One function on purpose: the paper's numbers depend on the exact order of the legacy RNG
+    calls (the reset's draws, one action draw, one step), and here it reads top to bottom.
     """
     spec = make_classic(name, obs_scale=False)
     env = spec.make_unwrapped()
