@@ -8,7 +8,7 @@ import sys
 import pandas as pd
 
 from tdrg.config import DEFAULT_STORE_URI
-from tdrg.tracking import TAG_SWEEP, TrackingError, open_store
+from tdrg.tracking import TAG_REGIME, TAG_SWEEP, TrackingError, column, open_store
 
 COLUMNS = {
     "tags.mlflow.runName": "run",
@@ -16,7 +16,7 @@ COLUMNS = {
     "metrics.final_loss": "final_loss",
     "metrics.final_reward": "final_reward",
     "metrics.final_success_rate": "success",
-    "tags.tdrg.regime": "regime",
+    column(TAG_REGIME): "regime",
     "metrics.V_O": "V_O",
     "metrics.V_pT": "V_pT",
     "metrics.V_T": "V_T",
@@ -45,7 +45,7 @@ def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> 
     df = mlflow.search_runs(experiment_ids=exps, order_by=["start_time DESC"])
     if df.empty:
         return pd.DataFrame(columns=list(COLUMNS.values()))
-    key = f"tags.{TAG_SWEEP}"
+    key = column(TAG_SWEEP)
     if last_sweep and key in df:
         sweep = df[key].iloc[0]
     if sweep is not None and key in df:

@@ -28,10 +28,11 @@ from tdrg.evaluation.rollout import q_values, rollout, rollout_many
 
 @dataclass
 class Final:
-    """End-of-run results: summary metrics, tags, dense tables and pictures."""
+    """End-of-run results: summary metrics, the regime label, dense tables and pictures."""
 
     metrics: dict[str, float]
-    tags: dict[str, str]
+    regime: str
+    """`good` or `bad` (tdrg/evaluation/regimes.py); tracking writes it as the `tdrg.regime` tag."""
     tables: dict[str, pd.DataFrame]
     figures: dict[str, Figure | bytes]
     series: dict[str, list[tuple[int, float]]] = field(default_factory=dict)
@@ -140,7 +141,7 @@ class Evaluator:
             tables["tables/robustness.csv"] = curve
             means = curve.groupby("alpha", sort=False)["reward"].mean()
             series["robust_reward"] = [(i, float(r)) for i, r in enumerate(means.values)]
-        return Final(metrics, {"tdrg.regime": label}, tables, figures, series)
+        return Final(metrics, label, tables, figures, series)
 
     def _robustness(self, net: nn.Module) -> pd.DataFrame:
         starts = self.starts[: self.cfg.robustness_episodes]

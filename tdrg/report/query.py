@@ -7,10 +7,11 @@ import sqlite3
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from urllib.parse import unquote
 
 import numpy as np
 import pandas as pd
+
+from tdrg.tracking.names import sqlite_path  # noqa: F401  (the one parser; ui.py, __main__.py)
 
 TAG_EXPERIMENT = "tdrg.experiment"
 REPORT_EXPERIMENT = "tdrg-report"
@@ -33,13 +34,6 @@ class Store:
     def history(self, run_id: str, key: str) -> tuple[np.ndarray, np.ndarray]:
         empty = (np.zeros(0, dtype=np.int64), np.zeros(0))
         return self.histories.get(run_id, {}).get(key, empty)
-
-
-def sqlite_path(uri: str) -> Path | None:
-    """The database file of a `sqlite:///...` URI (None for anything else)."""
-    if not uri.startswith("sqlite:///"):
-        return None
-    return Path(unquote(uri[len("sqlite:///") :]))
 
 
 def bulk_histories_sqlite(

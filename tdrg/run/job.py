@@ -460,12 +460,12 @@ def _finish(tr: tracking.TrackedRun, m: _Member) -> dict[str, Any]:
     for key, points in fin.series.items():
         for i, v in points:
             tr.metric(key, v, i)
-    tr.set_tags({**fin.tags, tracking.TAG_FINAL_FINGERPRINT: fingerprint(m.net)})
+    tr.set_tags({TAG_REGIME: fin.regime, tracking.TAG_FINAL_FINGERPRINT: fingerprint(m.net)})
     log_outputs(tr, fin, m.net, m.ended.env.feature_dim, m.cfg)
     summary = {
         "final_loss": m.final_loss,
         "final_reward": fin.metrics["final_reward"],
-        "regime": fin.tags[TAG_REGIME],
+        "regime": fin.regime,
         "train_seconds": m.ended.train_seconds,
         "eval_seconds": eval_seconds,
         "tracking_seconds": tr.seconds,
