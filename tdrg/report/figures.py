@@ -11,8 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
-from tdrg.report import quantities, stats  # noqa: E402
+from tdrg.report import aggregate, quantities  # noqa: E402
 from tdrg.report.query import Store  # noqa: E402
 from tdrg.report.verdicts import command, method_of  # noqa: E402
 
@@ -27,7 +28,13 @@ def color(method: str) -> str:
 
 def _save(fig, path: Path) -> None:
     for ax in fig.axes:
-        if ax.get_yscale() == "linear" and ax.get_label() != "<colorbar>" and not ax.images:
+        scalar = isinstance(ax.yaxis.get_major_formatter(), ScalarFormatter)
+        if (
+            scalar
+            and ax.get_yscale() == "linear"
+            and ax.get_label() != "<colorbar>"
+            and not ax.images
+        ):
             ax.ticklabel_format(axis="y", useOffset=False)
             lo, hi = ax.get_ylim()
             if ax.has_data() and abs(hi - lo) < 1e-9 * max(1.0, abs(lo)):
@@ -67,18 +74,32 @@ def curves(store: Store, runs: pd.DataFrame, key: str) -> tuple[np.ndarray, np.n
     return steps, out
 
 
-def _band(ax, steps, vals, method, log=False):
+def _band(ax, steps, vals, method, log=False, marker=None):
+    """Each run as a thin line, their mean, and a seeded bootstrap band of the mean clipped to
+    the runs' range (aggregate.mean_band; none at n = 1). On a log axis: over log10 values, so
+    the line is the geometric mean."""
     if not len(steps):
         return
+    vals = np.asarray(vals, float)
     if log:
         vals = np.where(vals > 0, vals, np.nan)
-    mean, lo, hi = stats.band(vals)
     n = vals.shape[0]
-    ax.plot(steps, mean, color=color(method), label=f"{method.upper()} (n={n})")
+    col = color(method)
+    for v in vals:
+        ax.plot(steps, v, color=col, lw=0.8, alpha=0.45)
+    work = np.log10(vals) if log else vals
+    mean, lo, hi = aggregate.mean_band(np.where(np.isfinite(work), work, np.nan))
+    if log:
+        mean, lo, hi = 10**mean, 10**lo, 10**hi
+    what = "geometric mean" if log else "mean"
+    ax.plot(steps, mean, color=col, lw=2, marker=marker, label=f"{method.upper()} {what} (n={n})")
     if n > 1:
-        ax.fill_between(steps, lo, hi, color=color(method), alpha=0.2, lw=0)
+        ax.fill_between(steps, lo, hi, color=col, alpha=0.2, lw=0)
     if log:
         ax.set_yscale("log")
+
+
+BAND = "thin lines: runs; bold: mean; shaded: 95% bootstrap band of the mean"
 
 
 def _by_method(runs):
@@ -182,7 +203,7 @@ def f2(store, exp_runs, path):
         runs, group = exp_runs[e]
         training_panel(ax, store, runs, "reward", "accumulated reward", log=False)
         caps.append(f"{e}: {caption(runs, group)}")
-    fig.suptitle("F2 · accumulated reward of the greedy policy during training (mean, 95% t-band)")
+    fig.suptitle(f"F2 · accumulated reward of the greedy policy during training ({BAND})")
     _save(fig, path)
     return " ".join(caps)
 
@@ -201,10 +222,7 @@ def f3(store, exp_runs, path):
         al = quantities.alphas(runs.iloc[0])
         for meth, r in _by_method(runs):
             vals = np.array([quantities.robust(store, rid, al) for rid in r["run_id"]])
-            mean, lo, hi = stats.band(vals)
-            ax.plot(al, mean, "o-", color=color(meth), label=f"{meth.upper()} (n={len(vals)})")
-            if len(vals) > 1:
-                ax.fill_between(al, lo, hi, color=color(meth), alpha=0.2, lw=0)
+            _band(ax, np.asarray(al), vals, meth, marker="o")
         if len(al) > 2 and min(a for a in al if a > 0) * 100 < max(al):
             ax.set_xscale("symlog", linthresh=min(a for a in al if a > 0))
         ax.set_xlabel("noise scale α (param eval.alphas)")
@@ -212,7 +230,7 @@ def f3(store, exp_runs, path):
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
         caps.append(f"{e}: {caption(runs, group)}")
-    fig.suptitle("F3 · reward of θ + α·ε vs α (mean over runs, 95% t-band)")
+    fig.suptitle(f"F3 · reward of θ + α·ε vs α ({BAND})")
     _save(fig, path)
     return " ".join(caps)
 
@@ -347,7 +365,7 @@ def value_dynamics(store, exp_runs, path, e, title):
     axes[1].set_title("loss", fontsize=10)
     training_panel(axes[2], store, runs, "reward", "accumulated reward", log=False)
     axes[2].set_title("reward", fontsize=10)
-    fig.suptitle(title)
+    fig.suptitle(f"{title} ({BAND})")
     _save(fig, path)
     return caption(runs, group)
 
@@ -515,6 +533,309 @@ def f11(store, exp_runs, path):
     return caption(runs, group)
 
 
+# --- A1: the four envs of the accumulated-reward experiment at once (rliable's panel) ---------
+
+
+def env_return_range(row: pd.Series) -> tuple[float, float]:
+    """The lowest and highest return an evaluation episode of this run can have, from its env's
+    rewards and the evaluation horizon (`eval.horizon`, 0: the env's own)."""
+    from tdrg.envs.classic import ENVS
+    from tdrg.envs.gridworld import GridWorld
+
+    name = row.get("params.env.name")
+    if name == "gridworld":
+        env = GridWorld(layout=quantities.layout(row) or GridWorld().layout)
+        step, ends = env.step_reward, [env.goal_reward, env.trap_reward]
+    elif name in ENVS:
+        env = ENVS[name]
+        step, ends = env.step_reward, [env.terminal_reward]
+    else:
+        raise ValueError(f"no return range known for env {name!r}")
+    try:
+        horizon = int(float(row.get("params.eval.horizon", 0) or 0))
+    except ValueError:
+        horizon = 0
+    return aggregate.return_range(step, ends, horizon or env.horizon)
+
+
+def reward_late(store: Store, run_id: str) -> float:
+    """The mean of the late half of a run's `reward` history (the claims' `reward_late`)."""
+    return quantities.halves(quantities.finite(store.history(run_id, "reward")[1]))[1]
+
+
+def a1_scores(store: Store, exp_runs: dict) -> dict:
+    """Per env of ENV_EXPS that ran: its return range and each method's normalised scores."""
+    out = {}
+    for e in ENV_EXPS:
+        if e not in exp_runs:
+            continue
+        runs, group = exp_runs[e]
+        lo, hi = env_return_range(runs.iloc[0])
+        by = {}
+        for meth, r in _by_method(runs):
+            raw = np.array([reward_late(store, rid) for rid in r["run_id"]])
+            by[meth] = aggregate.normalise(raw[np.isfinite(raw)], lo, hi)
+        out[e] = {"range": (lo, hi), "scores": by, "group": group}
+    return out
+
+
+def a1(store, exp_runs, path):
+    """Normalised late reward per run and env, IQM per method over the envs with a stratified
+    bootstrap interval, and the probability of improvement P(TD > RG)."""
+    title = "A1 · all four envs: normalised reward, IQM, probability of improvement"
+    if not any(e in exp_runs for e in ENV_EXPS):
+        return not_run(path, title, list(ENV_EXPS))
+    sc = a1_scores(store, exp_runs)
+    ran = [e for e in ENV_EXPS if e in sc]
+    methods = sorted({m for e in ran for m in sc[e]["scores"]}, key=lambda m: (m != "td", m))
+    fig, axes = plt.subplots(1, 3, figsize=(16, 3.8), gridspec_kw={"width_ratios": [1.6, 1, 1]})
+    ax = axes[0]
+    for x, e in enumerate(ENV_EXPS):
+        if e not in sc:
+            ax.text(x, 0.5, "not run", ha="center", va="center", color="#999", rotation=90)
+            continue
+        for j, m in enumerate(methods):
+            v = sc[e]["scores"].get(m, np.zeros(0))
+            off = (j - (len(methods) - 1) / 2) * 0.25
+            jit = np.linspace(-0.06, 0.06, max(len(v), 1))[: len(v)]
+            ax.scatter(
+                x + off + jit,
+                v,
+                s=16,
+                color=color(m),
+                alpha=0.8,
+                label=m.upper() if e == ran[0] else None,
+            )
+    labels = [e.replace("td_vs_rg_", "") + ("" if e in sc else "\n(not run)") for e in ENV_EXPS]
+    ax.set_xticks(range(len(ENV_EXPS)), labels)
+    ax.set_xlim(-0.5, len(ENV_EXPS) - 0.5)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("normalised late reward\n(R − R_min) / (R_max − R_min)")
+    ax.set_title("per run (late-half mean of the reward history)", fontsize=10)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    rows = []
+    for i, m in enumerate(methods):
+        mat = aggregate.score_matrix([sc[e]["scores"].get(m, np.zeros(0)) for e in ran])
+        est, (lo, hi) = aggregate.iqm_ci(mat)
+        n = int(np.isfinite(mat).sum())
+        rows.append(f"{m.upper()} {est:.3f} [{lo:.3f}, {hi:.3f}] (n={n})")
+        if np.isfinite(lo):
+            ax.barh(i, hi - lo, left=lo, height=0.5, color=color(m), alpha=0.35)
+        ax.plot([est, est], [i - 0.3, i + 0.3], color=color(m), lw=3)
+        ci = f" [{lo:.2f}, {hi:.2f}]" if np.isfinite(lo) else " (no interval)"
+        ax.text(est, i + 0.32, f"{est:.2f}{ci}", ha="center", va="bottom", fontsize=8)
+    ax.set_yticks(range(len(methods)), [m.upper() for m in methods])
+    ax.set_ylim(-0.6, len(methods) - 0.2)
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_xlabel("IQM of normalised reward (runs × envs)")
+    ax.set_title("IQM, 95% stratified bootstrap interval", fontsize=10)
+    ax.grid(alpha=0.3, axis="x")
+    ax = axes[2]
+    pair = [e for e in ran if {"td", "rg"} <= set(sc[e]["scores"])]
+    pi_txt = "P(TD > RG): no env ran both TD and RG"
+    if pair:
+        x = aggregate.score_matrix([sc[e]["scores"]["td"] for e in pair])
+        y = aggregate.score_matrix([sc[e]["scores"]["rg"] for e in pair])
+        est, (lo, hi) = aggregate.prob_improvement_ci(x, y)
+        if np.isfinite(lo):
+            ax.barh(0, hi - lo, left=lo, height=0.5, color=color("td"), alpha=0.35)
+        ax.plot([est, est], [-0.3, 0.3], color=color("td"), lw=3, label="over the envs")
+        for k, e in enumerate(pair):
+            p = aggregate.prob_improvement(x[:, [k]], y[:, [k]])
+            ax.plot(p, 0.45, "v", color="#555", ms=6, label="per env" if k == 0 else None)
+            ax.text(p, 0.6, e.replace("td_vs_rg_", ""), ha="center", fontsize=7, rotation=30)
+        pi_txt = f"P(TD > RG) = {est:.3f} [{lo:.3f}, {hi:.3f}] over {', '.join(pair)}"
+        ax.legend(fontsize=8, loc="lower left")
+    ax.axvline(0.5, color="k", ls=":", lw=1)
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.6, 0.9)
+    ax.set_yticks([0], ["TD vs RG"])
+    ax.set_xlabel("P(TD > RG) + ½ P(TD = RG)")
+    ax.set_title("probability of improvement, 95% interval", fontsize=10)
+    ax.grid(alpha=0.3, axis="x")
+    fig.suptitle(title)
+    _save(fig, path)
+    ranges = "; ".join(f"{e}: [{sc[e]['range'][0]:g}, {sc[e]['range'][1]:g}]" for e in ran)
+    missing = [e for e in ENV_EXPS if e not in sc]
+    caps = [f"{e}: {caption(exp_runs[e][0], exp_runs[e][1])}" for e in ran]
+    return (
+        f"Return ranges [R_min, R_max]: {ranges}. IQM: {'; '.join(rows)}. {pi_txt}. "
+        f"Bootstrap: percentile, {aggregate.N_RESAMPLES} resamples, seed {aggregate.SEED}. "
+        + (f"Not run: {', '.join(missing)}. " if missing else "")
+        + " ".join(caps)
+    )
+
+
+# --- per-group comparison: any runs of one env/setting/gamma ----------------------------------
+
+SETS = ("V_O", "V_pT", "V_T")
+
+
+def _logged(store: Store, runs: pd.DataFrame, key: str) -> bool:
+    return any(np.isfinite(store.history(r, key)[1]).any() for r in runs["run_id"])
+
+
+def group_label(runs: pd.DataFrame) -> str:
+    """'<env> · <setting> · γ <gamma>' of a group's first run."""
+    r = runs.iloc[0]
+    parts = [str(r.get("params.env.name", "?")), str(r.get("tags.tdrg.setting", "?"))]
+    g = r.get("params.gamma")
+    if isinstance(g, str) and g:
+        parts.append(f"γ {g}")
+    return " · ".join(parts)
+
+
+def _slug(runs: pd.DataFrame) -> str:
+    import hashlib
+
+    ids = ",".join(sorted(runs["run_id"].astype(str)))
+    return hashlib.sha256(ids.encode()).hexdigest()[:10]
+
+
+def outcome_counts(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per method: runs by status and, of the FINISHED ones, the final regime and policy."""
+    rows = []
+    for meth, r in _by_method(runs):
+        fin = r[r["status"] == "FINISHED"]
+
+        def n(col, val, fin=fin):
+            return int((fin.get(col, pd.Series(np.nan, index=fin.index)) == val).sum())
+
+        rows.append(
+            {
+                "method": meth,
+                "runs": len(r),
+                "not finished": int(len(r) - len(fin)),
+                "regime good": n("metrics.regime_bad", 0),
+                "regime bad": n("metrics.regime_bad", 1),
+                "policy succeeds": n("metrics.policy_success", 1),
+                "policy fails": n("metrics.policy_success", 0),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def _outcome_panel(ax, runs: pd.DataFrame) -> str:
+    oc = outcome_counts(runs)
+    cats = [
+        ("regime good", "regime bad"),
+        ("policy succeeds", "policy fails"),
+    ]
+    x0 = 0
+    ticks, labels = [], []
+    for good, bad in cats:
+        for k, row in oc.iterrows():
+            x = x0 + k
+            c = color(row["method"])
+            nf = row["not finished"]
+            ax.bar(x, row[good], color=c)
+            ax.bar(x, row[bad], bottom=row[good], color="#cccccc", hatch="//", edgecolor=c)
+            ax.bar(x, nf, bottom=row[good] + row[bad], color="k", alpha=0.6)
+            ax.text(
+                x, row["runs"], f"{row[good]}/{row['runs']}", ha="center", va="bottom", fontsize=8
+            )
+            ticks.append(x)
+            labels.append(f"{row['method'].upper()}\n{good.split()[0]}")
+        x0 += len(oc) + 1
+    from matplotlib.patches import Patch
+
+    handles = [
+        Patch(color="#888888", label="good / succeeds (method colour)"),
+        Patch(facecolor="#cccccc", hatch="//", edgecolor="#666666", label="bad / fails"),
+        Patch(color="k", alpha=0.6, label="not finished"),
+    ]
+    ax.legend(handles=handles, fontsize=7, loc="upper right")
+    ax.set_xticks(ticks, labels, fontsize=8)
+    ax.set_ylabel("runs")
+    ax.set_ylim(0, max(oc["runs"].max(), 1) * 1.35)
+    ax.set_title("final outcome per method", fontsize=10)
+    return "; ".join(
+        f"{r['method'].upper()}: regime good {r['regime good']}, bad {r['regime bad']}, "
+        f"policy succeeds {r['policy succeeds']} of {r['runs']} runs"
+        + (f" ({r['not finished']} not finished)" if r["not finished"] else "")
+        for _, r in oc.iterrows()
+    )
+
+
+def group_figures(
+    store: Store, runs: pd.DataFrame, outdir: Path, name: str | None = None
+) -> list[tuple[str, str, str]]:
+    """The comparison figures of one group of runs (one env, setting, γ; any methods and seeds):
+    reward and loss during training, V_O / V_pT / V_T where logged; robustness where logged and
+    final outcome counts. Writes PNGs into `outdir`; returns (title, file name relative to
+    `outdir`, caption) per figure. `name` is the files' stem (default: a hash of the run ids)."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    stem = name or f"group-{_slug(runs)}"
+    label = group_label(runs)
+    fin = runs[runs["status"] == "FINISHED"]
+    per = ", ".join(f"{k}: {v}" for k, v in method_of(runs).value_counts().sort_index().items())
+    cap_runs = f"{len(runs)} runs ({per}), {len(runs) - len(fin)} not finished"
+    out = []
+
+    sets = [k for k in SETS if _logged(store, fin, k)]
+    panels = [("reward", "accumulated reward", False), ("loss", "loss (log scale)", True)]
+    panels += [(k, f"{k}: mean V over the set", False) for k in sets]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
+    thr = pd.to_numeric(fin.get("metrics.threshold", pd.Series(dtype=float)), errors="coerce")
+    for ax, (key, ylabel, log) in zip(axes[0], panels, strict=True):
+        if fin.empty or not _logged(store, fin, key):
+            ax.text(
+                0.5,
+                0.5,
+                f"no {key} logged",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+                color="#999",
+            )
+        else:
+            training_panel(ax, store, fin, key, ylabel, log=log)
+        if key in SETS and thr.notna().any():
+            ax.axhline(
+                float(thr.dropna().iloc[0]),
+                color="orange",
+                lw=1.5,
+                label=f"threshold {float(thr.dropna().iloc[0]):.3g}",
+            )
+            ax.legend(fontsize=7)
+        ax.set_title(key, fontsize=10)
+    title = f"{label}: during training"
+    fig.suptitle(f"{title} ({BAND})")
+    file = f"{stem}-training.png"
+    _save(fig, outdir / file)
+    logged = ", ".join(["reward", "loss", *sets])
+    out.append((title, file, f"{logged} over training steps. {cap_runs}."))
+
+    has_rob = not fin.empty and _logged(store, fin, "robust_reward")
+    fig, axes = plt.subplots(
+        1, 2 if has_rob else 1, figsize=(11 if has_rob else 5.5, 3.6), squeeze=False
+    )
+    axes = axes[0]
+    if has_rob:
+        ax = axes[0]
+        al = quantities.alphas(fin.iloc[0])
+        for meth, r in _by_method(fin):
+            vals = np.array([quantities.robust(store, rid, al) for rid in r["run_id"]])
+            _band(ax, np.asarray(al, float), vals, meth, marker="o")
+        if len(al) > 2 and min(a for a in al if a > 0) * 100 < max(al):
+            ax.set_xscale("symlog", linthresh=min(a for a in al if a > 0))
+        ax.set_xlabel("noise scale α (param eval.alphas)")
+        ax.set_ylabel("accumulated reward of θ + α·ε")
+        ax.set_title("robustness", fontsize=10)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    oc_cap = _outcome_panel(axes[-1], runs)
+    title = f"{label}: at the end of training"
+    fig.suptitle(title)
+    file = f"{stem}-final.png"
+    _save(fig, outdir / file)
+    out.append((title, file, ("Robustness curve and " if has_rob else "") + f"outcomes: {oc_cap}."))
+    return out
+
+
 FIGURES = {
     "F1": f1,
     "F2": f2,
@@ -527,4 +848,5 @@ FIGURES = {
     "F9": f9,
     "F10": f10,
     "F11": f11,
+    "A1": a1,
 }
