@@ -746,10 +746,10 @@ def _outcome_panel(ax, runs: pd.DataFrame) -> str:
         Patch(facecolor="#cccccc", hatch="//", edgecolor="#666666", label="bad / fails"),
         Patch(color="k", alpha=0.6, label="not finished"),
     ]
-    ax.legend(handles=handles, fontsize=7, loc="upper right")
+    ax.legend(handles=handles, fontsize=7, loc="upper center", ncol=3)
     ax.set_xticks(ticks, labels, fontsize=8)
     ax.set_ylabel("runs")
-    ax.set_ylim(0, max(oc["runs"].max(), 1) * 1.35)
+    ax.set_ylim(0, max(oc["runs"].max(), 1) * 1.45)
     ax.set_title("final outcome per method", fontsize=10)
     return "; ".join(
         f"{r['method'].upper()}: regime good {r['regime good']}, bad {r['regime bad']}, "
@@ -778,9 +778,14 @@ def group_figures(
     sets = [k for k in SETS if _logged(store, fin, k)]
     panels = [("reward", "accumulated reward", False), ("loss", "loss (log scale)", True)]
     panels += [(k, f"{k}: mean V over the set", False) for k in sets]
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
+    ncol = min(3, len(panels))
+    nrow = -(-len(panels) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(5 * ncol, 3.6 * nrow), squeeze=False)
+    axes = axes.ravel()
+    for ax in axes[len(panels) :]:
+        ax.axis("off")
     thr = pd.to_numeric(fin.get("metrics.threshold", pd.Series(dtype=float)), errors="coerce")
-    for ax, (key, ylabel, log) in zip(axes[0], panels, strict=True):
+    for ax, (key, ylabel, log) in zip(axes, panels, strict=False):
         if fin.empty or not _logged(store, fin, key):
             ax.text(
                 0.5,
