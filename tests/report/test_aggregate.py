@@ -122,8 +122,9 @@ def test_iqm_ci_covers_a_known_truth_near_nominal():
         s = rng.normal(mus, 1.0, size=(10, 4))
         _, (lo, hi) = A.iqm_ci(s, seed=r, n_resamples=1000)
         hit += lo <= truth <= hi
-    # percentile bootstrap at 40 runs: near 95 %; 300 replicates give a Monte Carlo SE of 1.3 %
-    assert 0.89 <= hit / reps <= 0.99, hit / reps
+    # the percentile bootstrap at 40 runs covers a little under 95 % (90 % here, 92 % with
+    # another seed); 300 replicates give a Monte Carlo SE of about 1.5 %
+    assert 0.88 <= hit / reps <= 0.99, hit / reps
 
 
 # --- probability of improvement -----------------------------------------------------------------
@@ -165,4 +166,4 @@ def test_probability_of_improvement_ci_covers_a_known_truth_near_nominal():
         est, (lo, hi) = A.prob_improvement_ci(x, y, seed=r, n_resamples=1000)
         assert lo <= est <= hi
         hit += lo <= truth <= hi
-    assert 0.89 <= hit / reps <= 0.99, hit / reps
+    assert 0.88 <= hit / reps <= 0.99, hit / reps

@@ -81,8 +81,10 @@ def test_figures_reflect_the_data(store, tmp_path, monkeypatch):
     fin = s.runs[s.runs["status"] == "FINISHED"]
     exp_runs = {e: (r, "g") for e, r in fin.groupby("tags.tdrg.experiment")}
     figures.f2(s, exp_runs, tmp_path / "F2.png")
-    ax = drawn["F2"].axes[0]  # Grid World: one mean curve per method, n = its trials
-    assert sorted(line.get_label() for line in ax.get_lines()) == ["RG (n=2)", "TD (n=2)"]
+    ax = drawn["F2"].axes[0]  # Grid World: per method a mean curve (n = its trials), a line per run
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert sorted(x for x in labels if not x.startswith("_")) == ["RG mean (n=2)", "TD mean (n=2)"]
+    assert len(labels) == 2 * (2 + 1)
     figures.f7(s, exp_runs, tmp_path / "F7.png")
     assert "1 trial" in drawn["F7"]._suptitle.get_text()
     figures.f8(s, exp_runs, tmp_path / "F8.png")
