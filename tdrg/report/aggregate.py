@@ -15,6 +15,8 @@ SEED = 20220101
 """Seed of every bootstrap here (the same as tdrg.report.stats.SEED)."""
 LEVEL = 0.95
 N_RESAMPLES = 2000
+BLOCK = 1000
+"""Points of a curve bootstrapped at once (bounds the memory: resamples x BLOCK floats)."""
 
 
 def stratified_ci(
@@ -58,7 +60,9 @@ def mean_band(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean over axis 0 of (runs, points) and a 95 % percentile bootstrap band of that mean,
     clipped to the data's range at each point; NaN-aware. Where fewer than 2 runs have a
-    value the band is NaN (none is drawn)."""
+    value the band is NaN (none is drawn). The resamples draw whole runs, the same draw at
+    every point (a band of curves, as one would resample seeds); the resampled means are one
+    matrix product, so a curve of thousands of points takes milliseconds."""
     c = np.asarray(curves, float)
     if c.ndim != 2:
         raise ValueError(f"curves must be (runs, points), got shape {c.shape}")
@@ -71,28 +75,24 @@ def mean_band(
         return mean, lo, hi
     has = n > 0
     mean[has] = np.nanmean(c[:, has], axis=0)
-    # points with the same set of runs present are bootstrapped together (one vectorised call)
+    # points with the same set of runs present are bootstrapped together
     patterns: dict[bytes, list[int]] = {}
     for j in np.flatnonzero(n >= 2):
         patterns.setdefault(ok[:, j].tobytes(), []).append(j)
+    rng = np.random.default_rng(seed)
+    q = [100 * (1 - LEVEL) / 2, 100 * (1 + LEVEL) / 2]
     for cols in patterns.values():
         cols = np.array(cols)
-        rows = ok[:, cols[0]]
-        sub = c[np.ix_(rows, cols)]  # (runs, points)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", stats.DegenerateDataWarning)
-            res = stats.bootstrap(
-                (sub,),
-                np.mean,
-                axis=0,
-                vectorized=True,
-                n_resamples=n_resamples,
-                confidence_level=LEVEL,
-                method="percentile",
-                rng=np.random.default_rng(seed),
+        sub = c[np.ix_(ok[:, cols[0]], cols)]  # (runs present, points)
+        k = sub.shape[0]
+        # a resample = how often each run is drawn; its mean = counts @ runs / k
+        draws = rng.integers(0, k, size=(n_resamples, k))
+        counts = (draws[:, :, None] == np.arange(k)).sum(axis=1) / k
+        for s0 in range(0, len(cols), BLOCK):
+            part = sub[:, s0 : s0 + BLOCK]
+            lo[cols[s0 : s0 + BLOCK]], hi[cols[s0 : s0 + BLOCK]] = np.percentile(
+                counts @ part, q, axis=0
             )
-        lo[cols] = res.confidence_interval.low
-        hi[cols] = res.confidence_interval.high
     dmin = np.where(has, np.nanmin(np.where(ok, c, np.inf), axis=0), np.nan)
     dmax = np.where(has, np.nanmax(np.where(ok, c, -np.inf), axis=0), np.nan)
     flat = n >= 2

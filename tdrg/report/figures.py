@@ -668,6 +668,50 @@ def a1(store, exp_runs, path):
     )
 
 
+# --- a per-run strip beside a value claim --------------------------------------------------
+
+
+def value_strip(
+    values,
+    paper: float,
+    path: Path,
+    band: tuple[float, float] | None = None,
+    interval: tuple[float, float] | None = None,
+    log: bool = False,
+    label: str = "",
+) -> str:
+    """A small strip of one value claim: each run's value (dots), the paper's value (line),
+    the equivalence band around it (shaded) and our interval (bar), on a log x axis for
+    `log` (|values|, the claims' log10 scale). Returns its caption."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if log:
+        v = np.abs(v)
+        v = v[v > 0]
+    fig, ax = plt.subplots(figsize=(4.8, 1.2))
+    if band is not None:
+        ax.axvspan(*band, color="#2ca02c", alpha=0.15, lw=0, label="equivalence band")
+    if interval is not None and all(np.isfinite(interval)):
+        ax.plot(interval, [0.5, 0.5], color="k", lw=3, alpha=0.6, label="our interval")
+    ax.axvline(paper, color="orange", lw=2, label=f"paper {paper:.3g}")
+    jit = np.linspace(0.25, 0.75, max(len(v), 1))[: len(v)]
+    ax.scatter(v, jit, s=14, color="#1f77b4", zorder=3, label=f"runs (n={len(v)})")
+    if log:
+        ax.set_xscale("log")
+    else:
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+    ax.set_ylim(0, 1)
+    ax.set_yticks([])
+    ax.set_xlabel(label or "value", fontsize=8)
+    ax.tick_params(axis="x", labelsize=7)
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.05), frameon=False)
+    _save(fig, path)
+    vals = ", ".join(f"{x:.3g}" for x in sorted(v))
+    return f"{len(v)} runs: {vals or 'none'}; paper {paper:.3g}."
+
+
 # --- per-group comparison: any runs of one env/setting/gamma ----------------------------------
 
 SETS = ("V_O", "V_pT", "V_T")

@@ -48,6 +48,25 @@ def test_band_is_seeded_and_handles_one_run_nan_and_constant_points():
     assert np.allclose(m, [1, 2]) and np.all(np.isnan(lo)) and np.all(np.isnan(hi))
 
 
+def test_band_equals_scipys_percentile_bootstrap_of_the_mean():
+    """The resample-counts shortcut is the percentile bootstrap of the mean, up to Monte Carlo
+    error (scipy.stats.bootstrap with its own draws)."""
+    rng = np.random.default_rng(2)
+    c = rng.exponential(size=(8, 5))
+    _, lo, hi = A.mean_band(c, n_resamples=20000)
+    for j in range(5):
+        ci = stats.bootstrap(
+            (c[:, j],),
+            np.mean,
+            n_resamples=20000,
+            method="percentile",
+            rng=np.random.default_rng(j),
+        ).confidence_interval
+        assert lo[j] == pytest.approx(ci.low, abs=0.03) and hi[j] == pytest.approx(
+            ci.high, abs=0.03
+        )
+
+
 def test_band_covers_the_true_mean_near_nominal():
     """Normal runs, known mean 0: the per-point band contains 0 in about 95 % of points (n=20:
     the percentile bootstrap is a little narrow, so the bar is 0.90)."""
