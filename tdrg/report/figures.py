@@ -644,13 +644,15 @@ def a1(store, exp_runs, path):
         ax.plot([est, est], [-0.3, 0.3], color=color("td"), lw=3, label="over the envs")
         for k, e in enumerate(pair):
             p = aggregate.prob_improvement(x[:, [k]], y[:, [k]])
-            ax.plot(p, 0.45, "v", color="#555", ms=6, label="per env" if k == 0 else None)
-            ax.text(p, 0.6, e.replace("td_vs_rg_", ""), ha="center", fontsize=7, rotation=30)
+            yk = 0.45 + 0.15 * k
+            ax.plot(p, yk, "D", color="#555", ms=4, label="per env" if k == 0 else None)
+            name = f" {e.replace('td_vs_rg_', '')} {p:.2f} "
+            ax.text(p, yk, name, ha="left" if p < 0.6 else "right", va="center", fontsize=7)
         pi_txt = f"P(TD > RG) = {est:.3f} [{lo:.3f}, {hi:.3f}] over {', '.join(pair)}"
         ax.legend(fontsize=8, loc="lower left")
     ax.axvline(0.5, color="k", ls=":", lw=1)
     ax.set_xlim(-0.02, 1.02)
-    ax.set_ylim(-0.6, 0.9)
+    ax.set_ylim(-0.6, 0.6 + 0.15 * max(len(pair), 1))
     ax.set_yticks([0], ["TD vs RG"])
     ax.set_xlabel("P(TD > RG) + ½ P(TD = RG)")
     ax.set_title("probability of improvement, 95% interval", fontsize=10)
