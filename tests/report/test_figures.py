@@ -15,12 +15,12 @@ from tdrg.report import aggregate, figures, query, verdicts
 
 from . import tiny_store
 
-ENVS = {k: tiny_store.RUNS[k] for k in ("td_vs_rg_gridworld", "td_vs_rg_cartpole")}
+ENVS = {"td_vs_rg_gridworld": tiny_store.RUNS["td_vs_rg_gridworld"]}
 
 
 @pytest.fixture(scope="module")
 def store(tmp_path_factory) -> query.Store:
-    """Grid World and Cart Pole TD vs RG, 2 seeds each, plus one FAILED Grid World RG run."""
+    """Grid World TD vs RG, 2 seeds each, plus one FAILED RG run."""
     uri = tiny_store.build(tmp_path_factory.mktemp("fig-store"), ENVS)
     c = MlflowClient(uri)
     exp = c.get_experiment_by_name("tdrg-gridworld").experiment_id
@@ -54,12 +54,13 @@ def _runs(store, experiment):
 
 @pytest.mark.slow
 def test_training_panel_draws_each_run_and_a_band_inside_the_runs_range(store):
-    runs = _runs(store, "td_vs_rg_cartpole")
+    runs = _runs(store, "td_vs_rg_gridworld")
     runs = runs[runs["status"] == "FINISHED"]
     fig, ax = plt.subplots()
-    figures.training_panel(ax, store, runs, "reward", "reward", log=False)
+    figures.training_panel(ax, store, runs, "V_O", "V_O", log=False)
     for meth, r in figures._by_method(runs):
-        steps, vals = figures.curves(store, r, "reward")
+        steps, vals = figures.curves(store, r, "V_O")
+        assert np.ptp(vals, axis=0).max() > 0  # the runs differ: the band has a width
         lines = [ln for ln in ax.lines if ln.get_color() == figures.color(meth)]
         assert len(lines) == len(r) + 1  # one thin line per run, one bold mean
         for v in vals:
@@ -83,9 +84,13 @@ def _rgb(meth):
 @pytest.mark.slow
 def test_env_return_ranges_from_the_runs_env_facts(store):
     g = _runs(store, "td_vs_rg_gridworld").iloc[0]
-    c = _runs(store, "td_vs_rg_cartpole").iloc[0]
     assert figures.env_return_range(g) == pytest.approx((-1.99, 1.0))
-    assert figures.env_return_range(c) == pytest.approx((-5.0, 500.0))
+    cart = pd.Series({"params.env.name": "cartpole", "params.eval.horizon": "0"})
+    assert figures.env_return_range(cart) == pytest.approx((-5.0, 500.0))
+    cart["params.eval.horizon"] = "200"  # the evaluation horizon bounds the return
+    assert figures.env_return_range(cart) == pytest.approx((-5.0, 200.0))
+    mc = pd.Series({"params.env.name": "mountaincar"})
+    assert figures.env_return_range(mc) == pytest.approx((-1000.0, 1.0))
     with pytest.raises(ValueError, match="no return range"):
         figures.env_return_range(pd.Series({"params.env.name": "pong"}))
 
@@ -95,9 +100,9 @@ def test_a1_numbers_match_an_independent_read_of_the_store(store, tmp_path):
     er = exp_runs(store)
     cap = figures.a1(store, er, tmp_path / "A1.png")
     assert (tmp_path / "A1.png").stat().st_size > 5000
-    assert "Not run: td_vs_rg_mountaincar, td_vs_rg_acrobot" in cap
+    assert "Not run: td_vs_rg_cartpole, td_vs_rg_mountaincar, td_vs_rg_acrobot" in cap
     client = MlflowClient(store.uri)
-    ranges = {"td_vs_rg_gridworld": (-1.99, 1.0), "td_vs_rg_cartpole": (-5.0, 500.0)}
+    ranges = {"td_vs_rg_gridworld": (-1.99, 1.0)}
     per = {"td": [], "rg": []}
     for e, (lo, hi) in ranges.items():
         runs = er[e][0]
@@ -148,8 +153,9 @@ def test_group_figures_write_the_files_and_count_every_run(store, tmp_path):
     # the same runs give the same file names; other runs other names
     again = figures.group_figures(store, runs, tmp_path / "g")
     assert [f for _, f, _ in again] == [f for _, f, _ in out]
-    cart = figures.group_figures(store, _runs(store, "td_vs_rg_cartpole"), tmp_path / "g", "cp")
-    assert [f for _, f, _ in cart] == ["cp-training.png", "cp-final.png"]
+    fin_only = figures.group_figures(store, fin, tmp_path / "g", "gw")
+    assert [f for _, f, _ in fin_only] == ["gw-training.png", "gw-final.png"]
+    assert "4 runs (rg: 2, td: 2), 0 not finished" in fin_only[0][2]
 
 
 @pytest.mark.slow
