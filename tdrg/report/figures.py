@@ -85,8 +85,8 @@ def _band(ax, steps, vals, method, log=False, marker=None):
         vals = np.where(vals > 0, vals, np.nan)
     n = vals.shape[0]
     col = color(method)
-    for v in vals:
-        ax.plot(steps, v, color=col, lw=0.8, alpha=0.45)
+    for v in vals:  # fainter as runs get many, so the mean stays readable
+        ax.plot(steps, v, color=col, lw=0.8, alpha=min(0.45, max(0.1, 4 / n)))
     work = np.log10(vals) if log else vals
     mean, lo, hi = aggregate.mean_band(np.where(np.isfinite(work), work, np.nan))
     if log:
@@ -812,6 +812,8 @@ def group_figures(
     reward and loss during training, V_O / V_pT / V_T where logged; robustness where logged and
     final outcome counts. Writes PNGs into `outdir`; returns (title, file name relative to
     `outdir`, caption) per figure. `name` is the files' stem (default: a hash of the run ids)."""
+    if runs.empty:
+        raise ValueError("group_figures needs at least one run")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     stem = name or f"group-{_slug(runs)}"

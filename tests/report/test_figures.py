@@ -164,6 +164,8 @@ def test_group_figures_of_runs_without_histories_say_so(store, tmp_path):
     out = figures.group_figures(store, failed, tmp_path)
     assert "1 runs (rg: 1), 1 not finished" in out[0][2]
     assert "Robustness" not in out[1][2] and "policy succeeds 0 of 1 runs" in out[1][2]
+    with pytest.raises(ValueError, match="at least one run"):
+        figures.group_figures(store, failed.iloc[0:0], tmp_path)
     for _, file, _ in out:
         assert (tmp_path / file).stat().st_size > 3000
 
