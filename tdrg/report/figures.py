@@ -1,5 +1,6 @@
-"""The paper's figures F1-F11 from the store (matplotlib, Agg). Each function draws one PNG and
-returns its caption; an experiment without runs gives a "not run" panel with the command."""
+"""The paper's figures F1-F11, the four-env aggregate A1 and the per-group comparison figures
+from the store (matplotlib, Agg). Each function draws its PNGs and returns their captions; an
+experiment without runs gives a "not run" panel with the command."""
 
 from __future__ import annotations
 
