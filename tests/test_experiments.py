@@ -9,10 +9,10 @@ from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf, open_dict
 
-from tdrg import claims
 from tdrg.config import register, to_config
 from tdrg.job import run
 from tdrg.paper import EXPERIMENTS, plan
+from tdrg.report import claims
 from tdrg.train import CONF_DIR
 from tests.test_train_cli import cli, runs_in
 

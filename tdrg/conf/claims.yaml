@@ -1,27 +1,89 @@
-# The paper's quantitative claims, as data: `make report` turns each into a verdict
-# (reproduced / contradicted / inconclusive / not run). Nothing else in tdrg may hard-code a
-# paper number. Loaded and checked by tdrg/claims.py; the kinds and the per-run quantities are
-# defined there (docs/experiments.md lists every claim with its experiment).
+# The paper's quantitative claims, as data: `make report` turns each into a verdict per group of
+# runs whose config is the claim's experiment (reproduced / contradicted / inconclusive / not
+# run). Nothing else in tdrg may hard-code a paper number. Loaded and checked by
+# tdrg/report/claims.py; the rules are stated in docs/report.md.
 #
-# Every claim: id, experiment (the `tdrg.experiment` tag of its runs), figure (F1-F11), text
-# (the paper's words), kind, and what the kind needs:
-# - paired: `metric` of method `a` minus method `b`, paired by seed; `direction` greater|less.
-#     With `per: alpha`, per noise scale of the robustness curve, and `share`: the fraction of
-#     the alphas at which the direction must hold.
-# - count: runs of `method` whose `condition` (a pandas expression over per-run quantities)
-#     holds; `paper: {k, n}`.
-# - value: mean of `metric` over runs of `method` (where `condition`, if given) against the
-#     paper's value `paper`; `scale: log10` compares orders of magnitude.
-# - trend: `metric`'s change over training in runs of `method` (`late` minus `early` half
-#     means); `direction` decreasing|increasing.
-# `select` narrows the runs: `stage: second` keeps continuation runs (tdrg.init_run set),
-# `stage: first` the others (default: all).
+# Every claim: id, experiment (the preset whose config the runs must have), figure, text (the
+# paper's sentence), kind, and what the kind needs:
+# - value: "about X": `metric` of `method` (where `condition`) is equivalent to `paper` within
+#     `tol` (or `log_tol` decades with `scale: log10`); the tolerance's reason beside it.
+# - paired: `metric` of `a` vs `b` on runs sharing seed and init fingerprint, `direction`
+#     greater | less | greater_equal (non-inferiority, with `margin`); `scale: log10` optional.
+# - mcnemar: `condition` holds more often under `a` than under `b` on the same inits;
+#     `paper: {a: [k, n], b: [k, n]}` (used for --plan).
+# - rate: k of n runs of `method` meet `condition` against the paper's `paper: {k, n}`.
+# - all: every run meets `condition` (the paper's k = n, or its "0 of n" stated positively).
+# - typical: the paper's one example (`paper: {k: 1, n: 1}`): most runs show `condition`.
+# - trend: `metric`'s late-minus-early change over training, `direction`.
+# - conjunction: every claim `of` holds (same code version).
+# `failed`: a diverged (FAILED) run is a run that does not meet the condition (fail, the
+# default), one that does (meet: a diverged run learnt no good policy), or left out (exclude).
+# `select: {stage: second}` keeps continuation runs (tdrg.init_run set), `first` the others.
 claims:
+  # --- the central thesis: a lower loss and a worse policy, from the same init ----------------
+  - id: central_thesis_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    text: "RG's loss is around 1e-9 and RG learns a bad policy, TD's loss is around 1e-5 and TD learns a good policy. This means lower loss does not indicate a better policy (same init)"
+    kind: conjunction
+    of: [rg_lower_loss_gridworld, td_more_reward_gridworld]
+  - id: central_thesis_cartpole
+    experiment: td_vs_rg_cartpole
+    figure: F8
+    text: "RG also has a lower loss ... Same as the Grid World problem, RG learns a bad policy with a lower loss (Cart Pole)"
+    kind: conjunction
+    of: [rg_lower_loss_cartpole, td_more_reward_cartpole]
+  - id: rg_lower_loss_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    text: "RG's loss is around 1e-9 ... TD's loss is around 1e-5: RG's final loss is lower, pair by pair (Grid World)"
+    kind: paired
+    metric: final_loss
+    scale: log10
+    a: rg
+    b: td
+    direction: less
+  - id: rg_lower_loss_cartpole
+    experiment: td_vs_rg_cartpole
+    figure: F8
+    text: "Besides, RG also has a lower loss shown in Figure 8 (c) (Cart Pole)"
+    kind: paired
+    metric: final_loss
+    scale: log10
+    a: rg
+    b: td
+    direction: less
+  - id: rg_more_bad_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    text: "We empirically find that the RG method is more likely to learn a policy in a bad regime (Grid World: 38 of 80 RG, 0 of 80 TD)"
+    kind: mcnemar
+    a: rg
+    b: td
+    condition: "goal_reached == 0"
+    failed: meet  # a diverged run learnt no good policy
+    paper: {a: [38, 80], b: [0, 80]}
+  - id: rg_more_bad_cartpole
+    experiment: td_vs_rg_cartpole
+    figure: F8
+    text: "RG is more likely to learn a policy in a bad regime (Cart Pole: RG 9 of 10 above 7.69, TD's models in the good regime)"
+    kind: mcnemar
+    a: rg
+    b: td
+    condition: "regime_bad == 1"
+    failed: meet
+    paper: {a: [9, 10], b: [0, 10]}
+  - id: td_outperforms_all_four
+    experiment: td_vs_rg_gridworld
+    figure: F2
+    text: "We show their performance in four different environments, TD outperforms RG in all environments"
+    kind: conjunction
+    of: [td_more_reward_gridworld, td_more_reward_cartpole, td_more_reward_mountaincar, td_more_reward_acrobot]
   # --- Fig. 2: accumulated reward during training, four envs -------------------------------
   - id: td_more_reward_gridworld
     experiment: td_vs_rg_gridworld
     figure: F2
-    text: "TD gets more accumulated reward than RG (Grid World)"
+    text: "The TD method clearly learns a better policy during training in all four environments (Grid World)"
     kind: paired
     metric: reward_late
     a: td
@@ -30,7 +92,7 @@ claims:
   - id: td_more_reward_cartpole
     experiment: td_vs_rg_cartpole
     figure: F2
-    text: "TD gets more accumulated reward than RG (Cart Pole)"
+    text: "The TD method clearly learns a better policy during training in all four environments (Cart Pole)"
     kind: paired
     metric: reward_late
     a: td
@@ -39,7 +101,7 @@ claims:
   - id: td_more_reward_mountaincar
     experiment: td_vs_rg_mountaincar
     figure: F2
-    text: "TD gets more accumulated reward than RG (Mountain Car)"
+    text: "The TD method clearly learns a better policy during training in all four environments (Mountain Car)"
     kind: paired
     metric: reward_late
     a: td
@@ -48,7 +110,7 @@ claims:
   - id: td_more_reward_acrobot
     experiment: td_vs_rg_acrobot
     figure: F2
-    text: "TD gets more accumulated reward than RG (Acrobot)"
+    text: "The TD method clearly learns a better policy during training in all four environments (Acrobot)"
     kind: paired
     metric: reward_late
     a: td
@@ -57,246 +119,384 @@ claims:
   - id: rg_reward_falls_gridworld
     experiment: td_vs_rg_gridworld
     figure: F2
-    text: "RG's Grid World reward falls over training"
+    text: "The accumulated reward of RG in Figure 2 (a) decreases along with training"
     kind: trend
     metric: reward
     method: rg
     direction: decreasing
-  # --- Fig. 3: robustness ------------------------------------------------------------------
+  # --- Fig. 3: robustness = the decrement R(0) - R(alpha), and the reward under noise ------
   - id: td_more_robust_gridworld
     experiment: td_vs_rg_gridworld
     figure: F3
-    text: "TD's reward is at least RG's at almost every perturbation alpha (Grid World)"
+    text: "The robustness is defined as the decrement of the accumulated reward after parameter perturbation: TD's is smaller (Grid World)"
     kind: paired
-    metric: robust_reward
-    per: alpha
-    share: 0.8
+    metric: robust_decrement
     a: td
     b: rg
-    direction: greater_equal
+    direction: less
   - id: td_more_robust_cartpole
     experiment: td_vs_rg_cartpole
     figure: F3
-    text: "TD's reward is at least RG's at almost every perturbation alpha (Cart Pole)"
+    text: "The robustness is defined as the decrement of the accumulated reward after parameter perturbation: TD's is smaller (Cart Pole)"
     kind: paired
-    metric: robust_reward
-    per: alpha
-    share: 0.8
+    metric: robust_decrement
     a: td
     b: rg
-    direction: greater_equal
+    direction: less
+  - id: td_more_robust_mountaincar
+    experiment: td_vs_rg_mountaincar
+    figure: F3
+    text: "The robustness is defined as the decrement of the accumulated reward after parameter perturbation: TD's is smaller (Mountain Car)"
+    kind: paired
+    metric: robust_decrement
+    a: td
+    b: rg
+    direction: less
+  - id: td_more_robust_acrobot
+    experiment: td_vs_rg_acrobot
+    figure: F3
+    text: "The robustness is defined as the decrement of the accumulated reward after parameter perturbation: TD's is smaller (Acrobot)"
+    kind: paired
+    metric: robust_decrement
+    a: td
+    b: rg
+    direction: less
+  - id: td_higher_under_noise_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F3
+    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Grid World; mean over alphas)"
+    kind: paired
+    metric: robust_mean
+    a: td
+    b: rg
+    direction: greater
+  - id: td_higher_under_noise_cartpole
+    experiment: td_vs_rg_cartpole
+    figure: F3
+    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Cart Pole; mean over alphas)"
+    kind: paired
+    metric: robust_mean
+    a: td
+    b: rg
+    direction: greater
+  - id: td_higher_under_noise_mountaincar
+    experiment: td_vs_rg_mountaincar
+    figure: F3
+    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Mountain Car; mean over alphas)"
+    kind: paired
+    metric: robust_mean
+    a: td
+    b: rg
+    direction: greater
+  - id: td_higher_under_noise_acrobot
+    experiment: td_vs_rg_acrobot
+    figure: F3
+    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Acrobot; mean over alphas)"
+    kind: paired
+    metric: robust_mean
+    a: td
+    b: rg
+    direction: greater
   # --- Fig. 4: Grid World from one init ----------------------------------------------------
   - id: rg_loss_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "RG's final loss is about 1e-9"
+    text: "The loss in Figure 4 (e) is around 1e-9"
     kind: value
     metric: final_loss
     method: rg
     paper: 1.0e-9
     scale: log10
+    log_tol: 1.0  # "around 1eX": within one decade
   - id: td_loss_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "TD's final loss is about 1e-5"
+    text: "The good policy learned by TD in Figure 4 (b) and the loss around 1e-5 in (f)"
     kind: value
     metric: final_loss
     method: td
     paper: 1.0e-5
     scale: log10
+    log_tol: 1.0  # "around 1eX": within one decade
   - id: rg_values_at_threshold_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "RG's non-terminal values sit at about -0.2 = r_s / (1 - gamma)"
+    text: "For all states except terminal states, the value is around -0.2 in the bad regime (RG runs with a bad policy)"
     kind: value
     metric: V_nonterminal_mean
     method: rg
-    condition: "regime_bad == 1"
+    condition: "goal_reached == 0"  # the policy outcome, not the value regime (that is circular)
     paper: -0.2
+    tol: 0.02  # the regime rule's own margin, 0.1 |c| (docs/regimes.md)
   - id: rg_goal_value_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "RG's goal value falls to about -1.26 ((c - r_T) / gamma = -1.263)"
+    text: "In the bad regime the goal's value falls to (c - r_T) / gamma = -1.263 (RG runs with a bad policy)"
     kind: value
     metric: V_goal
     method: rg
-    condition: "regime_bad == 1"
-    paper: -1.26
+    condition: "goal_reached == 0"
+    paper: -1.263
+    tol: 0.13  # 10 % of the value, the regime rule's relative margin
   - id: rg_bad_count_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
     text: "38 of 80 RG trials learn a bad policy"
-    kind: count
+    kind: rate
     method: rg
     condition: "goal_reached == 0"
+    failed: meet  # a diverged run learnt no good policy
     paper: {k: 38, n: 80}
   - id: td_bad_count_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "0 of 80 TD trials learn a bad policy"
-    kind: count
+    text: "0 of 80 TD trials learn a bad policy (every TD run reaches the goal)"
+    kind: all
     method: td
-    condition: "goal_reached == 0"
-    paper: {k: 0, n: 80}
+    condition: "goal_reached == 1"
+    paper: {k: 80, n: 80}
   # --- Fig. 5: gamma 0.85 ------------------------------------------------------------------
   - id: rg_at_threshold_gamma085
     experiment: gridworld_gamma085
     figure: F5
-    text: "At gamma 0.85, RG's non-terminal values sit at about -0.066"
+    text: "In (c), all the states other than the terminal state reach a value around r_t / (1 - gamma) = -0.066, which is a bad policy regime"
     kind: value
     metric: V_nonterminal_mean
     method: rg
+    condition: "goal_reached == 0"
     paper: -0.0667
+    tol: 0.0067  # the regime rule's margin, 0.1 |c|
   - id: td_above_threshold_gamma085
     experiment: gridworld_gamma085
     figure: F5
-    text: "At gamma 0.85, TD's non-terminal values are above the threshold"
-    kind: count
+    text: "In (h), all the states are larger than -0.066, which is a good policy regime"
+    kind: typical
     method: td
-    condition: "V_nonterminal_mean > threshold"
+    condition: "V_nonterminal_min > threshold"
+    paper: {k: 1, n: 1}
+  # --- Fig. 6: Grid World online, "similar to Figure 4" -----------------------------------
+  - id: online_rg_lower_loss_gridworld
+    experiment: gridworld_online
+    figure: F6
+    text: "Online Grid World: the result is similar to Figure 4 (RG's final loss lower than TD's on the same init)"
+    kind: paired
+    metric: final_loss
+    scale: log10
+    a: rg
+    b: td
+    direction: less
+  - id: online_rg_values_at_threshold_gridworld
+    experiment: gridworld_online
+    figure: F6
+    text: "Online Grid World: the result is similar to Figure 4. The argument for a policy regime still holds (RG's bad policies sit at -0.2)"
+    kind: value
+    metric: V_nonterminal_mean
+    method: rg
+    condition: "goal_reached == 0"
+    paper: -0.2
+    tol: 0.02  # the regime rule's margin, 0.1 |c|
+  - id: online_td_good_policy_gridworld
+    experiment: gridworld_online
+    figure: F6
+    text: "Online Grid World: the result is similar to Figure 4 (TD learns a good policy)"
+    kind: typical
+    method: td
+    condition: "goal_reached == 1"
     paper: {k: 1, n: 1}
   # --- Fig. 7: RG -> TD ----------------------------------------------------------------------
   - id: rg_then_td_leaves_bad_regime
     experiment: rg_then_td
     figure: F7
-    text: "TD continued from an RG model leaves the bad regime"
-    kind: count
+    text: "The TD method jumps out of the bad policy regime learned by the RG method and enters the good policy regime"
+    kind: typical
     method: td
     select: {stage: second}
     condition: "regime_bad == 0"
     paper: {k: 1, n: 1}
+  - id: rg_then_td_reaches_goal
+    experiment: rg_then_td
+    figure: F7
+    text: "TD learns a good policy ... it jumps out of the bad policy and learns a good policy"
+    kind: typical
+    method: td
+    select: {stage: second}
+    condition: "goal_reached == 1"
+    paper: {k: 1, n: 1}
   - id: rg_then_td_loss_spike
     experiment: rg_then_td
     figure: F7
-    text: "The loss jumps at the start of the TD continuation"
-    kind: count
+    text: "At the beginning of these two figures, the loss and state value increase dramatically"
+    kind: typical
     method: td
     select: {stage: second}
-    condition: "loss_max_early > 10 * parent_final_loss"
+    # the early maximum over the higher of RG's final loss and TD's own final level: above
+    # TD's settled level, so a TD run that merely sits above RG's 1e-9 does not pass
+    condition: "loss_spike_ratio > 10"
     paper: {k: 1, n: 1}
   # --- Fig. 8: Cart Pole regimes -------------------------------------------------------------
   - id: rg_above_threshold_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "RG's V_pT and V_T are above 7.69 in 9 of 10 trials"
-    kind: count
+    text: "Nine of ten times V_pT and V_T obtained by RG is larger than 7.6923"
+    kind: rate
     method: rg
     condition: "V_pT > threshold and V_T > threshold"
     paper: {k: 9, n: 10}
+  - id: td_good_regime_cartpole
+    experiment: td_vs_rg_cartpole
+    figure: F8
+    text: "Models learned by TD are in the good policy regime"
+    kind: all
+    method: td
+    condition: "regime_bad == 0"
+    paper: {k: 10, n: 10}
   - id: td_vpt_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "TD's V_pT is about -30"
+    text: "For all the models learned by TD, V_pT are around -30"
     kind: value
     metric: V_pT
     method: td
     paper: -30.0
+    tol: 5.0  # "around -30" printed to the nearest ten; ±5 rounds to it
   - id: td_vt_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "TD's V_T is below -30"
-    kind: count
+    text: "V_T are less than -30"
+    kind: all
     method: td
     condition: "V_T < -30"
     paper: {k: 10, n: 10}
   - id: td_vo_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "TD's V_O is about 7"
+    text: "and V_O are around 7"
     kind: value
     metric: V_O
     method: td
     paper: 7.0
+    tol: 1.0  # Fig. 10 calls 6 to 7 "around 6 and 7": one unit
   - id: td_loss_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "TD's mean final loss is 0.138"
+    text: "The mean loss for TD is 0.138"
     kind: value
     metric: final_loss
     method: td
     paper: 0.138
+    scale: log10
+    log_tol: 0.301  # a printed mean: within a factor of 2 (log10 2 = 0.301)
   - id: rg_loss_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "RG's mean final loss is 0.017"
+    text: "The mean loss for TD is 0.138 and 0.017 for RG"
     kind: value
     metric: final_loss
     method: rg
     paper: 0.017
+    scale: log10
+    log_tol: 0.301  # a printed mean: within a factor of 2
   - id: probe_pre_terminal_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "The RG trial with V_pT < 7.69: 24 of 100 pre-terminal values above 7.69"
+    text: "The remaining one has V_pT < 7.6923 ... 24 ... times the pre-terminal state values ... are larger than 7.6923 in 100 random play sequence data"
     kind: value
     metric: probe_pre_terminal_above
     method: rg
     condition: "V_pT < threshold"
     paper: 24.0
+    tol: 10.0  # a count of 100: about two binomial sd (sqrt(100 * 0.24 * 0.76) = 4.3)
   - id: probe_terminal_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "The RG trial with V_pT < 7.69: 66 of 100 terminal values above 7.69"
+    text: "The remaining one has V_pT < 7.6923 ... 66 times ... the terminal state values are larger than 7.6923 in 100 random play sequence data"
     kind: value
     metric: probe_terminal_above
     method: rg
     condition: "V_pT < threshold"
     paper: 66.0
+    tol: 10.0  # a count of 100: about two binomial sd (4.7)
   # --- Fig. 9: Cart Pole, gamma 0.8 ----------------------------------------------------------
   - id: rg_above_threshold_gamma08
     experiment: cartpole_gamma08
     figure: F9
-    text: "At gamma 0.8, RG's V_pT is above 5 in 9 of 10 trials"
-    kind: count
+    text: "In (b), however, nine of ten V_pT larger than 5"
+    kind: rate
     method: rg
     condition: "V_pT > threshold"
     paper: {k: 9, n: 10}
   - id: td_vo_gamma08
     experiment: cartpole_gamma08
     figure: F9
-    text: "At gamma 0.8, TD's V_O is about 4"
+    text: "When gamma = 0.8, the good policy regime is defined as: V_O around r_t / (1 - gamma) = 5 (the paper's 4 is under-training: 'the loss is not small enough')"
     kind: value
     metric: V_O
     method: td
-    paper: 4.0
+    paper: 5.0
+    tol: 1.0  # one unit, as "around 7" above; the paper's own 4 sits on the edge
+  - id: td_vpt_gamma08
+    experiment: cartpole_gamma08
+    figure: F9
+    text: "But V_pT in (c) is small enough (V_pT far smaller than 5)"
+    kind: all
+    method: td
+    condition: "regime_VpT_below == 1"  # V_pT < c - |c| = 0: "far smaller" (docs/regimes.md)
+    paper: {k: 10, n: 10}
   # --- Fig. 10: Cart Pole online -------------------------------------------------------------
   - id: td_online_cartpole
     experiment: cartpole_online
     figure: F10
-    text: "Online, TD has V_pT < 7.69 in 20 of 20 trials"
-    kind: count
+    text: "In (c), ... V_pT all smaller than r_t / (1 - gamma) = 7.6923, which is in good policy regime"
+    kind: all
     method: td
     condition: "V_pT < threshold"
+    paper: {k: 20, n: 20}
+  - id: td_vo_online_cartpole
+    experiment: cartpole_online
+    figure: F10
+    text: "In (c), all the V_O is around 6 and 7"
+    kind: all
+    method: td
+    condition: "V_O > 5.5 and V_O < 7.5"  # "around 6 and 7": within half a unit of [6, 7]
     paper: {k: 20, n: 20}
   - id: rg_online_cartpole
     experiment: cartpole_online
     figure: F10
-    text: "Online, 3 of 20 RG trials are near-good (V_pT < 7.69)"
-    kind: count
+    text: "In (b), there are three times V_O around 7 and V_pT < 7.6923"
+    kind: rate
     method: rg
-    condition: "V_pT < threshold"
+    condition: "V_pT < threshold and V_O > 6 and V_O < 8"  # "around 7": one unit, as above
     paper: {k: 3, n: 20}
-  # --- Fig. 11: backward-semi gradient -------------------------------------------------------
+  # --- Fig. 11: backward-semi gradient (one run shown) --------------------------------------
   - id: bsg_values_fall
     experiment: bsg_gridworld
     figure: F11
-    text: "Under the backward-semi gradient every state value falls"
-    kind: trend
-    metric: V_nonterminal_mean
+    text: "(a) shows all the state values decreasing along with training"
+    kind: typical
     method: bsg
-    direction: decreasing
+    condition: "V_all_fall == 1"  # every cell's late-half mean below its early-half mean
+    paper: {k: 1, n: 1}
   - id: bsg_loss_rises_late
     experiment: bsg_gridworld
     figure: F11
-    text: "Under the backward-semi gradient the loss rises late in training"
-    kind: trend
-    metric: loss
+    text: "(b) shows the training loss and it is increasing in the latter stage"
+    kind: typical
     method: bsg
-    direction: increasing
+    condition: "loss_rises_late == 1"  # final loss > 2 x its minimum, the minimum before 80 %
+    paper: {k: 1, n: 1}
   - id: bsg_traps_highest
     experiment: bsg_gridworld
     figure: F11
-    text: "The three traps end with the three highest values and the goal with the lowest"
-    kind: count
+    text: "The three penalty states ... have the top three values among all the states"
+    kind: typical
     method: bsg
-    condition: "traps_highest == 1 and goal_lowest == 1"
+    condition: "traps_highest == 1"
+    paper: {k: 1, n: 1}
+  - id: bsg_goal_lowest
+    experiment: bsg_gridworld
+    figure: F11
+    text: "And the goal state, which has a positive reward, has the lowest value"
+    kind: typical
+    method: bsg
+    condition: "goal_lowest == 1"
     paper: {k: 1, n: 1}

@@ -1,5 +1,5 @@
 """`python -m tdrg.report [--uri URI] [--experiment NAME ...] [--sweep ID] [--commit SHA]
-[--scale quick|paper] [--out report/] [--no-mlflow]`: figures, statistics and verdicts."""
+[--scale quick|paper] [--out report/] [--no-mlflow] [--plan]`: figures, statistics, verdicts."""
 
 from __future__ import annotations
 
@@ -13,22 +13,28 @@ from pathlib import Path
 import pandas as pd
 
 from tdrg.report import query, stats, verdicts
+from tdrg.report.claims import ClaimsError
 from tdrg.report.query import ReportError
 
 
 def parse(argv=None):
     p = argparse.ArgumentParser(prog="python -m tdrg.report", description=__doc__)
     p.add_argument("--uri", default="sqlite:///mlruns/mlflow.db", help="MLflow tracking URI")
-    p.add_argument("--experiment", action="append", help="tdrg.experiment tag (repeatable)")
+    p.add_argument("--experiment", action="append", help="paper experiment (repeatable)")
     p.add_argument("--sweep", help="tdrg.sweep tag")
     p.add_argument("--commit", help="tdrg.git_commit prefix")
     p.add_argument("--scale", choices=("quick", "paper"), help="tdrg.scale tag")
     p.add_argument("--out", default="report", help="output folder (default report/)")
     p.add_argument("--no-mlflow", action="store_true", help="do not log the report as a run")
+    p.add_argument(
+        "--plan", action="store_true", help="print the runs each claim needs (no store needed)"
+    )
     return p.parse_args(argv)
 
 
-REPEATED = "repeated by a later run with the same run key; only the latest counts"
+LEFT_OUT = {
+    "repeated": "repeated by a later run with the same run key; only the latest counts",
+}
 
 
 def _reason(run) -> str:
@@ -36,42 +42,73 @@ def _reason(run) -> str:
     return reason if isinstance(reason, str) else ""
 
 
+def plan_text(claim_list) -> str:
+    from tdrg.report import power
+
+    rows = power.plan(claim_list)
+    w = max(len(r[0]) for r in rows)
+    lines = [
+        "Runs (pairs for paired claims) at which each claim's test has 80 % power, at the "
+        "paper's effect (docs/report.md, 'How many runs would decide'):",
+        "",
+    ]
+    lines += [f"  {cid:<{w}}  {kind:<11}  {what}" for cid, kind, what in rows]
+    lines += ["", "Run more: python -m tdrg.train -m +experiment=NAME experiment.trials.quick=N"]
+    return "\n".join(lines)
+
+
+def figure_runs(grs, exps) -> tuple[dict, dict]:
+    """Per experiment, the FINISHED runs of its latest code version's groups (figures draw
+    those); the older versions left out of each figure."""
+    exp_runs, others = {}, {}
+    for e in exps:
+        mine = [g for g in grs if e in g.experiments]
+        if not mine:
+            continue
+        latest = max(mine, key=lambda g: g.runs["start_time"].max())
+        ver = verdicts.version(latest)
+        same = [g for g in mine if verdicts.version(g) == ver]
+        runs = pd.concat([g.runs for g in same])
+        exp_runs[e] = (runs[runs["status"] == "FINISHED"], ver)
+        older = sorted({verdicts.version(g) for g in mine} - {ver})
+        if older:
+            others[e] = older
+    return exp_runs, others
+
+
 def build(args) -> dict:
     """Write the report folder; the summary dict (also logged)."""
-    from tdrg import claims as claims_mod
-    from tdrg.report import figures
+    from tdrg.report import claims as claims_mod
+    from tdrg.report import comparison, figures
+    from tdrg.report import groups as groups_mod
 
     t0 = time.perf_counter()
-    store = query.load(args.uri, args.experiment, args.sweep, args.commit, args.scale)
+    claim_list = claims_mod.load()
+    known = sorted({c.experiment for c in claim_list})
+    if args.experiment:
+        unknown = sorted(set(args.experiment) - set(known))
+        if unknown:
+            raise ReportError(
+                f"unknown experiment {', '.join(unknown)} (known: {', '.join(known)})"
+            )
+    store = query.load(args.uri, None, args.sweep, args.commit, args.scale)
     filters = {
         k: getattr(args, k) for k in ("experiment", "sweep", "commit", "scale") if getattr(args, k)
     }
     if store.runs.empty:
         what = f" matching {filters}" if filters else ""
         raise ReportError(
-            f"no tdrg paper-experiment runs in {args.uri}{what} "
-            "(run `make paper-quick`, or check the filters)"
+            f"no tdrg runs in {args.uri}{what} (run `make demo` or `make paper-quick`, or check "
+            "the filters)"
         )
-    claim_list = claims_mod.load()
+    grs = groups_mod.groups(store)
     if args.experiment:
-        known = {c.experiment for c in claim_list}
-        unknown = sorted(set(args.experiment) - known)
-        if unknown:
-            raise ReportError(
-                f"unknown experiment {', '.join(unknown)} (known: {', '.join(sorted(known))})"
-            )
+        grs = [g for g in grs if set(g.experiments) & set(args.experiment)]
         claim_list = [c for c in claim_list if c.experiment in args.experiment]
-    vs, qs = verdicts.all_verdicts(store, claim_list)
-    fin = verdicts.finished(store)
-    grs = verdicts.groups(fin)
-    # figures: per experiment, the group with the latest run (captions say which)
-    exp_runs, others = {}, {}
-    start = fin.groupby(verdicts.groups_key(fin))["start_time"].max() if len(fin) else None
-    for g, runs in sorted(grs, key=lambda gr: start[gr[0]]):
-        for e, r in runs.groupby("tags.tdrg.experiment"):
-            if e in exp_runs:
-                others.setdefault(e, []).append(exp_runs[e][1])
-            exp_runs[e] = (r, g)
+        if not grs:
+            raise ReportError(f"no runs with the config of {', '.join(args.experiment)}")
+    vs, qs, grs, fam = verdicts.all_verdicts(store, claim_list, grs)
+    exp_runs, others = figure_runs(grs, known)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     figs = []
@@ -79,36 +116,49 @@ def build(args) -> dict:
         png = f"{name}.png"
         kwargs = {}
         if name == "F4" and "td_vs_rg_gridworld" in exp_runs:
-            kwargs["q"] = qs[exp_runs["td_vs_rg_gridworld"][1]]
+            g = next(g for g in grs if "td_vs_rg_gridworld" in g.experiments)
+            kwargs["q"] = qs[g.key].reset_index()
         cap = fn(store, exp_runs, out / png, **kwargs)
-        older = sorted({g for e, gs in others.items() for g in gs})
+        older = sorted({v for vs_ in others.values() for v in vs_})
         if older:
             cap += (
-                f" (Older groups not drawn: {', '.join(older)}; their verdicts are in the table.)"
+                f" (Older versions not drawn: {', '.join(older)}; their verdicts are in the table.)"
             )
         figs.append((name, png, cap))
-    done = store.runs["status"] == "FINISHED"
-    repeated = verdicts.superseded(store.runs[done])
+    # --- per-group figures -------------------------------------------------------------------
+    # INTEGRATION POINT: figures.group_figures(store, runs, outdir) draws one group's runs
+    # (the figures engineer's function); each group's PNGs go under out/groups/<key>/.
+    group_figs: dict[str, list[tuple[str, str]]] = {}
+    draw_group = getattr(figures, "group_figures", None)
+    if draw_group is not None:
+        for g in grs:
+            gdir = out / "groups" / g.key
+            gdir.mkdir(parents=True, exist_ok=True)
+            drawn = draw_group(store, g.runs, gdir) or []
+            group_figs[g.key] = [(f"groups/{g.key}/{Path(p).name}", c) for p, c in drawn]
+    summaries = {g.key: comparison.summary(g, qs[g.key]) for g in grs}
+    counted, not_counted = groups_mod.counted(store)
+    repeated = not_counted[not_counted["status"] == "FINISHED"]
     left_out = [
         (
             r.get("tags.mlflow.runName", r["run_id"]),
             r.get("tags.tdrg.experiment", ""),
             r["status"],
-            REPEATED if i in repeated.index else _reason(r),
+            LEFT_OUT["repeated"] if i in repeated.index else _reason(r),
         )
-        for i, r in pd.concat([store.runs[~done], repeated]).iterrows()
+        for i, r in not_counted.iterrows()
     ]
     meta = {
         "uri": args.uri,
         "filters": json.dumps(filters) if filters else "none",
-        "n_finished": len(fin),
-        "groups": [g for g, _ in grs],
+        "n_counted": len(counted),
+        "n_diverged": int(groups_mod.diverged(counted).sum()) if len(counted) else 0,
         "seed": stats.SEED,
-        "n_resamples": stats.N_RESAMPLES,
     }
     from tdrg.report import html
 
-    (out / "index.html").write_text(html.page(meta, vs, figs, left_out))
+    page = html.page(meta, vs, figs, left_out, grs, fam, summaries, group_figs)
+    (out / "index.html").write_text(page)
     table = [
         {
             "claim": v.claim.id,
@@ -117,6 +167,10 @@ def build(args) -> dict:
             "verdict": v.verdict,
             "ours": v.ours,
             "paper": v.paper,
+            "reason": v.reason,
+            "excluded": v.excluded,
+            "needs": v.needs,
+            "error": v.error,
         }
         for v in vs
     ]
@@ -166,8 +220,13 @@ def main(argv=None) -> int:
     os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
     args = parse(argv)
     try:
+        if args.plan:
+            from tdrg.report import claims as claims_mod
+
+            print(plan_text(claims_mod.load()))
+            return 0
         s = build(args)
-    except ReportError as e:
+    except (ReportError, ClaimsError) as e:
         print(f"tdrg.report: {e}", file=sys.stderr)
         return 1
     n = {}

@@ -1,12 +1,16 @@
-"""index.html: verdicts, statistics, figures (relative PNGs), left-out runs. No external assets."""
+"""index.html: verdicts (judged, then not run), groups, figures, left-out runs. No external
+assets: the per-run strips beside value claims are inline SVG."""
 
 from __future__ import annotations
 
 import html
+import math
+
+from tdrg.report import stats
 
 CSS = "\n".join(
     [
-        "body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1200px;"
+        "body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;max-width:1280px;"
         "margin:1.5em auto;padding:0 1em;color:#222;line-height:1.4}",
         "h1{font-size:1.6em;margin-bottom:.2em}",
         "h2{margin-top:1.6em;border-bottom:1px solid #ddd}",
@@ -18,6 +22,9 @@ CSS = "\n".join(
         ".inconclusive{background:#fff3c4}",
         ".notrun{background:#eee;color:#666}",
         ".v{font-weight:600;white-space:nowrap}",
+        ".why{color:#6a4b00}",
+        ".err{color:#b00020;font-weight:600}",
+        ".ex{color:#555}",
         "figure{margin:1em 0}",
         "img{max-width:100%;border:1px solid #eee}",
         "figcaption{font-size:.85em;color:#444}",
@@ -32,20 +39,92 @@ def _cls(v: str) -> str:
     return v.replace(" ", "")
 
 
-def page(meta: dict, verdicts, figures: list[tuple[str, str, str]], left_out) -> str:
+def strip(values: list[float], band: tuple[float, float], target: float) -> str:
+    """A small inline SVG: the runs' values (dots), the claim's band (green) and the paper's
+    value (a black tick), on one axis."""
+    if not values:
+        return ""
+    lo = min([*values, band[0], target])
+    hi = max([*values, band[1], target])
+    span = hi - lo or 1.0
+    w, h, pad = 180, 22, 6
+
+    def x(v: float) -> float:
+        return pad + (v - lo) / span * (w - 2 * pad)
+
+    parts = [
+        f"<svg class='strip' width='{w}' height='{h}' viewBox='0 0 {w} {h}' role='img' "
+        f"aria-label='runs, band and paper value'>",
+        f"<rect x='{x(band[0]):.1f}' y='4' width='{max(x(band[1]) - x(band[0]), 1):.1f}' "
+        "height='14' fill='#b7e4c7'/>",
+        f"<line x1='{pad}' x2='{w - pad}' y1='11' y2='11' stroke='#999' stroke-width='0.5'/>",
+        f"<line x1='{x(target):.1f}' x2='{x(target):.1f}' y1='2' y2='20' stroke='#000' "
+        "stroke-width='1.5'/>",
+    ]
+    parts += [
+        f"<circle cx='{x(v):.1f}' cy='11' r='2.5' fill='#d62728' fill-opacity='0.7'/>"
+        for v in values
+        if math.isfinite(v)
+    ]
+    parts.append("</svg>")
+    return "".join(parts)
+
+
+def _row(v, e) -> str:
+    c = v.claim
+    ours = e(v.ours)
+    if v.values and v.band is not None and v.target is not None:
+        ours += "<br>" + strip(v.values, v.band, v.target)
+    notes = []
+    if v.reason:
+        notes.append(f"<div class='why'>why: {e(v.reason)}</div>")
+    if v.needs:
+        notes.append(f"<div class='why'>{e(v.needs)}</div>")
+    if v.excluded:
+        notes.append(f"<div class='ex'>excluded: {e(v.excluded)}</div>")
+    if v.error:
+        notes.append(f"<div class='err'>error: {e(v.error)}</div>")
+    holm = f"<br><span class='ex'>Holm p {v.p_holm:.3g}</span>" if math.isfinite(v.p_holm) else ""
+    return (
+        f"<tr class='{_cls(v.verdict)}'><td>{e(c.figure)}</td><td><b>{e(c.id)}</b> "
+        f"<span class='ex'>({e(c.kind)})</span><br>{e(c.text)}</td><td>{e(v.group)}</td>"
+        f"<td class='v'>{e(v.verdict)}{holm}</td><td>{ours}{''.join(notes)}</td>"
+        f"<td>{e(v.paper)}</td></tr>"
+    )
+
+
+HEAD = (
+    "<table class='verdicts' {id}><thead><tr><th>figure</th><th>claim</th><th>group</th>"
+    "<th>verdict</th><th>ours</th><th>paper</th></tr></thead><tbody>"
+)
+
+
+def page(
+    meta: dict,
+    verdicts,
+    figures: list[tuple[str, str, str]],
+    left_out,
+    groups=(),
+    families: dict | None = None,
+    summaries: dict | None = None,
+    group_figs: dict | None = None,
+) -> str:
     e = html.escape
+    families, summaries, group_figs = families or {}, summaries or {}, group_figs or {}
     counts: dict[str, int] = {}
     for v in verdicts:
         counts[v.verdict] = counts.get(v.verdict, 0) + 1
+    judged = [v for v in verdicts if v.verdict != stats.NOT_RUN]
+    not_run = [v for v in verdicts if v.verdict == stats.NOT_RUN]
     out = [
         "<!doctype html><html lang='en'><head><meta charset='utf-8'>",
         "<meta name='viewport' content='width=device-width,initial-scale=1'>",
         f"<title>tdrg report</title><style>{CSS}</style></head><body>",
         "<h1>TD vs RG: the paper's claims, checked against our runs</h1>",
         f"<p class='meta'>Store <code>{e(meta['uri'])}</code> · filters {e(meta['filters'])} · "
-        f"{meta['n_finished']} finished runs used, {len(left_out)} left out · groups: "
-        f"{e(', '.join(meta['groups']) or 'none')} · bootstrap seed {meta['seed']}, "
-        f"{meta['n_resamples']} resamples · 95% intervals throughout.</p>",
+        f"{meta['n_counted']} runs counted ({meta['n_diverged']} diverged), {len(left_out)} "
+        f"left out · {len(groups)} groups · Monte Carlo seed {meta['seed']} · every test at 5 %."
+        "</p>",
         "<p class='summary'>"
         + "".join(
             f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in sorted(counts.items())
@@ -53,25 +132,54 @@ def page(meta: dict, verdicts, figures: list[tuple[str, str, str]], left_out) ->
         + "</p>",
         "<h2 id='verdicts'>Verdicts</h2>",
         "<p class='meta'>One row per claim of <code>tdrg/conf/claims.yaml</code> and group of runs "
-        "(scale · commit; no statistic mixes groups). Quick-scale rows judge quick-scale runs "
-        "against the paper's numbers. Rules: docs/report.md.</p>",
-        "<table id='verdict-table'><thead><tr><th>figure</th><th>claim</th><th>runs</th>"
-        "<th>verdict</th><th>ours</th><th>paper</th></tr></thead><tbody>",
+        "whose config is the claim's experiment (one code version, one config; no statistic "
+        "mixes groups). Reproduced and contradicted each need a test at 5 %; contradictions are "
+        "Holm-corrected within a group. Quick-scale rows judge quick-scale runs against the "
+        "paper's numbers. Rules: docs/report.md. Value strips: runs (red), band (green), the "
+        "paper's value (black).</p>",
+        HEAD.format(id="id='verdict-table'"),
     ]
-    for v in verdicts:
-        c = v.claim
+    out += [_row(v, e) for v in judged]
+    out.append("</tbody></table>")
+    out.append("<h2 id='groups'>Groups</h2>")
+    out.append(
+        "<p class='meta'>A group: env, setting, γ, scale, the full code version (+dirty "
+        "included), the stage, and every numbers-defining param (docs/report.md). Family: the "
+        "claims judged in the group; Holm keeps P(any false contradiction) ≤ 5 %; each "
+        "reproduced verdict is its own 5 % test, so at most 0.05 × family false reproductions "
+        "are expected if no claim held.</p>"
+    )
+    for g in groups:
+        m = families.get(g.key, 0)
         out.append(
-            f"<tr class='{_cls(v.verdict)}'><td>{e(c.figure)}</td><td><b>{e(c.id)}</b><br>"
-            f"{e(c.text)}</td><td>{e(v.group)}</td><td class='v'>{e(v.verdict)}</td>"
-            f"<td>{e(v.ours)}</td><td>{e(v.paper)}</td></tr>"
+            f"<h3 id='g-{e(g.key)}'>{e(g.label)}</h3><p class='meta'>key <code>{e(g.key)}</code>"
+            f" · {len(g.runs)} runs · family {m} claims · expected false verdicts ≤ "
+            f"{0.05 * m:.2f} (reproductions) and P(any false contradiction) ≤ 0.05</p>"
         )
-    out.append("</tbody></table><h2 id='figures'>Figures</h2>")
+        lines = summaries.get(g.key, [])
+        if lines:
+            out.append("<table><tbody>")
+            out += [f"<tr><td>{e(a)}</td><td>{e(b)}</td></tr>" for a, b in lines]
+            out.append("</tbody></table>")
+        for png, cap in group_figs.get(g.key, []):
+            out.append(
+                f"<figure><img src='{e(png)}' alt='{e(png)}'><figcaption>{e(cap)}</figcaption>"
+                "</figure>"
+            )
+    out.append("<h2 id='figures'>Figures</h2>")
     for name, png, cap in figures:
         out.append(
             f"<figure id='{e(name)}'><img src='{e(png)}' alt='{e(name)}'>"
             f"<figcaption><b>{e(name)}.</b> {e(cap)}</figcaption></figure>"
         )
-    out.append("<h2 id='left-out'>Runs left out (not FINISHED, or repeated)</h2>")
+    out.append("<h2 id='not-run'>Not run</h2>")
+    if not_run:
+        out.append(HEAD.format(id="id='not-run-table'"))
+        out += [_row(v, e) for v in not_run]
+        out.append("</tbody></table>")
+    else:
+        out.append("<p>None: every claim has runs of its config.</p>")
+    out.append("<h2 id='left-out'>Runs left out (not FINISHED and not diverged, or repeated)</h2>")
     if left_out:
         out.append(
             "<table><thead><tr><th>run</th><th>experiment</th><th>status</th>"

@@ -1,5 +1,5 @@
-"""Per-run quantities the claims name (`tdrg.claims.QUANTITIES`), from the run table and the
-metric histories only."""
+"""Per-run quantities the claims name (`tdrg.report.claims.QUANTITIES`), from the run table and
+the metric histories only."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from tdrg.claims import FINAL_METRICS
+from tdrg.report.claims import FINAL_METRICS
 from tdrg.report.query import Store
 
 FMAX = np.finfo(float).max
@@ -83,8 +83,10 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
         q["reward_late"] = late
         ls, loss = store.history(rid, "loss")
         loss = finite(loss)
-        e, late = halves(loss)
-        q["loss"] = late - e
+        with np.errstate(divide="ignore", invalid="ignore"):
+            e, late = halves(np.log10(loss))
+        q["loss"] = late - e  # in decades: a loss trend is judged on log10 loss
+        q["loss_rises_late"] = rises_late(ls, loss)
         q["loss_max_early"] = math.nan
         if loss.size:
             cut = ls[0] + 0.1 * (ls[-1] - ls[0])
@@ -95,7 +97,24 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
             if isinstance(parent, str) and parent
             else math.nan
         )
-        for k in ("V_nonterminal_mean", "V_goal", "traps_highest", "goal_lowest"):
+        level = np.nanmax([q["parent_final_loss"], q["final_loss"]])
+        q["loss_spike_ratio"] = (
+            q["loss_max_early"] / level if math.isfinite(level) and level > 0 else math.nan
+        )
+        al = alphas(r)
+        curve = robust(store, rid, al) if al else np.zeros(0)
+        q["robust_mean"] = float(np.mean(curve)) if curve.size else math.nan
+        q["robust_decrement"] = math.nan
+        if curve.size > 1 and al[0] == 0:
+            q["robust_decrement"] = float(np.mean(curve[0] - curve[1:]))
+        for k in (
+            "V_nonterminal_mean",
+            "V_nonterminal_min",
+            "V_goal",
+            "V_all_fall",
+            "traps_highest",
+            "goal_lowest",
+        ):
             q[k] = math.nan
         lay = layout(r)
         if lay is not None:
@@ -104,6 +123,11 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
             if len(vals):
                 v = vals[-1]
                 q["V_nonterminal_mean"] = float(np.mean(v[c["nonterminal"]]))
+                q["V_nonterminal_min"] = float(np.min(v[c["nonterminal"]]))
+                if len(vals) >= 2:
+                    h = len(vals) // 2
+                    early, late_v = vals[:h].mean(axis=0), vals[len(vals) - h :].mean(axis=0)
+                    q["V_all_fall"] = float(np.all(late_v < early))
                 q["V_goal"] = float(np.mean(v[c["goals"]]))
                 order = np.argsort(-v)
                 nt = len(c["traps"])
@@ -113,6 +137,18 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
                 q["V_nonterminal_mean_trend"] = late - e
         rows.append(q)
     return pd.DataFrame(rows)
+
+
+def rises_late(steps: np.ndarray, loss: np.ndarray) -> float:
+    """1 if the loss ends above twice its minimum and the minimum comes before 80 % of the
+    run (the paper's "the loss is increasing in the later stage"), else 0; NaN without a loss."""
+    ok = np.isfinite(loss)
+    if ok.sum() < 2:
+        return math.nan
+    st, v = steps[ok], loss[ok]
+    i = int(np.argmin(v))
+    before = st[i] < st[0] + 0.8 * (st[-1] - st[0])
+    return float(bool(v[-1] > 2 * v[i] and before))
 
 
 def robust(store: Store, rid: str, alphas: list[float]) -> np.ndarray:

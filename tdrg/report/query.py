@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 TAG_EXPERIMENT = "tdrg.experiment"
+TAG_COMMIT = "tdrg.git_commit"
 REPORT_EXPERIMENT = "tdrg-report"
 
 
@@ -102,7 +103,8 @@ def load(
     commit: str | None = None,
     scale: str | None = None,
 ) -> Store:
-    """The runs of tdrg's paper experiments in `uri` (one search_runs), with histories."""
+    """Every tdrg run in `uri` (one search_runs; `experiments` narrows by tag), with the
+    metric histories of the FINISHED ones."""
     import mlflow
 
     from tdrg.tracking import TrackingError, open_store
@@ -116,7 +118,7 @@ def load(
         raise ReportError(str(e)) from e
     mlflow.set_tracking_uri(uri)
     exps = [e for e in client.search_experiments() if e.name != REPORT_EXPERIMENT]
-    filt = [f"tags.`{TAG_EXPERIMENT}` != ''"]
+    filt = [f"tags.`{TAG_COMMIT}` != ''"]  # every tdrg run, preset or not
     if experiments and len(experiments) == 1:  # tags take = / != / LIKE, not IN
         filt = [f"tags.`{TAG_EXPERIMENT}` = '{experiments[0]}'"]
     if sweep:

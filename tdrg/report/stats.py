@@ -1,110 +1,404 @@
-"""The report's statistics (scipy.stats only; docs/report.md says what each one means).
+"""The report's decision rules and statistics (scipy.stats only; docs/report.md states each rule).
 
-Every function returns a plain dict: the estimate, its interval, n, p where there is a test,
-and the bootstrap seed where one is drawn, so every printed number carries all of them.
+Each rule is a small pure function over arrays: the runs' values go in, a `Decision` comes out
+(verdict, the reason when inconclusive, the p-values behind it and the numbers to print). The
+`*_codes` functions are the same rules vectorised over a leading axis of replicates, which is
+how tests/report/test_rules_simulated.py checks their error rates on simulated truths.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import stats
 
-SEED = 20220101
-"""Seed of every bootstrap (printed beside each bootstrap interval)."""
+REPRODUCED, CONTRADICTED, INCONCLUSIVE, NOT_RUN = (
+    "reproduced",
+    "contradicted",
+    "inconclusive",
+    "not run",
+)
+REP, INC, CON = 1, 0, -1
+"""Verdict codes of the vectorised rules."""
+CODE = {REP: REPRODUCED, INC: INCONCLUSIVE, CON: CONTRADICTED}
+ALPHA = 0.05
+"""Every test's level: reproduced and contradicted each need p < ALPHA (contradictions after
+Holm's correction within a group)."""
 LEVEL = 0.95
-N_RESAMPLES = 2000
+SEED = 20220101
+"""Seed of every Monte Carlo draw (sign flips beyond MAX_EXACT pairs, bootstraps)."""
+MAX_EXACT = 16
+"""Up to this many pairs the sign-flip test enumerates all 2^n flips; beyond, N_FLIPS draws."""
+N_FLIPS = 20000
+MIN_PAIRS = 5
+"""Below 5 pairs no exact one-sided test reaches 5 % (the smallest p is 2^-n = 1/16 at n = 4)."""
+MIN_VALUE_N = 3
+RATE_BAND = 0.15
+"""Equivalence band of a rate claim: our proportion within ±0.15 of the paper's."""
+EXCEPTION_BOUND = 0.2
+"""An all-or-none claim holds when the exception rate is below 0.2, fails when above."""
+TYPICAL_SHARE = 0.5
+"""A "typical" claim (the paper's one example) holds when more than half the runs show it."""
+
+
+@dataclass
+class Decision:
+    """A rule's answer: verdict, why (when inconclusive), the tests' p-values, the numbers."""
+
+    verdict: str
+    reason: str = ""
+    p_reproduce: float = math.nan
+    """p of the test whose rejection reproduces the claim."""
+    p_contradict: float = math.nan
+    """p of the test whose rejection contradicts it (Holm adjusts these within a group)."""
+    numbers: dict = field(default_factory=dict)
+
+
+def _decide(code: int, p_rep: float, p_con: float, reason: str, numbers: dict) -> Decision:
+    v = CODE[int(code)]
+    return Decision(v, reason if v == INCONCLUSIVE else "", float(p_rep), float(p_con), numbers)
+
+
+# --- "about X": equivalence (TOST) ----------------------------------------------------------
+
+
+def equivalence_codes(x: np.ndarray, target: float, tol: float) -> dict[str, np.ndarray]:
+    """TOST over the last axis of x (all finite): reproduced iff the 90 % t-interval lies inside
+    [target - tol, target + tol]; contradicted iff the 95 % interval misses the band; n < 3
+    inconclusive."""
+    x = np.asarray(x, float)
+    n = x.shape[-1]
+    m = x.mean(axis=-1)
+    sd = x.std(axis=-1, ddof=1) if n > 1 else np.zeros_like(m)
+    se = sd / math.sqrt(max(n, 1))
+    lo_b, hi_b = target - tol, target + tol
+    df = max(n - 1, 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p_low = np.where(se > 0, stats.t.sf((m - lo_b) / se, df), np.where(m > lo_b, 0.0, 1.0))
+        p_high = np.where(se > 0, stats.t.cdf((m - hi_b) / se, df), np.where(m < hi_b, 0.0, 1.0))
+        dist = np.maximum.reduce([m - hi_b, lo_b - m, np.zeros_like(m)])
+        p_con = np.where(dist > 0, np.where(se > 0, 2 * stats.t.sf(dist / se, df), 0.0), 1.0).clip(
+            0, 1
+        )
+    p_rep = np.maximum(p_low, p_high)
+    code = np.where(p_rep < ALPHA, REP, np.where(p_con < ALPHA, CON, INC))
+    if n < MIN_VALUE_N:
+        code = np.zeros_like(code)
+    t95 = stats.t.ppf(0.975, df)
+    return {
+        "code": code,
+        "p_rep": p_rep,
+        "p_con": p_con,
+        "mean": m,
+        "sd": sd,
+        "ci95": (m - t95 * se, m + t95 * se),
+        "ci90": (m - stats.t.ppf(0.95, df) * se, m + stats.t.ppf(0.95, df) * se),
+    }
+
+
+def equivalence(x, target: float, tol: float) -> Decision:
+    """ "About `target`" with tolerance `tol` over the runs' values x (one per run)."""
+    x = np.asarray(x, float)
+    n = int(x.size)
+    if n == 0:
+        return Decision(INCONCLUSIVE, "no run has the value", numbers={"n": 0})
+    r = equivalence_codes(x, target, tol)
+    nums = {
+        "n": n,
+        "mean": float(r["mean"]),
+        "sd": float(r["sd"]) if n > 1 else math.nan,
+        "ci90": tuple(float(c) for c in r["ci90"]) if n > 1 else (math.nan, math.nan),
+        "ci95": tuple(float(c) for c in r["ci95"]) if n > 1 else (math.nan, math.nan),
+        "band": (target - tol, target + tol),
+    }
+    if n < MIN_VALUE_N:
+        reason = f"too few runs (n = {n} < {MIN_VALUE_N})"
+    else:
+        reason = "the 90 % interval is not inside the band and the 95 % interval overlaps it"
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
+
+
+# --- paired: exact sign-flip permutation test ------------------------------------------------
+
+
+def _flips(n: int, seed: int = SEED, draws: int = N_FLIPS) -> np.ndarray:
+    """Sign matrix (flips, n): every one of the 2^n flips, or N_FLIPS seeded draws beyond."""
+    if n <= MAX_EXACT:
+        ints = np.arange(2**n, dtype=np.int64)[:, None]
+        return 1.0 - 2.0 * ((ints >> np.arange(n)) & 1)
+    rng = np.random.default_rng(seed)
+    return rng.choice([-1.0, 1.0], size=(draws, n))
+
+
+def signflip_p(d: np.ndarray, seed: int = SEED, draws: int = N_FLIPS) -> np.ndarray:
+    """One-sided p of mean(d) > 0 over the last axis: the share of sign flips of |d| whose sum
+    is at least the observed sum (exact up to MAX_EXACT values; Monte Carlo with +1 beyond)."""
+    d = np.asarray(d, float)
+    n = d.shape[-1]
+    s = _flips(n, seed, draws)
+    a = np.abs(d)
+    obs = np.sum(d, axis=-1)
+    cut = obs - 1e-9 * np.maximum(np.sum(a, axis=-1), 1e-300)
+    flat_a, flat_cut = a.reshape(-1, n), np.reshape(cut, -1)
+    ge = np.empty(flat_a.shape[0])
+    step = max(1, 2_000_000 // s.shape[0])  # bounded memory over many replicates
+    for i in range(0, flat_a.shape[0], step):
+        sums = flat_a[i : i + step] @ s.T  # (replicates, flips)
+        ge[i : i + step] = np.sum(sums >= flat_cut[i : i + step, None], axis=-1)
+    ge = ge.reshape(np.shape(obs))
+    if n <= MAX_EXACT:
+        return ge / s.shape[0]
+    return (ge + 1) / (s.shape[0] + 1)
+
+
+def sign_test_codes(d: np.ndarray, seed: int = SEED, draws: int = N_FLIPS) -> dict[str, np.ndarray]:
+    """Reproduced iff mean(d) > 0 at 5 % (one-sided sign-flip), contradicted iff mean(d) < 0."""
+    d = np.asarray(d, float)
+    p_rep = signflip_p(d, seed, draws)
+    p_con = signflip_p(-d, seed, draws)
+    code = np.where(p_rep < ALPHA, REP, np.where(p_con < ALPHA, CON, INC))
+    if d.shape[-1] < MIN_PAIRS:
+        code = np.zeros_like(code)
+    return {"code": code, "p_rep": p_rep, "p_con": p_con}
+
+
+def paired(a, b, direction: str = "greater", margin: float = 0.0, seed: int = SEED) -> Decision:
+    """A vs B on pairs sharing an init. greater: mean(a - b) > 0; less: < 0; greater_equal:
+    non-inferiority, mean(a - b) > -margin (contradicted when < -margin)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = a - b
+    n = int(d.size)
+    nums = describe_differences(d)
+    nums.update({"iqm_a": iqm(a), "iqm_b": iqm(b), "margin": margin, "seed": seed})
+    if direction == "less":
+        e = -d
+    elif direction == "greater_equal":
+        e = d + margin
+    else:
+        e = d
+    if n < MIN_PAIRS:
+        return Decision(INCONCLUSIVE, f"too few pairs (n = {n} < {MIN_PAIRS})", numbers=nums)
+    r = sign_test_codes(e, seed)
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], "neither one-sided p < 0.05", nums)
+
+
+def describe_differences(d: np.ndarray) -> dict:
+    """Mean difference, its 95 % t-interval, the effect size d_z = mean / sd, P(a > b) (ties ½)."""
+    d = np.asarray(d, float)
+    n = int(d.size)
+    t = mean_t(d)
+    sd = float(d.std(ddof=1)) if n > 1 else math.nan
+    dz = t["mean"] / sd if n > 1 and sd > 0 else math.nan
+    p_imp = float(np.mean((d > 0) + 0.5 * (d == 0))) if n else math.nan
+    return {"n": n, "mean": t["mean"], "ci": t["ci"], "sd": sd, "d_z": dz, "p_improve": p_imp}
+
+
+def trend(x, direction: str, seed: int = SEED) -> Decision:
+    """Per-run changes x (late minus early half): decreasing iff mean(x) < 0 at 5 %, one-sided
+    sign-flip test of the runs' changes (increasing mirrored)."""
+    x = np.asarray(x, float)
+    n = int(x.size)
+    nums = describe_differences(x)
+    if n < MIN_PAIRS:
+        return Decision(INCONCLUSIVE, f"too few runs (n = {n} < {MIN_PAIRS})", numbers=nums)
+    r = sign_test_codes(-x if direction == "decreasing" else x, seed)
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], "neither one-sided p < 0.05", nums)
+
+
+# --- binary outcomes on pairs: exact McNemar -------------------------------------------------
+
+
+def mcnemar_codes(b: np.ndarray, c: np.ndarray) -> dict[str, np.ndarray]:
+    """b pairs where only A shows the outcome, c where only B: reproduced iff A shows it more
+    often (one-sided exact binomial on the b + c discordant pairs), contradicted iff B does."""
+    b, c = np.asarray(b), np.asarray(c)
+    disc = b + c
+    p_rep = np.where(disc > 0, stats.binom.sf(b - 1, disc, 0.5), 1.0)
+    p_con = np.where(disc > 0, stats.binom.cdf(b, disc, 0.5), 1.0)
+    code = np.where(p_rep < ALPHA, REP, np.where(p_con < ALPHA, CON, INC))
+    return {"code": code, "p_rep": p_rep, "p_con": p_con}
+
+
+def mcnemar(x, y) -> Decision:
+    """Outcome x (of A) more frequent than y (of B) on the same pairs: exact one-sided McNemar."""
+    x, y = np.asarray(x, bool), np.asarray(y, bool)
+    n = int(x.size)
+    b, c = int(np.sum(x & ~y)), int(np.sum(~x & y))
+    nums = {"n": n, "a_only": b, "b_only": c, "a_k": int(x.sum()), "b_k": int(y.sum())}
+    if n < MIN_PAIRS:
+        return Decision(INCONCLUSIVE, f"too few pairs (n = {n} < {MIN_PAIRS})", numbers=nums)
+    r = mcnemar_codes(np.array(b), np.array(c))
+    reason = f"{b + c} discordant pairs: one-sided exact p ≥ 0.05 (5 all one way would decide)"
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
+
+
+# --- counts ---------------------------------------------------------------------------------
+
+
+def wilson(k, n, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of k of n at normal quantile z (vectorised)."""
+    k, n = np.asarray(k, float), np.asarray(n, float)
+    p = k / n
+    den = 1 + z**2 / n
+    mid = (p + z**2 / (2 * n)) / den
+    half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / den
+    return mid - half, mid + half
+
+
+def newcombe(k1, n1, k2, n2, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Newcombe's hybrid score interval (his method 10) for p1 - p2, independent samples."""
+    p1, p2 = np.asarray(k1, float) / n1, np.asarray(k2, float) / n2
+    l1, u1 = wilson(k1, n1, z)
+    l2, u2 = wilson(k2, n2, z)
+    d = p1 - p2
+    return d - np.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2), d + np.sqrt(
+        (u1 - p1) ** 2 + (p2 - l2) ** 2
+    )
+
+
+def rate_codes(k, n: int, pk: int, pn: int, band: float = RATE_BAND) -> dict[str, np.ndarray]:
+    """Ours k/n against the paper's pk/pn: reproduced iff the 90 % Newcombe interval of the
+    difference lies inside ±band, contradicted iff the 95 % interval misses it. p_con is the
+    level at which the interval first touches the band (found by bisection on z)."""
+    k = np.asarray(k, float)
+    z90, z95 = stats.norm.ppf(0.95), stats.norm.ppf(0.975)
+    lo90, hi90 = newcombe(k, n, pk, pn, z90)
+    lo95, hi95 = newcombe(k, n, pk, pn, z95)
+    d = k / n - pk / pn
+    zl, zh = np.zeros_like(k), np.full_like(k, 12.0)
+    for _ in range(50):  # the z at which the interval's near end reaches the band
+        zm = (zl + zh) / 2
+        lo, hi = newcombe(k, n, pk, pn, zm)
+        misses = np.where(d > 0, lo > band, hi < -band)
+        zl, zh = np.where(misses, zm, zl), np.where(misses, zh, zm)
+    p_con = np.where(np.abs(d) > band, 2 * stats.norm.sf(zl), 1.0)
+    p_rep = np.where((lo90 >= -band) & (hi90 <= band), ALPHA / 2, 1.0)  # a level-5 % TOST
+    code = np.where((lo90 >= -band) & (hi90 <= band), REP, np.where(p_con < ALPHA, CON, INC))
+    code = np.where((lo95 > band) | (hi95 < -band), CON, code)
+    return {
+        "code": code,
+        "p_rep": p_rep,
+        "p_con": p_con,
+        "ci90": (lo90, hi90),
+        "ci95": (lo95, hi95),
+    }
+
+
+def rate(k: int, n: int, pk: int, pn: int, band: float = RATE_BAND) -> Decision:
+    """A rate claim: k of our n runs against the paper's pk of pn (equivalence within ±band)."""
+    if n < MIN_PAIRS:  # Wilson / Newcombe coverage is poor below 5; like the exact tests
+        return Decision(
+            INCONCLUSIVE, f"too few runs (n = {n} < {MIN_PAIRS})", numbers={"k": k, "n": n}
+        )
+    r = rate_codes(np.array(k), n, pk, pn, band)
+    lo90, hi90 = (float(v) for v in r["ci90"])
+    lo95, hi95 = (float(v) for v in r["ci95"])
+    nums = {"k": k, "n": n, "p_hat": k / n, "diff": k / n - pk / pn, "ci90": (lo90, hi90)}
+    nums["ci95"] = (lo95, hi95)
+    reason = f"the 90 % interval of the difference is not inside ±{band}"
+    if not math.isfinite(lo90):
+        reason = "no interval"
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
+
+
+def all_codes(e, n: int, bound: float = EXCEPTION_BOUND) -> dict[str, np.ndarray]:
+    """e exceptions of n: reproduced iff P(X <= e | n, bound) < 5 % (the one-sided 95 % upper
+    bound on the exception rate is below `bound`), contradicted iff P(X >= e) < 5 % (the lower
+    bound is above it). Exact binomial; n >= 14 is needed with no exception at bound 0.2."""
+    e = np.asarray(e)
+    p_rep = stats.binom.cdf(e, n, bound)
+    p_con = stats.binom.sf(e - 1, n, bound)
+    code = np.where(p_rep < ALPHA, REP, np.where(p_con < ALPHA, CON, INC))
+    return {"code": code, "p_rep": p_rep, "p_con": p_con}
+
+
+def upper_bound(k: int, n: int, level: float = LEVEL) -> float:
+    """One-sided Clopper-Pearson upper bound of k of n."""
+    return 1.0 if k >= n else float(stats.beta.ppf(level, k + 1, n - k))
+
+
+def lower_bound(k: int, n: int, level: float = LEVEL) -> float:
+    """One-sided Clopper-Pearson lower bound of k of n."""
+    return 0.0 if k <= 0 else float(stats.beta.ppf(1 - level, k, n - k + 1))
+
+
+def all_or_none(e: int, n: int, bound: float = EXCEPTION_BOUND) -> Decision:
+    """An "all" / "none" claim with e exceptions among n runs."""
+    if n == 0:
+        return Decision(INCONCLUSIVE, "no runs", numbers={"e": 0, "n": 0})
+    r = all_codes(np.array(e), n, bound)
+    nums = {"e": e, "n": n, "upper": upper_bound(e, n), "lower": lower_bound(e, n)}
+    reason = (
+        f"{e} exceptions of {n}: the 95 % upper bound on the exception rate, "
+        f"{nums['upper']:.2f}, is not below {bound}"
+    )
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
+
+
+def typical_codes(k, n: int, share: float = TYPICAL_SHARE) -> dict[str, np.ndarray]:
+    """k of n runs show the paper's example: reproduced iff the one-sided 95 % lower bound of
+    the share is above `share` (exact binomial), contradicted iff the upper bound is below it."""
+    k = np.asarray(k)
+    p_rep = stats.binom.sf(k - 1, n, share)
+    p_con = stats.binom.cdf(k, n, share)
+    code = np.where(p_rep < ALPHA, REP, np.where(p_con < ALPHA, CON, INC))
+    return {"code": code, "p_rep": p_rep, "p_con": p_con}
+
+
+def typical(k: int, n: int, share: float = TYPICAL_SHARE) -> Decision:
+    """The paper's one example as a claim on the share of runs that show it."""
+    if n == 0:
+        return Decision(INCONCLUSIVE, "no runs", numbers={"k": 0, "n": 0})
+    r = typical_codes(np.array(k), n, share)
+    nums = {"k": k, "n": n, "lower": lower_bound(k, n), "upper": upper_bound(k, n)}
+    reason = (
+        f"{k} of {n}: the share's 95 % bounds [{nums['lower']:.2f}, {nums['upper']:.2f}] "
+        f"contain {share} (5 of 5 would decide)"
+    )
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
+
+
+# --- several tests at once ------------------------------------------------------------------
+
+
+def conjunction(parts: list[Decision]) -> Decision:
+    """ "A and B": reproduced iff every part is (intersection-union test: p = the largest part
+    p, no correction needed); contradicted iff a part is contradicted (Bonferroni over parts)."""
+    p_rep = max((p.p_reproduce for p in parts), default=math.nan)
+    pc = [p.p_contradict for p in parts if math.isfinite(p.p_contradict)]
+    p_con = min(1.0, len(parts) * min(pc)) if pc else math.nan
+    if parts and all(p.verdict == REPRODUCED for p in parts):
+        v = REPRODUCED
+    elif math.isfinite(p_con) and p_con < ALPHA:
+        v = CONTRADICTED
+    else:
+        v = INCONCLUSIVE
+    return Decision(v, "not every part is reproduced" if v == INCONCLUSIVE else "", p_rep, p_con)
+
+
+def holm(p) -> np.ndarray:
+    """Holm's step-down adjusted p-values (NaN stays NaN and does not count in the family)."""
+    p = np.asarray(p, float)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    m = ok.size
+    if m == 0:
+        return out
+    order = ok[np.argsort(p[ok], kind="stable")]
+    adj = np.minimum(1.0, (m - np.arange(m)) * p[order])
+    out[order] = np.maximum.accumulate(adj)
+    return out
+
+
+# --- descriptive ----------------------------------------------------------------------------
 
 
 def iqm(x) -> float:
     """Interquartile mean: the mean of the middle 50 % (rliable's IQM, trim_mean(x, 0.25))."""
     x = np.asarray(x, float)
     return float(stats.trim_mean(x, 0.25)) if x.size else math.nan
-
-
-def clopper_pearson(k: int, n: int, level: float = LEVEL) -> tuple[float, float]:
-    """Exact binomial interval for k successes of n."""
-    if n == 0:
-        return (math.nan, math.nan)
-    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="exact")
-    return (float(ci.low), float(ci.high))
-
-
-def count(k: int, n: int) -> dict:
-    lo, hi = clopper_pearson(k, n)
-    return {"k": int(k), "n": int(n), "p_hat": k / n if n else math.nan, "ci": (lo, hi)}
-
-
-def fisher(k1: int, n1: int, k2: int, n2: int) -> float:
-    """Two-sided Fisher's exact p for k1/n1 against k2/n2."""
-    return float(stats.fisher_exact([[k1, n1 - k1], [k2, n2 - k2]]).pvalue)
-
-
-def mcnemar_exact(a, b) -> dict:
-    """Exact McNemar on paired 0/1 outcomes: a two-sided binomial test on the discordant pairs."""
-    a, b = np.asarray(a, bool), np.asarray(b, bool)
-    n10, n01 = int(np.sum(a & ~b)), int(np.sum(~a & b))
-    d = n10 + n01
-    p = float(stats.binomtest(n10, d, 0.5).pvalue) if d else 1.0
-    return {"a_only": n10, "b_only": n01, "discordant": d, "n": int(a.size), "p": p}
-
-
-def _boot_ci(data, statistic, paired: bool, seed: int) -> tuple[float, float]:
-    n = len(data[0])
-    if n < 2:
-        return (math.nan, math.nan)
-    if np.ptp(np.concatenate([np.ravel(d) for d in data])) == 0 or (
-        paired and np.ptp(np.asarray(data[0]) - np.asarray(data[1])) == 0
-    ):
-        v = float(statistic(*data))
-        return (v, v)  # every resample gives the same value
-    res = stats.bootstrap(
-        data,
-        statistic,
-        paired=paired,
-        vectorized=False,
-        n_resamples=N_RESAMPLES,
-        confidence_level=LEVEL,
-        method="percentile",
-        rng=np.random.default_rng(seed),
-    )
-    return (float(res.confidence_interval.low), float(res.confidence_interval.high))
-
-
-def paired(a, b, seed: int = SEED) -> dict:
-    """A minus B paired by seed: mean difference with a bootstrap CI, Wilcoxon, P(A > B).
-
-    Wilcoxon signed-rank uses zero_method="zsplit" (zero differences, common in Grid World where
-    both methods reach the goal, split their ranks between the two signs) and is exact or normal
-    as scipy picks; P(A > B) counts ties as 1/2 (rliable's probability of improvement) and its CI
-    is a paired percentile bootstrap.
-    """
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    ok = np.isfinite(a) & np.isfinite(b)
-    a, b = a[ok], b[ok]
-    n = int(a.size)
-    d = a - b
-    out = {"n": n, "seed": seed, "iqm_a": iqm(a), "iqm_b": iqm(b)}
-    if n == 0:
-        return {
-            **out,
-            "mean": math.nan,
-            "ci": (math.nan, math.nan),
-            "p": math.nan,
-            "p_improve": math.nan,
-            "p_improve_ci": (math.nan, math.nan),
-        }
-    out["mean"] = float(d.mean())
-    out["ci"] = _boot_ci((a, b), lambda x, y: np.mean(x - y), True, seed)
-    if n >= 2 and np.any(d != 0):
-        out["p"] = float(stats.wilcoxon(a, b, zero_method="zsplit").pvalue)
-    else:
-        out["p"] = 1.0 if n >= 2 else math.nan
-    pi = lambda x, y: np.mean((x > y) + 0.5 * (x == y))
-    out["p_improve"] = float(pi(a, b))
-    out["p_improve_ci"] = _boot_ci((a, b), pi, True, seed)
-    return out
 
 
 def mean_t(x, level: float = LEVEL) -> dict:
@@ -122,6 +416,14 @@ def mean_t(x, level: float = LEVEL) -> dict:
         return {"n": n, "mean": m, "ci": (m, m)}
     lo, hi = stats.t.interval(level, n - 1, loc=m, scale=se)
     return {"n": n, "mean": m, "ci": (float(lo), float(hi))}
+
+
+def clopper_pearson(k: int, n: int, level: float = LEVEL) -> tuple[float, float]:
+    """Exact two-sided binomial interval for k successes of n."""
+    if n == 0:
+        return (math.nan, math.nan)
+    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="exact")
+    return (float(ci.low), float(ci.high))
 
 
 def band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,4 +1,9 @@
-"""A verdict per claim of conf/claims.yaml, per (scale, commit) group of runs (docs/report.md)."""
+"""A verdict per claim of conf/claims.yaml and group of runs (docs/report.md states the rules).
+
+A claim applies to every group whose config is its experiment's (groups.py); the rule of its
+kind (stats.py) decides it; Holm's correction over the contradiction p-values of one group's
+claims guards the family; conjunctions combine their parts' verdicts at one code version.
+"""
 
 from __future__ import annotations
 
@@ -8,24 +13,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from tdrg import claims as claims_mod
-from tdrg.report import quantities, stats
+from tdrg.report import claims as claims_mod
+from tdrg.report import groups as groups_mod
+from tdrg.report import power, quantities, stats
+from tdrg.report.power import command
 from tdrg.report.query import Store
+from tdrg.report.stats import CONTRADICTED, INCONCLUSIVE, NOT_RUN, REPRODUCED
 
-REPRODUCED, CONTRADICTED, INCONCLUSIVE, NOT_RUN = (
-    "reproduced",
-    "contradicted",
-    "inconclusive",
-    "not run",
-)
-COUNT_MAX_WIDTH = 0.5
-"""A count whose Clopper-Pearson interval is wider than this decides nothing (too few runs)."""
-ALPHA = 0.05
-"""A count is contradicted when Fisher's exact test against the paper's count gives p < ALPHA."""
-
-
-def command(experiment: str) -> str:
-    return f"python -m tdrg.train -m +experiment={experiment} scale=quick"
+__all__ = ["REPRODUCED", "CONTRADICTED", "INCONCLUSIVE", "NOT_RUN", "Verdict", "all_verdicts"]
 
 
 @dataclass
@@ -35,64 +30,25 @@ class Verdict:
     verdict: str
     ours: str
     paper: str
-    detail: str = ""
-    numbers: dict = field(default_factory=dict)
+    reason: str = ""
+    """Why a row is inconclusive (or why Holm turned a contradiction into inconclusive)."""
+    excluded: str = ""
+    """How many runs were left out of this row and why."""
+    needs: str = ""
+    """Inconclusive rows: the n at which the test has 80 % power, and the command."""
+    group_key: str = ""
+    version: str = ""
+    decision: stats.Decision | None = None
+    values: list[float] = field(default_factory=list)
+    """Per-run values of a value claim (the page's strip)."""
+    band: tuple[float, float] | None = None
+    target: float | None = None
+    p_holm: float = math.nan
+    error: str = ""
+    """Pairing errors (a duplicate seed, an init fingerprint mismatch): shown on the row."""
 
 
-def finished(store: Store) -> pd.DataFrame:
-    """The FINISHED runs that count: of runs repeating one run key, only the latest."""
-    r = store.runs
-    if r.empty:
-        return r
-    fin = r[r["status"] == "FINISHED"]
-    return fin.drop(superseded(fin).index)
-
-
-def superseded(fin: pd.DataFrame) -> pd.DataFrame:
-    """FINISHED runs that a later FINISHED run with the same `tdrg.run_key` repeats (the same
-    config, seed, stack place and code, e.g. rerun with `resume=false`): counted once, not twice."""
-    col = "tags.tdrg.run_key"
-    if col not in fin or fin.empty:
-        return fin.iloc[0:0]
-    keyed = fin[fin[col].fillna("").astype(str) != ""].sort_values("start_time", kind="stable")
-    return keyed[keyed.duplicated(col, keep="last")]
-
-
-def groups_key(runs: pd.DataFrame) -> pd.Series:
-    """'<scale> scale · commit <sha>' of each run."""
-    return (
-        runs["tags.tdrg.scale"].fillna("?")
-        + " scale · commit "
-        + runs["tags.tdrg.git_commit"].fillna("?").str.slice(0, 12)
-    )
-
-
-def groups(runs: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
-    """Runs split by (scale, commit): no statistic mixes them."""
-    if runs.empty:
-        return []
-    return [(k, g) for k, g in runs.groupby(groups_key(runs), sort=True)]
-
-
-def select(runs: pd.DataFrame, c: claims_mod.Claim) -> pd.DataFrame:
-    r = runs[runs["tags.tdrg.experiment"] == c.experiment]
-    if "tags.tdrg.init_run" in r:
-        second = r["tags.tdrg.init_run"].fillna("").astype(str) != ""
-    else:
-        second = pd.Series(False, index=r.index)
-    stage = c.select.get("stage")
-    if stage == "second":
-        r = r[second]
-    elif stage == "first":
-        r = r[~second]
-    return r
-
-
-def method_of(runs: pd.DataFrame) -> pd.Series:
-    return runs["tags.tdrg.method"].fillna(runs.get("params.method.name"))
-
-
-def _fmt(x: float) -> str:
+def _fmt(x) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "nan"
     a = abs(x)
@@ -103,191 +59,325 @@ def _ci(ci) -> str:
     return f"[{_fmt(ci[0])}, {_fmt(ci[1])}]"
 
 
-def _sign(lo: float, hi: float, direction: str) -> str:
-    if math.isnan(lo) or math.isnan(hi):
-        return INCONCLUSIVE
-    if direction == "greater":
-        return REPRODUCED if lo > 0 else CONTRADICTED if hi < 0 else INCONCLUSIVE
-    if direction == "greater_equal":
-        return REPRODUCED if lo >= 0 else CONTRADICTED if hi < 0 else INCONCLUSIVE
-    if direction in ("less", "decreasing"):
-        return REPRODUCED if hi < 0 else CONTRADICTED if lo > 0 else INCONCLUSIVE
-    if direction == "increasing":
-        return REPRODUCED if lo > 0 else CONTRADICTED if hi < 0 else INCONCLUSIVE
-    raise ValueError(direction)
+def method_of(runs: pd.DataFrame) -> pd.Series:
+    return runs["tags.tdrg.method"].fillna(runs.get("params.method.name"))
 
 
-def _pairs(runs, q, c, values) -> tuple[np.ndarray, np.ndarray, list]:
-    """Values of methods a and b, matched by seed."""
-    m = method_of(runs)
-    seeds = runs["params.seed"].astype(str)
-    va = {
-        s: values(rid) for s, rid in zip(seeds[m == c.a], runs.loc[m == c.a, "run_id"], strict=True)
-    }
-    vb = {
-        s: values(rid) for s, rid in zip(seeds[m == c.b], runs.loc[m == c.b, "run_id"], strict=True)
-    }
-    common = sorted(set(va) & set(vb), key=lambda s: (len(s), s))
-    return (
-        np.array([va[s] for s in common], float),
-        np.array([vb[s] for s in common], float),
-        common,
-    )
+def select(runs: pd.DataFrame, c: claims_mod.Claim) -> pd.DataFrame:
+    second = runs.apply(groups_mod.stage, axis=1) == "second" if len(runs) else runs.index == 0
+    stage = c.select.get("stage")
+    if stage == "second":
+        return runs[second]
+    if stage == "first":
+        return runs[~second]
+    return runs
 
 
-def judge(
-    c: claims_mod.Claim, runs: pd.DataFrame, store: Store, q: pd.DataFrame, group: str
-) -> Verdict:
-    qi = q.set_index("run_id")
-    m = method_of(runs)
-    if c.kind == "paired":
-        if c.per == "alpha":
-            al = quantities.alphas(runs.iloc[0]) if len(runs) else []
-            a, b, seeds = _pairs(runs, q, c, lambda rid: quantities.robust(store, rid, al))
-            if len(seeds) == 0:
-                return Verdict(c, group, INCONCLUSIVE, "no seed has both methods", "")
-            per = [stats.paired(a[:, j], b[:, j]) for j in range(len(al))]
-            ok = [_sign(*p["ci"], c.direction) for p in per]
-            frac_ok = ok.count(REPRODUCED) / len(ok)
-            frac_bad = ok.count(CONTRADICTED) / len(ok)
-            v = (
-                REPRODUCED
-                if frac_ok >= c.share
-                else CONTRADICTED
-                if frac_bad > 1 - c.share
-                else INCONCLUSIVE
-            )
-            overall = stats.paired(np.nanmean(a, axis=1), np.nanmean(b, axis=1))
-            ours = (
-                f"{c.a}−{c.b} holds at {ok.count(REPRODUCED)}/{len(al)} alphas, is reversed "
-                f"at {ok.count(CONTRADICTED)}; mean over alphas {_fmt(overall['mean'])} "
-                f"CI {_ci(overall['ci'])}, n={overall['n']} pairs, "
-                f"Wilcoxon p={_fmt(overall['p'])}, "
-                f"bootstrap seed {overall['seed']}"
-            )
-            return Verdict(
-                c,
-                group,
-                v,
-                ours,
-                f"{c.direction} at ≥ {c.share:.0%} of alphas",
-                numbers={"per_alpha": per, "alphas": al, "overall": overall},
-            )
-        a, b, seeds = _pairs(runs, q, c, lambda rid: qi.at[rid, c.metric])
-        if len(seeds) == 0:
-            return Verdict(c, group, INCONCLUSIVE, "no seed has both methods", "")
-        p = stats.paired(a, b)
-        v = _sign(*p["ci"], c.direction) if p["n"] >= 2 else INCONCLUSIVE
-        ours = (
-            f"mean {c.a}−{c.b} = {_fmt(p['mean'])}, 95% CI {_ci(p['ci'])}, n={p['n']} pairs, "
-            f"Wilcoxon p={_fmt(p['p'])}; P({c.a}>{c.b}) = {_fmt(p['p_improve'])} "
-            f"CI {_ci(p['p_improve_ci'])}; IQM {c.a} {_fmt(p['iqm_a'])}, {c.b} "
-            f"{_fmt(p['iqm_b'])}; bootstrap seed {p['seed']}"
-        )
-        return Verdict(c, group, v, ours, f"{c.a} {c.direction.replace('_', ' ')} {c.b}", numbers=p)
-    sub = qi.loc[runs.loc[m == c.method, "run_id"]]
-    if c.kind == "count":
-        n = len(sub)
-        if n == 0:
-            return Verdict(c, group, INCONCLUSIVE, f"no {c.method} runs", _paper_count(c))
-        k = int(sub.eval(c.condition).fillna(False).astype(bool).sum())
-        cnt = stats.count(k, n)
-        pk, pn = c.paper["k"], c.paper["n"]
-        p0 = pk / pn
-        pf = stats.fisher(k, n, pk, pn)
-        lo, hi = cnt["ci"]
-        inside = lo - 1e-12 <= p0 <= hi + 1e-12
-        if pf < ALPHA:
-            v = CONTRADICTED
-        elif inside and hi - lo <= COUNT_MAX_WIDTH:
-            v = REPRODUCED
-        else:
-            v = INCONCLUSIVE
-        ours = (
-            f"{k}/{n} = {_fmt(cnt['p_hat'])}, Clopper–Pearson 95% {_ci(cnt['ci'])}; "
-            f"Fisher's exact vs paper p={_fmt(pf)}"
-        )
-        other = {"td": "rg", "rg": "td"}.get(c.method)
-        if other is not None and (m == other).any():
-            mc = _mcnemar(runs, qi, c, other)
-            if mc is not None:
-                cnt["mcnemar"] = mc
-                ours += (
-                    f"; vs {other} on the same seeds: {mc['a_only']} only {c.method}, "
-                    f"{mc['b_only']} only {other} (n={mc['n']}), exact McNemar p={_fmt(mc['p'])}"
-                )
-        return Verdict(c, group, v, ours, _paper_count(c), numbers={**cnt, "fisher_p": pf})
-    if c.kind == "value":
-        if c.condition and len(sub):
-            sub = sub[sub.eval(c.condition).fillna(False).astype(bool)]
-        x = sub[c.metric].to_numpy(float) if len(sub) else np.zeros(0)
-        target = c.paper
-        if c.scale == "log10":
-            x = np.log10(np.abs(x[x != 0]))
-            target = math.log10(c.paper)
-        t = stats.mean_t(x)
-        lo, hi = t["ci"]
-        matched = lo <= target <= hi
-        v = INCONCLUSIVE if t["n"] < 2 else REPRODUCED if matched else CONTRADICTED
-        unit = "log10 " if c.scale else ""
-        ours = f"{unit}mean {_fmt(t['mean'])}, t 95% CI {_ci(t['ci'])}, n={t['n']}"
-        if c.condition:
-            ours += f" (runs where {c.condition})"
-        return Verdict(c, group, v, ours, f"{unit}{_fmt(target)}", numbers=t)
-    # trend
-    col = c.metric if c.metric in ("reward", "loss") else f"{c.metric}_trend"
-    x = sub[col].to_numpy(float) if col in sub else np.zeros(0)
-    x = x[np.isfinite(x)]
-    t = stats.mean_t(x)
-    pw = math.nan
-    if x.size >= 2 and np.any(x != 0):
-        from scipy.stats import wilcoxon
-
-        pw = float(wilcoxon(x, zero_method="zsplit").pvalue)
-    v = _sign(*t["ci"], c.direction) if t["n"] >= 2 else INCONCLUSIVE
-    ours = (
-        f"late−early half mean {_fmt(t['mean'])}, t 95% CI {_ci(t['ci'])}, n={t['n']}, "
-        f"Wilcoxon p={_fmt(pw)}"
-    )
-    return Verdict(c, group, v, ours, c.direction, numbers={**t, "p": pw})
-
-
-def _mcnemar(runs, qi, c, other):
-    """The count's condition for `c.method` vs `other`, paired by seed (exact McNemar)."""
+def pairs(runs: pd.DataFrame, a: str, b: str) -> tuple[list[tuple[str, str, str]], list[str]]:
+    """[(seed, run of a, run of b)] matched on seed and init fingerprint; the errors found
+    (a seed with two runs of one method; a pair whose init fingerprints differ: left out)."""
     m = method_of(runs)
     seed = runs["params.seed"].astype(str)
-    hold = qi.eval(c.condition).fillna(False).astype(bool)
-    x = dict(zip(seed[m == c.method], hold.loc[runs.loc[m == c.method, "run_id"]], strict=True))
-    y = dict(zip(seed[m == other], hold.loc[runs.loc[m == other, "run_id"]], strict=True))
-    common = sorted(set(x) & set(y))
-    if not common:
-        return None
-    return stats.mcnemar_exact([x[s] for s in common], [y[s] for s in common])
+    fp = runs.get("params.init_fingerprint", pd.Series("", index=runs.index)).fillna("")
+    errors, by = [], {}
+    for meth in (a, b):
+        sub = runs[m == meth]
+        dup = seed[m == meth][seed[m == meth].duplicated(keep=False)]
+        for s in sorted(set(dup), key=lambda s: (len(s), s)):
+            errors.append(f"seed {s} has {int((dup == s).sum())} {meth} runs (left out)")
+        by[meth] = {
+            seed[i]: (rid, fp[i])
+            for i, rid in zip(sub.index, sub["run_id"], strict=True)
+            if seed[i] not in set(dup)
+        }
+    out = []
+    for s in sorted(set(by[a]) & set(by[b]), key=lambda s: (len(s), s)):
+        (ra, fa), (rb, fb) = by[a][s], by[b][s]
+        if fa and fb and fa != fb:
+            errors.append(f"seed {s}: init_fingerprint {a} {fa} ≠ {b} {fb} (pair left out)")
+            continue
+        out.append((s, ra, rb))
+    return out, errors
 
 
-def _paper_count(c) -> str:
-    return f"{c.paper['k']}/{c.paper['n']}"
+def _paper(c: claims_mod.Claim) -> str:
+    if c.kind == "value":
+        tol = f"± {c.log_tol} decades" if c.scale == "log10" else f"± {_fmt(c.tol)}"
+        return f"about {_fmt(c.paper)} ({tol})"
+    if c.kind in ("rate", "all", "typical"):
+        p = c.paper
+        return {"typical": "one example shown", "all": f"{p['k']}/{p['n']} (all)"}.get(
+            c.kind, f"{p['k']}/{p['n']}"
+        )
+    if c.kind == "paired":
+        d = c.direction.replace("_", " ")
+        extra = f" (margin {_fmt(c.margin)})" if c.margin else ""
+        return f"{c.a} {d} {c.b}{extra}" + (" on log10" if c.scale == "log10" else "")
+    if c.kind == "mcnemar":
+        return f"{c.a} more often than {c.b}: {c.condition}"
+    if c.kind == "trend":
+        return c.direction
+    return "all of " + ", ".join(c.of)
 
 
-def all_verdicts(store: Store, claim_list=None) -> tuple[list[Verdict], dict[str, pd.DataFrame]]:
-    """Every claim's verdict per group, and the per-run quantities of each group."""
+def _holds(q: pd.DataFrame, cond: str) -> pd.Series:
+    return q.eval(cond).fillna(False).astype(bool) if len(q) else pd.Series(dtype=bool)
+
+
+def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Store) -> Verdict:
+    """The claim's rule over the group's runs (q: the per-run quantities, indexed by run_id)."""
+    runs = select(g.runs, c)
+    div = set(runs.loc[groups_mod.diverged(runs), "run_id"])
+    v = Verdict(c, g.label, INCONCLUSIVE, "", _paper(c), group_key=g.key, version=version(g))
+    excl = []
+    nx = 0 if g.excluded is None else len(g.excluded)
+    if nx:
+        st = g.excluded["status"].value_counts()
+        excl.append(
+            f"{nx} not counted ({', '.join(f'{k} {n}' for k, n in st.items())}: not FINISHED, "
+            "not diverged, or repeated)"
+        )
+    m = method_of(runs)
+    if c.kind in ("paired", "mcnemar"):
+        prs, errors = pairs(runs, c.a, c.b)
+        v.error = "; ".join(errors)
+        ra = [p[1] for p in prs]
+        rb = [p[2] for p in prs]
+        if c.kind == "paired":
+            xa, xb = q.loc[ra, c.metric].to_numpy(float), q.loc[rb, c.metric].to_numpy(float)
+            if c.scale == "log10":
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    xa, xb = np.log10(np.abs(xa)), np.log10(np.abs(xb))
+            ok = np.isfinite(xa) & np.isfinite(xb)
+            bad = [(a, b) for (a, b), k in zip(zip(ra, rb, strict=True), ok, strict=True) if not k]
+            if bad:
+                nd = sum(1 for a, b in bad if a in div or b in div)
+                excl.append(
+                    f"{len(bad)} pairs without a finite {c.metric}"
+                    + (f" ({nd} with a diverged run)" if nd else "")
+                )
+            d = stats.paired(xa[ok], xb[ok], c.direction, c.margin or 0.0)
+            n = d.numbers
+            unit = "log10 " if c.scale == "log10" else ""
+            v.ours = (
+                f"{unit}{c.a}−{c.b} mean {_fmt(n['mean'])}, t 95% {_ci(n['ci'])}, d_z "
+                f"{_fmt(n['d_z'])}, P({c.a}>{c.b}) {_fmt(n['p_improve'])}, n={n['n']} pairs; "
+                f"sign-flip p={_fmt(d.p_reproduce)} (reverse {_fmt(d.p_contradict)})"
+            )
+        else:
+            hold = _holds(q, c.condition)
+            fx = [_fails(c, r, div, hold) for r in ra]
+            fy = [_fails(c, r, div, hold) for r in rb]
+            ok = [x is not None and y is not None for x, y in zip(fx, fy, strict=True)]
+            if not all(ok):
+                excl.append(f"{ok.count(False)} pairs with an excluded diverged run")
+            x = np.array([a for a, k in zip(fx, ok, strict=True) if k], bool)
+            y = np.array([b for b, k in zip(fy, ok, strict=True) if k], bool)
+            d = stats.mcnemar(x, y)
+            n = d.numbers
+            v.ours = (
+                f"{c.a} {n['a_k']}/{n['n']}, {c.b} {n['b_k']}/{n['n']} on the same inits; "
+                f"only {c.a} {n['a_only']}, only {c.b} {n['b_only']}; exact McNemar one-sided "
+                f"p={_fmt(d.p_reproduce)} (reverse {_fmt(d.p_contradict)})"
+            )
+    else:
+        sub = runs[m == c.method]
+        rids = list(sub["run_id"])
+        if c.kind in ("value", "trend"):
+            qq = q.loc[rids]
+            if c.condition:
+                qq = qq[_holds(qq, c.condition)]
+            col = c.metric if c.kind == "value" or c.metric in ("reward", "loss") else None
+            col = col or f"{c.metric}_trend"
+            x = qq[col].to_numpy(float) if col in qq else np.full(len(qq), np.nan)
+            target, tol = c.paper, c.tol
+            if c.kind == "value" and c.scale == "log10":
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    x = np.log10(np.abs(x))
+                target, tol = math.log10(abs(c.paper)), c.log_tol
+            fin = np.isfinite(x)
+            ndiv = sum(1 for r in qq.index if r in div)
+            if (~fin).sum():
+                excl.append(
+                    f"{int((~fin).sum())} runs without a finite {col}"
+                    + (f" ({ndiv} diverged)" if ndiv else "")
+                )
+            x = x[fin]
+            if c.condition:
+                excl.append(f"{len(rids) - len(qq)} {c.method} runs where not ({c.condition})")
+            unit = "log10 " if c.scale == "log10" else ""
+            if c.kind == "value":
+                d = stats.equivalence(x, target, tol)
+                n = d.numbers
+                v.values, v.band, v.target = (
+                    [float(t) for t in x],
+                    (target - tol, target + tol),
+                    target,
+                )
+                v.ours = (
+                    f"{unit}mean {_fmt(n.get('mean'))}, 90% {_ci(n.get('ci90', (math.nan,) * 2))}, "
+                    f"95% {_ci(n.get('ci95', (math.nan,) * 2))}, n={n['n']}; band "
+                    f"{_ci(v.band)}"
+                )
+            else:
+                d = stats.trend(x, c.direction)
+                n = d.numbers
+                what = "log10 loss" if c.metric == "loss" else c.metric
+                v.ours = (
+                    f"late−early half of {what}: mean {_fmt(n['mean'])}, t 95% {_ci(n['ci'])}, "
+                    f"n={n['n']}; sign-flip p={_fmt(d.p_reproduce)}"
+                )
+        else:  # rate, all, typical: k of n runs meet the condition
+            hold = _holds(q.loc[rids], c.condition)
+            got = [_fails(c, r, div, hold) for r in rids]
+            k = sum(1 for t in got if t)
+            n_all = sum(1 for t in got if t is not None)
+            nd = sum(1 for r in rids if r in div)
+            if nd:
+                rule = {"fail": "count as not meeting it", "meet": "count as meeting it"}
+                excl.append(
+                    f"{nd} diverged runs {rule.get(c.failed, 'left out')}"
+                    if c.failed != "exclude"
+                    else f"{nd} diverged runs left out"
+                )
+            pk, pn = c.paper["k"], c.paper["n"]
+            if c.kind == "rate":
+                d = stats.rate(k, n_all, pk, pn)
+                n = d.numbers
+                v.ours = f"{k}/{n_all}" + (
+                    f"; ours − paper {_fmt(n['diff'])}, Newcombe 90% {_ci(n['ci90'])}, 95% "
+                    f"{_ci(n['ci95'])} (band ±{stats.RATE_BAND})"
+                    if "diff" in n
+                    else ""
+                )
+            elif c.kind == "all":
+                d = stats.all_or_none(n_all - k, n_all)
+                n = d.numbers
+                v.ours = (
+                    f"{k}/{n_all} meet it; {n_all - k} exceptions, one-sided 95% bounds on the "
+                    f"exception rate [{_fmt(n.get('lower'))}, {_fmt(n.get('upper'))}] "
+                    f"(rule: < {stats.EXCEPTION_BOUND})"
+                )
+            else:
+                d = stats.typical(k, n_all)
+                n = d.numbers
+                v.ours = (
+                    f"{k}/{n_all} runs show it; one-sided 95% bounds on the share "
+                    f"[{_fmt(n.get('lower'))}, {_fmt(n.get('upper'))}] (rule: vs 0.5)"
+                )
+            if c.condition:
+                v.ours += f" — condition: {c.condition}"
+    v.decision = d
+    v.verdict, v.reason = d.verdict, d.reason
+    v.excluded = "; ".join(e for e in excl if not e.startswith("0 "))
+    return v
+
+
+def _fails(c, rid: str, div: set[str], hold: pd.Series) -> bool | None:
+    """Does run rid meet the claim's condition? A diverged run: per the claim's `failed`
+    rule (fail: no; meet: yes; exclude: None)."""
+    if rid in div:
+        return {"fail": False, "meet": True}.get(c.failed)
+    return bool(hold.get(rid, False))
+
+
+def version(g: groups_mod.Group) -> str:
+    f = g.fields
+    commit = f["commit"][:12] + ("+dirty" if f["commit"].endswith("+dirty") else "")
+    return f"{f['scale']} scale · {commit}"
+
+
+def apply_holm(vs: list[Verdict]) -> dict[str, int]:
+    """Holm over the contradiction p-values of each group's rows; family size per group."""
+    fam: dict[str, int] = {}
+    by: dict[str, list[Verdict]] = {}
+    for v in vs:
+        if v.decision is not None and v.claim.kind != "conjunction":
+            by.setdefault(v.group_key, []).append(v)
+    for key, rows in by.items():
+        p = [r.decision.p_contradict for r in rows]
+        adj = stats.holm(p)
+        fam[key] = int(np.isfinite(np.asarray(p, float)).sum())
+        for r, a in zip(rows, adj, strict=True):
+            r.p_holm = float(a)
+            if r.verdict == CONTRADICTED and not a < stats.ALPHA:
+                r.verdict = INCONCLUSIVE
+                r.reason = (
+                    f"contradicted alone (p={_fmt(r.decision.p_contradict)}) but not after Holm "
+                    f"over {fam[key]} claims (adjusted p={_fmt(a)})"
+                )
+    return fam
+
+
+def conjunctions(c: claims_mod.Claim, vs: list[Verdict]) -> list[Verdict]:
+    """Rows of a conjunction: per code version, its parts' final verdicts combined."""
+    parts = {i: [v for v in vs if v.claim.id == i and v.verdict != NOT_RUN] for i in c.of}
+    versions = sorted({v.version for rows in parts.values() for v in rows})
+    out = []
+    for ver in versions:
+        rows = {i: [v for v in r if v.version == ver] for i, r in parts.items()}
+        missing = [i for i, r in rows.items() if len(r) != 1]
+        v = Verdict(c, ver, INCONCLUSIVE, "", _paper(c), version=ver, group_key=f"conj:{ver}")
+        if missing:
+            v.ours = "; ".join(f"{i}: {len(rows[i])} judged groups" for i in missing)
+            v.reason = f"each part needs exactly one judged group at this version ({missing[0]})"
+        else:
+            ds = []
+            for i in c.of:
+                r = rows[i][0]
+                ds.append(
+                    stats.Decision(
+                        r.verdict, p_reproduce=r.decision.p_reproduce, p_contradict=r.p_holm
+                    )
+                )
+            d = stats.conjunction(ds)
+            v.decision, v.verdict, v.reason = d, d.verdict, d.reason
+            v.ours = "; ".join(f"{i}: {rows[i][0].verdict}" for i in c.of)
+            if v.verdict == INCONCLUSIVE:
+                v.reason = "not every part is reproduced: " + ", ".join(
+                    i for i in c.of if rows[i][0].verdict != REPRODUCED
+                )
+        out.append(v)
+    return out
+
+
+def all_verdicts(
+    store: Store, claim_list=None, grs: list[groups_mod.Group] | None = None
+) -> tuple[list[Verdict], dict[str, pd.DataFrame], list[groups_mod.Group], dict[str, int]]:
+    """Every claim's verdict per group that it applies to (and a "not run" row where none),
+    the per-run quantities of each group, the groups, and Holm's family size per group."""
     claim_list = claim_list if claim_list is not None else claims_mod.load()
-    fin = finished(store)
+    grs = grs if grs is not None else groups_mod.groups(store)
+    qs = {g.key: quantities.per_run(store, g.runs).set_index("run_id") for g in grs}
     out: list[Verdict] = []
-    qs: dict[str, pd.DataFrame] = {}
-    grs = groups(fin)
-    for g, runs in grs:
-        qs[g] = quantities.per_run(store, runs)
     for c in claim_list:
+        if c.kind == "conjunction":
+            continue
         judged = False
-        for g, runs in grs:
-            r = select(runs, c)
+        for g in grs:
+            if c.experiment not in g.experiments:
+                continue
+            r = select(g.runs, c)
             if r.empty:
                 continue
             judged = True
-            out.append(judge(c, r, store, qs[g], g))
+            out.append(judge(c, g, qs[g.key], store))
         if not judged:
-            out.append(
-                Verdict(c, "—", NOT_RUN, f"no finished runs; run `{command(c.experiment)}`", "")
-            )
-    return out, qs
+            out.append(not_run(c))
+    fam = apply_holm(out)
+    for v in out:
+        if v.verdict == INCONCLUSIVE:
+            v.needs = power.needs_line(v)
+    for c in claim_list:
+        if c.kind == "conjunction":
+            rows = conjunctions(c, out)
+            out.extend(rows if rows else [not_run(c)])
+    order = {c.id: i for i, c in enumerate(claim_list)}
+    out.sort(key=lambda v: order[v.claim.id])
+    return out, qs, grs, fam
+
+
+def not_run(c: claims_mod.Claim) -> Verdict:
+    what = "its parts have" if c.kind == "conjunction" else "no group has"
+    cmd = command(c.experiment) if c.kind != "conjunction" else "the parts' commands"
+    return Verdict(c, "—", NOT_RUN, f"{what} runs of this config; run `{cmd}`", _paper(c))

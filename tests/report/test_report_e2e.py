@@ -13,8 +13,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from tdrg import claims
-from tdrg.report import figures, query
+from tdrg.report import claims, figures, query
 from tdrg.report.__main__ import main
 
 from . import browser, tiny_store

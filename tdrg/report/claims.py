@@ -1,0 +1,191 @@
+"""The paper's claims as data (`conf/claims.yaml`): load and check them.
+
+This module says what a claim is; verdicts.py judges one. A bad file (YAML syntax, an unknown
+kind or field, a field its kind lacks) is a `ClaimsError` with one line naming the claim.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+CLAIMS_FILE = Path(__file__).resolve().parent.parent / "conf" / "claims.yaml"
+KINDS = ("value", "paired", "mcnemar", "rate", "all", "typical", "trend", "conjunction")
+"""value: "about X" (equivalence); paired: A vs B on shared inits; mcnemar: a binary outcome
+more frequent under A than B on shared inits; rate: k of n against the paper's k of n; all:
+every run meets the condition (the paper's all-or-none counts); typical: the paper's one
+example, as "most runs show it"; trend: a change over training; conjunction: every claim `of`."""
+DIRECTIONS = {
+    "paired": ("greater", "greater_equal", "less"),
+    "trend": ("decreasing", "increasing"),
+}
+FINAL_METRICS = (
+    "final_loss",
+    "final_reward",
+    "V_O",
+    "V_pT",
+    "V_T",
+    "regime_bad",
+    "goal_reached",
+    "regime_VO_below",
+    "regime_VpT_below",
+    "regime_VT_below",
+    "threshold",
+    "probe_pre_terminal_above",
+    "probe_terminal_above",
+)
+"""Quantities that are a run's last logged value of the metric of that name (docs/mlflow.md)."""
+QUANTITIES = (
+    *FINAL_METRICS,
+    # histories: trend (late minus early half; loss on log10), late mean, shape
+    "reward",
+    "loss",
+    "reward_late",
+    "loss_rises_late",
+    # robustness curve (step = alpha index): mean over alphas, decrement R(0) - R(alpha>0)
+    "robust_mean",
+    "robust_decrement",
+    # Grid World cell values at the end (from V_s{i} and env.layout)
+    "V_nonterminal_mean",
+    "V_nonterminal_min",
+    "V_goal",
+    "V_all_fall",
+    "traps_highest",
+    "goal_lowest",
+    # continuation runs: the largest early loss over the higher of the parent's and own level
+    "loss_max_early",
+    "parent_final_loss",
+    "loss_spike_ratio",
+)
+"""Per-run quantities a claim may name (computed by the report from the store)."""
+FAILED_RULES = ("fail", "meet", "exclude")
+"""What a diverged (FAILED) run is to a count claim: a run that fails its condition, one that
+meets it (a bad outcome: it learnt no good policy), or one left
+out (and counted on the row)."""
+
+
+class ClaimsError(ValueError):
+    """conf/claims.yaml is not usable: the message is one line."""
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One quantitative claim of the paper (fields as documented in conf/claims.yaml)."""
+
+    id: str
+    experiment: str
+    figure: str
+    text: str
+    kind: str
+    metric: str = ""
+    method: str = ""
+    a: str = ""
+    b: str = ""
+    direction: str = ""
+    condition: str = ""
+    scale: str = ""
+    paper: Any = None
+    tol: float | None = None
+    log_tol: float | None = None
+    margin: float | None = None
+    failed: str = "fail"
+    of: tuple[str, ...] = ()
+    select: dict[str, str] = field(default_factory=dict)
+
+
+FIELDS = tuple(f.name for f in dataclasses.fields(Claim))
+
+
+def load(path: Path = CLAIMS_FILE) -> list[Claim]:
+    """Every claim of the file, checked: ClaimsError (one line) names the first bad one."""
+    try:
+        raw = yaml.safe_load(Path(path).read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        what = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ClaimsError(f"{path}:{where}: YAML syntax error: {what}") from None
+    except OSError as e:
+        raise ClaimsError(f"{path}: {e.strerror}") from None
+    if not isinstance(raw, dict) or not isinstance(raw.get("claims"), list):
+        raise ClaimsError(f"{path}: expected a top-level `claims:` list")
+    claims = []
+    for i, c in enumerate(raw["claims"]):
+        cid = c.get("id", f"#{i + 1}") if isinstance(c, dict) else f"#{i + 1}"
+        if not isinstance(c, dict):
+            raise ClaimsError(f"{path}: claim {cid}: not a mapping")
+        unknown = sorted(set(c) - set(FIELDS))
+        if unknown:
+            raise ClaimsError(
+                f"{path}: claim {cid}: unknown field {unknown[0]!r} (known: {', '.join(FIELDS)})"
+            )
+        try:
+            claims.append(Claim(**{**c, "of": tuple(c.get("of", ()))}))
+        except TypeError as e:
+            raise ClaimsError(f"{path}: claim {cid}: {e}") from None
+    ids = [c.id for c in claims]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise ClaimsError(f"{path}: claim id {dup[0]} repeats")
+    for c in claims:
+        try:
+            check(c, set(ids))
+        except ValueError as e:
+            raise ClaimsError(f"{path}: {e}") from None
+    return claims
+
+
+def check(c: Claim, ids: set[str] | None = None) -> None:
+    """Raise ValueError if the claim lacks what its kind needs."""
+
+    def need(ok: bool, what: str) -> None:
+        if not ok:
+            raise ValueError(f"claim {c.id}: {what}")
+
+    need(c.kind in KINDS, f"kind {c.kind!r} is not one of {', '.join(KINDS)}")
+    need(bool(c.text), "needs the paper's sentence in `text`")
+    if c.kind in DIRECTIONS:
+        need(c.direction in DIRECTIONS[c.kind], f"direction {c.direction!r}")
+    if c.kind in ("paired", "value", "trend"):
+        need(c.metric in QUANTITIES, f"metric {c.metric!r} is not a known quantity")
+    need(c.scale in ("", "log10"), f"scale {c.scale!r}")
+    need(c.failed in FAILED_RULES, f"failed {c.failed!r} is not one of {FAILED_RULES}")
+    if c.kind in ("paired", "mcnemar"):
+        need(bool(c.a and c.b), "needs methods a and b")
+    elif c.kind != "conjunction":
+        need(bool(c.method), "needs a method")
+    if c.kind == "paired" and c.direction == "greater_equal":
+        need(isinstance(c.margin, int | float) and c.margin >= 0, "greater_equal needs margin")
+    if c.kind in ("mcnemar", "rate", "all", "typical"):
+        need(bool(c.condition), f"a {c.kind} claim needs a condition")
+    if c.kind in ("rate", "all", "typical"):
+        need(
+            isinstance(c.paper, dict) and 0 <= c.paper.get("k", -1) <= c.paper.get("n", -1),
+            "the paper's value is {k, n} with 0 <= k <= n",
+        )
+    if c.kind == "all":
+        need(
+            c.paper["k"] == c.paper["n"],
+            "an `all` claim is the paper's k = n (state the condition that every run meets)",
+        )
+    if c.kind == "typical":
+        need(c.paper == {"k": 1, "n": 1}, "a typical claim is the paper's one example {k: 1, n: 1}")
+    if c.kind == "value":
+        need(isinstance(c.paper, int | float), "needs the paper's number")
+        if c.scale == "log10":
+            need(isinstance(c.log_tol, int | float) and c.log_tol > 0, "needs log_tol (decades)")
+        else:
+            need(isinstance(c.tol, int | float) and c.tol > 0, "needs tol")
+    if c.kind == "conjunction":
+        need(len(c.of) >= 2, "a conjunction needs two or more claims `of`")
+        if ids is not None:
+            missing = [i for i in c.of if i not in ids]
+            need(not missing, f"conjunction of unknown claim {missing[:1]}")
+    need(
+        set(c.select) <= {"stage"} and c.select.get("stage", "first") in ("first", "second"),
+        f"select {c.select!r}",
+    )

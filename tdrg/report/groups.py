@@ -1,0 +1,241 @@
+"""Groups of runs that mean one thing: one code version and one numbers-defining config.
+
+A group is every counted run (FINISHED, or FAILED by divergence) that shares env, setting, γ,
+scale, the full code version (`tdrg.git_commit`, `+dirty` included), the stage (first, or
+continued from another run) and every other param that changes a run's numbers; TD and RG of one
+seed differ only in the method, so they pair within a group. A group is matched to the paper
+experiments whose composed preset has the same config (by config, not by tag): the claims of
+those experiments apply to it. `groups(store)` is what the figures code calls.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import pandas as pd
+
+from tdrg.report.query import Store
+
+NOT_NUMBERS = (
+    "tracking.",
+    "checkpoint.",
+    "train.progress",
+    "resume",
+    "seed",
+    "method.name",
+    "init_fingerprint",
+    "init.",
+    "experiment.",
+    "trials",
+    "threads",
+    "device",
+    "scale.note",
+    "data.cache_dir",
+    "data.size",
+    "data.distinct_states",
+    "data.n_episodes",
+    "model.n_params",
+    "eval.figures",
+)
+"""Param prefixes that do not change a run's numbers, or vary inside one comparison (seed,
+method, init), or are measured from the run (data.size, model.n_params)."""
+DIVERGED = "DivergedError"
+"""The status reason of a run the divergence guard stopped (tdrg/training/loop.py)."""
+
+
+@dataclass
+class Group:
+    """One code version and one numbers-defining config; `runs` one row per counted run."""
+
+    key: str
+    label: str
+    runs: pd.DataFrame
+    fields: dict = field(default_factory=dict)
+    overrides: dict[str, str] = field(default_factory=dict)
+    """Params that differ from the matched preset (or the env's base config when none)."""
+    experiments: list[str] = field(default_factory=list)
+    """Paper experiments whose preset config this group's config is."""
+    excluded: pd.DataFrame | None = None
+    """Runs of this config left out of every statistic (killed, failed other than by
+    divergence, running), with their status: counted on each row."""
+
+
+def number_params(row: pd.Series) -> dict[str, str]:
+    """The params of a run that define its numbers (see NOT_NUMBERS)."""
+    out = {}
+    for k, v in row.items():
+        if not isinstance(k, str) or not k.startswith("params."):
+            continue
+        name = k[len("params.") :]
+        if name.startswith(NOT_NUMBERS) or v is None or (isinstance(v, float) and v != v):
+            continue
+        out[name] = str(v)
+    return out
+
+
+def stage(row: pd.Series) -> str:
+    parent = row.get("tags.tdrg.init_run")
+    return "second" if isinstance(parent, str) and parent else "first"
+
+
+def diverged(runs: pd.DataFrame) -> pd.Series:
+    reason = runs.get("tags.tdrg.status_reason", pd.Series("", index=runs.index))
+    return (runs["status"] == "FAILED") & reason.fillna("").astype(str).str.startswith(DIVERGED)
+
+
+def counted(store: Store) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(runs that count: FINISHED or diverged, each run key once (the latest); the others)."""
+    r = store.runs
+    if r.empty:
+        return r, r
+    keep = (r["status"] == "FINISHED") | diverged(r)
+    c = r[keep]
+    col = "tags.tdrg.run_key"
+    if col in c:
+        keyed = c[c[col].fillna("").astype(str) != ""].sort_values("start_time", kind="stable")
+        repeated = keyed[keyed.duplicated(col, keep="last")]
+        c = c.drop(repeated.index)
+    return c, r.drop(c.index)
+
+
+def _commit(row) -> str:
+    v = row.get("tags.tdrg.git_commit")
+    return v if isinstance(v, str) and v else "?"
+
+
+def _key_fields(row: pd.Series) -> dict:
+    p = number_params(row)
+    scale = row.get("tags.tdrg.scale") or p.get("scale.name", "?")
+    return {
+        "env": p.get("env.name", row.get("tags.tdrg.env", "?")),
+        "setting": p.get("setting.name", "?"),
+        "gamma": p.get("gamma", "?"),
+        "scale": scale if isinstance(scale, str) else "?",
+        "commit": _commit(row),
+        "stage": stage(row),
+        "config": hashlib.sha256(json.dumps(p, sort_keys=True).encode()).hexdigest()[:10],
+    }
+
+
+@lru_cache(maxsize=64)
+def _composed(overrides: tuple[str, ...]) -> tuple[tuple[str, str], ...] | None:
+    """The numbers-defining params a config composed with these overrides would log."""
+    try:
+        from hydra import compose, initialize_config_dir
+        from omegaconf import open_dict
+
+        from tdrg.config import flatten, register, to_config
+        from tdrg.train import CONF_DIR
+
+        register()
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            d = compose(config_name="config", overrides=list(overrides))
+        with open_dict(d):
+            d.pop("hydra", None)
+        flat = flatten(to_config(d))
+    except Exception:  # a preset the current code cannot compose matches nothing
+        return None
+    row = pd.Series({f"params.{k}": v for k, v in flat.items()})
+    return tuple(sorted(number_params(row).items()))
+
+
+def preset_params(experiment: str, scale: str, method: str) -> dict[str, str] | None:
+    got = _composed((f"+experiment={experiment}", f"scale={scale}", f"method={method}"))
+    return dict(got) if got is not None else None
+
+
+def base_params(env: str, setting: str, scale: str) -> dict[str, str] | None:
+    got = _composed((f"env={env}", f"setting={setting}", f"scale={scale}"))
+    return dict(got) if got is not None else None
+
+
+def differences(ours: dict[str, str], ref: dict[str, str]) -> dict[str, str]:
+    """Our params that differ from the reference (keys both know)."""
+    return {k: v for k, v in sorted(ours.items()) if k in ref and ref[k] != v}
+
+
+def groups(store: Store, experiments: list[str] | None = None) -> list[Group]:
+    """Every group of counted runs in the store, each matched to its paper experiments.
+
+    `experiments`: the candidates to match (default: every preset of tdrg.paper)."""
+    from tdrg.paper import EXPERIMENTS
+
+    cands = list(experiments or EXPERIMENTS)
+    runs, other = counted(store)
+    if runs.empty:
+        return []
+    fields = pd.DataFrame([_key_fields(r) for _, r in runs.iterrows()], index=runs.index)
+    cols = list(fields.columns)
+    out: list[Group] = []
+    by_run: dict[str, Group] = {}
+    firsts = fields[fields["stage"] == "first"]
+    seconds = fields[fields["stage"] == "second"]
+    for part in (firsts, seconds):
+        if part.empty:
+            continue
+        for vals, idx in part.groupby(cols, sort=True).groups.items():
+            f = dict(zip(cols, vals, strict=True))
+            g_runs = runs.loc[idx]
+            row = g_runs.iloc[0]
+            ours = number_params(row)
+            method = str(row.get("params.method.name", "td"))
+            if f["stage"] == "first":
+                matched = [
+                    e
+                    for e in cands
+                    if (ref := preset_params(e, f["scale"], method)) is not None
+                    and not differences(ours, ref)
+                ]
+            else:  # continued runs: the experiments of the runs they continue
+                parents = g_runs["tags.tdrg.init_run"].map(by_run.get)
+                matched = sorted({e for p in parents.dropna() for e in p.experiments})
+            ref = None
+            if matched and f["stage"] == "first":
+                ref = preset_params(matched[0], f["scale"], method)
+            elif f["stage"] == "first":
+                tagged = row.get("tags.tdrg.experiment")
+                if isinstance(tagged, str) and tagged in cands:
+                    ref = preset_params(tagged, f["scale"], method)
+                if ref is None:
+                    ref = base_params(f["env"], f["setting"], f["scale"])
+            over = differences(ours, ref) if ref is not None else {}
+            g = Group(
+                key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{f['commit'][:12]}"
+                f"{'+dirty' if f['commit'].endswith('+dirty') else ''}-{f['stage']}-{f['config']}",
+                label=label(f, matched, over),
+                runs=g_runs,
+                fields=f,
+                overrides=over,
+                experiments=matched,
+            )
+            out.append(g)
+            for rid in g_runs["run_id"]:
+                by_run[rid] = g
+    for g in out:  # runs of the same config that do not count (killed, failed otherwise)
+        g.excluded = _excluded_like(g, other)
+    return out
+
+
+def _excluded_like(g: Group, other: pd.DataFrame) -> pd.DataFrame:
+    if other.empty:
+        return other
+    same = [i for i, r in other.iterrows() if _key_fields(r) == g.fields and "params.seed" in other]
+    return other.loc[same]
+
+
+def label(f: dict, matched: list[str], over: dict[str, str]) -> str:
+    """'td_vs_rg_gridworld · gridworld offline γ=0.95 · quick · 5ad4066ac989 (+ overrides)'."""
+    commit = f["commit"]
+    short = commit[:12] + ("+dirty" if commit.endswith("+dirty") else "")
+    what = " + ".join(matched) if matched else "no preset"
+    parts = [what, f"{f['env']} {f['setting']} γ={f['gamma']}", f"{f['scale']} scale", short]
+    if f["stage"] == "second":
+        parts.append("continued runs")
+    if over:
+        shown = [f"{k}={v}" for k, v in list(over.items())[:6]]
+        more = f" (+{len(over) - 6} more)" if len(over) > 6 else ""
+        parts.append("overrides " + " ".join(shown) + more)
+    return " · ".join(parts)

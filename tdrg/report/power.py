@@ -1,0 +1,204 @@
+"""How many runs would decide a claim: the smallest n at which its rule has 80 % power.
+
+The effect is ours where our runs give one (the row says "our effect"), else the paper's own
+(its value, its count; for a paired claim, where the paper prints no spread, d_z = 1 assumed).
+Counts are exact (binomial sums); a value claim is simulated (fixed seed); a paired claim or a
+trend uses the one-sided t-test's noncentral t (the sign-flip test's power is close to it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats as sps
+
+from tdrg.report import stats
+from tdrg.report.claims import Claim
+
+POWER = 0.8
+GRID = (*range(2, 101), *range(110, 501, 10), *range(600, 2001, 100), 3000, 5000)
+REPLICATES = 1000
+ASSUMED_DZ = 1.0
+
+
+@dataclass
+class Need:
+    n: int | None
+    """Runs (pairs for paired claims) at which the rule decides with 80 % power; None: not
+    within 5000."""
+    decision: str
+    """The verdict the effect points to (reproduced or contradicted)."""
+    basis: str
+
+
+def _first(power_at, lo: int = 2) -> int | None:
+    for n in GRID:
+        if n >= lo and power_at(n) >= POWER:
+            return n
+    return None
+
+
+def value_need(target: float, tol: float, mu: float, sd: float, basis: str) -> Need:
+    code = stats.REP if abs(mu - target) < tol else stats.CON
+    rng = np.random.default_rng(stats.SEED)
+
+    def pw(n: int) -> float:
+        x = rng.normal(mu, sd, size=(REPLICATES, n))
+        return float(np.mean(stats.equivalence_codes(x, target, tol)["code"] == code))
+
+    return Need(_first(pw, stats.MIN_VALUE_N), stats.CODE[code], basis)
+
+
+def t_need(dz: float, basis: str) -> Need:
+    """One-sided t-test power at effect size dz (|dz|; the sign says which verdict)."""
+    code = stats.REP if dz > 0 else stats.CON
+    a = abs(dz)
+    if not math.isfinite(a) or a == 0:
+        return Need(None, stats.INCONCLUSIVE, basis + " (no effect)")
+    if math.isinf(a):
+        return Need(stats.MIN_PAIRS, stats.CODE[code], basis)
+
+    def pw(n: int) -> float:
+        crit = sps.t.ppf(1 - stats.ALPHA, n - 1)
+        return float(sps.nct.sf(crit, n - 1, a * math.sqrt(n)))
+
+    return Need(_first(pw, stats.MIN_PAIRS), stats.CODE[code], basis)
+
+
+def _exact(codes_of, p: float, code: int, lo: int) -> int | None:
+    def pw(n: int) -> float:
+        k = np.arange(n + 1)
+        return float(np.sum(sps.binom.pmf(k, n, p) * (codes_of(k, n) == code)))
+
+    return _first(pw, lo)
+
+
+def rate_need(pk: int, pn: int, p: float, basis: str) -> Need:
+    code = stats.REP if abs(p - pk / pn) < stats.RATE_BAND else stats.CON
+    n = _exact(lambda k, n: stats.rate_codes(k, n, pk, pn)["code"], p, code, stats.MIN_PAIRS)
+    return Need(n, stats.CODE[code], basis)
+
+
+def all_need(rate: float, basis: str) -> Need:
+    code = stats.REP if rate < stats.EXCEPTION_BOUND else stats.CON
+    return Need(
+        _exact(lambda e, n: stats.all_codes(e, n)["code"], rate, code, 1), stats.CODE[code], basis
+    )
+
+
+def typical_need(share: float, basis: str) -> Need:
+    code = stats.REP if share > stats.TYPICAL_SHARE else stats.CON
+    return Need(
+        _exact(lambda k, n: stats.typical_codes(k, n)["code"], share, code, 1),
+        stats.CODE[code],
+        basis,
+    )
+
+
+def mcnemar_need(p10: float, p01: float, basis: str) -> Need:
+    """Exact: D ~ Bin(n, p10 + p01) discordant pairs, b | D ~ Bin(D, p10 / (p10 + p01))."""
+    pd_ = p10 + p01
+    if pd_ <= 0 or p10 == p01:
+        return Need(None, stats.INCONCLUSIVE, basis + " (no difference)")
+    code = stats.REP if p10 > p01 else stats.CON
+    share = p10 / pd_
+
+    def pw(n: int) -> float:
+        total = 0.0
+        for dd in range(n + 1):
+            b = np.arange(dd + 1)
+            ok = stats.mcnemar_codes(b, dd - b)["code"] == code
+            total += sps.binom.pmf(dd, n, pd_) * float(np.sum(sps.binom.pmf(b, dd, share) * ok))
+        return total
+
+    return Need(_first(pw, stats.MIN_PAIRS), stats.CODE[code], basis)
+
+
+def need(c: Claim, numbers: dict | None = None) -> Need | None:
+    """The runs that would decide claim c: at our effect (numbers of a judged row) when they
+    define one, else at the paper's. None for conjunctions (the largest part decides)."""
+    nums = numbers or {}
+    n_ours = int(nums.get("n", 0) or 0)
+    if c.kind == "value":
+        target, tol = (
+            (math.log10(abs(c.paper)), c.log_tol) if c.scale == "log10" else (c.paper, c.tol)
+        )
+        sd = nums.get("sd", math.nan)
+        if n_ours >= 2 and math.isfinite(sd) and sd > 0:
+            return value_need(target, tol, nums["mean"], sd, "our mean and spread")
+        return value_need(target, tol, target, tol, "the paper's value, spread = tol assumed")
+    if c.kind in ("paired", "trend"):
+        sd, mean = nums.get("sd", math.nan), nums.get("mean", math.nan)
+        sign = -1.0 if c.direction in ("less", "decreasing") else 1.0
+        shift = (c.margin or 0.0) if c.direction == "greater_equal" else 0.0
+        if n_ours >= 3 and math.isfinite(sd) and sd > 0:
+            return t_need(sign * (mean + shift) / sd, "our effect")
+        if n_ours >= 3 and sd == 0 and mean + shift != 0:
+            return t_need(math.copysign(math.inf, sign * (mean + shift)), "our effect (no spread)")
+        return t_need(ASSUMED_DZ, f"an assumed d_z = {ASSUMED_DZ} (the paper gives no spread)")
+    if c.kind == "mcnemar":
+        if n_ours >= 1 and nums.get("a_only", 0) + nums.get("b_only", 0) > 0:
+            return mcnemar_need(nums["a_only"] / n_ours, nums["b_only"] / n_ours, "our pairs")
+        pa, pb = _paper_rates(c)
+        return mcnemar_need(pa * (1 - pb), pb * (1 - pa), "the paper's counts, independent")
+    if c.kind == "rate":
+        pk, pn = c.paper["k"], c.paper["n"]
+        if n_ours:
+            return rate_need(pk, pn, nums["k"] / n_ours, "our rate")
+        return rate_need(pk, pn, pk / pn, "the paper's rate")
+    if c.kind == "all":
+        if n_ours:
+            return all_need(nums["e"] / n_ours, "our exception rate")
+        return all_need(0.0, "the paper's (no exception)")
+    if c.kind == "typical":
+        if n_ours:
+            return typical_need(nums["k"] / n_ours, "our share")
+        return typical_need(1.0, "the paper's (every run shows it)")
+    return None
+
+
+def _paper_rates(c: Claim) -> tuple[float, float]:
+    p = c.paper if isinstance(c.paper, dict) else {}
+    a, b = p.get("a", [1, 1]), p.get("b", [0, 1])
+    return a[0] / a[1], b[0] / b[1]
+
+
+def command(experiment: str, trials: int | None = None) -> str:
+    """The command that runs an experiment (with `trials` at quick scale)."""
+    extra = f" experiment.trials.quick={trials}" if trials else ""
+    return f"python -m tdrg.train -m +experiment={experiment} scale=quick{extra}"
+
+
+def needs_line(v) -> str:
+    """'needs 14 runs for 80 % power (...): `<command>`' for an inconclusive row."""
+    c = v.claim
+    if c.kind == "conjunction":
+        return ""
+    nd = need(c, v.decision.numbers if v.decision is not None else None)
+    if nd is None:
+        return ""
+    if nd.n is None:
+        return f"not decidable within {GRID[-1]} runs at {nd.basis}"
+    unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
+    return (
+        f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}): "
+        f"`{command(c.experiment, nd.n)}`"
+        + (f" (runs meeting {c.condition!r} count)" if c.condition and c.kind == "value" else "")
+    )
+
+
+def plan(claims: list[Claim]) -> list[tuple[str, str, str]]:
+    """(claim id, kind, what would decide it at the paper's effect) for every claim."""
+    rows = []
+    for c in claims:
+        nd = need(c)
+        if nd is None:
+            rows.append((c.id, c.kind, "the largest of its parts: " + ", ".join(c.of)))
+        elif nd.n is None:
+            rows.append((c.id, c.kind, f"not within {GRID[-1]} runs ({nd.basis})"))
+        else:
+            unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
+            rows.append((c.id, c.kind, f"{nd.n} {unit} ({nd.basis}; {nd.decision})"))
+    return rows
