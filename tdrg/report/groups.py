@@ -203,8 +203,8 @@ def groups(store: Store, experiments: list[str] | None = None) -> list[Group]:
                     ref = base_params(f["env"], f["setting"], f["scale"])
             over = differences(ours, ref) if ref is not None else {}
             g = Group(
-                key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{f['commit'][:12]}"
-                f"{'+dirty' if f['commit'].endswith('+dirty') else ''}-{f['stage']}-{f['config']}",
+                key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['commit'])}"
+                f"-{f['stage']}-{f['config']}",
                 label=label(f, matched, over),
                 runs=g_runs,
                 fields=f,
@@ -226,12 +226,17 @@ def _excluded_like(g: Group, other: pd.DataFrame) -> pd.DataFrame:
     return other.loc[same]
 
 
+def short(commit: str) -> str:
+    """The first 12 hex digits of a commit and whatever follows the sha (`+dirty`)."""
+    sha, _, rest = commit.partition("+")
+    return sha[:12] + (f"+{rest}" if rest else "")
+
+
 def label(f: dict, matched: list[str], over: dict[str, str]) -> str:
     """'td_vs_rg_gridworld · gridworld offline γ=0.95 · quick · 5ad4066ac989 (+ overrides)'."""
-    commit = f["commit"]
-    short = commit[:12] + ("+dirty" if commit.endswith("+dirty") else "")
     what = " + ".join(matched) if matched else "no preset"
-    parts = [what, f"{f['env']} {f['setting']} γ={f['gamma']}", f"{f['scale']} scale", short]
+    parts = [what, f"{f['env']} {f['setting']} γ={f['gamma']}", f"{f['scale']} scale"]
+    parts.append(short(f["commit"]))
     if f["stage"] == "second":
         parts.append("continued runs")
     if over:

@@ -97,7 +97,8 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
             if isinstance(parent, str) and parent
             else math.nan
         )
-        level = np.nanmax([q["parent_final_loss"], q["final_loss"]])
+        levels = [v for v in (q["parent_final_loss"], q["final_loss"]) if math.isfinite(v)]
+        level = max(levels) if levels else math.nan
         q["loss_spike_ratio"] = (
             q["loss_max_early"] / level if math.isfinite(level) and level > 0 else math.nan
         )

@@ -283,8 +283,7 @@ def _fails(c, rid: str, div: set[str], hold: pd.Series) -> bool | None:
 
 def version(g: groups_mod.Group) -> str:
     f = g.fields
-    commit = f["commit"][:12] + ("+dirty" if f["commit"].endswith("+dirty") else "")
-    return f"{f['scale']} scale · {commit}"
+    return f"{f['scale']} scale · {groups_mod.short(f['commit'])}"
 
 
 def apply_holm(vs: list[Verdict]) -> dict[str, int]:
