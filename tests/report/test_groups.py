@@ -8,7 +8,7 @@ import dataclasses
 import re
 
 import pytest
-from mlflow.entities import Metric, Param, RunTag
+from mlflow.entities import Metric, Param
 from mlflow.tracking import MlflowClient
 
 from tdrg.report import claims, groups, query, verdicts
