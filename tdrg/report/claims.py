@@ -100,8 +100,10 @@ class Claim:
 FIELDS = tuple(f.name for f in dataclasses.fields(Claim))
 
 
-def load(path: Path = CLAIMS_FILE) -> list[Claim]:
-    """Every claim of the file, checked: ClaimsError (one line) names the first bad one."""
+def load(path: Path | None = None) -> list[Claim]:
+    """Every claim of the file (default conf/claims.yaml), checked: ClaimsError (one line)
+    names the first bad one."""
+    path = path or CLAIMS_FILE
     try:
         raw = yaml.safe_load(Path(path).read_text())
     except yaml.YAMLError as e:
