@@ -142,6 +142,26 @@ def _composed(overrides: tuple[str, ...]) -> tuple[tuple[str, str], ...] | None:
     return tuple(sorted(number_params(row).items()))
 
 
+@lru_cache(maxsize=32)
+def preset_methods(experiment: str) -> tuple[str, ...]:
+    """The methods a preset's sweep trains (`hydra.sweeper.params.method`, else its method)."""
+    try:
+        from hydra import compose, initialize_config_dir
+
+        from tdrg.train import CONF_DIR
+
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            d = compose(
+                config_name="config",
+                overrides=[f"+experiment={experiment}"],
+                return_hydra_config=True,
+            )
+        swept = d.hydra.sweeper.params.get("method") if d.hydra.sweeper.get("params") else None
+        return tuple(str(swept).split(",")) if swept else (str(d.method.name),)
+    except Exception:
+        return ()
+
+
 def preset_params(experiment: str, scale: str, method: str) -> dict[str, str] | None:
     got = _composed((f"+experiment={experiment}", f"scale={scale}", f"method={method}"))
     return dict(got) if got is not None else None
@@ -182,11 +202,13 @@ def groups(store: Store, experiments: list[str] | None = None) -> list[Group]:
             row = g_runs.iloc[0]
             ours = number_params(row)
             method = str(row.get("params.method.name", "td"))
+            methods = set(g_runs.get("params.method.name", pd.Series(dtype=str)).dropna())
             if f["stage"] == "first":
                 matched = [
                     e
                     for e in cands
-                    if (ref := preset_params(e, f["scale"], method)) is not None
+                    if methods <= set(preset_methods(e))
+                    and (ref := preset_params(e, f["scale"], method)) is not None
                     and not differences(ours, ref)
                 ]
             else:  # continued runs: the experiments of the runs they continue

@@ -192,12 +192,22 @@ def needs_line(v) -> str:
 def plan(claims: list[Claim]) -> list[tuple[str, str, str]]:
     """(claim id, kind, what would decide it at the paper's effect) for every claim."""
     rows = []
+    by = {c.id: c for c in claims}
     for c in claims:
         nd = need(c)
         if nd is None:
-            rows.append((c.id, c.kind, "the largest of its parts: " + ", ".join(c.of)))
+            parts = [need(by[i]) for i in c.of if i in by]
+            ns = [p.n for p in parts if p is not None]
+            most = "never" if None in ns or not ns else f"at least {max(ns)} runs/pairs"
+            rows.append((c.id, c.kind, f"{most}: the largest of its parts ({', '.join(c.of)})"))
         elif nd.n is None:
-            rows.append((c.id, c.kind, f"not within {GRID[-1]} runs ({nd.basis})"))
+            why = (
+                "; the paper's own n leaves its rate wider than ±0.15: only a contradiction "
+                "can be reached"
+                if c.kind == "rate"
+                else ""
+            )
+            rows.append((c.id, c.kind, f"not within {GRID[-1]} runs ({nd.basis}{why})"))
         else:
             unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
             rows.append((c.id, c.kind, f"{nd.n} {unit} ({nd.basis}; {nd.decision})"))
