@@ -118,7 +118,7 @@ def load(
         raise ReportError(str(e)) from e
     mlflow.set_tracking_uri(uri)
     exps = [e for e in client.search_experiments() if e.name != REPORT_EXPERIMENT]
-    filt = [f"tags.`{TAG_COMMIT}` != ''"]  # every tdrg run, preset or not
+    filt = []  # every tdrg run, preset or not (kept below: a tdrg.* commit or experiment tag)
     if experiments and len(experiments) == 1:  # tags take = / != / LIKE, not IN
         filt = [f"tags.`{TAG_EXPERIMENT}` = '{experiments[0]}'"]
     if sweep:
@@ -131,10 +131,16 @@ def load(
         return Store(uri, pd.DataFrame())
     runs = mlflow.search_runs(
         experiment_ids=[e.experiment_id for e in exps],
-        filter_string=" and ".join(filt),
+        filter_string=" and ".join(filt) if filt else "",
         output_format="pandas",
         max_results=200000,
     )
+    if not runs.empty:
+        tagged = pd.Series(False, index=runs.index)
+        for t in (TAG_COMMIT, TAG_EXPERIMENT):
+            if f"tags.{t}" in runs:
+                tagged |= runs[f"tags.{t}"].fillna("").astype(str) != ""
+        runs = runs[tagged].reset_index(drop=True)
     if experiments and not runs.empty:
         runs = runs[runs[f"tags.{TAG_EXPERIMENT}"].isin(experiments)].reset_index(drop=True)
     store = Store(uri, runs)
