@@ -21,6 +21,8 @@ POWER = 0.8
 GRID = (*range(2, 101), *range(110, 501, 10), *range(600, 2001, 100), 3000, 5000)
 REPLICATES = 1000
 ASSUMED_DZ = 1.0
+MCNEMAR_MAX = 1000
+"""The exact McNemar power sum is searched up to this many pairs."""
 
 
 @dataclass
@@ -33,11 +35,20 @@ class Need:
     basis: str
 
 
-def _first(power_at, lo: int = 2) -> int | None:
-    for n in GRID:
-        if n >= lo and power_at(n) >= POWER:
-            return n
-    return None
+def _first(power_at, lo: int = 2, hi: int = GRID[-1]) -> int | None:
+    """The smallest grid n >= lo with power >= 80 %, by bisection (power grows with n, up to
+    the saw-tooth of discrete tests); None when even the largest n falls short."""
+    ns = [n for n in GRID if lo <= n <= hi]
+    if power_at(ns[-1]) < POWER:
+        return None
+    i, j = 0, len(ns) - 1  # power(ns[j]) >= POWER
+    while i < j:
+        k = (i + j) // 2
+        if power_at(ns[k]) >= POWER:
+            j = k
+        else:
+            i = k + 1
+    return ns[j]
 
 
 def value_need(target: float, tol: float, mu: float, sd: float, basis: str) -> Need:
@@ -106,14 +117,13 @@ def mcnemar_need(p10: float, p01: float, basis: str) -> Need:
     share = p10 / pd_
 
     def pw(n: int) -> float:
-        total = 0.0
-        for dd in range(n + 1):
-            b = np.arange(dd + 1)
-            ok = stats.mcnemar_codes(b, dd - b)["code"] == code
-            total += sps.binom.pmf(dd, n, pd_) * float(np.sum(sps.binom.pmf(b, dd, share) * ok))
-        return total
+        b, dd = np.arange(n + 1)[None, :], np.arange(n + 1)[:, None]
+        valid = b <= dd
+        ok = (stats.mcnemar_codes(b, np.where(valid, dd - b, 0))["code"] == code) & valid
+        inner = np.sum(sps.binom.pmf(b, dd, share) * ok, axis=1)
+        return float(np.sum(sps.binom.pmf(np.arange(n + 1), n, pd_) * inner))
 
-    return Need(_first(pw, stats.MIN_PAIRS), stats.CODE[code], basis)
+    return Need(_first(pw, stats.MIN_PAIRS, MCNEMAR_MAX), stats.CODE[code], basis)
 
 
 def need(c: Claim, numbers: dict | None = None) -> Need | None:
@@ -165,6 +175,11 @@ def _paper_rates(c: Claim) -> tuple[float, float]:
     return a[0] / a[1], b[0] / b[1]
 
 
+def limit(c: Claim) -> int:
+    """The largest n the search tries for claim c."""
+    return MCNEMAR_MAX if c.kind == "mcnemar" else GRID[-1]
+
+
 def command(experiment: str, trials: int | None = None) -> str:
     """The command that runs an experiment (with `trials` at quick scale)."""
     extra = f" experiment.trials.quick={trials}" if trials else ""
@@ -180,7 +195,7 @@ def needs_line(v) -> str:
     if nd is None:
         return ""
     if nd.n is None:
-        return f"not decidable within {GRID[-1]} runs at {nd.basis}"
+        return f"not decidable within {limit(c)} runs at {nd.basis}"
     unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
     return (
         f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}): "
@@ -207,7 +222,7 @@ def plan(claims: list[Claim]) -> list[tuple[str, str, str]]:
                 if c.kind == "rate"
                 else ""
             )
-            rows.append((c.id, c.kind, f"not within {GRID[-1]} runs ({nd.basis}{why})"))
+            rows.append((c.id, c.kind, f"not within {limit(c)} runs ({nd.basis}{why})"))
         else:
             unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
             rows.append((c.id, c.kind, f"{nd.n} {unit} ({nd.basis}; {nd.decision})"))

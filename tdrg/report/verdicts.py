@@ -269,7 +269,7 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
                 v.ours += f" — condition: {c.condition}"
     v.decision = d
     v.verdict, v.reason = d.verdict, d.reason
-    v.excluded = "; ".join(e for e in excl if not e.startswith("0 "))
+    v.excluded = "; ".join(e for e in excl if not e.startswith("0 ")) or "none"
     return v
 
 
