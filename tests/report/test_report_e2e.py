@@ -142,9 +142,10 @@ def test_index_html_in_chromium(report, tmp_path):
         "const f=document.getElementById('f');"
         "f.onload=()=>{const d=f.contentDocument;"
         "const imgs=[...d.images];const ok=imgs.filter(i=>i.complete&&i.naturalWidth>0).length;"
-        "const t=d.getElementById('verdict-table');"
+        "const t=d.getElementById('verdict-table'),u=d.getElementById('not-run-table');"
+        "const n=(t?t.tBodies[0].rows.length:-1)+(u?u.tBodies[0].rows.length:0);"
         "document.body.insertAdjacentHTML('beforeend',`<pre id=r>IMAGES ${ok}/${imgs.length} "
-        "ROWS ${t?t.tBodies[0].rows.length:-1}</pre>`)};</script>"
+        "ROWS ${n}</pre>`)};</script>"
     )
     out = browser.dom(probe.as_uri())
     probe.unlink()
@@ -152,7 +153,7 @@ def test_index_html_in_chromium(report, tmp_path):
     assert found, f"the probe page did not report (chromium output: {out[-300:]!r})"
     ok, n, rows = map(int, found.groups())
     assert ok == n == len(figures.FIGURES), f"{ok} of {n} images loaded"
-    assert rows >= len(claims.load()), "no verdict table"
+    assert rows >= len(claims.load()), "the verdict and not-run tables lack rows"
     browser.screenshot((report / "index.html").as_uri(), tmp_path / "report-index.png")
 
 
