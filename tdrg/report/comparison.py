@@ -13,7 +13,7 @@ import pandas as pd
 
 from tdrg.report import groups as groups_mod
 from tdrg.report import stats
-from tdrg.report.verdicts import _ci, _fmt, method_of, pairs
+from tdrg.report.verdicts import fmt, fmt_ci, method_of, pairs
 
 
 def summary(g: groups_mod.Group, q: pd.DataFrame) -> list[tuple[str, str]]:
@@ -37,7 +37,7 @@ def summary(g: groups_mod.Group, q: pd.DataFrame) -> list[tuple[str, str]]:
             line += f"; reaches the goal {int(ok.sum())}/{len(sub)}"
         fin = qq["final_reward"].to_numpy(float)
         if np.isfinite(fin).any():
-            line += f"; final reward mean {_fmt(float(np.nanmean(fin)))}"
+            line += f"; final reward mean {fmt(float(np.nanmean(fin)))}"
         out.append((meth.upper(), line))
     if {"td", "rg"} <= set(m.dropna()):
         prs, errors = pairs(runs[runs["run_id"].isin(q.index)], "td", "rg")
@@ -58,12 +58,12 @@ def summary(g: groups_mod.Group, q: pd.DataFrame) -> list[tuple[str, str]]:
             d = stats.paired(a[ok], b[ok], "greater")
             n = d.numbers
             p = (
-                f"sign-flip p(TD>RG)={_fmt(d.p_reproduce)}, p(TD<RG)={_fmt(d.p_contradict)}"
+                f"sign-flip p(TD>RG)={fmt(d.p_reproduce)}, p(TD<RG)={fmt(d.p_contradict)}"
                 if n["n"] >= stats.MIN_PAIRS
                 else "too few pairs for a test"
             )
             out.append(
-                (what, f"mean {_fmt(n['mean'])}, t 95% {_ci(n['ci'])}, n={n['n']} pairs; {p}")
+                (what, f"mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, n={n['n']} pairs; {p}")
             )
         bad = q["regime_bad"].fillna(0).astype(bool)
         divs = set(runs.loc[div, "run_id"])
@@ -72,7 +72,7 @@ def summary(g: groups_mod.Group, q: pd.DataFrame) -> list[tuple[str, str]]:
         if len(x):
             mc = stats.mcnemar(x, y)
             mn = mc.numbers
-            p = _fmt(mc.p_reproduce) if not math.isnan(mc.p_reproduce) else "—"
+            p = fmt(mc.p_reproduce) if not math.isnan(mc.p_reproduce) else "—"
             out.append(
                 (
                     "bad regime RG vs TD",

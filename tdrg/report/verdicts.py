@@ -48,15 +48,15 @@ class Verdict:
     """Pairing errors (a duplicate seed, an init fingerprint mismatch): shown on the row."""
 
 
-def _fmt(x) -> str:
+def fmt(x) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "nan"
     a = abs(x)
     return f"{x:.3g}" if a == 0 or 1e-3 <= a < 1e5 else f"{x:.2e}"
 
 
-def _ci(ci) -> str:
-    return f"[{_fmt(ci[0])}, {_fmt(ci[1])}]"
+def fmt_ci(ci) -> str:
+    return f"[{fmt(ci[0])}, {fmt(ci[1])}]"
 
 
 def method_of(runs: pd.DataFrame) -> pd.Series:
@@ -102,8 +102,8 @@ def pairs(runs: pd.DataFrame, a: str, b: str) -> tuple[list[tuple[str, str, str]
 
 def _paper(c: claims_mod.Claim) -> str:
     if c.kind == "value":
-        tol = f"± {c.log_tol} decades" if c.scale == "log10" else f"± {_fmt(c.tol)}"
-        return f"about {_fmt(c.paper)} ({tol})"
+        tol = f"± {c.log_tol} decades" if c.scale == "log10" else f"± {fmt(c.tol)}"
+        return f"about {fmt(c.paper)} ({tol})"
     if c.kind in ("rate", "all", "typical"):
         p = c.paper
         return {"typical": "one example shown", "all": f"{p['k']}/{p['n']} (all)"}.get(
@@ -111,7 +111,7 @@ def _paper(c: claims_mod.Claim) -> str:
         )
     if c.kind == "paired":
         d = c.direction.replace("_", " ")
-        extra = f" (margin {_fmt(c.margin)})" if c.margin else ""
+        extra = f" (margin {fmt(c.margin)})" if c.margin else ""
         return f"{c.a} {d} {c.b}{extra}" + (" on log10" if c.scale == "log10" else "")
     if c.kind == "mcnemar":
         return f"{c.a} more often than {c.b}: {c.condition}"
@@ -160,9 +160,9 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
             n = d.numbers
             unit = "log10 " if c.scale == "log10" else ""
             v.ours = (
-                f"{unit}{c.a}−{c.b} mean {_fmt(n['mean'])}, t 95% {_ci(n['ci'])}, d_z "
-                f"{_fmt(n['d_z'])}, P({c.a}>{c.b}) {_fmt(n['p_improve'])}, n={n['n']} pairs; "
-                f"sign-flip p={_fmt(d.p_reproduce)} (reverse {_fmt(d.p_contradict)})"
+                f"{unit}{c.a}−{c.b} mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, d_z "
+                f"{fmt(n['d_z'])}, P({c.a}>{c.b}) {fmt(n['p_improve'])}, n={n['n']} pairs; "
+                f"sign-flip p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
             )
         else:
             hold = _holds(q, c.condition)
@@ -178,7 +178,7 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
             v.ours = (
                 f"{c.a} {n['a_k']}/{n['n']}, {c.b} {n['b_k']}/{n['n']} on the same inits; "
                 f"only {c.a} {n['a_only']}, only {c.b} {n['b_only']}; exact McNemar one-sided "
-                f"p={_fmt(d.p_reproduce)} (reverse {_fmt(d.p_contradict)})"
+                f"p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
             )
     else:
         sub = runs[m == c.method]
@@ -215,17 +215,17 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
                     target,
                 )
                 v.ours = (
-                    f"{unit}mean {_fmt(n.get('mean'))}, 90% {_ci(n.get('ci90', (math.nan,) * 2))}, "
-                    f"95% {_ci(n.get('ci95', (math.nan,) * 2))}, n={n['n']}; band "
-                    f"{_ci(v.band)}"
+                    f"{unit}mean {fmt(n.get('mean'))}, 90% {fmt_ci(n.get('ci90', (math.nan,) * 2))}, "
+                    f"95% {fmt_ci(n.get('ci95', (math.nan,) * 2))}, n={n['n']}; band "
+                    f"{fmt_ci(v.band)}"
                 )
             else:
                 d = stats.trend(x, c.direction)
                 n = d.numbers
                 what = "log10 loss" if c.metric == "loss" else c.metric
                 v.ours = (
-                    f"late−early half of {what}: mean {_fmt(n['mean'])}, t 95% {_ci(n['ci'])}, "
-                    f"n={n['n']}; sign-flip p={_fmt(d.p_reproduce)}"
+                    f"late−early half of {what}: mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, "
+                    f"n={n['n']}; sign-flip p={fmt(d.p_reproduce)}"
                 )
         else:  # rate, all, typical: k of n runs meet the condition
             hold = _holds(q.loc[rids], c.condition)
@@ -245,8 +245,8 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
                 d = stats.rate(k, n_all, pk, pn)
                 n = d.numbers
                 v.ours = f"{k}/{n_all}" + (
-                    f"; ours − paper {_fmt(n['diff'])}, Newcombe 90% {_ci(n['ci90'])}, 95% "
-                    f"{_ci(n['ci95'])} (band ±{stats.RATE_BAND})"
+                    f"; ours − paper {fmt(n['diff'])}, Newcombe 90% {fmt_ci(n['ci90'])}, 95% "
+                    f"{fmt_ci(n['ci95'])} (band ±{stats.RATE_BAND})"
                     if "diff" in n
                     else ""
                 )
@@ -255,7 +255,7 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
                 n = d.numbers
                 v.ours = (
                     f"{k}/{n_all} meet it; {n_all - k} exceptions, one-sided 95% bounds on the "
-                    f"exception rate [{_fmt(n.get('lower'))}, {_fmt(n.get('upper'))}] "
+                    f"exception rate [{fmt(n.get('lower'))}, {fmt(n.get('upper'))}] "
                     f"(rule: < {stats.EXCEPTION_BOUND})"
                 )
             else:
@@ -263,7 +263,7 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
                 n = d.numbers
                 v.ours = (
                     f"{k}/{n_all} runs show it; one-sided 95% bounds on the share "
-                    f"[{_fmt(n.get('lower'))}, {_fmt(n.get('upper'))}] (rule: vs 0.5)"
+                    f"[{fmt(n.get('lower'))}, {fmt(n.get('upper'))}] (rule: vs 0.5)"
                 )
             if c.condition:
                 v.ours += f" — condition: {c.condition}"
@@ -302,8 +302,8 @@ def apply_holm(vs: list[Verdict]) -> dict[str, int]:
             if r.verdict == CONTRADICTED and not a < stats.ALPHA:
                 r.verdict = INCONCLUSIVE
                 r.reason = (
-                    f"contradicted alone (p={_fmt(r.decision.p_contradict)}) but not after Holm "
-                    f"over {fam[key]} claims (adjusted p={_fmt(a)})"
+                    f"contradicted alone (p={fmt(r.decision.p_contradict)}) but not after Holm "
+                    f"over {fam[key]} claims (adjusted p={fmt(a)})"
                 )
     return fam
 
