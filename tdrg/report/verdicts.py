@@ -214,9 +214,10 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
                     (target - tol, target + tol),
                     target,
                 )
+                none = (math.nan, math.nan)
                 v.ours = (
-                    f"{unit}mean {fmt(n.get('mean'))}, 90% {fmt_ci(n.get('ci90', (math.nan,) * 2))}, "
-                    f"95% {fmt_ci(n.get('ci95', (math.nan,) * 2))}, n={n['n']}; band "
+                    f"{unit}mean {fmt(n.get('mean'))}, 90% {fmt_ci(n.get('ci90', none))}, "
+                    f"95% {fmt_ci(n.get('ci95', none))}, n={n['n']}; band "
                     f"{fmt_ci(v.band)}"
                 )
             else:
