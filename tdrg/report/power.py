@@ -197,8 +197,9 @@ def needs_line(v) -> str:
     if nd.n is None:
         return f"not decidable within {limit(c)} runs at {nd.basis}"
     unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
+    holm = " at 5 % alone; Holm over the group's claims needs more" if "Holm" in v.reason else ""
     return (
-        f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}): "
+        f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm}): "
         f"`{command(c.experiment, nd.n)}`"
         + (f" (runs meeting {c.condition!r} count)" if c.condition and c.kind == "value" else "")
     )
