@@ -84,7 +84,11 @@ def _row(v, e) -> str:
         notes.append(f"<div class='ex'>excluded: {e(v.excluded)}</div>")
     if v.error:
         notes.append(f"<div class='err'>error: {e(v.error)}</div>")
-    holm = f"<br><span class='ex'>Holm p {v.p_holm:.3g}</span>" if math.isfinite(v.p_holm) else ""
+    holm = (
+        f"<br><span class='ex'>p against, Holm {v.p_holm:.3g}</span>"
+        if math.isfinite(v.p_holm)
+        else ""
+    )
     return (
         f"<tr class='{_cls(v.verdict)}'><td>{e(c.figure)}</td><td><b>{e(c.id)}</b> "
         f"<span class='ex'>({e(c.kind)})</span><br>{e(c.text)}</td><td>{e(v.group)}</td>"
