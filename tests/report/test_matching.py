@@ -1,0 +1,60 @@
+"""A claim judges runs by their config, not their tag: a hand-run sweep with a preset's config
+matches that preset; an override makes it another config. Holm and the power lines (fast)."""
+
+from __future__ import annotations
+
+import pytest
+
+from tdrg.report import claims, groups, power, stats, verdicts
+
+
+def hand(*overrides: str) -> dict[str, str]:
+    """The numbers-defining params a hand-run `python -m tdrg.train` with these overrides logs."""
+    return dict(groups._composed(tuple(overrides)))
+
+
+@pytest.mark.parametrize(
+    "overrides, experiment",
+    [
+        (("env=cartpole", "method=td"), "td_vs_rg_cartpole"),
+        (("env=cartpole", "method=rg", "gamma=0.8"), "cartpole_gamma08"),
+        (("env=gridworld", "method=td"), "td_vs_rg_gridworld"),
+    ],
+)
+def test_a_hand_run_sweep_has_its_presets_config(overrides, experiment):
+    method = overrides[1].split("=")[1]
+    ref = groups.preset_params(experiment, "quick", method)
+    assert ref is not None and not groups.differences(hand(*overrides), ref)
+
+
+def test_an_override_is_another_config_and_names_itself():
+    ref = groups.preset_params("td_vs_rg_cartpole", "quick", "td")
+    diff = groups.differences(hand("env=cartpole", "method=td", "train.steps=40"), ref)
+    assert diff == {"train.steps": "40"}
+    assert groups.differences(hand("env=cartpole", "method=td", "gamma=0.8"), ref)
+
+
+def test_a_preset_that_fixes_its_method_matches_only_that_method():
+    assert groups.preset_methods("bsg_gridworld") == ("bsg",)
+    assert set(groups.preset_methods("td_vs_rg_gridworld")) == {"td", "rg"}
+
+
+def test_holm_turns_a_lone_contradiction_into_inconclusive_and_says_so():
+    c = claims.load()[2]
+    rows = []
+    for p in (0.04, 0.5, 0.6):
+        d = stats.Decision(stats.CONTRADICTED if p < 0.05 else stats.INCONCLUSIVE, p_contradict=p)
+        rows.append(verdicts.Verdict(c, "g", d.verdict, "", "", group_key="g", decision=d))
+    fam = verdicts.apply_holm(rows)
+    assert fam == {"g": 3} and rows[0].verdict == stats.INCONCLUSIVE
+    assert "not after Holm over 3 claims" in rows[0].reason and rows[0].p_holm == pytest.approx(
+        0.12
+    )
+
+
+def test_power_at_the_papers_effect_hand_values():
+    by = {c.id: c for c in claims.load()}
+    assert power.need(by["td_bad_count_gridworld"]).n == 14  # 0.8^14 < 0.05 < 0.8^13
+    assert power.need(by["bsg_traps_highest"]).n == 5  # 0.5^5 < 0.05 < 0.5^4
+    assert power.mcnemar_need(1.0, 0.0, "x").n == 5
+    assert power.need(by["rg_above_threshold_cartpole"]).n is None  # the paper's n = 10
