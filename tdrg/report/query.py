@@ -14,6 +14,7 @@ import pandas as pd
 from tdrg.tracking.names import sqlite_path  # noqa: F401  (the one parser; ui.py, __main__.py)
 
 TAG_EXPERIMENT = "tdrg.experiment"
+TAG_COMMIT = "tdrg.git_commit"
 REPORT_EXPERIMENT = "tdrg-report"
 
 
@@ -96,7 +97,8 @@ def load(
     commit: str | None = None,
     scale: str | None = None,
 ) -> Store:
-    """The runs of tdrg's paper experiments in `uri` (one search_runs), with histories."""
+    """Every tdrg run in `uri` (one search_runs; `experiments` narrows by tag), with the
+    metric histories of the FINISHED ones."""
     import mlflow
 
     from tdrg.tracking import TrackingError, open_store
@@ -110,7 +112,7 @@ def load(
         raise ReportError(str(e)) from e
     mlflow.set_tracking_uri(uri)
     exps = [e for e in client.search_experiments() if e.name != REPORT_EXPERIMENT]
-    filt = [f"tags.`{TAG_EXPERIMENT}` != ''"]
+    filt = []  # every tdrg run, preset or not (kept below: a tdrg.* commit or experiment tag)
     if experiments and len(experiments) == 1:  # tags take = / != / LIKE, not IN
         filt = [f"tags.`{TAG_EXPERIMENT}` = '{experiments[0]}'"]
     if sweep:
@@ -123,10 +125,16 @@ def load(
         return Store(uri, pd.DataFrame())
     runs = mlflow.search_runs(
         experiment_ids=[e.experiment_id for e in exps],
-        filter_string=" and ".join(filt),
+        filter_string=" and ".join(filt) if filt else "",
         output_format="pandas",
         max_results=200000,
     )
+    if not runs.empty:
+        tagged = pd.Series(False, index=runs.index)
+        for t in (TAG_COMMIT, TAG_EXPERIMENT):
+            if f"tags.{t}" in runs:
+                tagged |= runs[f"tags.{t}"].fillna("").astype(str) != ""
+        runs = runs[tagged].reset_index(drop=True)
     if experiments and not runs.empty:
         runs = runs[runs[f"tags.{TAG_EXPERIMENT}"].isin(experiments)].reset_index(drop=True)
     store = Store(uri, runs)

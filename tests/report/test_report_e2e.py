@@ -13,8 +13,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from tdrg import claims
-from tdrg.report import figures, query
+from tdrg.report import claims, figures, query
 from tdrg.report.__main__ import main
 
 from . import browser, tiny_store
@@ -145,9 +144,10 @@ def test_index_html_in_chromium(report, tmp_path):
         "const f=document.getElementById('f');"
         "f.onload=()=>{const d=f.contentDocument;"
         "const imgs=[...d.images];const ok=imgs.filter(i=>i.complete&&i.naturalWidth>0).length;"
-        "const t=d.getElementById('verdict-table');"
+        "const t=d.getElementById('verdict-table'),u=d.getElementById('not-run-table');"
+        "const n=(t?t.tBodies[0].rows.length:-1)+(u?u.tBodies[0].rows.length:0);"
         "document.body.insertAdjacentHTML('beforeend',`<pre id=r>IMAGES ${ok}/${imgs.length} "
-        "ROWS ${t?t.tBodies[0].rows.length:-1}</pre>`)};</script>"
+        "ROWS ${n}</pre>`)};</script>"
     )
     out = browser.dom(probe.as_uri())
     probe.unlink()
@@ -155,7 +155,7 @@ def test_index_html_in_chromium(report, tmp_path):
     assert found, f"the probe page did not report (chromium output: {out[-300:]!r})"
     ok, n, rows = map(int, found.groups())
     assert ok == n == len(figures.FIGURES), f"{ok} of {n} images loaded"
-    assert rows >= len(claims.load()), "no verdict table"
+    assert rows >= len(claims.load()), "the verdict and not-run tables lack rows"
     browser.screenshot((report / "index.html").as_uri(), tmp_path / "report-index.png")
 
 
