@@ -126,16 +126,13 @@ def build(args) -> dict:
             )
         figs.append((name, png, cap))
     # --- per-group figures -------------------------------------------------------------------
-    # INTEGRATION POINT: figures.group_figures(store, runs, outdir) draws one group's runs
-    # (the figures engineer's function); each group's PNGs go under out/groups/<key>/.
+    # each group's comparison figures go under out/groups/<key>/
     group_figs: dict[str, list[tuple[str, str]]] = {}
-    draw_group = getattr(figures, "group_figures", None)
-    if draw_group is not None:
-        for g in grs:
-            gdir = out / "groups" / g.key
-            gdir.mkdir(parents=True, exist_ok=True)
-            drawn = draw_group(store, g.runs, gdir) or []
-            group_figs[g.key] = [(f"groups/{g.key}/{Path(p).name}", c) for p, c in drawn]
+    for g in grs:
+        gdir = out / "groups" / g.key
+        gdir.mkdir(parents=True, exist_ok=True)
+        drawn = figures.group_figures(store, g.runs, gdir)
+        group_figs[g.key] = [(f"groups/{g.key}/{Path(p).name}", c) for _title, p, c in drawn]
     summaries = {g.key: comparison.summary(g, qs[g.key]) for g in grs}
     counted, not_counted = groups_mod.counted(store)
     repeated = not_counted[not_counted["status"] == "FINISHED"]

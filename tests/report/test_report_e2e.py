@@ -94,8 +94,11 @@ def test_figures_reflect_the_data(store, tmp_path, monkeypatch):
 def test_rebuild_is_idempotent(store, report, tmp_path):
     again = tmp_path / "again"
     assert main(["--uri", store, "--out", str(again)]) == 0
-    for f in report.iterdir():
-        assert f.read_bytes() == (again / f.name).read_bytes(), f.name
+    files = [f for f in report.rglob("*") if f.is_file()]
+    assert any(f.parent.parent.name == "groups" for f in files)  # the per-group figures
+    for f in files:
+        rel = f.relative_to(report)
+        assert f.read_bytes() == (again / rel).read_bytes(), str(rel)
     c = MlflowClient(store)
     exp = c.get_experiment_by_name(query.REPORT_EXPERIMENT)
     runs = c.search_runs([exp.experiment_id])
