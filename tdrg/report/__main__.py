@@ -12,14 +12,17 @@ from pathlib import Path
 
 import pandas as pd
 
+from tdrg.config import DEFAULT_STORE_URI
+from tdrg.report import groups as groups_mod
 from tdrg.report import query, stats, verdicts
 from tdrg.report.claims import ClaimsError
 from tdrg.report.query import ReportError
+from tdrg.tracking.names import TAG_EXPERIMENT, TAG_REASON, column, sqlite_path
 
 
 def parse(argv=None):
     p = argparse.ArgumentParser(prog="python -m tdrg.report", description=__doc__)
-    p.add_argument("--uri", default="sqlite:///mlruns/mlflow.db", help="MLflow tracking URI")
+    p.add_argument("--uri", default=DEFAULT_STORE_URI, help="MLflow tracking URI")
     p.add_argument("--experiment", action="append", help="paper experiment (repeatable)")
     p.add_argument("--sweep", help="tdrg.sweep tag")
     p.add_argument("--commit", help="tdrg.git_commit prefix")
@@ -38,7 +41,7 @@ LEFT_OUT = {
 
 
 def _reason(run) -> str:
-    reason = run.get("tags.tdrg.status_reason", "")
+    reason = run.get(column(TAG_REASON), "")
     return reason if isinstance(reason, str) else ""
 
 
@@ -78,39 +81,86 @@ def figure_runs(grs, exps) -> tuple[dict, dict]:
 
 def build(args) -> dict:
     """Write the report folder; the summary dict (also logged)."""
-    from tdrg.report import claims as claims_mod
-    from tdrg.report import comparison, figures
-    from tdrg.report import groups as groups_mod
+    from tdrg.report import comparison, html
 
     t0 = time.perf_counter()
-    claim_list = claims_mod.load()
-    known = sorted({c.experiment for c in claim_list})
-    if args.experiment:
-        unknown = sorted(set(args.experiment) - set(known))
-        if unknown:
-            raise ReportError(
-                f"unknown experiment {', '.join(unknown)} (known: {', '.join(known)})"
-            )
-    store = query.load(args.uri, None, args.sweep, args.commit, args.scale)
     filters = {
         k: getattr(args, k) for k in ("experiment", "sweep", "commit", "scale") if getattr(args, k)
     }
+    claim_list, known = _claims(args)
+    store = _store(args, filters)
+    grs, claim_list = _groups(args, store, claim_list)
+    vs, qs, grs, fam = verdicts.all_verdicts(store, claim_list, grs)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = paper_figures(store, grs, qs, known, out)
+    group_figs = per_group_figures(store, grs, out)
+    summaries = {g.key: comparison.summary(g, qs[g.key]) for g in grs}
+    counted, not_counted = groups_mod.counted(store)
+    meta = {
+        "uri": args.uri,
+        "filters": json.dumps(filters) if filters else "none",
+        "n_counted": len(counted),
+        "n_diverged": int(groups_mod.diverged(counted).sum()) if len(counted) else 0,
+        "seed": stats.SEED,
+    }
+    counts = verdicts.tally(vs)
+    page = html.page(meta, vs, figs, left_out_rows(not_counted), grs, fam, summaries, group_figs)
+    (out / "index.html").write_text(page)
+    table = [verdict_row(v) for v in vs]
+    (out / "verdicts.json").write_text(json.dumps(table, indent=1, ensure_ascii=False) + "\n")
+    summary = {
+        "verdicts": table,
+        "counts": counts,
+        "meta": meta,
+        "seconds": time.perf_counter() - t0,
+    }
+    if not args.no_mlflow:
+        log_to_mlflow(args, out, store, filters, counts)
+    return summary
+
+
+def _claims(args) -> tuple[list, list[str]]:
+    """Every claim and the experiments they name; ReportError on an unknown --experiment."""
+    from tdrg.report import claims as claims_mod
+
+    claim_list = claims_mod.load()
+    known = sorted({c.experiment for c in claim_list})
+    unknown = sorted(set(args.experiment or ()) - set(known))
+    if unknown:
+        raise ReportError(f"unknown experiment {', '.join(unknown)} (known: {', '.join(known)})")
+    return claim_list, known
+
+
+def _store(args, filters: dict) -> query.Store:
+    """The store's tdrg runs under the filters; ReportError when there are none."""
+    store = query.load(args.uri, None, args.sweep, args.commit, args.scale)
     if store.runs.empty:
         what = f" matching {filters}" if filters else ""
         raise ReportError(
             f"no tdrg runs in {args.uri}{what} (run `make demo` or `make paper-quick`, or check "
             "the filters)"
         )
+    return store
+
+
+def _groups(args, store: query.Store, claim_list: list) -> tuple[list, list]:
+    """The store's groups and the claims to judge, narrowed to --experiment if given."""
     grs = groups_mod.groups(store)
     if args.experiment:
         grs = [g for g in grs if set(g.experiments) & set(args.experiment)]
         claim_list = [c for c in claim_list if c.experiment in args.experiment]
         if not grs:
             raise ReportError(f"no runs with the config of {', '.join(args.experiment)}")
-    vs, qs, grs, fam = verdicts.all_verdicts(store, claim_list, grs)
+    return grs, claim_list
+
+
+def paper_figures(store, grs, qs, known: list[str], out: Path) -> list[tuple[str, str, str]]:
+    """Draw the paper's figures into `out`: (name, png, caption) each."""
+    from tdrg.report import figures
+
     exp_runs, others = figure_runs(grs, known)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    older = sorted({v for vs_ in others.values() for v in vs_})
     figs = []
     for name, fn in figures.FIGURES.items():
         png = f"{name}.png"
@@ -119,73 +169,65 @@ def build(args) -> dict:
             g = next(g for g in grs if "td_vs_rg_gridworld" in g.experiments)
             kwargs["q"] = qs[g.key].reset_index()
         cap = fn(store, exp_runs, out / png, **kwargs)
-        older = sorted({v for vs_ in others.values() for v in vs_})
         if older:
             cap += (
                 f" (Older versions not drawn: {', '.join(older)}; their verdicts are in the table.)"
             )
         figs.append((name, png, cap))
-    # --- per-group figures -------------------------------------------------------------------
-    # each group's comparison figures go under out/groups/<key>/
+    return figs
+
+
+def per_group_figures(store, grs, out: Path) -> dict[str, list[tuple[str, str]]]:
+    """Each group's comparison figures under out/groups/<key>/: (path in out, caption) each."""
+    from tdrg.report import figures
+
     group_figs: dict[str, list[tuple[str, str]]] = {}
     for g in grs:
         gdir = out / "groups" / g.key
         gdir.mkdir(parents=True, exist_ok=True)
         drawn = figures.group_figures(store, g.runs, gdir)
         group_figs[g.key] = [(f"groups/{g.key}/{Path(p).name}", c) for _title, p, c in drawn]
-    summaries = {g.key: comparison.summary(g, qs[g.key]) for g in grs}
-    counted, not_counted = groups_mod.counted(store)
+    return group_figs
+
+
+def left_out_rows(not_counted: pd.DataFrame) -> list[tuple]:
+    """(run name, experiment, status, why) of every run that is not counted."""
     repeated = not_counted[not_counted["status"] == "FINISHED"]
-    left_out = [
+    return [
         (
             r.get("tags.mlflow.runName", r["run_id"]),
-            r.get("tags.tdrg.experiment", ""),
+            r.get(column(TAG_EXPERIMENT), ""),
             r["status"],
             LEFT_OUT["repeated"] if i in repeated.index else _reason(r),
         )
         for i, r in not_counted.iterrows()
     ]
-    meta = {
-        "uri": args.uri,
-        "filters": json.dumps(filters) if filters else "none",
-        "n_counted": len(counted),
-        "n_diverged": int(groups_mod.diverged(counted).sum()) if len(counted) else 0,
-        "seed": stats.SEED,
+
+
+def verdict_row(v) -> dict:
+    """One row of verdicts.json."""
+    return {
+        "claim": v.claim.id,
+        "figure": v.claim.figure,
+        "group": v.group,
+        "verdict": v.verdict,
+        "ours": v.ours,
+        "paper": v.paper,
+        "reason": v.reason,
+        "excluded": v.excluded,
+        "needs": v.needs,
+        "error": v.error,
     }
-    from tdrg.report import html
-
-    page = html.page(meta, vs, figs, left_out, grs, fam, summaries, group_figs)
-    (out / "index.html").write_text(page)
-    table = [
-        {
-            "claim": v.claim.id,
-            "figure": v.claim.figure,
-            "group": v.group,
-            "verdict": v.verdict,
-            "ours": v.ours,
-            "paper": v.paper,
-            "reason": v.reason,
-            "excluded": v.excluded,
-            "needs": v.needs,
-            "error": v.error,
-        }
-        for v in vs
-    ]
-    (out / "verdicts.json").write_text(json.dumps(table, indent=1, ensure_ascii=False) + "\n")
-    summary = {"verdicts": table, "meta": meta, "seconds": time.perf_counter() - t0}
-    if not args.no_mlflow:
-        log_to_mlflow(args, out, store, filters, vs)
-    return summary
 
 
-def log_to_mlflow(args, out: Path, store, filters, vs) -> str:
+def log_to_mlflow(args, out: Path, store, filters, counts: dict[str, int]) -> str:
     """The report as a run of experiment tdrg-report; rebuilding the same report reuses its run."""
     from mlflow.tracking import MlflowClient
 
     from tdrg import tracking
 
     client = MlflowClient(args.uri)
-    db = query.sqlite_path(args.uri)
+    db = sqlite_path(args.uri)
     root = str(db.parent / "artifacts") if db is not None else None
     exp_id = tracking.experiment_id(client, query.REPORT_EXPERIMENT, root)
     ids = sorted(store.runs["run_id"])
@@ -201,9 +243,6 @@ def log_to_mlflow(args, out: Path, store, filters, vs) -> str:
         ).info.run_id
         client.log_param(rid, "filters", json.dumps(filters) or "{}")
         client.log_param(rid, "n_runs", len(ids))
-        counts = {}
-        for v in vs:
-            counts[v.verdict] = counts.get(v.verdict, 0) + 1
         for k, n in counts.items():
             client.log_metric(rid, f"n_{k.replace(' ', '_')}", n)
     client.log_artifacts(rid, str(out))
@@ -226,12 +265,9 @@ def main(argv=None) -> int:
     except (ReportError, ClaimsError) as e:
         print(f"tdrg.report: {e}", file=sys.stderr)
         return 1
-    n = {}
-    for v in s["verdicts"]:
-        n[v["verdict"]] = n.get(v["verdict"], 0) + 1
     print(
         f"report: {Path(args.out) / 'index.html'} "
-        f"({', '.join(f'{k} {x}' for k, x in sorted(n.items()))}; "
+        f"({', '.join(f'{k} {x}' for k, x in s['counts'].items())}; "
         f"{s['seconds']:.1f} s)"
     )
     return 0

@@ -104,31 +104,10 @@ def load(path: Path | None = None) -> list[Claim]:
     """Every claim of the file (default conf/claims.yaml), checked: ClaimsError (one line)
     names the first bad one."""
     path = path or CLAIMS_FILE
-    try:
-        raw = yaml.safe_load(Path(path).read_text())
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        what = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise ClaimsError(f"{path}:{where}: YAML syntax error: {what}") from None
-    except OSError as e:
-        raise ClaimsError(f"{path}: {e.strerror}") from None
+    raw = _read(path)
     if not isinstance(raw, dict) or not isinstance(raw.get("claims"), list):
         raise ClaimsError(f"{path}: expected a top-level `claims:` list")
-    claims = []
-    for i, c in enumerate(raw["claims"]):
-        cid = c.get("id", f"#{i + 1}") if isinstance(c, dict) else f"#{i + 1}"
-        if not isinstance(c, dict):
-            raise ClaimsError(f"{path}: claim {cid}: not a mapping")
-        unknown = sorted(set(c) - set(FIELDS))
-        if unknown:
-            raise ClaimsError(
-                f"{path}: claim {cid}: unknown field {unknown[0]!r} (known: {', '.join(FIELDS)})"
-            )
-        try:
-            claims.append(Claim(**{**c, "of": tuple(c.get("of", ()))}))
-        except TypeError as e:
-            raise ClaimsError(f"{path}: claim {cid}: {e}") from None
+    claims = [_claim(path, i, c) for i, c in enumerate(raw["claims"])]
     ids = [c.id for c in claims]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
@@ -141,53 +120,102 @@ def load(path: Path | None = None) -> list[Claim]:
     return claims
 
 
+def _read(path: Path) -> Any:
+    """The file's YAML; a syntax error or an unreadable file is a one-line ClaimsError."""
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        what = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ClaimsError(f"{path}:{where}: YAML syntax error: {what}") from None
+    except OSError as e:
+        raise ClaimsError(f"{path}: {e.strerror}") from None
+
+
+def _claim(path: Path, i: int, c: Any) -> Claim:
+    """The i-th entry of the file as a Claim (its fields known; not yet checked)."""
+    cid = c.get("id", f"#{i + 1}") if isinstance(c, dict) else f"#{i + 1}"
+    if not isinstance(c, dict):
+        raise ClaimsError(f"{path}: claim {cid}: not a mapping")
+    unknown = sorted(set(c) - set(FIELDS))
+    if unknown:
+        raise ClaimsError(
+            f"{path}: claim {cid}: unknown field {unknown[0]!r} (known: {', '.join(FIELDS)})"
+        )
+    try:
+        return Claim(**{**c, "of": tuple(c.get("of", ()))})
+    except TypeError as e:
+        raise ClaimsError(f"{path}: claim {cid}: {e}") from None
+
+
+def _need(c: Claim, ok: bool, what: str) -> None:
+    if not ok:
+        raise ValueError(f"claim {c.id}: {what}")
+
+
 def check(c: Claim, ids: set[str] | None = None) -> None:
     """Raise ValueError if the claim lacks what its kind needs."""
-
-    def need(ok: bool, what: str) -> None:
-        if not ok:
-            raise ValueError(f"claim {c.id}: {what}")
-
-    need(c.kind in KINDS, f"kind {c.kind!r} is not one of {', '.join(KINDS)}")
-    need(bool(c.text), "needs the paper's sentence in `text`")
+    _need(c, c.kind in KINDS, f"kind {c.kind!r} is not one of {', '.join(KINDS)}")
+    _need(c, bool(c.text), "needs the paper's sentence in `text`")
     if c.kind in DIRECTIONS:
-        need(c.direction in DIRECTIONS[c.kind], f"direction {c.direction!r}")
+        _need(c, c.direction in DIRECTIONS[c.kind], f"direction {c.direction!r}")
     if c.kind in ("paired", "value", "trend"):
-        need(c.metric in QUANTITIES, f"metric {c.metric!r} is not a known quantity")
-    need(c.scale in ("", "log10"), f"scale {c.scale!r}")
-    need(c.failed in FAILED_RULES, f"failed {c.failed!r} is not one of {FAILED_RULES}")
+        _need(c, c.metric in QUANTITIES, f"metric {c.metric!r} is not a known quantity")
+    _need(c, c.scale in ("", "log10"), f"scale {c.scale!r}")
+    _need(c, c.failed in FAILED_RULES, f"failed {c.failed!r} is not one of {FAILED_RULES}")
+    _check_methods(c)
+    _check_counts(c)
+    _check_value(c)
+    if c.kind == "conjunction":
+        _need(c, len(c.of) >= 2, "a conjunction needs two or more claims `of`")
+        if ids is not None:
+            missing = [i for i in c.of if i not in ids]
+            _need(c, not missing, f"conjunction of unknown claim {missing[:1]}")
+    _need(
+        c,
+        set(c.select) <= {"stage"} and c.select.get("stage", "first") in ("first", "second"),
+        f"select {c.select!r}",
+    )
+
+
+def _check_methods(c: Claim) -> None:
+    """Paired kinds name methods a and b (greater_equal a margin); the others one method."""
     if c.kind in ("paired", "mcnemar"):
-        need(bool(c.a and c.b), "needs methods a and b")
+        _need(c, bool(c.a and c.b), "needs methods a and b")
     elif c.kind != "conjunction":
-        need(bool(c.method), "needs a method")
+        _need(c, bool(c.method), "needs a method")
     if c.kind == "paired" and c.direction == "greater_equal":
-        need(isinstance(c.margin, int | float) and c.margin >= 0, "greater_equal needs margin")
+        _need(c, isinstance(c.margin, int | float) and c.margin >= 0, "greater_equal needs margin")
+
+
+def _check_counts(c: Claim) -> None:
+    """Count kinds: a condition, the paper's {k, n}; `all` is k = n, `typical` is 1 of 1."""
     if c.kind in ("mcnemar", "rate", "all", "typical"):
-        need(bool(c.condition), f"a {c.kind} claim needs a condition")
+        _need(c, bool(c.condition), f"a {c.kind} claim needs a condition")
     if c.kind in ("rate", "all", "typical"):
-        need(
+        _need(
+            c,
             isinstance(c.paper, dict) and 0 <= c.paper.get("k", -1) <= c.paper.get("n", -1),
             "the paper's value is {k, n} with 0 <= k <= n",
         )
     if c.kind == "all":
-        need(
+        _need(
+            c,
             c.paper["k"] == c.paper["n"],
             "an `all` claim is the paper's k = n (state the condition that every run meets)",
         )
     if c.kind == "typical":
-        need(c.paper == {"k": 1, "n": 1}, "a typical claim is the paper's one example {k: 1, n: 1}")
-    if c.kind == "value":
-        need(isinstance(c.paper, int | float), "needs the paper's number")
-        if c.scale == "log10":
-            need(isinstance(c.log_tol, int | float) and c.log_tol > 0, "needs log_tol (decades)")
-        else:
-            need(isinstance(c.tol, int | float) and c.tol > 0, "needs tol")
-    if c.kind == "conjunction":
-        need(len(c.of) >= 2, "a conjunction needs two or more claims `of`")
-        if ids is not None:
-            missing = [i for i in c.of if i not in ids]
-            need(not missing, f"conjunction of unknown claim {missing[:1]}")
-    need(
-        set(c.select) <= {"stage"} and c.select.get("stage", "first") in ("first", "second"),
-        f"select {c.select!r}",
-    )
+        one = "a typical claim is the paper's one example {k: 1, n: 1}"
+        _need(c, c.paper == {"k": 1, "n": 1}, one)
+
+
+def _check_value(c: Claim) -> None:
+    """A value claim: the paper's number and a positive tolerance (decades on log10)."""
+    if c.kind != "value":
+        return
+    _need(c, isinstance(c.paper, int | float), "needs the paper's number")
+    if c.scale == "log10":
+        _need(c, isinstance(c.log_tol, int | float) and c.log_tol > 0, "needs log_tol (decades)")
+    else:
+        _need(c, isinstance(c.tol, int | float) and c.tol > 0, "needs tol")

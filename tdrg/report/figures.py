@@ -14,12 +14,13 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
+from tdrg.evaluation.figures import draw_map  # noqa: E402
 from tdrg.report import aggregate, quantities  # noqa: E402
 from tdrg.report.query import Store  # noqa: E402
 from tdrg.report.verdicts import command, method_of  # noqa: E402
+from tdrg.tracking.names import TAG_INIT_RUN, TAG_SETTING, column  # noqa: E402
 
 COLORS = {"td": "#1f77b4", "rg": "#d62728", "bsg": "#2ca02c", "residual": "#9467bd"}
-ARROWS = ("↑", "↓", "←", "→")
 DPI = 90
 
 
@@ -128,43 +129,6 @@ def training_panel(ax, store, runs, key, ylabel, log=None):
 # ---------------------------------------------------------------------------------------------
 
 
-def draw_map(ax, lay, values=None, greedy=None, title=""):
-    flat = "".join(lay)
-    h, w = len(lay), len(lay[0])
-    grid = np.zeros((h, w))
-    if values is not None:
-        grid = np.asarray(values, float).reshape(h, w)
-        im = ax.imshow(grid, cmap="viridis")
-        plt.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="V = max Q")
-    else:
-        from matplotlib.colors import to_rgb
-
-        colors = {"S": "#9ecae1", "T": "#fc9272", "G": "#a1d99b", ".": "#f7f7f7"}
-        ax.imshow(np.array([[to_rgb(colors[c]) for c in row] for row in lay]))
-    for i, ch in enumerate(flat):
-        r, c = divmod(i, w)
-        label = {"S": "S", "T": "T", "G": "G"}.get(ch, "")
-        txt = label
-        if greedy is not None and ch in ".S":
-            txt = f"{label} {ARROWS[int(greedy[i])]}".strip()
-        if values is not None:
-            txt += f"\n{grid[r, c]:.2f}"
-        ax.text(
-            c,
-            r,
-            txt,
-            ha="center",
-            va="center",
-            fontsize=9,
-            color="w" if values is not None else "k",
-        )
-    ax.set_xticks(range(w))
-    ax.set_yticks(range(h))
-    ax.set_xlabel("column")
-    ax.set_ylabel("row")
-    ax.set_title(title, fontsize=10)
-
-
 def f1(store, exp_runs, path):
     runs = exp_runs.get("td_vs_rg_gridworld")
     if runs is None:
@@ -174,7 +138,7 @@ def f1(store, exp_runs, path):
     fig, ax = plt.subplots(figsize=(5, 3.2))
     draw_map(ax, lay, title="F1 · Grid World map (S start, T trap, G goal)")
     _save(fig, path)
-    return f"The map from param env.layout {list(lay)}. {caption(runs, group)}"
+    return f"The map from param env.layout {list(lay.rows)}. {caption(runs, group)}"
 
 
 ENV_EXPS = ("td_vs_rg_gridworld", "td_vs_rg_cartpole", "td_vs_rg_mountaincar", "td_vs_rg_acrobot")
@@ -278,19 +242,36 @@ def f4(store, exp_runs, path, q=None):
     t, r, why = pick
     lay = quantities.layout(r)
     fig, axes = plt.subplots(2, 3, figsize=(15, 7))
-    for ax, run, meth in ((axes[0, 0], t, "td"), (axes[0, 1], r, "rg")):
-        _, vals = quantities.value_history(store, run["run_id"], lay)
-        sv = _state_values(store, run["run_id"])
-        greedy = sv["greedy"].to_numpy() if sv is not None and len(sv) == vals.shape[1] else None
-        draw_map(
-            ax,
-            lay,
-            vals[-1] if len(vals) else None,
-            greedy,
-            f"{meth.upper()} seed {run['params.seed']}: final values, greedy policy",
-        )
-    ax = axes[0, 2]
-    for run, meth in ((t, "td"), (r, "rg")):
+    pair = ((t, "td"), (r, "rg"))
+    for ax, (run, meth) in zip(axes[0, :2], pair, strict=True):
+        _f4_map(ax, store, run, meth, lay)
+    _f4_loss(axes[0, 2], store, pair)
+    for ax, (run, meth) in zip(axes[1, :2], pair, strict=True):
+        _f4_dynamics(ax, store, run, meth, lay)
+    _f4_outcomes(axes[1, 2], runs, q)
+    fig.suptitle(
+        f"F4 · Grid World, TD beside RG from one init ({why}; init {r['params.init_fingerprint']})"
+    )
+    _save(fig, path)
+    seed = r["params.seed"]
+    return f"Pair: seed {seed} ({why}, matched by init_fingerprint). {caption(runs, group)}"
+
+
+def _f4_map(ax, store, run, meth: str, lay) -> None:
+    """One run's final cell values and greedy policy on the map, with a colorbar."""
+    _, vals = quantities.value_history(store, run["run_id"], lay)
+    sv = _state_values(store, run["run_id"])
+    greedy = sv["greedy"].to_numpy() if sv is not None and len(sv) == vals.shape[1] else None
+    values = vals[-1] if len(vals) else None
+    title = f"{meth.upper()} seed {run['params.seed']}: final values, greedy policy"
+    im = draw_map(ax, lay, values, greedy, title)
+    if values is not None:
+        plt.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="V = max Q")
+
+
+def _f4_loss(ax, store, pair) -> None:
+    """The pair's loss histories, log scale."""
+    for run, meth in pair:
         s, v = store.history(run["run_id"], "loss")
         ax.plot(s, quantities.finite(v), color=color(meth), label=meth.upper())
     ax.set_yscale("log")
@@ -298,20 +279,25 @@ def f4(store, exp_runs, path, q=None):
     ax.set_ylabel("loss (mean squared Bellman residual)")
     ax.set_title("loss, log scale", fontsize=10)
     ax.legend(fontsize=8)
-    for ax, run, meth in ((axes[1, 0], t, "td"), (axes[1, 1], r, "rg")):
-        s, vals = quantities.value_history(store, run["run_id"], lay)
-        c = quantities.cells(lay)
-        for i in c["nonterminal"]:
-            ax.plot(s, vals[:, i], color=color(meth), alpha=0.5, lw=1)
-        for i in c["traps"] + c["goals"]:
-            ax.plot(s, vals[:, i], color="k", ls="--", lw=1)
-        thr = float(run.get("metrics.threshold", np.nan))
-        ax.axhline(thr, color="orange", lw=2, label=f"threshold r_s/(1-γ) = {thr:.3g}")
-        ax.set_xlabel("training step")
-        ax.set_ylabel("V of each cell")
-        ax.set_title(f"{meth.upper()} value dynamics (dashed: terminal cells)", fontsize=10)
-        ax.legend(fontsize=8)
-    ax = axes[1, 2]
+
+
+def _f4_dynamics(ax, store, run, meth: str, lay) -> None:
+    """One run's value of each cell over training, terminal cells dashed, the threshold."""
+    s, vals = quantities.value_history(store, run["run_id"], lay)
+    for i in lay.nonterminal:
+        ax.plot(s, vals[:, i], color=color(meth), alpha=0.5, lw=1)
+    for i in lay.traps + lay.goals:
+        ax.plot(s, vals[:, i], color="k", ls="--", lw=1)
+    thr = float(run.get("metrics.threshold", np.nan))
+    ax.axhline(thr, color="orange", lw=2, label=f"threshold r_s/(1-γ) = {thr:.3g}")
+    ax.set_xlabel("training step")
+    ax.set_ylabel("V of each cell")
+    ax.set_title(f"{meth.upper()} value dynamics (dashed: terminal cells)", fontsize=10)
+    ax.legend(fontsize=8)
+
+
+def _f4_outcomes(ax, runs: pd.DataFrame, q: pd.DataFrame) -> None:
+    """Per method, the trials that reach the goal and those with a bad policy."""
     m = method_of(runs)
     qi = q.set_index("run_id")
     labels, bad, good = [], [], []
@@ -330,12 +316,6 @@ def f4(store, exp_runs, path, q=None):
     ax.set_ylim(0, max([g + b for g, b in zip(good, bad, strict=True)] + [1]) * 1.35)
     ax.set_title("policy outcome over all trials", fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
-    fig.suptitle(
-        f"F4 · Grid World, TD beside RG from one init ({why}; init {r['params.init_fingerprint']})"
-    )
-    _save(fig, path)
-    seed = r["params.seed"]
-    return f"Pair: seed {seed} ({why}, matched by init_fingerprint). {caption(runs, group)}"
 
 
 def value_dynamics(store, exp_runs, path, e, title):
@@ -344,7 +324,7 @@ def value_dynamics(store, exp_runs, path, e, title):
     runs, group = exp_runs[e]
     fig, axes = plt.subplots(1, 3, figsize=(15, 3.6))
     lay = quantities.layout(runs.iloc[0])
-    c = quantities.cells(lay)
+    nonterminal = list(lay.nonterminal)
     for meth, r in _by_method(runs):
         rows = []
         steps = None
@@ -352,7 +332,7 @@ def value_dynamics(store, exp_runs, path, e, title):
             s, vals = quantities.value_history(store, rid, lay)
             if len(vals):
                 steps = s
-                rows.append(vals[:, c["nonterminal"]].mean(axis=1)[: len(s)])
+                rows.append(vals[:, nonterminal].mean(axis=1)[: len(s)])
         if rows:
             m = min(len(x) for x in rows)
             _band(axes[0], steps[:m], np.array([x[:m] for x in rows]), meth)
@@ -384,46 +364,16 @@ def f7(store, exp_runs, path):
     if e not in exp_runs:
         return not_run(path, "F7 · RG → TD across the switch", [e])
     runs, group = exp_runs[e]
-    child = runs[runs.get("tags.tdrg.init_run", pd.Series("", index=runs.index)).fillna("") != ""]
+    init = column(TAG_INIT_RUN)
+    child = runs[runs.get(init, pd.Series("", index=runs.index)).fillna("") != ""]
     by_id = store.runs.set_index("run_id")
     fig, axes = plt.subplots(1, 2, figsize=(13, 3.8))
     n = 0
     for _, ch in child.iterrows():
-        parent = ch["tags.tdrg.init_run"]
-        if parent not in by_id.index:
+        if ch[init] not in by_id.index:
             continue
         n += 1
-        ps, pv = store.history(parent, "loss")
-        cs, cv = store.history(ch["run_id"], "loss")
-        off = ps[-1] if len(ps) else 0
-        lbl = n == 1
-        axes[0].plot(
-            ps, quantities.finite(pv), color=color("rg"), label="RG stage" if lbl else None
-        )
-        axes[0].plot(
-            cs + off, quantities.finite(cv), color=color("td"), label="TD stage" if lbl else None
-        )
-        axes[0].axvline(off, color="k", ls=":", lw=1)
-        lay = quantities.layout(ch)
-        if lay is not None:
-            c = quantities.cells(lay)
-            s1, v1 = quantities.value_history(store, parent, lay)
-            s2, v2 = quantities.value_history(store, ch["run_id"], lay)
-            if len(v1):
-                axes[1].plot(
-                    s1,
-                    v1[:, c["nonterminal"]].mean(1),
-                    color=color("rg"),
-                    label="RG stage" if lbl else None,
-                )
-            if len(v2):
-                axes[1].plot(
-                    s2 + off,
-                    v2[:, c["nonterminal"]].mean(1),
-                    color=color("td"),
-                    label="TD stage" if lbl else None,
-                )
-            axes[1].axvline(off, color="k", ls=":", lw=1)
+        _f7_stages(axes, store, ch[init], ch, first=n == 1)
     thr = (
         float(runs["metrics.threshold"].dropna().iloc[0])
         if runs["metrics.threshold"].notna().any()
@@ -445,6 +395,29 @@ def f7(store, exp_runs, path):
     _save(fig, path)
     trials = f"{n} continued trial{'s' if n != 1 else ''}"
     return f"{trials} (parent run from tag tdrg.init_run). {caption(runs, group)}"
+
+
+def _f7_stages(axes, store, parent: str, ch: pd.Series, first: bool) -> None:
+    """One continued run after its RG parent: loss (left) and mean non-terminal V (right),
+    the TD stage shifted to start where the RG stage ends (dotted)."""
+    ps, pv = store.history(parent, "loss")
+    cs, cv = store.history(ch["run_id"], "loss")
+    off = ps[-1] if len(ps) else 0
+    rg_label, td_label = ("RG stage", "TD stage") if first else (None, None)
+    axes[0].plot(ps, quantities.finite(pv), color=color("rg"), label=rg_label)
+    axes[0].plot(cs + off, quantities.finite(cv), color=color("td"), label=td_label)
+    axes[0].axvline(off, color="k", ls=":", lw=1)
+    lay = quantities.layout(ch)
+    if lay is None:
+        return
+    nonterminal = list(lay.nonterminal)
+    s1, v1 = quantities.value_history(store, parent, lay)
+    s2, v2 = quantities.value_history(store, ch["run_id"], lay)
+    if len(v1):
+        axes[1].plot(s1, v1[:, nonterminal].mean(1), color=color("rg"), label=rg_label)
+    if len(v2):
+        axes[1].plot(s2 + off, v2[:, nonterminal].mean(1), color=color("td"), label=td_label)
+    axes[1].axvline(off, color="k", ls=":", lw=1)
 
 
 def cartpole(store, exp_runs, path, e, title):
@@ -513,11 +486,10 @@ def f11(store, exp_runs, path):
     runs, group = exp_runs[e]
     run = runs.iloc[0]
     lay = quantities.layout(run)
-    c = quantities.cells(lay)
     fig, axes = plt.subplots(1, 2, figsize=(13, 3.8))
     s, vals = quantities.value_history(store, run["run_id"], lay)
     for i in range(vals.shape[1]):
-        kind = "trap" if i in c["traps"] else "goal" if i in c["goals"] else "other"
+        kind = "trap" if i in lay.traps else "goal" if i in lay.goals else "other"
         col = {"trap": "#d62728", "goal": "#2ca02c", "other": "#999999"}[kind]
         axes[0].plot(s, vals[:, i], color=col, lw=1.5 if kind != "other" else 0.8)
     axes[0].plot([], [], color="#d62728", label="traps")
@@ -590,7 +562,24 @@ def a1(store, exp_runs, path):
     ran = [e for e in ENV_EXPS if e in sc]
     methods = sorted({m for e in ran for m in sc[e]["scores"]}, key=lambda m: (m != "td", m))
     fig, axes = plt.subplots(1, 3, figsize=(16, 3.8), gridspec_kw={"width_ratios": [1.6, 1, 1]})
-    ax = axes[0]
+    _a1_runs(axes[0], sc, ran, methods)
+    rows = _a1_iqm(axes[1], sc, ran, methods)
+    pi_txt = _a1_improvement(axes[2], sc, ran)
+    fig.suptitle(title)
+    _save(fig, path)
+    ranges = "; ".join(f"{e}: [{sc[e]['range'][0]:g}, {sc[e]['range'][1]:g}]" for e in ran)
+    missing = [e for e in ENV_EXPS if e not in sc]
+    caps = [f"{e}: {caption(exp_runs[e][0], exp_runs[e][1])}" for e in ran]
+    return (
+        f"Return ranges [R_min, R_max]: {ranges}. IQM: {'; '.join(rows)}. {pi_txt}. "
+        f"Bootstrap: percentile, {aggregate.N_RESAMPLES} resamples, seed {aggregate.SEED}. "
+        + (f"Not run: {', '.join(missing)}. " if missing else "")
+        + " ".join(caps)
+    )
+
+
+def _a1_runs(ax, sc: dict, ran: list[str], methods: list[str]) -> None:
+    """Each run's normalised late reward, per env and method."""
     for x, e in enumerate(ENV_EXPS):
         if e not in sc:
             ax.text(x, 0.5, "not run", ha="center", va="center", color="#999", rotation=90)
@@ -615,7 +604,10 @@ def a1(store, exp_runs, path):
     ax.set_title("per run (late-half mean of the reward history)", fontsize=10)
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3)
-    ax = axes[1]
+
+
+def _a1_iqm(ax, sc: dict, ran: list[str], methods: list[str]) -> list[str]:
+    """Per method the IQM over runs × envs with its interval; the caption's lines."""
     rows = []
     for i, m in enumerate(methods):
         mat = aggregate.score_matrix([sc[e]["scores"].get(m, np.zeros(0)) for e in ran])
@@ -633,7 +625,11 @@ def a1(store, exp_runs, path):
     ax.set_xlabel("IQM of normalised reward (runs × envs)")
     ax.set_title("IQM, 95% stratified bootstrap interval", fontsize=10)
     ax.grid(alpha=0.3, axis="x")
-    ax = axes[2]
+    return rows
+
+
+def _a1_improvement(ax, sc: dict, ran: list[str]) -> str:
+    """P(TD > RG) over the envs that ran both, and per env; the caption's sentence."""
     pair = [e for e in ran if {"td", "rg"} <= set(sc[e]["scores"])]
     pi_txt = "P(TD > RG): no env ran both TD and RG"
     if pair:
@@ -658,61 +654,7 @@ def a1(store, exp_runs, path):
     ax.set_xlabel("P(TD > RG) + ½ P(TD = RG)")
     ax.set_title("probability of improvement, 95% interval", fontsize=10)
     ax.grid(alpha=0.3, axis="x")
-    fig.suptitle(title)
-    _save(fig, path)
-    ranges = "; ".join(f"{e}: [{sc[e]['range'][0]:g}, {sc[e]['range'][1]:g}]" for e in ran)
-    missing = [e for e in ENV_EXPS if e not in sc]
-    caps = [f"{e}: {caption(exp_runs[e][0], exp_runs[e][1])}" for e in ran]
-    return (
-        f"Return ranges [R_min, R_max]: {ranges}. IQM: {'; '.join(rows)}. {pi_txt}. "
-        f"Bootstrap: percentile, {aggregate.N_RESAMPLES} resamples, seed {aggregate.SEED}. "
-        + (f"Not run: {', '.join(missing)}. " if missing else "")
-        + " ".join(caps)
-    )
-
-
-# --- a per-run strip beside a value claim --------------------------------------------------
-
-
-def value_strip(
-    values,
-    paper: float,
-    path: Path,
-    band: tuple[float, float] | None = None,
-    interval: tuple[float, float] | None = None,
-    log: bool = False,
-    label: str = "",
-) -> str:
-    """A small strip of one value claim: each run's value (dots), the paper's value (line),
-    the equivalence band around it (shaded) and our interval (bar), on a log x axis for
-    `log` (|values|, the claims' log10 scale). Returns its caption."""
-    v = np.asarray(values, float)
-    v = v[np.isfinite(v)]
-    if log:
-        v = np.abs(v)
-        v = v[v > 0]
-    fig, ax = plt.subplots(figsize=(4.8, 1.2))
-    if band is not None:
-        ax.axvspan(*band, color="#2ca02c", alpha=0.15, lw=0, label="equivalence band")
-    if interval is not None and all(np.isfinite(interval)):
-        ax.plot(interval, [0.5, 0.5], color="k", lw=3, alpha=0.6, label="our interval")
-    ax.axvline(paper, color="orange", lw=2, label=f"paper {paper:.3g}")
-    jit = np.linspace(0.25, 0.75, max(len(v), 1))[: len(v)]
-    ax.scatter(v, jit, s=14, color="#1f77b4", zorder=3, label=f"runs (n={len(v)})")
-    if log:
-        ax.set_xscale("log")
-    else:
-        from matplotlib.ticker import MaxNLocator
-
-        ax.xaxis.set_major_locator(MaxNLocator(5))
-    ax.set_ylim(0, 1)
-    ax.set_yticks([])
-    ax.set_xlabel(label or "value", fontsize=8)
-    ax.tick_params(axis="x", labelsize=7)
-    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.05), frameon=False)
-    _save(fig, path)
-    vals = ", ".join(f"{x:.3g}" for x in sorted(v))
-    return f"{len(v)} runs: {vals or 'none'}; paper {paper:.3g}."
+    return pi_txt
 
 
 # --- per-group comparison: any runs of one env/setting/gamma ----------------------------------
@@ -727,7 +669,7 @@ def _logged(store: Store, runs: pd.DataFrame, key: str) -> bool:
 def group_label(runs: pd.DataFrame) -> str:
     """'<env> · <setting> · γ <gamma>' of a group's first run."""
     r = runs.iloc[0]
-    parts = [str(r.get("params.env.name", "?")), str(r.get("tags.tdrg.setting", "?"))]
+    parts = [str(r.get("params.env.name", "?")), str(r.get(column(TAG_SETTING), "?"))]
     g = r.get("params.gamma")
     if isinstance(g, str) and g:
         parts.append(f"γ {g}")
@@ -822,8 +764,15 @@ def group_figures(
     fin = runs[runs["status"] == "FINISHED"]
     per = ", ".join(f"{k}: {v}" for k, v in method_of(runs).value_counts().sort_index().items())
     cap_runs = f"{len(runs)} runs ({per}), {len(runs) - len(fin)} not finished"
-    out = []
+    title, logged = _training_figure(store, fin, label, outdir / f"{stem}-training.png")
+    out = [(title, f"{stem}-training.png", f"{logged} over training steps. {cap_runs}.")]
+    title, cap = _final_figure(store, runs, fin, label, outdir / f"{stem}-final.png")
+    out.append((title, f"{stem}-final.png", cap))
+    return out
 
+
+def _training_figure(store: Store, fin: pd.DataFrame, label: str, path: Path) -> tuple[str, str]:
+    """Reward, loss and the logged value sets over training; (title, what is drawn)."""
     sets = [k for k in SETS if _logged(store, fin, k)]
     panels = [("reward", "accumulated reward", False), ("loss", "loss (log scale)", True)]
     panels += [(k, f"{k}: mean V over the set", False) for k in sets]
@@ -858,36 +807,41 @@ def group_figures(
         ax.set_title(key, fontsize=10)
     title = f"{label}: during training"
     fig.suptitle(f"{title} ({BAND})")
-    file = f"{stem}-training.png"
-    _save(fig, outdir / file)
-    logged = ", ".join(["reward", "loss", *sets])
-    out.append((title, file, f"{logged} over training steps. {cap_runs}."))
+    _save(fig, path)
+    return title, ", ".join(["reward", "loss", *sets])
 
+
+def _final_figure(
+    store: Store, runs: pd.DataFrame, fin: pd.DataFrame, label: str, path: Path
+) -> tuple[str, str]:
+    """The robustness curve (where logged) and the outcome counts; (title, caption)."""
     has_rob = not fin.empty and _logged(store, fin, "robust_reward")
     fig, axes = plt.subplots(
         1, 2 if has_rob else 1, figsize=(11 if has_rob else 5.5, 3.6), squeeze=False
     )
     axes = axes[0]
     if has_rob:
-        ax = axes[0]
-        al = quantities.alphas(fin.iloc[0])
-        for meth, r in _by_method(fin):
-            vals = np.array([quantities.robust(store, rid, al) for rid in r["run_id"]])
-            _band(ax, np.asarray(al, float), vals, meth, marker="o")
-        if len(al) > 2 and min(a for a in al if a > 0) * 100 < max(al):
-            ax.set_xscale("symlog", linthresh=min(a for a in al if a > 0))
-        ax.set_xlabel("noise scale α (param eval.alphas)")
-        ax.set_ylabel("accumulated reward of θ + α·ε")
-        ax.set_title("robustness", fontsize=10)
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
+        _robust_panel(axes[0], store, fin)
     oc_cap = _outcome_panel(axes[-1], runs)
     title = f"{label}: at the end of training"
     fig.suptitle(title)
-    file = f"{stem}-final.png"
-    _save(fig, outdir / file)
-    out.append((title, file, ("Robustness curve and " if has_rob else "") + f"outcomes: {oc_cap}."))
-    return out
+    _save(fig, path)
+    return title, ("Robustness curve and " if has_rob else "") + f"outcomes: {oc_cap}."
+
+
+def _robust_panel(ax, store: Store, fin: pd.DataFrame) -> None:
+    """Accumulated reward of the perturbed weights by noise scale, per method."""
+    al = quantities.alphas(fin.iloc[0])
+    for meth, r in _by_method(fin):
+        vals = np.array([quantities.robust(store, rid, al) for rid in r["run_id"]])
+        _band(ax, np.asarray(al, float), vals, meth, marker="o")
+    if len(al) > 2 and min(a for a in al if a > 0) * 100 < max(al):
+        ax.set_xscale("symlog", linthresh=min(a for a in al if a > 0))
+    ax.set_xlabel("noise scale α (param eval.alphas)")
+    ax.set_ylabel("accumulated reward of θ + α·ε")
+    ax.set_title("robustness", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
 
 
 FIGURES = {

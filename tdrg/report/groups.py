@@ -18,6 +18,16 @@ from functools import lru_cache
 import pandas as pd
 
 from tdrg.report.query import Store
+from tdrg.tracking.names import (
+    TAG_COMMIT,
+    TAG_ENV,
+    TAG_EXPERIMENT,
+    TAG_INIT_RUN,
+    TAG_REASON,
+    TAG_RUN_KEY,
+    TAG_SCALE,
+    column,
+)
 
 NOT_NUMBERS = (
     "tracking.",
@@ -77,12 +87,12 @@ def number_params(row: pd.Series) -> dict[str, str]:
 
 
 def stage(row: pd.Series) -> str:
-    parent = row.get("tags.tdrg.init_run")
+    parent = row.get(column(TAG_INIT_RUN))
     return "second" if isinstance(parent, str) and parent else "first"
 
 
 def diverged(runs: pd.DataFrame) -> pd.Series:
-    reason = runs.get("tags.tdrg.status_reason", pd.Series("", index=runs.index))
+    reason = runs.get(column(TAG_REASON), pd.Series("", index=runs.index))
     return (runs["status"] == "FAILED") & reason.fillna("").astype(str).str.startswith(DIVERGED)
 
 
@@ -93,7 +103,7 @@ def counted(store: Store) -> tuple[pd.DataFrame, pd.DataFrame]:
         return r, r
     keep = (r["status"] == "FINISHED") | diverged(r)
     c = r[keep]
-    col = "tags.tdrg.run_key"
+    col = column(TAG_RUN_KEY)
     if col in c:
         keyed = c[c[col].fillna("").astype(str) != ""].sort_values("start_time", kind="stable")
         repeated = keyed[keyed.duplicated(col, keep="last")]
@@ -102,15 +112,15 @@ def counted(store: Store) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 def _commit(row) -> str:
-    v = row.get("tags.tdrg.git_commit")
+    v = row.get(column(TAG_COMMIT))
     return v if isinstance(v, str) and v else "?"
 
 
 def _key_fields(row: pd.Series) -> dict:
     p = number_params(row)
-    scale = row.get("tags.tdrg.scale") or p.get("scale.name", "?")
+    scale = row.get(column(TAG_SCALE)) or p.get("scale.name", "?")
     return {
-        "env": p.get("env.name", row.get("tags.tdrg.env", "?")),
+        "env": p.get("env.name", row.get(column(TAG_ENV), "?")),
         "setting": p.get("setting.name", "?"),
         "gamma": p.get("gamma", "?"),
         "scale": scale if isinstance(scale, str) else "?",
@@ -191,54 +201,66 @@ def groups(store: Store, experiments: list[str] | None = None) -> list[Group]:
     cols = list(fields.columns)
     out: list[Group] = []
     by_run: dict[str, Group] = {}
-    firsts = fields[fields["stage"] == "first"]
-    seconds = fields[fields["stage"] == "second"]
-    for part in (firsts, seconds):
+    for stage_name in ("first", "second"):  # firsts first: continued runs look up their parents
+        part = fields[fields["stage"] == stage_name]
         if part.empty:
             continue
         for vals, idx in part.groupby(cols, sort=True).groups.items():
-            f = dict(zip(cols, vals, strict=True))
-            g_runs = runs.loc[idx]
-            row = g_runs.iloc[0]
-            ours = number_params(row)
-            method = str(row.get("params.method.name", "td"))
-            methods = set(g_runs.get("params.method.name", pd.Series(dtype=str)).dropna())
-            if f["stage"] == "first":
-                matched = [
-                    e
-                    for e in cands
-                    if methods <= set(preset_methods(e))
-                    and (ref := preset_params(e, f["scale"], method)) is not None
-                    and not differences(ours, ref)
-                ]
-            else:  # continued runs: the experiments of the runs they continue
-                parents = g_runs["tags.tdrg.init_run"].map(by_run.get)
-                matched = sorted({e for p in parents.dropna() for e in p.experiments})
-            ref = None
-            if matched and f["stage"] == "first":
-                ref = preset_params(matched[0], f["scale"], method)
-            elif f["stage"] == "first":
-                tagged = row.get("tags.tdrg.experiment")
-                if isinstance(tagged, str) and tagged in cands:
-                    ref = preset_params(tagged, f["scale"], method)
-                if ref is None:
-                    ref = base_params(f["env"], f["setting"], f["scale"])
-            over = differences(ours, ref) if ref is not None else {}
-            g = Group(
-                key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['commit'])}"
-                f"-{f['stage']}-{f['config']}",
-                label=label(f, matched, over),
-                runs=g_runs,
-                fields=f,
-                overrides=over,
-                experiments=matched,
-            )
+            g = _group(dict(zip(cols, vals, strict=True)), runs.loc[idx], cands, by_run)
             out.append(g)
-            for rid in g_runs["run_id"]:
+            for rid in g.runs["run_id"]:
                 by_run[rid] = g
     for g in out:  # runs of the same config that do not count (killed, failed otherwise)
         g.excluded = _excluded_like(g, other)
     return out
+
+
+def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Group]) -> Group:
+    """The group of runs `g_runs` (key fields `f`), matched and labelled."""
+    row = g_runs.iloc[0]
+    ours = number_params(row)
+    method = str(row.get("params.method.name", "td"))
+    if f["stage"] == "first":
+        methods = set(g_runs.get("params.method.name", pd.Series(dtype=str)).dropna())
+        matched = [
+            e
+            for e in cands
+            if methods <= set(preset_methods(e))
+            and (ref := preset_params(e, f["scale"], method)) is not None
+            and not differences(ours, ref)
+        ]
+    else:  # continued runs: the experiments of the runs they continue
+        parents = g_runs[column(TAG_INIT_RUN)].map(by_run.get)
+        matched = sorted({e for p in parents.dropna() for e in p.experiments})
+    ref = _reference(f, matched, row, cands, method)
+    over = differences(ours, ref) if ref is not None else {}
+    return Group(
+        key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['commit'])}"
+        f"-{f['stage']}-{f['config']}",
+        label=label(f, matched, over),
+        runs=g_runs,
+        fields=f,
+        overrides=over,
+        experiments=matched,
+    )
+
+
+def _reference(
+    f: dict, matched: list[str], row: pd.Series, cands: list[str], method: str
+) -> dict[str, str] | None:
+    """The params a first-stage group's overrides are read against: its matched preset, else
+    the preset it is tagged with, else its env's base config; None for continued runs."""
+    if f["stage"] != "first":
+        return None
+    if matched:
+        return preset_params(matched[0], f["scale"], method)
+    ref = None
+    tagged = row.get(column(TAG_EXPERIMENT))
+    if isinstance(tagged, str) and tagged in cands:
+        ref = preset_params(tagged, f["scale"], method)
+    if ref is None:
+        ref = base_params(f["env"], f["setting"], f["scale"])
+    return ref
 
 
 def _excluded_like(g: Group, other: pd.DataFrame) -> pd.DataFrame:

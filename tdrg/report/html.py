@@ -7,6 +7,7 @@ import html
 import math
 
 from tdrg.report import stats
+from tdrg.report.verdicts import tally
 
 CSS = "\n".join(
     [
@@ -113,14 +114,31 @@ def page(
     summaries: dict | None = None,
     group_figs: dict | None = None,
 ) -> str:
+    """The whole page: header and verdict counts, judged rows, groups, figures, claims not
+    run, runs left out."""
     e = html.escape
-    families, summaries, group_figs = families or {}, summaries or {}, group_figs or {}
-    counts: dict[str, int] = {}
-    for v in verdicts:
-        counts[v.verdict] = counts.get(v.verdict, 0) + 1
     judged = [v for v in verdicts if v.verdict != stats.NOT_RUN]
     not_run = [v for v in verdicts if v.verdict == stats.NOT_RUN]
-    out = [
+    out = _head(meta, tally(verdicts), left_out, groups)
+    out += [_row(v, e) for v in judged]
+    out.append("</tbody></table>")
+    out += _groups(groups, families or {}, summaries or {}, group_figs or {})
+    out.append("<h2 id='figures'>Figures</h2>")
+    for name, png, cap in figures:
+        out.append(
+            f"<figure id='{e(name)}'><img src='{e(png)}' alt='{e(name)}'>"
+            f"<figcaption><b>{e(name)}.</b> {e(cap)}</figcaption></figure>"
+        )
+    out += _not_run(not_run)
+    out += _left_out(left_out)
+    out.append("</body></html>")
+    return "\n".join(out)
+
+
+def _head(meta: dict, counts: dict[str, int], left_out, groups) -> list[str]:
+    """From the doctype to the verdict table's header: store, filters, counts, the rules."""
+    e = html.escape
+    return [
         "<!doctype html><html lang='en'><head><meta charset='utf-8'>",
         "<meta name='viewport' content='width=device-width,initial-scale=1'>",
         f"<title>tdrg report</title><style>{CSS}</style></head><body>",
@@ -130,9 +148,7 @@ def page(
         f"left out · {len(groups)} groups · Monte Carlo seed {meta['seed']} · every test at 5 %."
         "</p>",
         "<p class='summary'>"
-        + "".join(
-            f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in sorted(counts.items())
-        )
+        + "".join(f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in counts.items())
         + "</p>",
         "<h2 id='verdicts'>Verdicts</h2>",
         "<p class='meta'>One row per claim of <code>tdrg/conf/claims.yaml</code> and group of runs "
@@ -143,16 +159,19 @@ def page(
         "paper's value (black).</p>",
         HEAD.format(id="id='verdict-table'"),
     ]
-    out += [_row(v, e) for v in judged]
-    out.append("</tbody></table>")
-    out.append("<h2 id='groups'>Groups</h2>")
-    out.append(
+
+
+def _groups(groups, families: dict, summaries: dict, group_figs: dict) -> list[str]:
+    """The groups section: per group its key, family size, summary lines and figures."""
+    e = html.escape
+    out = [
+        "<h2 id='groups'>Groups</h2>",
         "<p class='meta'>A group: env, setting, γ, scale, the full code version (+dirty "
         "included), the stage, and every numbers-defining param (docs/report.md). Family: the "
         "claims judged in the group; Holm keeps P(any false contradiction) ≤ 5 %; each "
         "reproduced verdict is its own 5 % test, so at most 0.05 × family false reproductions "
-        "are expected if no claim held.</p>"
-    )
+        "are expected if no claim held.</p>",
+    ]
     for g in groups:
         m = families.get(g.key, 0)
         out.append(
@@ -170,29 +189,30 @@ def page(
                 f"<figure><img src='{e(png)}' alt='{e(png)}'><figcaption>{e(cap)}</figcaption>"
                 "</figure>"
             )
-    out.append("<h2 id='figures'>Figures</h2>")
-    for name, png, cap in figures:
-        out.append(
-            f"<figure id='{e(name)}'><img src='{e(png)}' alt='{e(name)}'>"
-            f"<figcaption><b>{e(name)}.</b> {e(cap)}</figcaption></figure>"
-        )
-    out.append("<h2 id='not-run'>Not run</h2>")
-    if not_run:
-        out.append(HEAD.format(id="id='not-run-table'"))
-        out += [_row(v, e) for v in not_run]
-        out.append("</tbody></table>")
-    else:
-        out.append("<p>None: every claim has runs of its config.</p>")
-    out.append("<h2 id='left-out'>Runs left out (not FINISHED and not diverged, or repeated)</h2>")
-    if left_out:
-        out.append(
-            "<table><thead><tr><th>run</th><th>experiment</th><th>status</th>"
-            "<th>tdrg.status_reason</th></tr></thead><tbody>"
-        )
-        for r in left_out:
-            out.append("<tr>" + "".join(f"<td>{e(str(x))}</td>" for x in r) + "</tr>")
-        out.append("</tbody></table>")
-    else:
-        out.append("<p>None.</p>")
-    out.append("</body></html>")
-    return "\n".join(out)
+    return out
+
+
+def _not_run(not_run) -> list[str]:
+    """The claims without runs of their config, in the verdict table's columns."""
+    out = ["<h2 id='not-run'>Not run</h2>"]
+    if not not_run:
+        return [*out, "<p>None: every claim has runs of its config.</p>"]
+    out.append(HEAD.format(id="id='not-run-table'"))
+    out += [_row(v, html.escape) for v in not_run]
+    out.append("</tbody></table>")
+    return out
+
+
+def _left_out(left_out) -> list[str]:
+    """The runs not counted (not FINISHED and not diverged, or repeated), with their reason."""
+    out = ["<h2 id='left-out'>Runs left out (not FINISHED and not diverged, or repeated)</h2>"]
+    if not left_out:
+        return [*out, "<p>None.</p>"]
+    out.append(
+        "<table><thead><tr><th>run</th><th>experiment</th><th>status</th>"
+        "<th>tdrg.status_reason</th></tr></thead><tbody>"
+    )
+    for r in left_out:
+        out.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in r) + "</tr>")
+    out.append("</tbody></table>")
+    return out

@@ -130,43 +130,65 @@ def need(c: Claim, numbers: dict | None = None) -> Need | None:
     """The runs that would decide claim c: at our effect (numbers of a judged row) when they
     define one, else at the paper's. None for conjunctions (the largest part decides)."""
     nums = numbers or {}
-    n_ours = int(nums.get("n", 0) or 0)
-    if c.kind == "value":
-        target, tol = (
-            (math.log10(abs(c.paper)), c.log_tol) if c.scale == "log10" else (c.paper, c.tol)
-        )
-        sd = nums.get("sd", math.nan)
-        if n_ours >= 2 and math.isfinite(sd) and sd > 0:
-            return value_need(target, tol, nums["mean"], sd, "our mean and spread")
-        return value_need(target, tol, target, tol, "the paper's value, spread = tol assumed")
-    if c.kind in ("paired", "trend"):
-        sd, mean = nums.get("sd", math.nan), nums.get("mean", math.nan)
-        sign = -1.0 if c.direction in ("less", "decreasing") else 1.0
-        shift = (c.margin or 0.0) if c.direction == "greater_equal" else 0.0
-        if n_ours >= 3 and math.isfinite(sd) and sd > 0:
-            return t_need(sign * (mean + shift) / sd, "our effect")
-        if n_ours >= 3 and sd == 0 and mean + shift != 0:
-            return t_need(math.copysign(math.inf, sign * (mean + shift)), "our effect (no spread)")
-        return t_need(ASSUMED_DZ, f"an assumed d_z = {ASSUMED_DZ} (the paper gives no spread)")
-    if c.kind == "mcnemar":
-        if n_ours >= 1 and nums.get("a_only", 0) + nums.get("b_only", 0) > 0:
-            return mcnemar_need(nums["a_only"] / n_ours, nums["b_only"] / n_ours, "our pairs")
-        pa, pb = _paper_rates(c)
-        return mcnemar_need(pa * (1 - pb), pb * (1 - pa), "the paper's counts, independent")
-    if c.kind == "rate":
-        pk, pn = c.paper["k"], c.paper["n"]
-        if n_ours:
-            return rate_need(pk, pn, nums["k"] / n_ours, "our rate")
-        return rate_need(pk, pn, pk / pn, "the paper's rate")
-    if c.kind == "all":
-        if n_ours:
-            return all_need(nums["e"] / n_ours, "our exception rate")
-        return all_need(0.0, "the paper's (no exception)")
-    if c.kind == "typical":
-        if n_ours:
-            return typical_need(nums["k"] / n_ours, "our share")
-        return typical_need(1.0, "the paper's (every run shows it)")
-    return None
+    rule = NEEDS.get(c.kind)
+    return rule(c, nums, int(nums.get("n", 0) or 0)) if rule is not None else None
+
+
+def _value_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    target, tol = (math.log10(abs(c.paper)), c.log_tol) if c.scale == "log10" else (c.paper, c.tol)
+    sd = nums.get("sd", math.nan)
+    if n_ours >= 2 and math.isfinite(sd) and sd > 0:
+        return value_need(target, tol, nums["mean"], sd, "our mean and spread")
+    return value_need(target, tol, target, tol, "the paper's value, spread = tol assumed")
+
+
+def _t_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    sd, mean = nums.get("sd", math.nan), nums.get("mean", math.nan)
+    sign = -1.0 if c.direction in ("less", "decreasing") else 1.0
+    shift = (c.margin or 0.0) if c.direction == "greater_equal" else 0.0
+    if n_ours >= 3 and math.isfinite(sd) and sd > 0:
+        return t_need(sign * (mean + shift) / sd, "our effect")
+    if n_ours >= 3 and sd == 0 and mean + shift != 0:
+        return t_need(math.copysign(math.inf, sign * (mean + shift)), "our effect (no spread)")
+    return t_need(ASSUMED_DZ, f"an assumed d_z = {ASSUMED_DZ} (the paper gives no spread)")
+
+
+def _mcnemar_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    if n_ours >= 1 and nums.get("a_only", 0) + nums.get("b_only", 0) > 0:
+        return mcnemar_need(nums["a_only"] / n_ours, nums["b_only"] / n_ours, "our pairs")
+    pa, pb = _paper_rates(c)
+    return mcnemar_need(pa * (1 - pb), pb * (1 - pa), "the paper's counts, independent")
+
+
+def _rate_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    pk, pn = c.paper["k"], c.paper["n"]
+    if n_ours:
+        return rate_need(pk, pn, nums["k"] / n_ours, "our rate")
+    return rate_need(pk, pn, pk / pn, "the paper's rate")
+
+
+def _all_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    if n_ours:
+        return all_need(nums["e"] / n_ours, "our exception rate")
+    return all_need(0.0, "the paper's (no exception)")
+
+
+def _typical_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    if n_ours:
+        return typical_need(nums["k"] / n_ours, "our share")
+    return typical_need(1.0, "the paper's (every run shows it)")
+
+
+NEEDS = {
+    "value": _value_need,
+    "paired": _t_need,
+    "trend": _t_need,
+    "mcnemar": _mcnemar_need,
+    "rate": _rate_need,
+    "all": _all_need,
+    "typical": _typical_need,
+}
+"""Per claim kind: (claim, our numbers, our n) -> the runs that would decide it."""
 
 
 def _paper_rates(c: Claim) -> tuple[float, float]:

@@ -9,8 +9,10 @@ import math
 import numpy as np
 import pandas as pd
 
+from tdrg.envs.gridworld import Layout, layout_from_param
 from tdrg.report.claims import FINAL_METRICS
 from tdrg.report.query import Store
+from tdrg.tracking.names import TAG_INIT_RUN, column
 
 FMAX = np.finfo(float).max
 FINAL = FINAL_METRICS
@@ -24,25 +26,15 @@ def finite(v: np.ndarray) -> np.ndarray:
     return v
 
 
-def layout(row: pd.Series) -> tuple[str, ...] | None:
-    """The Grid World map of a run (param `env.layout`), or None."""
+def layout(row: pd.Series) -> Layout | None:
+    """The Grid World map of a run (param `env.layout`), or None (no map, or not a map)."""
     raw = row.get("params.env.layout")
     if not isinstance(raw, str) or not raw:
         return None
     try:
-        rows = ast.literal_eval(raw)
-    except (ValueError, SyntaxError):
-        rows = raw.strip("[]").replace("'", "").replace('"', "").split(",")
-    return tuple(str(r).strip() for r in rows)
-
-
-def cells(lay: tuple[str, ...]) -> dict[str, list[int]]:
-    flat = "".join(lay)
-    kinds = {"T": "traps", "G": "goals"}
-    out = {"traps": [], "goals": [], "nonterminal": []}
-    for i, ch in enumerate(flat):
-        out[kinds.get(ch, "nonterminal")].append(i)
-    return out
+        return layout_from_param(raw)
+    except ValueError:
+        return None
 
 
 def halves(v: np.ndarray) -> tuple[float, float]:
@@ -54,9 +46,9 @@ def halves(v: np.ndarray) -> tuple[float, float]:
     return (float(np.mean(v[:h])), float(np.mean(v[v.size - h :])))
 
 
-def value_history(store: Store, rid: str, lay) -> tuple[np.ndarray, np.ndarray]:
+def value_history(store: Store, rid: str, lay: Layout) -> tuple[np.ndarray, np.ndarray]:
     """(steps, cell values (points, cells)) of a Grid World run."""
-    n = len("".join(lay))
+    n = lay.n_cells
     hs = [store.history(rid, f"V_s{i}") for i in range(n)]
     if not hs or any(len(h[0]) == 0 for h in hs):
         return np.zeros(0, dtype=np.int64), np.zeros((0, n))
@@ -65,79 +57,108 @@ def value_history(store: Store, rid: str, lay) -> tuple[np.ndarray, np.ndarray]:
     return steps[:m], np.stack([finite(h[1][:m]) for h in hs], axis=1)
 
 
+GRID = (
+    "V_nonterminal_mean",
+    "V_nonterminal_min",
+    "V_goal",
+    "V_all_fall",
+    "traps_highest",
+    "goal_lowest",
+)
+"""The Grid World cell-value quantities (NaN for a run without a map or values)."""
+
+
 def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
     """One row per run: every quantity of claims.QUANTITIES that the run defines (else NaN)."""
-    rows = []
     final_loss = dict(
         zip(store.runs["run_id"], store.runs.get("metrics.final_loss", np.nan), strict=False)
     )
+    rows = []
     for _, r in runs.iterrows():
         rid = r["run_id"]
         q: dict[str, float] = {"run_id": rid}
         for k in FINAL:
             q[k] = float(finite([r.get(f"metrics.{k}", np.nan)])[0])
-        _, rew = store.history(rid, "reward")
-        rew = finite(rew)
-        e, late = halves(rew)
-        q["reward"] = late - e
-        q["reward_late"] = late
-        ls, loss = store.history(rid, "loss")
-        loss = finite(loss)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            e, late = halves(np.log10(loss))
-        q["loss"] = late - e  # in decades: a loss trend is judged on log10 loss
-        q["loss_rises_late"] = rises_late(ls, loss)
-        q["loss_max_early"] = math.nan
-        if loss.size:
-            cut = ls[0] + 0.1 * (ls[-1] - ls[0])
-            q["loss_max_early"] = float(np.nanmax(loss[ls <= cut]))
-        parent = r.get("tags.tdrg.init_run")
-        q["parent_final_loss"] = (
-            float(final_loss.get(parent, np.nan))
-            if isinstance(parent, str) and parent
-            else math.nan
-        )
-        levels = [v for v in (q["parent_final_loss"], q["final_loss"]) if math.isfinite(v)]
-        level = max(levels) if levels else math.nan
-        q["loss_spike_ratio"] = (
-            q["loss_max_early"] / level if math.isfinite(level) and level > 0 else math.nan
-        )
-        al = alphas(r)
-        curve = robust(store, rid, al) if al else np.zeros(0)
-        q["robust_mean"] = float(np.mean(curve)) if curve.size else math.nan
-        q["robust_decrement"] = math.nan
-        if curve.size > 1 and al[0] == 0:
-            q["robust_decrement"] = float(np.mean(curve[0] - curve[1:]))
-        for k in (
-            "V_nonterminal_mean",
-            "V_nonterminal_min",
-            "V_goal",
-            "V_all_fall",
-            "traps_highest",
-            "goal_lowest",
-        ):
-            q[k] = math.nan
+        q.update(_history_quantities(store, rid))
+        q.update(_continuation_quantities(q, r, final_loss))
+        q.update(_robust_quantities(store, r))
+        q.update(dict.fromkeys(GRID, math.nan))
         lay = layout(r)
         if lay is not None:
-            c = cells(lay)
-            _, vals = value_history(store, rid, lay)
-            if len(vals):
-                v = vals[-1]
-                q["V_nonterminal_mean"] = float(np.mean(v[c["nonterminal"]]))
-                q["V_nonterminal_min"] = float(np.min(v[c["nonterminal"]]))
-                if len(vals) >= 2:
-                    h = len(vals) // 2
-                    early, late_v = vals[:h].mean(axis=0), vals[len(vals) - h :].mean(axis=0)
-                    q["V_all_fall"] = float(np.all(late_v < early))
-                q["V_goal"] = float(np.mean(v[c["goals"]]))
-                order = np.argsort(-v)
-                nt = len(c["traps"])
-                q["traps_highest"] = float(set(order[:nt]) == set(c["traps"]))
-                q["goal_lowest"] = float(np.argmin(v) in c["goals"])
-                e, late = halves(vals[:, c["nonterminal"]].mean(axis=1))
-                q["V_nonterminal_mean_trend"] = late - e
+            q.update(_grid_quantities(store, rid, lay))
         rows.append(q)
     return pd.DataFrame(rows)
+
+
+def _history_quantities(store: Store, rid: str) -> dict[str, float]:
+    """Reward and loss trends (late minus early half; loss in decades), the late reward, the
+    late loss rise and the largest loss of the first tenth of training."""
+    q: dict[str, float] = {}
+    _, rew = store.history(rid, "reward")
+    e, late = halves(finite(rew))
+    q["reward"] = late - e
+    q["reward_late"] = late
+    ls, loss = store.history(rid, "loss")
+    loss = finite(loss)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e, late = halves(np.log10(loss))
+    q["loss"] = late - e  # in decades: a loss trend is judged on log10 loss
+    q["loss_rises_late"] = rises_late(ls, loss)
+    q["loss_max_early"] = math.nan
+    if loss.size:
+        cut = ls[0] + 0.1 * (ls[-1] - ls[0])
+        q["loss_max_early"] = float(np.nanmax(loss[ls <= cut]))
+    return q
+
+
+def _continuation_quantities(q: dict, r: pd.Series, final_loss: dict) -> dict[str, float]:
+    """A continued run: its parent's final loss and the early loss spike over the higher of
+    the parent's and its own final level."""
+    parent = r.get(column(TAG_INIT_RUN))
+    parent_loss = (
+        float(final_loss.get(parent, np.nan)) if isinstance(parent, str) and parent else math.nan
+    )
+    levels = [v for v in (parent_loss, q["final_loss"]) if math.isfinite(v)]
+    level = max(levels) if levels else math.nan
+    spike = q["loss_max_early"] / level if math.isfinite(level) and level > 0 else math.nan
+    return {"parent_final_loss": parent_loss, "loss_spike_ratio": spike}
+
+
+def _robust_quantities(store: Store, r: pd.Series) -> dict[str, float]:
+    """The robustness curve's mean over alphas and its decrement R(0) - R(alpha > 0)."""
+    al = alphas(r)
+    curve = robust(store, r["run_id"], al) if al else np.zeros(0)
+    dec = math.nan
+    if curve.size > 1 and al[0] == 0:
+        dec = float(np.mean(curve[0] - curve[1:]))
+    return {
+        "robust_mean": float(np.mean(curve)) if curve.size else math.nan,
+        "robust_decrement": dec,
+    }
+
+
+def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:
+    """The Grid World quantities from the final cell values (and their history)."""
+    _, vals = value_history(store, rid, lay)
+    if not len(vals):
+        return {}
+    nonterminal, traps, goals = list(lay.nonterminal), list(lay.traps), list(lay.goals)
+    v = vals[-1]
+    q = {
+        "V_nonterminal_mean": float(np.mean(v[nonterminal])),
+        "V_nonterminal_min": float(np.min(v[nonterminal])),
+    }
+    if len(vals) >= 2:
+        h = len(vals) // 2
+        early, late_v = vals[:h].mean(axis=0), vals[len(vals) - h :].mean(axis=0)
+        q["V_all_fall"] = float(np.all(late_v < early))
+    q["V_goal"] = float(np.mean(v[goals]))
+    order = np.argsort(-v)
+    q["traps_highest"] = float(set(order[: len(traps)]) == set(traps))
+    q["goal_lowest"] = float(np.argmin(v) in goals)
+    e, late = halves(vals[:, nonterminal].mean(axis=1))
+    q["V_nonterminal_mean_trend"] = late - e
+    return q
 
 
 def rises_late(steps: np.ndarray, loss: np.ndarray) -> float:

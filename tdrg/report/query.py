@@ -11,10 +11,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from tdrg.tracking.names import sqlite_path  # noqa: F401  (the one parser; ui.py, __main__.py)
+from tdrg.tracking.names import (
+    TAG_COMMIT,
+    TAG_EXPERIMENT,
+    TAG_SCALE,
+    TAG_SWEEP,
+    column,
+    sqlite_path,
+)
 
-TAG_EXPERIMENT = "tdrg.experiment"
-TAG_COMMIT = "tdrg.git_commit"
 REPORT_EXPERIMENT = "tdrg-report"
 
 
@@ -112,31 +117,15 @@ def load(
         raise ReportError(str(e)) from e
     mlflow.set_tracking_uri(uri)
     exps = [e for e in client.search_experiments() if e.name != REPORT_EXPERIMENT]
-    filt = []  # every tdrg run, preset or not (kept below: a tdrg.* commit or experiment tag)
-    if experiments and len(experiments) == 1:  # tags take = / != / LIKE, not IN
-        filt = [f"tags.`{TAG_EXPERIMENT}` = '{experiments[0]}'"]
-    if sweep:
-        filt.append(f"tags.`tdrg.sweep` = '{sweep}'")
-    if commit:
-        filt.append(f"tags.`tdrg.git_commit` LIKE '{commit}%'")
-    if scale:
-        filt.append(f"tags.`tdrg.scale` = '{scale}'")
     if not exps:
         return Store(uri, pd.DataFrame())
     runs = mlflow.search_runs(
         experiment_ids=[e.experiment_id for e in exps],
-        filter_string=" and ".join(filt) if filt else "",
+        filter_string=" and ".join(_filters(experiments, sweep, commit, scale)),
         output_format="pandas",
         max_results=200000,
     )
-    if not runs.empty:
-        tagged = pd.Series(False, index=runs.index)
-        for t in (TAG_COMMIT, TAG_EXPERIMENT):
-            if f"tags.{t}" in runs:
-                tagged |= runs[f"tags.{t}"].fillna("").astype(str) != ""
-        runs = runs[tagged].reset_index(drop=True)
-    if experiments and not runs.empty:
-        runs = runs[runs[f"tags.{TAG_EXPERIMENT}"].isin(experiments)].reset_index(drop=True)
+    runs = _tdrg_runs(runs, experiments)
     store = Store(uri, runs)
     if runs.empty:
         return store
@@ -147,3 +136,33 @@ def load(
         keys = {r: [c[8:] for c in runs.columns if c.startswith("metrics.")] for r in done}
         store.histories = histories_api(client, done, lambda r: keys[r])
     return store
+
+
+def _filters(
+    experiments: list[str] | None, sweep: str | None, commit: str | None, scale: str | None
+) -> list[str]:
+    """The search_runs filter clauses of the report's filters (every tdrg run when none:
+    `_tdrg_runs` keeps those with a tdrg commit or experiment tag)."""
+    filt = []
+    if experiments and len(experiments) == 1:  # tags take = / != / LIKE, not IN
+        filt = [f"tags.`{TAG_EXPERIMENT}` = '{experiments[0]}'"]
+    if sweep:
+        filt.append(f"tags.`{TAG_SWEEP}` = '{sweep}'")
+    if commit:
+        filt.append(f"tags.`{TAG_COMMIT}` LIKE '{commit}%'")
+    if scale:
+        filt.append(f"tags.`{TAG_SCALE}` = '{scale}'")
+    return filt
+
+
+def _tdrg_runs(runs: pd.DataFrame, experiments: list[str] | None) -> pd.DataFrame:
+    """The runs that tdrg made (a commit or experiment tag), of `experiments` if given."""
+    if not runs.empty:
+        tagged = pd.Series(False, index=runs.index)
+        for t in (TAG_COMMIT, TAG_EXPERIMENT):
+            if column(t) in runs:
+                tagged |= runs[column(t)].fillna("").astype(str) != ""
+        runs = runs[tagged].reset_index(drop=True)
+    if experiments and not runs.empty:
+        runs = runs[runs[column(TAG_EXPERIMENT)].isin(experiments)].reset_index(drop=True)
+    return runs

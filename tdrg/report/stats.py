@@ -424,15 +424,3 @@ def clopper_pearson(k: int, n: int, level: float = LEVEL) -> tuple[float, float]
         return (math.nan, math.nan)
     ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="exact")
     return (float(ci.low), float(ci.high))
-
-
-def band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean and 95 % t-band over axis 0 of (trials, points); NaN-aware."""
-    c = np.asarray(curves, float)
-    m = np.nanmean(c, axis=0)
-    n = np.sum(np.isfinite(c), axis=0)
-    sd = np.nanstd(c, axis=0, ddof=1) if c.shape[0] > 1 else np.zeros_like(m)
-    half = np.where(
-        n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(np.maximum(n, 1)), 0
-    )
-    return m, m - half, m + half

@@ -7,7 +7,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tdrg.report.query import sqlite_path
+from tdrg.config import DEFAULT_STORE_URI
+from tdrg.tracking.names import sqlite_path
 
 
 def links(uri: str, base: str) -> list[tuple[str, str]]:
@@ -33,7 +34,7 @@ def links(uri: str, base: str) -> list[tuple[str, str]]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m tdrg.report.ui")
-    p.add_argument("--uri", default="sqlite:///mlruns/mlflow.db")
+    p.add_argument("--uri", default=DEFAULT_STORE_URI)
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", default="5000")
     a = p.parse_args(argv)

@@ -19,8 +19,17 @@ from tdrg.report import power, quantities, stats
 from tdrg.report.power import command
 from tdrg.report.query import Store
 from tdrg.report.stats import CONTRADICTED, INCONCLUSIVE, NOT_RUN, REPRODUCED
+from tdrg.tracking.names import TAG_METHOD, column
 
-__all__ = ["REPRODUCED", "CONTRADICTED", "INCONCLUSIVE", "NOT_RUN", "Verdict", "all_verdicts"]
+__all__ = [
+    "REPRODUCED",
+    "CONTRADICTED",
+    "INCONCLUSIVE",
+    "NOT_RUN",
+    "Verdict",
+    "all_verdicts",
+    "tally",
+]
 
 
 @dataclass
@@ -60,7 +69,7 @@ def fmt_ci(ci) -> str:
 
 
 def method_of(runs: pd.DataFrame) -> pd.Series:
-    return runs["tags.tdrg.method"].fillna(runs.get("params.method.name"))
+    return runs[column(TAG_METHOD)].fillna(runs.get("params.method.name"))
 
 
 def select(runs: pd.DataFrame, c: claims_mod.Claim) -> pd.DataFrame:
@@ -124,153 +133,240 @@ def _holds(q: pd.DataFrame, cond: str) -> pd.Series:
     return q.eval(cond).fillna(False).astype(bool) if len(q) else pd.Series(dtype=bool)
 
 
+def _not_counted(g: groups_mod.Group) -> list[str]:
+    """The row's note on the group's runs left out of every statistic."""
+    nx = 0 if g.excluded is None else len(g.excluded)
+    if not nx:
+        return []
+    st = g.excluded["status"].value_counts()
+    return [
+        f"{nx} not counted ({', '.join(f'{k} {n}' for k, n in st.items())}: not FINISHED, "
+        "not diverged, or repeated)"
+    ]
+
+
+@dataclass
+class _Row:
+    """What one claim kind's rule reads: the claim, the selected runs, their quantities, the
+    diverged runs among them; and what it writes: the verdict row, the exclusion notes."""
+
+    c: claims_mod.Claim
+    runs: pd.DataFrame
+    q: pd.DataFrame
+    div: set[str]
+    v: Verdict
+    excl: list[str]
+
+
+def _paired(r: _Row) -> stats.Decision:
+    """A vs B on shared inits: the sign-flip test on the paired differences."""
+    c, q, v = r.c, r.q, r.v
+    ra, rb = _paired_runs(r)
+    xa, xb = q.loc[ra, c.metric].to_numpy(float), q.loc[rb, c.metric].to_numpy(float)
+    if c.scale == "log10":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xa, xb = np.log10(np.abs(xa)), np.log10(np.abs(xb))
+    ok = np.isfinite(xa) & np.isfinite(xb)
+    bad = [(a, b) for (a, b), k in zip(zip(ra, rb, strict=True), ok, strict=True) if not k]
+    if bad:
+        nd = sum(1 for a, b in bad if a in r.div or b in r.div)
+        r.excl.append(
+            f"{len(bad)} pairs without a finite {c.metric}"
+            + (f" ({nd} with a diverged run)" if nd else "")
+        )
+    d = stats.paired(xa[ok], xb[ok], c.direction, c.margin or 0.0)
+    n = d.numbers
+    unit = "log10 " if c.scale == "log10" else ""
+    v.ours = (
+        f"{unit}{c.a}−{c.b} mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, d_z "
+        f"{fmt(n['d_z'])}, P({c.a}>{c.b}) {fmt(n['p_improve'])}, n={n['n']} pairs; "
+        f"sign-flip p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
+    )
+    return d
+
+
+def _paired_runs(r: _Row) -> tuple[list[str], list[str]]:
+    """The runs of a and of b, pair by pair; pairing errors go on the row."""
+    prs, errors = pairs(r.runs, r.c.a, r.c.b)
+    r.v.error = "; ".join(errors)
+    return [p[1] for p in prs], [p[2] for p in prs]
+
+
+def _mcnemar(r: _Row) -> stats.Decision:
+    """A binary outcome more often under A than B on shared inits: exact McNemar."""
+    c, v = r.c, r.v
+    ra, rb = _paired_runs(r)
+    hold = _holds(r.q, c.condition)
+    fx = [_fails(c, x, r.div, hold) for x in ra]
+    fy = [_fails(c, x, r.div, hold) for x in rb]
+    ok = [x is not None and y is not None for x, y in zip(fx, fy, strict=True)]
+    if not all(ok):
+        r.excl.append(f"{ok.count(False)} pairs with an excluded diverged run")
+    x = np.array([a for a, k in zip(fx, ok, strict=True) if k], bool)
+    y = np.array([b for b, k in zip(fy, ok, strict=True) if k], bool)
+    d = stats.mcnemar(x, y)
+    n = d.numbers
+    v.ours = (
+        f"{c.a} {n['a_k']}/{n['n']}, {c.b} {n['b_k']}/{n['n']} on the same inits; "
+        f"only {c.a} {n['a_only']}, only {c.b} {n['b_only']}; exact McNemar one-sided "
+        f"p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
+    )
+    return d
+
+
+def _method_runs(r: _Row) -> list[str]:
+    """The run ids of the claim's method."""
+    return list(r.runs.loc[method_of(r.runs) == r.c.method, "run_id"])
+
+
+def _measured(r: _Row) -> tuple[np.ndarray, float | None, float | None]:
+    """A value or trend claim's finite per-run numbers (log10 for a log value claim), with
+    its target and tolerance; the runs left out go on the row."""
+    c = r.c
+    rids = _method_runs(r)
+    qq = r.q.loc[rids]
+    if c.condition:
+        qq = qq[_holds(qq, c.condition)]
+    col = c.metric if c.kind == "value" or c.metric in ("reward", "loss") else None
+    col = col or f"{c.metric}_trend"
+    x = qq[col].to_numpy(float) if col in qq else np.full(len(qq), np.nan)
+    target, tol = c.paper, c.tol
+    if c.kind == "value" and c.scale == "log10":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.log10(np.abs(x))
+        target, tol = math.log10(abs(c.paper)), c.log_tol
+    fin = np.isfinite(x)
+    ndiv = sum(1 for i in qq.index if i in r.div)
+    if (~fin).sum():
+        r.excl.append(
+            f"{int((~fin).sum())} runs without a finite {col}"
+            + (f" ({ndiv} diverged)" if ndiv else "")
+        )
+    if c.condition:
+        r.excl.append(f"{len(rids) - len(qq)} {c.method} runs where not ({c.condition})")
+    return x[fin], target, tol
+
+
+def _value(r: _Row) -> stats.Decision:
+    """About X: equivalence within the claim's band."""
+    c, v = r.c, r.v
+    x, target, tol = _measured(r)
+    unit = "log10 " if c.scale == "log10" else ""
+    d = stats.equivalence(x, target, tol)
+    n = d.numbers
+    v.values, v.band, v.target = [float(t) for t in x], (target - tol, target + tol), target
+    none = (math.nan, math.nan)
+    v.ours = (
+        f"{unit}mean {fmt(n.get('mean'))}, 90% {fmt_ci(n.get('ci90', none))}, "
+        f"95% {fmt_ci(n.get('ci95', none))}, n={n['n']}; band "
+        f"{fmt_ci(v.band)}"
+    )
+    return d
+
+
+def _trend(r: _Row) -> stats.Decision:
+    """A change over training: late minus early half, sign-flip test."""
+    c = r.c
+    x, _, _ = _measured(r)
+    d = stats.trend(x, c.direction)
+    n = d.numbers
+    what = "log10 loss" if c.metric == "loss" else c.metric
+    r.v.ours = (
+        f"late−early half of {what}: mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, "
+        f"n={n['n']}; sign-flip p={fmt(d.p_reproduce)}"
+    )
+    return d
+
+
+def _count(r: _Row) -> tuple[int, int]:
+    """(k runs that meet the condition, n runs counted) of a rate, all or typical claim; the
+    diverged runs' rule goes on the row."""
+    c = r.c
+    rids = _method_runs(r)
+    hold = _holds(r.q.loc[rids], c.condition)
+    got = [_fails(c, x, r.div, hold) for x in rids]
+    k = sum(1 for t in got if t)
+    n_all = sum(1 for t in got if t is not None)
+    nd = sum(1 for x in rids if x in r.div)
+    if nd:
+        rule = {"fail": "count as not meeting it", "meet": "count as meeting it"}
+        r.excl.append(
+            f"{nd} diverged runs {rule.get(c.failed, 'left out')}"
+            if c.failed != "exclude"
+            else f"{nd} diverged runs left out"
+        )
+    return k, n_all
+
+
+def _condition_note(r: _Row) -> None:
+    if r.c.condition:
+        r.v.ours += f" — condition: {r.c.condition}"
+
+
+def _rate(r: _Row) -> stats.Decision:
+    """k of n against the paper's k of n (Newcombe's interval on the difference)."""
+    k, n_all = _count(r)
+    d = stats.rate(k, n_all, r.c.paper["k"], r.c.paper["n"])
+    n = d.numbers
+    r.v.ours = f"{k}/{n_all}" + (
+        f"; ours − paper {fmt(n['diff'])}, Newcombe 90% {fmt_ci(n['ci90'])}, 95% "
+        f"{fmt_ci(n['ci95'])} (band ±{stats.RATE_BAND})"
+        if "diff" in n
+        else ""
+    )
+    _condition_note(r)
+    return d
+
+
+def _all(r: _Row) -> stats.Decision:
+    """Every run meets the condition: bounds on the exception rate."""
+    k, n_all = _count(r)
+    d = stats.all_or_none(n_all - k, n_all)
+    n = d.numbers
+    r.v.ours = (
+        f"{k}/{n_all} meet it; {n_all - k} exceptions, one-sided 95% bounds on the "
+        f"exception rate [{fmt(n.get('lower'))}, {fmt(n.get('upper'))}] "
+        f"(rule: < {stats.EXCEPTION_BOUND})"
+    )
+    _condition_note(r)
+    return d
+
+
+def _typical(r: _Row) -> stats.Decision:
+    """The paper's one example as "most runs show it": bounds on the share."""
+    k, n_all = _count(r)
+    d = stats.typical(k, n_all)
+    n = d.numbers
+    r.v.ours = (
+        f"{k}/{n_all} runs show it; one-sided 95% bounds on the share "
+        f"[{fmt(n.get('lower'))}, {fmt(n.get('upper'))}] (rule: vs 0.5)"
+    )
+    _condition_note(r)
+    return d
+
+
+RULES = {
+    "paired": _paired,
+    "mcnemar": _mcnemar,
+    "value": _value,
+    "trend": _trend,
+    "rate": _rate,
+    "all": _all,
+    "typical": _typical,
+}
+"""The rule of each judged claim kind (a conjunction combines its parts: `conjunctions`)."""
+
+
 def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Store) -> Verdict:
     """The claim's rule over the group's runs (q: the per-run quantities, indexed by run_id)."""
     runs = select(g.runs, c)
     div = set(runs.loc[groups_mod.diverged(runs), "run_id"])
     v = Verdict(c, g.label, INCONCLUSIVE, "", _paper(c), group_key=g.key, version=version(g))
-    excl = []
-    nx = 0 if g.excluded is None else len(g.excluded)
-    if nx:
-        st = g.excluded["status"].value_counts()
-        excl.append(
-            f"{nx} not counted ({', '.join(f'{k} {n}' for k, n in st.items())}: not FINISHED, "
-            "not diverged, or repeated)"
-        )
-    m = method_of(runs)
-    if c.kind in ("paired", "mcnemar"):
-        prs, errors = pairs(runs, c.a, c.b)
-        v.error = "; ".join(errors)
-        ra = [p[1] for p in prs]
-        rb = [p[2] for p in prs]
-        if c.kind == "paired":
-            xa, xb = q.loc[ra, c.metric].to_numpy(float), q.loc[rb, c.metric].to_numpy(float)
-            if c.scale == "log10":
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    xa, xb = np.log10(np.abs(xa)), np.log10(np.abs(xb))
-            ok = np.isfinite(xa) & np.isfinite(xb)
-            bad = [(a, b) for (a, b), k in zip(zip(ra, rb, strict=True), ok, strict=True) if not k]
-            if bad:
-                nd = sum(1 for a, b in bad if a in div or b in div)
-                excl.append(
-                    f"{len(bad)} pairs without a finite {c.metric}"
-                    + (f" ({nd} with a diverged run)" if nd else "")
-                )
-            d = stats.paired(xa[ok], xb[ok], c.direction, c.margin or 0.0)
-            n = d.numbers
-            unit = "log10 " if c.scale == "log10" else ""
-            v.ours = (
-                f"{unit}{c.a}−{c.b} mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, d_z "
-                f"{fmt(n['d_z'])}, P({c.a}>{c.b}) {fmt(n['p_improve'])}, n={n['n']} pairs; "
-                f"sign-flip p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
-            )
-        else:
-            hold = _holds(q, c.condition)
-            fx = [_fails(c, r, div, hold) for r in ra]
-            fy = [_fails(c, r, div, hold) for r in rb]
-            ok = [x is not None and y is not None for x, y in zip(fx, fy, strict=True)]
-            if not all(ok):
-                excl.append(f"{ok.count(False)} pairs with an excluded diverged run")
-            x = np.array([a for a, k in zip(fx, ok, strict=True) if k], bool)
-            y = np.array([b for b, k in zip(fy, ok, strict=True) if k], bool)
-            d = stats.mcnemar(x, y)
-            n = d.numbers
-            v.ours = (
-                f"{c.a} {n['a_k']}/{n['n']}, {c.b} {n['b_k']}/{n['n']} on the same inits; "
-                f"only {c.a} {n['a_only']}, only {c.b} {n['b_only']}; exact McNemar one-sided "
-                f"p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
-            )
-    else:
-        sub = runs[m == c.method]
-        rids = list(sub["run_id"])
-        if c.kind in ("value", "trend"):
-            qq = q.loc[rids]
-            if c.condition:
-                qq = qq[_holds(qq, c.condition)]
-            col = c.metric if c.kind == "value" or c.metric in ("reward", "loss") else None
-            col = col or f"{c.metric}_trend"
-            x = qq[col].to_numpy(float) if col in qq else np.full(len(qq), np.nan)
-            target, tol = c.paper, c.tol
-            if c.kind == "value" and c.scale == "log10":
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    x = np.log10(np.abs(x))
-                target, tol = math.log10(abs(c.paper)), c.log_tol
-            fin = np.isfinite(x)
-            ndiv = sum(1 for r in qq.index if r in div)
-            if (~fin).sum():
-                excl.append(
-                    f"{int((~fin).sum())} runs without a finite {col}"
-                    + (f" ({ndiv} diverged)" if ndiv else "")
-                )
-            x = x[fin]
-            if c.condition:
-                excl.append(f"{len(rids) - len(qq)} {c.method} runs where not ({c.condition})")
-            unit = "log10 " if c.scale == "log10" else ""
-            if c.kind == "value":
-                d = stats.equivalence(x, target, tol)
-                n = d.numbers
-                v.values, v.band, v.target = (
-                    [float(t) for t in x],
-                    (target - tol, target + tol),
-                    target,
-                )
-                none = (math.nan, math.nan)
-                v.ours = (
-                    f"{unit}mean {fmt(n.get('mean'))}, 90% {fmt_ci(n.get('ci90', none))}, "
-                    f"95% {fmt_ci(n.get('ci95', none))}, n={n['n']}; band "
-                    f"{fmt_ci(v.band)}"
-                )
-            else:
-                d = stats.trend(x, c.direction)
-                n = d.numbers
-                what = "log10 loss" if c.metric == "loss" else c.metric
-                v.ours = (
-                    f"late−early half of {what}: mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, "
-                    f"n={n['n']}; sign-flip p={fmt(d.p_reproduce)}"
-                )
-        else:  # rate, all, typical: k of n runs meet the condition
-            hold = _holds(q.loc[rids], c.condition)
-            got = [_fails(c, r, div, hold) for r in rids]
-            k = sum(1 for t in got if t)
-            n_all = sum(1 for t in got if t is not None)
-            nd = sum(1 for r in rids if r in div)
-            if nd:
-                rule = {"fail": "count as not meeting it", "meet": "count as meeting it"}
-                excl.append(
-                    f"{nd} diverged runs {rule.get(c.failed, 'left out')}"
-                    if c.failed != "exclude"
-                    else f"{nd} diverged runs left out"
-                )
-            pk, pn = c.paper["k"], c.paper["n"]
-            if c.kind == "rate":
-                d = stats.rate(k, n_all, pk, pn)
-                n = d.numbers
-                v.ours = f"{k}/{n_all}" + (
-                    f"; ours − paper {fmt(n['diff'])}, Newcombe 90% {fmt_ci(n['ci90'])}, 95% "
-                    f"{fmt_ci(n['ci95'])} (band ±{stats.RATE_BAND})"
-                    if "diff" in n
-                    else ""
-                )
-            elif c.kind == "all":
-                d = stats.all_or_none(n_all - k, n_all)
-                n = d.numbers
-                v.ours = (
-                    f"{k}/{n_all} meet it; {n_all - k} exceptions, one-sided 95% bounds on the "
-                    f"exception rate [{fmt(n.get('lower'))}, {fmt(n.get('upper'))}] "
-                    f"(rule: < {stats.EXCEPTION_BOUND})"
-                )
-            else:
-                d = stats.typical(k, n_all)
-                n = d.numbers
-                v.ours = (
-                    f"{k}/{n_all} runs show it; one-sided 95% bounds on the share "
-                    f"[{fmt(n.get('lower'))}, {fmt(n.get('upper'))}] (rule: vs 0.5)"
-                )
-            if c.condition:
-                v.ours += f" — condition: {c.condition}"
+    row = _Row(c, runs, q, div, v, _not_counted(g))
+    d = RULES[c.kind](row)
     v.decision = d
     v.verdict, v.reason = d.verdict, d.reason
-    v.excluded = "; ".join(e for e in excl if not e.startswith("0 ")) or "none"
+    v.excluded = "; ".join(e for e in row.excl if not e.startswith("0 ")) or "none"
     return v
 
 
@@ -349,21 +445,7 @@ def all_verdicts(
     claim_list = claim_list if claim_list is not None else claims_mod.load()
     grs = grs if grs is not None else groups_mod.groups(store)
     qs = {g.key: quantities.per_run(store, g.runs).set_index("run_id") for g in grs}
-    out: list[Verdict] = []
-    for c in claim_list:
-        if c.kind == "conjunction":
-            continue
-        judged = False
-        for g in grs:
-            if c.experiment not in g.experiments:
-                continue
-            r = select(g.runs, c)
-            if r.empty:
-                continue
-            judged = True
-            out.append(judge(c, g, qs[g.key], store))
-        if not judged:
-            out.append(not_run(c))
+    out = [v for c in claim_list if c.kind != "conjunction" for v in _judged(c, grs, qs, store)]
     fam = apply_holm(out)
     for v in out:
         if v.verdict == INCONCLUSIVE:
@@ -375,6 +457,28 @@ def all_verdicts(
     order = {c.id: i for i, c in enumerate(claim_list)}
     out.sort(key=lambda v: order[v.claim.id])
     return out, qs, grs, fam
+
+
+def _judged(
+    c: claims_mod.Claim, grs: list[groups_mod.Group], qs: dict[str, pd.DataFrame], store: Store
+) -> list[Verdict]:
+    """The claim's row in every group of its experiment that has runs it selects; else one
+    "not run" row."""
+    rows = [
+        judge(c, g, qs[g.key], store)
+        for g in grs
+        if c.experiment in g.experiments and not select(g.runs, c).empty
+    ]
+    return rows or [not_run(c)]
+
+
+def tally(vs: list[Verdict]) -> dict[str, int]:
+    """How many rows have each verdict, by verdict name (the page's summary line, the console
+    line and the logged report run all show this)."""
+    counts: dict[str, int] = {}
+    for v in vs:
+        counts[v.verdict] = counts.get(v.verdict, 0) + 1
+    return dict(sorted(counts.items()))
 
 
 def not_run(c: claims_mod.Claim) -> Verdict:

@@ -168,23 +168,3 @@ def test_group_figures_of_runs_without_histories_say_so(store, tmp_path):
         figures.group_figures(store, failed.iloc[0:0], tmp_path)
     for _, file, _ in out:
         assert (tmp_path / file).stat().st_size > 3000
-
-
-def test_value_strip_draws_every_finite_run_the_paper_value_and_the_band(tmp_path, monkeypatch):
-    drawn = {}
-    save = figures._save
-    monkeypatch.setattr(
-        figures, "_save", lambda fig, path: (drawn.__setitem__(path.stem, fig), save(fig, path))
-    )
-    cap = figures.value_strip(
-        [1e-6, np.nan, 3e-5, -2e-4], 1e-5, tmp_path / "s.png", band=(1e-6, 1e-4), log=True
-    )
-    assert cap == "3 runs: 1e-06, 3e-05, 0.0002; paper 1e-05."
-    ax = drawn["s"].axes[0]
-    assert ax.get_xscale() == "log"
-    dots = ax.collections[-1].get_offsets()[:, 0]
-    assert sorted(dots) == pytest.approx([1e-6, 3e-5, 2e-4])
-    assert [ln.get_xdata()[0] for ln in ax.lines] == [1e-5]
-    assert (tmp_path / "s.png").stat().st_size > 2000
-    cap = figures.value_strip([], -0.2, tmp_path / "e.png")
-    assert cap == "0 runs: none; paper -0.2."
