@@ -17,7 +17,7 @@ from tdrg.report import groups as groups_mod
 from tdrg.report import query, stats, verdicts
 from tdrg.report.claims import ClaimsError
 from tdrg.report.query import ReportError
-from tdrg.tracking.names import TAG_EXPERIMENT, TAG_REASON, column, sqlite_path
+from tdrg.tracking.names import TAG_EXPERIMENT, TAG_REASON, TAG_REPORT_KEY, column, sqlite_path
 
 
 def parse(argv=None):
@@ -232,14 +232,14 @@ def log_to_mlflow(args, out: Path, store, filters, counts: dict[str, int]) -> st
     exp_id = tracking.experiment_id(client, query.REPORT_EXPERIMENT, root)
     ids = sorted(store.runs["run_id"])
     key = hashlib.sha256(json.dumps([filters, ids]).encode()).hexdigest()[:16]
-    found = client.search_runs([exp_id], f"tags.`tdrg.report_key` = '{key}'", max_results=1)
+    found = client.search_runs([exp_id], f"tags.`{TAG_REPORT_KEY}` = '{key}'", max_results=1)
     if found:
         rid = found[0].info.run_id
     else:
         rid = client.create_run(
             exp_id,
             run_name=f"report-{key[:8]}",
-            tags={"tdrg.report_key": key, "mlflow.source.name": "tdrg.report"},
+            tags={TAG_REPORT_KEY: key, "mlflow.source.name": "tdrg.report"},
         ).info.run_id
         client.log_param(rid, "filters", json.dumps(filters) or "{}")
         client.log_param(rid, "n_runs", len(ids))
