@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 from mlflow.tracking import MlflowClient
 
-from tdrg.report import aggregate, figures, query, verdicts
+from tdrg.report import aggregate, figures, groups, query
 
 from . import tiny_store
 
@@ -44,7 +44,8 @@ def store(tmp_path_factory) -> query.Store:
 
 
 def exp_runs(store: query.Store) -> dict:
-    fin = verdicts.finished(store)
+    counted, _ = groups.counted(store)
+    fin = counted[counted["status"] == "FINISHED"]
     return {e: (r, "quick scale · test") for e, r in fin.groupby("tags.tdrg.experiment")}
 
 

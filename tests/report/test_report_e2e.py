@@ -157,7 +157,9 @@ def test_index_html_in_chromium(report, tmp_path):
     found = re.search(r"IMAGES (\d+)/(\d+) ROWS (-?\d+)", out)
     assert found, f"the probe page did not report (chromium output: {out[-300:]!r})"
     ok, n, rows = map(int, found.groups())
-    assert ok == n == len(figures.FIGURES), f"{ok} of {n} images loaded"
+    named = (report / "index.html").read_text().count("<img ")
+    assert named >= len(figures.FIGURES), "the page lacks a paper figure"
+    assert ok == n == named, f"{ok} of {n} images loaded, the page names {named}"
     assert rows >= len(claims.load()), "the verdict and not-run tables lack rows"
     browser.screenshot((report / "index.html").as_uri(), tmp_path / "report-index.png")
 
