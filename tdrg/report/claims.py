@@ -39,6 +39,15 @@ FINAL_METRICS = (
     "probe_terminal_above",
 )
 """Quantities that are a run's last logged value of the metric of that name (docs/mlflow.md)."""
+GRID_QUANTITIES = (
+    "V_nonterminal_mean",
+    "V_nonterminal_min",
+    "V_goal",
+    "V_all_fall",
+    "traps_highest",
+    "goal_lowest",
+)
+"""Grid World cell values at the end, from V_s{i} and env.layout (NaN without a map)."""
 QUANTITIES = (
     *FINAL_METRICS,
     # histories: trend (late minus early half; loss on log10), late mean, shape
@@ -49,13 +58,7 @@ QUANTITIES = (
     # robustness curve (step = alpha index): mean over alphas, decrement R(0) - R(alpha>0)
     "robust_mean",
     "robust_decrement",
-    # Grid World cell values at the end (from V_s{i} and env.layout)
-    "V_nonterminal_mean",
-    "V_nonterminal_min",
-    "V_goal",
-    "V_all_fall",
-    "traps_highest",
-    "goal_lowest",
+    *GRID_QUANTITIES,
     # continuation runs: the largest early loss over the higher of the parent's and own level
     "loss_max_early",
     "parent_final_loss",

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from tdrg.envs.gridworld import Layout, layout_from_param
-from tdrg.report.claims import FINAL_METRICS
+from tdrg.report.claims import FINAL_METRICS, GRID_QUANTITIES
 from tdrg.report.query import Store
 from tdrg.tracking.names import TAG_INIT_RUN, column
 
@@ -57,17 +57,6 @@ def value_history(store: Store, rid: str, lay: Layout) -> tuple[np.ndarray, np.n
     return steps[:m], np.stack([finite(h[1][:m]) for h in hs], axis=1)
 
 
-GRID = (
-    "V_nonterminal_mean",
-    "V_nonterminal_min",
-    "V_goal",
-    "V_all_fall",
-    "traps_highest",
-    "goal_lowest",
-)
-"""The Grid World cell-value quantities (NaN for a run without a map or values)."""
-
-
 def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
     """One row per run: every quantity of claims.QUANTITIES that the run defines (else NaN)."""
     final_loss = dict(
@@ -82,7 +71,7 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
         q.update(_history_quantities(store, rid))
         q.update(_continuation_quantities(q, r, final_loss))
         q.update(_robust_quantities(store, r))
-        q.update(dict.fromkeys(GRID, math.nan))
+        q.update(dict.fromkeys(GRID_QUANTITIES, math.nan))
         lay = layout(r)
         if lay is not None:
             q.update(_grid_quantities(store, rid, lay))
