@@ -215,8 +215,16 @@ class ExperimentConfig:
     name: str = ""
     """The `tdrg.experiment` tag the report selects runs by ("" outside an experiment)."""
     trials: dict[str, int] = field(default_factory=dict)
-    """Trials per scale (the paper's at `paper`): the sweep's seeds are range(0, trials), in
-    jobs of `trials` (the top-level key) stacked seeds each."""
+    """Trials per scale (the paper's at `paper`): the sweep's seeds are seed_base … seed_base +
+    trials − 1, in jobs of `trials` (the top-level key) stacked seeds each."""
+    trials_reason: str = ""
+    """Why the quick count is what it is (the power it buys, `python -m tdrg.report --plan`)."""
+    seed_base: int = 0
+    """The first seed of the sweep (`python -m tdrg.paper --seed-base N` sets it for every
+    preset): held-out seeds are a base no one tuned on."""
+    tuned_seeds: str = ""
+    """Seeds the quick preset's settings were chosen on (e.g. "0-9"; "" for none): its default
+    `seed_base` lies past them."""
     stage_steps: dict[str, int] = field(default_factory=dict)
     """Per scale: steps of the second stage (`then.steps`), where the experiment has one."""
     note: str = ""
@@ -292,6 +300,13 @@ def register() -> None:
     ConfigStore.instance().store(name="tdrg_schema", node=Config)
     if not OmegaConf.has_resolver("tdrg.stamp"):
         OmegaConf.register_new_resolver("tdrg.stamp", stamp, use_cache=True)
+    if not OmegaConf.has_resolver("tdrg.add"):
+        OmegaConf.register_new_resolver("tdrg.add", add)
+
+
+def add(*values: Any) -> int:
+    """`${tdrg.add:a,b}`: the sum of integers (a sweep's last seed is seed_base + trials)."""
+    return sum(int(v) for v in values)
 
 
 def check_fresh_dir(path: str, key: str) -> None:
@@ -343,6 +358,10 @@ def validate(cfg: Config) -> Config:
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
     _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")
+    _check(
+        cfg.experiment.seed_base >= 0,
+        f"experiment.seed_base must be non-negative, got {cfg.experiment.seed_base}",
+    )
     _check(
         cfg.checkpoint.seconds >= 0 and cfg.checkpoint.every >= 0,
         "checkpoint.seconds and checkpoint.every must be non-negative",

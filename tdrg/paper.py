@@ -3,8 +3,10 @@
 Runs each `conf/experiment/` preset as a real Hydra sweep (`python -m tdrg.train -m
 +experiment=<name> scale=<scale>`) into one store, in the paper's order. Rerunning skips the
 experiments whose runs are already FINISHED for this commit and scale, so a killed suite
-resumes where it stopped. `--estimate` prints the cost model's FLOPs and hours per experiment
-(3·F·U per full-batch step, docs/performance.md) on the detected device and stops.
+resumes where it stopped. `--seed-base N` runs every preset on seeds N … N + trials − 1
+(held-out seeds: a base no preset was tuned on). `--estimate` prints the cost model's FLOPs
+and hours per experiment (3·F·U per full-batch step, docs/performance.md) on the detected
+device and stops.
 """
 
 from __future__ import annotations
@@ -84,11 +86,12 @@ def _first_value(override: str) -> str:
     return str(next(iter(o.sweep_string_iterator())))
 
 
-def finished_runs(uri: str, name: str, scale: str, commit: str) -> int:
-    """FINISHED runs of experiment `name` at `scale` from this commit in the store."""
+def finished_runs(uri: str, name: str, scale: str, commit: str, seed_base: int = 0) -> int:
+    """FINISHED runs of experiment `name` at `scale` and seed base from this commit."""
     import mlflow
 
     from tdrg.tracking import TAG_COMMIT, TAG_EXPERIMENT, open_store
+    from tdrg.tracking.names import TAG_SEED_BASE
 
     client = open_store(uri)
     exps = [e.experiment_id for e in client.search_experiments()]
@@ -97,7 +100,8 @@ def finished_runs(uri: str, name: str, scale: str, commit: str) -> int:
     mlflow.set_tracking_uri(uri)
     query = (
         f"tags.`{TAG_EXPERIMENT}` = '{name}' and tags.`tdrg.scale` = '{scale}' "
-        f"and tags.`{TAG_COMMIT}` = '{commit}' and attributes.status = 'FINISHED'"
+        f"and tags.`{TAG_COMMIT}` = '{commit}' and attributes.status = 'FINISHED' "
+        f"and tags.`{TAG_SEED_BASE}` = '{seed_base}'"
     )
     return len(mlflow.search_runs(experiment_ids=exps, filter_string=query))
 
@@ -170,6 +174,13 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="train all trials of a config as one stacked job (trials=N; for a GPU)",
     )
+    ap.add_argument(
+        "--seed-base",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run every preset on seeds N ... N+trials-1 (default: each preset's own base)",
+    )
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for every experiment")
     return ap
 
@@ -181,6 +192,10 @@ def _error(message: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.seed_base is not None:
+        if args.seed_base < 0:
+            return _error(f"--seed-base must be non-negative, got {args.seed_base}")
+        args.overrides = [f"experiment.seed_base={args.seed_base}", *args.overrides]
     import torch
 
     from tdrg.config import ConfigError
@@ -221,10 +236,11 @@ def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
     t0 = time.time()
     for i, p in enumerate(plans, 1):
         try:
-            have = finished_runs(uri, p.name, args.scale, commit)
+            have = finished_runs(uri, p.name, args.scale, commit, p.cfg.experiment.seed_base)
         except TrackingError as e:
             return _error(str(e))
-        head = f"[{i}/{len(plans)}] {p.name}: {p.runs} runs ({p.jobs} jobs x {p.trials} trials)"
+        head = f"[{i}/{len(plans)}] {p.name}: {p.runs} runs ({p.jobs} jobs x {p.trials} trials, "
+        head += f"{seed_range(p.cfg, args.scale)})"
         if have >= p.runs:
             print(f"{head}: already FINISHED for {commit[:12]} at {args.scale} scale, skipped")
             total -= work[p.name]
@@ -248,6 +264,12 @@ def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
     ok = len(plans) - len(failed)
     print(f"tdrg.paper: {ok} of {len(plans)} experiments complete in {minutes:.1f} min{tail}")
     return 1 if failed else 0
+
+
+def seed_range(cfg: Any, scale: str) -> str:
+    """'seeds 10-17': the seeds an experiment's sweep trains at this scale."""
+    base = cfg.experiment.seed_base
+    return f"seeds {base}-{base + cfg.experiment.trials[scale] - 1}"
 
 
 def _command(p: Plan, args: argparse.Namespace) -> list[str]:

@@ -18,6 +18,9 @@
 # - conjunction: every claim `of` holds (same code version).
 # `failed`: a diverged (FAILED) run is a run that does not meet the condition (fail, the
 # default), one that does (meet: a diverged run learnt no good policy), or left out (exclude).
+# `budget: paper`: the claim's number is set by the training budget (a final loss, TD's V_O and
+# the regimes read from it): runs below paper scale are shown beside the paper's number as
+# "not comparable", never judged (docs/report.md).
 # `select: {stage: second}` keeps continuation runs (tdrg.init_run set), `first` the others.
 claims:
   # --- the central thesis: a lower loss and a worse policy, from the same init ----------------
@@ -68,6 +71,7 @@ claims:
     figure: F8
     text: "RG is more likely to learn a policy in a bad regime (Cart Pole: RG 9 of 10 above 7.69, TD's models in the good regime)"
     kind: mcnemar
+    budget: paper  # set by the training budget: judged at paper scale only
     a: rg
     b: td
     condition: "regime_bad == 1"
@@ -203,6 +207,7 @@ claims:
     figure: F4
     text: "The loss in Figure 4 (e) is around 1e-9"
     kind: value
+    budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
     method: rg
     paper: 1.0e-9
@@ -213,6 +218,7 @@ claims:
     figure: F4
     text: "The good policy learned by TD in Figure 4 (b) and the loss around 1e-5 in (f)"
     kind: value
+    budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
     method: td
     paper: 1.0e-5
@@ -347,6 +353,7 @@ claims:
     figure: F8
     text: "Models learned by TD are in the good policy regime"
     kind: all
+    budget: paper  # set by the training budget: judged at paper scale only
     method: td
     condition: "regime_bad == 0"
     paper: {k: 10, n: 10}
@@ -372,6 +379,7 @@ claims:
     figure: F8
     text: "and V_O are around 7"
     kind: value
+    budget: paper  # set by the training budget: judged at paper scale only
     metric: V_O
     method: td
     paper: 7.0
@@ -381,6 +389,7 @@ claims:
     figure: F8
     text: "The mean loss for TD is 0.138"
     kind: value
+    budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
     method: td
     paper: 0.138
@@ -391,6 +400,7 @@ claims:
     figure: F8
     text: "The mean loss for TD is 0.138 and 0.017 for RG"
     kind: value
+    budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
     method: rg
     paper: 0.017
@@ -430,6 +440,7 @@ claims:
     figure: F9
     text: "When gamma = 0.8, the good policy regime is defined as: V_O around r_t / (1 - gamma) = 5 (the paper's 4 is under-training: 'the loss is not small enough')"
     kind: value
+    budget: paper  # set by the training budget: judged at paper scale only
     metric: V_O
     method: td
     paper: 5.0
@@ -456,6 +467,7 @@ claims:
     figure: F10
     text: "In (c), all the V_O is around 6 and 7"
     kind: all
+    budget: paper  # set by the training budget: judged at paper scale only
     method: td
     condition: "V_O > 5.5 and V_O < 7.5"  # "around 6 and 7": within half a unit of [6, 7]
     paper: {k: 20, n: 20}

@@ -30,6 +30,11 @@ def parse(argv=None):
     p.add_argument("--out", default="report", help="output folder (default report/)")
     p.add_argument("--no-mlflow", action="store_true", help="do not log the report as a run")
     p.add_argument(
+        "--pool-seeds",
+        action="store_true",
+        help="judge runs of one config from different seed bases as one group",
+    )
+    p.add_argument(
         "--plan", action="store_true", help="print the runs each claim needs (no store needed)"
     )
     return p.parse_args(argv)
@@ -85,7 +90,9 @@ def build(args) -> dict:
 
     t0 = time.perf_counter()
     filters = {
-        k: getattr(args, k) for k in ("experiment", "sweep", "commit", "scale") if getattr(args, k)
+        k: getattr(args, k)
+        for k in ("experiment", "sweep", "commit", "scale", "pool_seeds")
+        if getattr(args, k, None)
     }
     claim_list, known = _claims(args)
     store = _store(args, filters)
@@ -146,7 +153,7 @@ def _store(args, filters: dict) -> query.Store:
 
 def _groups(args, store: query.Store, claim_list: list) -> tuple[list, list]:
     """The store's groups and the claims to judge, narrowed to --experiment if given."""
-    grs = groups_mod.groups(store)
+    grs = groups_mod.groups(store, pool_seeds=args.pool_seeds)
     if args.experiment:
         grs = [g for g in grs if set(g.experiments) & set(args.experiment)]
         claim_list = [c for c in claim_list if c.experiment in args.experiment]

@@ -65,6 +65,8 @@ QUANTITIES = (
     "loss_spike_ratio",
 )
 """Per-run quantities a claim may name (computed by the report from the store)."""
+BUDGETS = ("", "paper")
+"""A claim's `budget`: "" (judged at any scale) or "paper" (judged at paper scale only)."""
 FAILED_RULES = ("fail", "meet", "exclude")
 """What a diverged (FAILED) run is to a count claim: a run that fails its condition, one that
 meets it (a bad outcome: it learnt no good policy), or one left
@@ -96,6 +98,9 @@ class Claim:
     log_tol: float | None = None
     margin: float | None = None
     failed: str = "fail"
+    budget: str = ""
+    """"paper": the number depends on the training budget; runs below the paper's scale are
+    shown, not judged ("not comparable at quick scale")."""
     of: tuple[str, ...] = ()
     select: dict[str, str] = field(default_factory=dict)
 
@@ -167,6 +172,7 @@ def check(c: Claim, ids: set[str] | None = None) -> None:
         _need(c, c.metric in QUANTITIES, f"metric {c.metric!r} is not a known quantity")
     _need(c, c.scale in ("", "log10"), f"scale {c.scale!r}")
     _need(c, c.failed in FAILED_RULES, f"failed {c.failed!r} is not one of {FAILED_RULES}")
+    _need(c, c.budget in BUDGETS, f"budget {c.budget!r} is not one of {BUDGETS}")
     _check_methods(c)
     _check_counts(c)
     _check_value(c)

@@ -1,7 +1,8 @@
 """Groups of runs that mean one thing: one code version and one numbers-defining config.
 
 A group is every counted run (FINISHED, or FAILED by divergence) that shares env, setting, γ,
-scale, the full code version (`tdrg.git_commit`, `+dirty` included), the stage (first, or
+scale, the seed base (`tdrg.seed_base`: held-out seeds stay apart unless pooled), the full code
+version (`tdrg.git_commit`, `+dirty` included), the stage (first, or
 continued from another run) and every other param that changes a run's numbers; TD and RG of one
 seed differ only in the method, so they pair within a group. A group is matched to the paper
 experiments whose composed preset has the same config (by config, not by tag): the claims of
@@ -26,6 +27,7 @@ from tdrg.tracking.names import (
     TAG_REASON,
     TAG_RUN_KEY,
     TAG_SCALE,
+    TAG_SEED_BASE,
     column,
 )
 
@@ -116,10 +118,21 @@ def _commit(row) -> str:
     return v if isinstance(v, str) and v else "?"
 
 
-def _key_fields(row: pd.Series) -> dict:
+POOLED = "pooled"
+"""The seed-base field of every group when the report pools seed ranges (`--pool-seeds`)."""
+
+
+def seed_base(row: pd.Series) -> str:
+    """The run's seed base tag ("0" where the run predates it or ran outside a preset)."""
+    v = row.get(column(TAG_SEED_BASE))
+    return v if isinstance(v, str) and v else "0"
+
+
+def _key_fields(row: pd.Series, pool_seeds: bool = False) -> dict:
     p = number_params(row)
     scale = row.get(column(TAG_SCALE)) or p.get("scale.name", "?")
     return {
+        "seeds": POOLED if pool_seeds else seed_base(row),
         "env": p.get("env.name", row.get(column(TAG_ENV), "?")),
         "setting": p.get("setting.name", "?"),
         "gamma": p.get("gamma", "?"),
@@ -187,17 +200,22 @@ def differences(ours: dict[str, str], ref: dict[str, str]) -> dict[str, str]:
     return {k: v for k, v in sorted(ours.items()) if k in ref and ref[k] != v}
 
 
-def groups(store: Store, experiments: list[str] | None = None) -> list[Group]:
+def groups(
+    store: Store, experiments: list[str] | None = None, pool_seeds: bool = False
+) -> list[Group]:
     """Every group of counted runs in the store, each matched to its paper experiments.
 
-    `experiments`: the candidates to match (default: every preset of tdrg.paper)."""
+    `experiments`: the candidates to match (default: every preset of tdrg.paper);
+    `pool_seeds`: one group across seed bases (held-out seeds judged with the others)."""
     from tdrg.paper import EXPERIMENTS
 
     cands = list(experiments or EXPERIMENTS)
     runs, other = counted(store)
     if runs.empty:
         return []
-    fields = pd.DataFrame([_key_fields(r) for _, r in runs.iterrows()], index=runs.index)
+    fields = pd.DataFrame(
+        [_key_fields(r, pool_seeds) for _, r in runs.iterrows()], index=runs.index
+    )
     cols = list(fields.columns)
     out: list[Group] = []
     by_run: dict[str, Group] = {}
@@ -211,7 +229,7 @@ def groups(store: Store, experiments: list[str] | None = None) -> list[Group]:
             for rid in g.runs["run_id"]:
                 by_run[rid] = g
     for g in out:  # runs of the same config that do not count (killed, failed otherwise)
-        g.excluded = _excluded_like(g, other)
+        g.excluded = _excluded_like(g, other, pool_seeds)
     return out
 
 
@@ -236,8 +254,8 @@ def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Gr
     over = differences(ours, ref) if ref is not None else {}
     return Group(
         key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['commit'])}"
-        f"-{f['stage']}-{f['config']}",
-        label=label(f, matched, over),
+        f"-{f['stage']}-{f['config']}" + ("" if f["seeds"] in ("0", POOLED) else f"-s{f['seeds']}"),
+        label=label(f, matched, over, seeds_of(g_runs)),
         runs=g_runs,
         fields=f,
         overrides=over,
@@ -263,10 +281,14 @@ def _reference(
     return ref
 
 
-def _excluded_like(g: Group, other: pd.DataFrame) -> pd.DataFrame:
+def _excluded_like(g: Group, other: pd.DataFrame, pool_seeds: bool = False) -> pd.DataFrame:
     if other.empty:
         return other
-    same = [i for i, r in other.iterrows() if _key_fields(r) == g.fields and "params.seed" in other]
+    same = [
+        i
+        for i, r in other.iterrows()
+        if _key_fields(r, pool_seeds) == g.fields and "params.seed" in other
+    ]
     return other.loc[same]
 
 
@@ -276,10 +298,27 @@ def short(commit: str) -> str:
     return sha[:12] + (f"+{rest}" if rest else "")
 
 
-def label(f: dict, matched: list[str], over: dict[str, str]) -> str:
-    """'td_vs_rg_gridworld · gridworld offline γ=0.95 · quick · 5ad4066ac989 (+ overrides)'."""
+def seeds_of(runs: pd.DataFrame) -> str:
+    """'seeds 0-7' (a contiguous range), 'seeds 0-3, 10-11' otherwise; '' without seeds."""
+    raw = pd.to_numeric(runs.get("params.seed", pd.Series(dtype=str)), errors="coerce").dropna()
+    seeds = sorted({int(x) for x in raw})
+    if not seeds:
+        return ""
+    spans: list[list[int]] = []
+    for s in seeds:
+        if spans and s == spans[-1][1] + 1:
+            spans[-1][1] = s
+        else:
+            spans.append([s, s])
+    return "seeds " + ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in spans)
+
+
+def label(f: dict, matched: list[str], over: dict[str, str], seeds: str = "") -> str:
+    """'td_vs_rg_gridworld · gridworld offline γ=0.95 · quick · seeds 0-7 · 5ad4066ac989'."""
     what = " + ".join(matched) if matched else "no preset"
     parts = [what, f"{f['env']} {f['setting']} γ={f['gamma']}", f"{f['scale']} scale"]
+    if seeds:
+        parts.append(seeds + (" (seed bases pooled)" if f.get("seeds") == POOLED else ""))
     parts.append(short(f["commit"]))
     if f["stage"] == "second":
         parts.append("continued runs")

@@ -21,6 +21,7 @@ CSS = "\n".join(
         ".reproduced{background:#d8f3dc}",
         ".contradicted{background:#ffd6d6}",
         ".inconclusive{background:#fff3c4}",
+        ".notcomparable{background:#e6e6e6}",
         ".notrun{background:#eee;color:#666}",
         ".v{font-weight:600;white-space:nowrap}",
         ".why{color:#6a4b00}",

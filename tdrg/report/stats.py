@@ -14,12 +14,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-REPRODUCED, CONTRADICTED, INCONCLUSIVE, NOT_RUN = (
+REPRODUCED, CONTRADICTED, INCONCLUSIVE, NOT_RUN, NOT_COMPARABLE = (
     "reproduced",
     "contradicted",
     "inconclusive",
     "not run",
+    "not comparable",
 )
+"""NOT_COMPARABLE: a claim on a number the training budget sets (`budget: paper`), on runs
+trained below the paper's budget: shown beside the paper's number, never judged."""
 REP, INC, CON = 1, 0, -1
 """Verdict codes of the vectorised rules."""
 CODE = {REP: REPRODUCED, INC: INCONCLUSIVE, CON: CONTRADICTED}

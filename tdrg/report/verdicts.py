@@ -18,7 +18,7 @@ from tdrg.report import groups as groups_mod
 from tdrg.report import power, quantities, stats
 from tdrg.report.power import command
 from tdrg.report.query import Store
-from tdrg.report.stats import CONTRADICTED, INCONCLUSIVE, NOT_RUN, REPRODUCED
+from tdrg.report.stats import CONTRADICTED, INCONCLUSIVE, NOT_COMPARABLE, NOT_RUN, REPRODUCED
 from tdrg.tracking.names import TAG_METHOD, column
 
 __all__ = [
@@ -26,6 +26,7 @@ __all__ = [
     "CONTRADICTED",
     "INCONCLUSIVE",
     "NOT_RUN",
+    "NOT_COMPARABLE",
     "Verdict",
     "all_verdicts",
     "tally",
@@ -366,8 +367,20 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
     d = RULES[c.kind](row)
     v.decision = d
     v.verdict, v.reason = d.verdict, d.reason
+    if not comparable(c, g):
+        v.verdict = NOT_COMPARABLE
+        v.reason = (
+            f"at {g.fields['scale']} scale: the number depends on the training budget, and "
+            f"{g.fields['scale']} scale trains less than the paper (judged at paper scale only)"
+        )
     v.excluded = "; ".join(e for e in row.excl if not e.startswith("0 ")) or "none"
     return v
+
+
+def comparable(c: claims_mod.Claim, g: groups_mod.Group) -> bool:
+    """Can this group's runs judge the claim? Not when the claim's number is set by the
+    training budget (`budget: paper`) and the group trained below paper scale."""
+    return c.budget != "paper" or g.fields.get("scale") == "paper"
 
 
 def _fails(c, rid: str, div: set[str], hold: pd.Series) -> bool | None:
@@ -379,8 +392,12 @@ def _fails(c, rid: str, div: set[str], hold: pd.Series) -> bool | None:
 
 
 def version(g: groups_mod.Group) -> str:
+    """'quick scale · 5ad4066ac989' (+ ' · seed base 1000' for held-out seeds): the runs a
+    conjunction combines share it."""
     f = g.fields
-    return f"{f['scale']} scale · {groups_mod.short(f['commit'])}"
+    base = f.get("seeds", "0")
+    held = "" if base in ("0", groups_mod.POOLED) else f" · seed base {base}"
+    return f"{f['scale']} scale · {groups_mod.short(f['commit'])}{held}"
 
 
 def apply_holm(vs: list[Verdict]) -> dict[str, int]:
@@ -388,7 +405,8 @@ def apply_holm(vs: list[Verdict]) -> dict[str, int]:
     fam: dict[str, int] = {}
     by: dict[str, list[Verdict]] = {}
     for v in vs:
-        if v.decision is not None and v.claim.kind != "conjunction":
+        judged = v.verdict != NOT_COMPARABLE
+        if v.decision is not None and v.claim.kind != "conjunction" and judged:
             by.setdefault(v.group_key, []).append(v)
     for key, rows in by.items():
         p = [r.decision.p_contradict for r in rows]
@@ -417,6 +435,10 @@ def conjunctions(c: claims_mod.Claim, vs: list[Verdict]) -> list[Verdict]:
         if missing:
             v.ours = "; ".join(f"{i}: {len(rows[i])} judged groups" for i in missing)
             v.reason = f"each part needs exactly one judged group at this version ({missing[0]})"
+        elif off := [i for i in c.of if rows[i][0].verdict == NOT_COMPARABLE]:
+            v.verdict = NOT_COMPARABLE
+            v.ours = "; ".join(f"{i}: {rows[i][0].verdict}" for i in c.of)
+            v.reason = f"a part is not comparable at this scale ({', '.join(off)})"
         else:
             ds = []
             for i in c.of:

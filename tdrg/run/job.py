@@ -31,6 +31,7 @@ from tdrg.tracking.names import (
     TAG_METHOD,
     TAG_REGIME,
     TAG_SCALE,
+    TAG_SEED_BASE,
     TAG_SETTING,
 )
 from tdrg.training import api
@@ -531,6 +532,7 @@ def _tags(
         tags[tracking.TAG_STACK] = f"{i + 1}/{k}"
     if cfg.experiment.name:
         tags[tracking.TAG_EXPERIMENT] = cfg.experiment.name
+        tags[TAG_SEED_BASE] = str(cfg.experiment.seed_base)
     if parent is not None and parent.run_id:
         tags[tracking.TAG_INIT_RUN] = parent.run_id
     return tags

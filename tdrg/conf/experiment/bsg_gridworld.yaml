@@ -7,9 +7,10 @@ defaults:
   - override /method: bsg
 experiment:
   name: bsg_gridworld
-  trials: {quick: 4, paper: 10}
-  note: "trials unspecified in the paper: 10 at paper scale (our choice), 4 at quick"
+  trials: {quick: 5, paper: 10}
+  trials_reason: "5: its claims are the paper's one example, 'typical' (5 of 5 decide)"
+  note: "trials unspecified in the paper: 10 at paper scale (our choice), ${experiment.trials.quick} at quick"
 hydra:
   sweeper:
     params:
-      seed: range(0,${experiment.trials.${scale.name}},${trials})
+      seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})

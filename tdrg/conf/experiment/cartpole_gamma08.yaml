@@ -4,11 +4,12 @@ defaults:
   - override /env: cartpole
 experiment:
   name: cartpole_gamma08
-  trials: {quick: 10, paper: 10}
-  note: "quick: the paper's 10 trials at the quick Cart Pole preset"
+  trials: {quick: 14, paper: 10}
+  trials_reason: "14: td_vpt_gamma08 is all-or-none (14 runs with no exception decide)"
+  note: "quick: ${experiment.trials.quick} trials (the paper: ${experiment.trials.paper}) at the quick Cart Pole preset"
 gamma: 0.8
 hydra:
   sweeper:
     params:
       method: td,rg
-      seed: range(0,${experiment.trials.${scale.name}},${trials})
+      seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})

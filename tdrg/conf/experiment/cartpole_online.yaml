@@ -6,10 +6,11 @@ defaults:
   - override /setting: online
 experiment:
   name: cartpole_online
-  trials: {quick: 10, paper: 20}
-  note: "quick: 10 of the paper's 20 trials, a 64-128-128 net, 3000 steps"
+  trials: {quick: 14, paper: 20}
+  trials_reason: "14: td_online_cartpole and td_vo_online_cartpole are all-or-none (14 runs with no exception decide)"
+  note: "quick: ${experiment.trials.quick} of the paper's ${experiment.trials.paper} trials, a 64-128-128 net, 3000 steps"
 hydra:
   sweeper:
     params:
       method: td,rg
-      seed: range(0,${experiment.trials.${scale.name}},${trials})
+      seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})

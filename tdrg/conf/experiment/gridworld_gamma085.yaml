@@ -5,8 +5,9 @@ defaults:
   - override /env: gridworld
 experiment:
   name: gridworld_gamma085
-  trials: {quick: 4, paper: 10}
-  note: "trials unspecified in the paper: 10 at paper scale (our choice), 4 at quick"
+  trials: {quick: 5, paper: 10}
+  trials_reason: "5: td_above_threshold_gamma085 is 'typical' (5 of 5 decide); rg_at_threshold_gamma085 needs 11 RG runs that miss the goal, listed as needing more"
+  note: "trials unspecified in the paper: 10 at paper scale (our choice), ${experiment.trials.quick} at quick"
 gamma: 0.85
 train:
   lr: 1.0e-3
@@ -14,4 +15,4 @@ hydra:
   sweeper:
     params:
       method: td,rg
-      seed: range(0,${experiment.trials.${scale.name}},${trials})
+      seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})

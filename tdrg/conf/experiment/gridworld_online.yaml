@@ -6,10 +6,11 @@ defaults:
   - override /setting: online
 experiment:
   name: gridworld_online
-  trials: {quick: 4, paper: 10}
-  note: "trials unspecified in the paper: 10 at paper scale (our choice), 4 at quick (5000 steps)"
+  trials: {quick: 8, paper: 10}
+  trials_reason: "8 pairs: online_rg_lower_loss_gridworld's 80 % power at d_z = 1 (--plan)"
+  note: "trials unspecified in the paper: 10 at paper scale (our choice), ${experiment.trials.quick} at quick (5000 steps)"
 hydra:
   sweeper:
     params:
       method: td,rg
-      seed: range(0,${experiment.trials.${scale.name}},${trials})
+      seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})

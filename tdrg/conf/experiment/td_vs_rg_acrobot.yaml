@@ -4,10 +4,11 @@ defaults:
   - override /env: acrobot
 experiment:
   name: td_vs_rg_acrobot
-  trials: {quick: 3, paper: 10}
-  note: "quick: 3 of the paper's 10 trials; the quick preset shows no TD advantage (docs/presets.md)"
+  trials: {quick: 8, paper: 10}
+  trials_reason: "8 pairs: the paired claims' 80 % power at d_z = 1 (--plan)"
+  note: "quick: ${experiment.trials.quick} of the paper's ${experiment.trials.paper} trials; the quick preset showed no TD advantage on seeds 0-2 (docs/presets.md)"
 hydra:
   sweeper:
     params:
       method: td,rg
-      seed: range(0,${experiment.trials.${scale.name}},${trials})
+      seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})

@@ -5,10 +5,11 @@ defaults:
   - override /env: cartpole
 experiment:
   name: td_vs_rg_cartpole
-  trials: {quick: 10, paper: 10}
-  note: "quick: the paper's 10 trials on a 64-128-128 net, 2000 steps, inputs scaled"
+  trials: {quick: 14, paper: 10}
+  trials_reason: "14: td_good_regime_cartpole and td_vt_cartpole are all-or-none claims (14 runs with no exception bound the exception rate below 0.2); the paired claims need 8"
+  note: "quick: ${experiment.trials.quick} trials (the paper: ${experiment.trials.paper}) on a 64-128-128 net, 2000 steps, inputs scaled"
 hydra:
   sweeper:
     params:
       method: td,rg
-      seed: range(0,${experiment.trials.${scale.name}},${trials})
+      seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})

@@ -4,10 +4,13 @@ defaults:
   - override /env: mountaincar
 experiment:
   name: td_vs_rg_mountaincar
-  trials: {quick: 5, paper: 10}
-  note: "quick: 5 of the paper's 10 trials at the quick preset (docs/presets.md)"
+  trials: {quick: 8, paper: 10}
+  tuned_seeds: "0-9"  # the quick preset was chosen on these (docs/presets.md)
+  seed_base: 10
+  trials_reason: "8 pairs: the paired claims' 80 % power at d_z = 1 (--plan)"
+  note: "quick: ${experiment.trials.quick} of the paper's ${experiment.trials.paper} trials at the quick preset (docs/presets.md), seeds past the tuning seeds 0-9"
 hydra:
   sweeper:
     params:
       method: td,rg
-      seed: range(0,${experiment.trials.${scale.name}},${trials})
+      seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})
