@@ -20,7 +20,7 @@ SERVER_ARTIFACTS ?= mlruns/server-artifacts
 SERVER_HOST      ?= 127.0.0.1
 SERVER_ARGS      ?=
 
-.PHONY: help install demo test test-fast lint format ui server report bench paper-quick paper clean
+.PHONY: help install demo test test-fast lint format ui server report bench paper-quick paper gridworld-sensitivity clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -44,8 +44,11 @@ demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, a sum
 	@echo "Runs are in mlruns/ (SQLite store mlruns/mlflow.db); Hydra's job folders in multirun/."
 	@echo "The report is report/index.html. Browse the runs with: make ui   (then open http://127.0.0.1:$(PORT))"
 
-paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; 49 min on 2 cores)
+paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; ~80 min on 2 cores)
 	$(BIN)/python -m tdrg.paper --scale quick $(PAPER_ARGS)
+
+gridworld-sensitivity: $(STAMP)  ## RG's Grid World bad share under 7 settings, 20 trials each (resumable; ~2 h)
+	$(BIN)/python -m tdrg.train -m +experiment=gridworld_sensitivity $(SENSITIVITY_ARGS)
 
 paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its cost estimate first)
 	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)

@@ -86,6 +86,9 @@ class TrainConfig:
     lr_decay_every: int = MISSING
     hidden: list[int] = field(default_factory=lambda: [512, 1024, 1024])
     """Hidden widths of the ReLU MLP (the paper: 512, 1024, 1024)."""
+    init: str = "default"
+    """Weight init: default (torch's nn.Linear; the paper does not say) | xavier (Glorot-uniform
+    weights, zero biases)."""
     log_every: int = 100
     """Log loss and lr every this many steps (batched into few MLflow calls)."""
     dtype: str = "float32"
@@ -385,6 +388,7 @@ def _check_choices(cfg: Config) -> None:
     _choice("device", cfg.device, DEVICES)
     _choice("train.dtype", cfg.train.dtype, DTYPES)
     _choice("method.terminal", cfg.method.terminal, ("bootstrap", "mask"))
+    _choice("train.init", cfg.train.init, ("default", "xavier"))
     _choice("env.encoding", cfg.env.encoding, ("onehot", "coords"))
     _choice("train.plain_layout", cfg.train.plain_layout, ("two_pass", "joined"))
     _choice("probe.episodes", cfg.probe.episodes, PROBE_SOURCES)

@@ -100,7 +100,7 @@ def build(args) -> dict:
     vs, qs, grs, fam = verdicts.all_verdicts(store, claim_list, grs)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    figs = paper_figures(store, grs, qs, known, out)
+    figs = paper_figures(store, grs, qs, known, out, claim_list)
     group_figs = per_group_figures(store, grs, out)
     summaries = {g.key: comparison.summary(g, qs[g.key]) for g in grs}
     counted, not_counted = groups_mod.counted(store)
@@ -162,9 +162,12 @@ def _groups(args, store: query.Store, claim_list: list) -> tuple[list, list]:
     return grs, claim_list
 
 
-def paper_figures(store, grs, qs, known: list[str], out: Path) -> list[tuple[str, str, str]]:
-    """Draw the paper's figures into `out`: (name, png, caption) each."""
-    from tdrg.report import figures
+def paper_figures(
+    store, grs, qs, known: list[str], out: Path, claims_list: list
+) -> list[tuple[str, str, str]]:
+    """Draw the paper's figures into `out` (and Grid World's bad share over training, and
+    the sensitivity study's): (name, png, caption) each."""
+    from tdrg.report import bad_share, figures
 
     exp_runs, others = figure_runs(grs, known)
     older = sorted({v for vs_ in others.values() for v in vs_})
@@ -181,7 +184,7 @@ def paper_figures(store, grs, qs, known: list[str], out: Path) -> list[tuple[str
                 f" (Older versions not drawn: {', '.join(older)}; their verdicts are in the table.)"
             )
         figs.append((name, png, cap))
-    return figs
+    return figs + bad_share.report_figures(store, grs, claims_list, out)
 
 
 def per_group_figures(store, grs, out: Path) -> dict[str, list[tuple[str, str]]]:

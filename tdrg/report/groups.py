@@ -238,7 +238,9 @@ def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Gr
     row = g_runs.iloc[0]
     ours = number_params(row)
     method = str(row.get("params.method.name", "td"))
-    if f["stage"] == "first":
+    if _tagged_elsewhere(g_runs, cands):
+        matched = []  # a study of its own (e.g. gridworld_sensitivity): no paper claim applies
+    elif f["stage"] == "first":
         methods = set(g_runs.get("params.method.name", pd.Series(dtype=str)).dropna())
         matched = [
             e
@@ -261,6 +263,13 @@ def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Gr
         overrides=over,
         experiments=matched,
     )
+
+
+def _tagged_elsewhere(g_runs: pd.DataFrame, cands: list[str]) -> bool:
+    """Every run carries an experiment tag that names none of the candidates."""
+    tags = g_runs.get(column(TAG_EXPERIMENT), pd.Series(dtype=object))
+    named = tags.dropna().astype(str)
+    return len(named) == len(g_runs) and len(named) > 0 and not set(named) & set(cands)
 
 
 def _reference(

@@ -39,7 +39,7 @@ def sweep_overrides(params: dict[str, Any], overrides: list[str]) -> list[str]:
     """The basic sweeper's view: `hydra.sweeper.params`, then the command line's overrides
     (which replace a param of the same key)."""
     user = {o.split("=", 1)[0].lstrip("+~"): o for o in overrides if "=" in o}
-    out = [user.pop(k, f"{k}={v}") for k, v in params.items()]
+    out = [user.pop(k.lstrip("+~"), f"{k}={v}") for k, v in params.items()]
     return out + list(user.values())
 
 

@@ -68,7 +68,8 @@ def build_nets(
     cfg: Config, env: PaperEnv, seeds: list[int], dtype: torch.dtype = torch.float32
 ) -> list[nn.Module]:
     """One freshly initialised Q-network per seed (`train.hidden` wide), on the CPU."""
-    return [build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, s, dtype) for s in seeds]
+    t = cfg.train
+    return [build_qnet(env.feature_dim, t.hidden, env.n_actions, s, dtype, t.init) for s in seeds]
 
 
 def make_learner(

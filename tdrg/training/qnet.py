@@ -20,14 +20,30 @@ def mlp(in_dim: int, hidden: Sequence[int], n_actions: int) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+INITS = ("default", "xavier")
+"""Weight inits: torch's nn.Linear default (Kaiming-uniform, a = sqrt(5); the paper leaves it
+open) | Glorot-uniform weights with zero biases."""
+
+
 def build_qnet(
-    in_dim: int, hidden: Sequence[int], n_actions: int, seed: int, dtype: torch.dtype
+    in_dim: int,
+    hidden: Sequence[int],
+    n_actions: int,
+    seed: int,
+    dtype: torch.dtype,
+    init: str = "default",
 ) -> nn.Sequential:
-    """The trial's network: its initial parameters depend on `seed` alone (not on the method)."""
+    """The trial's network: its initial parameters depend on `seed` and `init` alone (not on
+    the method)."""
     gen_state = torch.random.get_rng_state()
     torch.manual_seed(seed)
     try:
         net = mlp(in_dim, hidden, n_actions)
+        if init == "xavier":
+            for m in net:
+                if isinstance(m, nn.Linear):
+                    nn.init.xavier_uniform_(m.weight)
+                    nn.init.zeros_(m.bias)
     finally:
         torch.random.set_rng_state(gen_state)
     return net.to(dtype)

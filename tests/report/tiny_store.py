@@ -28,8 +28,11 @@ RUNS = {
 }
 
 
-def build(root: Path, experiments: dict[str, list[str]] = RUNS) -> str:
-    """Run each experiment into `root`'s SQLite store; the tracking URI."""
+def build(
+    root: Path, experiments: dict[str, list[str]] = RUNS, sweep_dir: Path | None = None
+) -> str:
+    """Run each experiment into `root`'s SQLite store (Hydra's job folders under `sweep_dir`,
+    default root/multirun); the tracking URI."""
     root.mkdir(parents=True, exist_ok=True)
     uri = f"sqlite:///{root / 'mlflow.db'}"
     for name, extra in experiments.items():
@@ -43,7 +46,7 @@ def build(root: Path, experiments: dict[str, list[str]] = RUNS) -> str:
             *extra,
             f"tracking.uri={uri}",
             f"tracking.artifact_root={root / 'artifacts'}",
-            f"hydra.sweep.dir={root / 'multirun' / name}",
+            f"hydra.sweep.dir={(sweep_dir or root / 'multirun') / name}",
         ]
         done = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
         if done.returncode:

@@ -1,0 +1,93 @@
+"""Held-out seeds and budget-bound claims: a preset swept from `experiment.seed_base`, runs of two
+seed bases kept apart (pooled only when asked), and `budget: paper` claims not judged below paper
+scale. The real CLI at toy sizes."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from tdrg import paper
+from tdrg.report import claims, groups, query, verdicts
+from tdrg.report.stats import NOT_COMPARABLE
+
+from . import tiny_store
+
+
+def test_seed_base_shifts_every_preset_sweep() -> None:
+    for name in paper.EXPERIMENTS:
+        p = paper.plan(name, "quick", ["experiment.seed_base=1000"])
+        assert p.cfg.experiment.seed_base == 1000
+        assert paper.seed_range(p.cfg, "quick") == (
+            f"seeds 1000-{1000 + p.cfg.experiment.trials['quick'] - 1}"
+        )
+        assert p.cfg.seed == 1000  # the first job's seed is the base
+
+
+def test_a_tuned_preset_defaults_past_its_tuning_seeds() -> None:
+    p = paper.plan("td_vs_rg_mountaincar", "quick", [])
+    lo, hi = (int(x) for x in p.cfg.experiment.tuned_seeds.split("-"))
+    assert p.cfg.experiment.seed_base > hi >= lo
+
+
+def test_every_quick_count_says_why() -> None:
+    for name in paper.EXPERIMENTS:
+        cfg = paper.plan(name, "quick", []).cfg
+        assert cfg.experiment.trials_reason, name
+        assert str(cfg.experiment.trials["quick"]) in cfg.experiment.trials_reason, name
+
+
+def test_a_negative_seed_base_is_refused(capsys) -> None:
+    assert paper.main(["--seed-base", "-3", "--estimate"]) == 2
+    assert "--seed-base must be non-negative" in capsys.readouterr().err
+
+
+def test_budget_claims_are_judged_at_paper_scale_only() -> None:
+    budget = [c for c in claims.load() if c.budget == "paper"]
+    assert {"td_loss_cartpole", "td_vo_cartpole", "rg_loss_gridworld"} <= {c.id for c in budget}
+    g = groups.Group("k", "l", None, fields={"scale": "quick"})
+    assert not verdicts.comparable(budget[0], g)
+    assert verdicts.comparable(budget[0], dataclasses.replace(g, fields={"scale": "paper"}))
+    free = next(c for c in claims.load() if c.id == "td_more_reward_gridworld")
+    assert verdicts.comparable(free, g)
+
+
+def test_an_unknown_budget_is_a_one_line_error(tmp_path) -> None:
+    text = claims.CLAIMS_FILE.read_text().replace("    budget: paper", "    budget: laptop", 1)
+    bad = tmp_path / "claims.yaml"
+    bad.write_text(text)
+    with pytest.raises(claims.ClaimsError, match="budget 'laptop' is not one of"):
+        claims.load(bad)
+
+
+@pytest.mark.slow
+def test_two_seed_bases_are_two_groups_unless_pooled(tmp_path) -> None:
+    root = tmp_path / "store"
+    args = ["experiment.trials.quick=2"]
+    tiny_store.build(root, {"td_vs_rg_gridworld": args})
+    uri = tiny_store.build(
+        root,
+        {"td_vs_rg_gridworld": [*args, "experiment.seed_base=1000"]},
+        sweep_dir=root / "multirun" / "held-out",
+    )
+    s = query.load(uri)
+    assert sorted(s.runs["params.seed"].astype(int)) == [0, 0, 1, 1, 1000, 1000, 1001, 1001]
+    assert set(s.runs["tags.tdrg.seed_base"]) == {"0", "1000"}
+    apart = groups.groups(s)
+    assert len(apart) == 2
+    assert sorted(len(g.runs) for g in apart) == [4, 4]
+    labels = sorted(g.label for g in apart)
+    assert any("seeds 0-1" in lab for lab in labels)
+    assert any("seeds 1000-1001" in lab for lab in labels)
+    assert len({g.key for g in apart}) == 2
+    assert len({verdicts.version(g) for g in apart}) == 2  # conjunctions stay per seed base
+    (pooled,) = groups.groups(s, pool_seeds=True)
+    assert len(pooled.runs) == 8
+    assert "seeds 0-1, 1000-1001 (seed bases pooled)" in pooled.label
+    g = dataclasses.replace(pooled, experiments=["td_vs_rg_gridworld"])
+    vs, *_ = verdicts.all_verdicts(
+        s, [c for c in claims.load() if c.id == "rg_loss_gridworld"], [g]
+    )
+    assert vs[0].verdict == NOT_COMPARABLE
+    assert vs[0].ours.startswith("log10 mean")  # the quick number is shown beside the paper's
