@@ -32,6 +32,8 @@ EXPERIMENTS = (
     "bsg_gridworld",
 )
 """Paper order: Fig. 2-4 (four envs), 5, 6, 7, 8-9 (Cart Pole), 10, 11."""
+STUDIES = ("gridworld_sensitivity",)
+"""Presets that are no paper experiment (run on their own: `make gridworld-sensitivity`)."""
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf, open_dict
 
 from tdrg.config import register, to_config
-from tdrg.paper import EXPERIMENTS, plan
+from tdrg.paper import EXPERIMENTS, STUDIES, plan
 from tdrg.report import claims
 from tdrg.run.job import run
 from tdrg.train import CONF_DIR
@@ -63,7 +63,8 @@ def composed(name: str, scale: str, *overrides: str):
 
 def test_every_experiment_has_a_preset_and_the_paper_order_lists_them_all() -> None:
     files = {p.stem for p in (Path(CONF_DIR) / "experiment").glob("*.yaml")}
-    assert files == set(EXPERIMENTS) == set(PAPER)
+    assert files == set(EXPERIMENTS) | set(STUDIES)
+    assert set(EXPERIMENTS) == set(PAPER) and not set(STUDIES) & set(EXPERIMENTS)
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
@@ -95,16 +96,17 @@ def test_paper_scale_is_the_protocol(name: str) -> None:
         assert cfg.data.exact_math  # the paper's 13771 samples
     methods = {cfg.method.name} if "method" not in params else set(params["method"].split(","))
     assert methods == ({want["method"]} if "method" in want else {"td", "rg"})
-    assert params["seed"] == f"range(0,{cfg.experiment.trials['paper']},1)"
+    base = cfg.experiment.seed_base
+    assert params["seed"] == f"range({base},{base + cfg.experiment.trials['paper']},1)"
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
-def test_quick_scale_uses_fewer_or_equal_trials_and_one_override_restores_them(name: str) -> None:
+def test_quick_trials_say_why_and_one_override_restores_the_papers(name: str) -> None:
     quick, _ = composed(name, "quick")
-    assert 0 < quick.experiment.trials["quick"] <= quick.experiment.trials["paper"]
-    n = quick.experiment.trials["paper"]
+    assert quick.experiment.trials["quick"] > 0 and quick.experiment.trials_reason
+    n, base = quick.experiment.trials["paper"], quick.experiment.seed_base
     _, params = composed(name, "quick", f"experiment.trials.quick={n}")
-    assert params["seed"] == f"range(0,{n},1)"
+    assert params["seed"] == f"range({base},{base + n},1)"
     stacked, params = composed(name, "quick", "trials=4")
     assert stacked.trials == 4 and params["seed"].endswith(",4)")
 
@@ -130,7 +132,8 @@ def test_every_claim_names_a_known_experiment() -> None:
 
 def test_plan_counts_jobs_and_runs() -> None:
     p = plan("td_vs_rg_gridworld", "quick", [])
-    assert (p.jobs, p.trials, p.runs) == (16, 1, 16)
+    n = p.cfg.experiment.trials["quick"]
+    assert (p.jobs, p.trials, p.runs) == (2 * n, 1, 2 * n)
     p = plan("rg_then_td", "paper", ["trials=5"])
     assert (p.jobs, p.trials, p.runs) == (2, 5, 20)
 
@@ -217,7 +220,7 @@ def test_paper_runner_skips_finished_experiments(tmp_path: Path) -> None:
     args = [sys.executable, "-m", "tdrg.paper", "--only", "bsg_gridworld", *TINY]
     first = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr[-3000:]
-    assert "[1/1] bsg_gridworld: 1 runs (1 jobs x 1 trials): done" in first.stdout
+    assert "[1/1] bsg_gridworld: 1 runs (1 jobs x 1 trials, seeds 0-0): done" in first.stdout
     again = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "already FINISHED" in again.stdout
     assert len(runs_in(tmp_path)) == 1
