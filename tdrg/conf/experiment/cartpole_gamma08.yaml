@@ -5,6 +5,8 @@ defaults:
 experiment:
   name: cartpole_gamma08
   trials: {quick: 14, paper: 10}
+  tuned_seeds: "0-9"  # the quick Cart Pole preset was chosen on these (docs/presets.md)
+  seed_base: 10
   trials_reason: "14: td_vpt_gamma08 is all-or-none (14 runs with no exception decide)"
   note: "quick: ${experiment.trials.quick} trials (the paper: ${experiment.trials.paper}) at the quick Cart Pole preset"
 gamma: 0.8
