@@ -28,6 +28,7 @@ from tdrg.tracking.names import (
     TAG_SCALE,
     column,
 )
+from tdrg.tracking.params import applicable
 
 NOT_NUMBERS = (
     "tracking.",
@@ -74,16 +75,16 @@ class Group:
 
 
 def number_params(row: pd.Series) -> dict[str, str]:
-    """The params of a run that define its numbers (see NOT_NUMBERS)."""
+    """The params of a run that define its numbers and apply to it (tdrg.tracking.params; an
+    older run logged every config key), less NOT_NUMBERS."""
     out = {}
     for k, v in row.items():
         if not isinstance(k, str) or not k.startswith("params."):
             continue
-        name = k[len("params.") :]
-        if name.startswith(NOT_NUMBERS) or v is None or (isinstance(v, float) and v != v):
+        if v is None or (isinstance(v, float) and v != v):
             continue
-        out[name] = str(v)
-    return out
+        out[k[len("params.") :]] = str(v)
+    return {k: v for k, v in applicable(out).items() if not k.startswith(NOT_NUMBERS)}
 
 
 def stage(row: pd.Series) -> str:

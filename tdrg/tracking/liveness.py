@@ -13,7 +13,14 @@ import socket
 import time
 from typing import Any
 
-from tdrg.tracking.names import TAG_HEARTBEAT, TAG_HOST, TAG_PID, TAG_PID_STARTED, TAG_REASON
+from tdrg.tracking.names import (
+    TAG_HEARTBEAT,
+    TAG_HOST,
+    TAG_PID,
+    TAG_PID_STARTED,
+    TAG_REASON,
+    tag_value,
+)
 
 log = logging.getLogger(__name__)
 
@@ -46,17 +53,17 @@ def owner_tags() -> dict[str, str]:
 def gone_reason(tags: dict[str, str], now: float | None = None) -> str | None:
     """Why the process of a RUNNING run with these tags is gone (None: it may be alive)."""
     now = time.time() if now is None else now
-    host, pid = tags.get(TAG_HOST), tags.get(TAG_PID)
+    host, pid = tag_value(tags, TAG_HOST), tag_value(tags, TAG_PID)
     if host is None or pid is None:
         return None  # not written by tdrg, or from before these tags: leave it
     if host == socket.gethostname():
         started = _started(int(pid))
         if started is None:
             return f"its process (pid {pid} on {host}) is gone"
-        if f"{started:.2f}" != tags.get(TAG_PID_STARTED):
+        if f"{started:.2f}" != tag_value(tags, TAG_PID_STARTED):
             return f"its process (pid {pid} on {host}) is gone; the pid now belongs to another"
         return None
-    beat = float(tags.get(TAG_HEARTBEAT, "0") or 0)
+    beat = float(tag_value(tags, TAG_HEARTBEAT) or 0)
     if now - beat > STALE_SECONDS:
         ago = (now - beat) / 60
         return f"no heartbeat from {host} (pid {pid}) for {ago:.0f} min"
