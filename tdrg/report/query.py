@@ -4,6 +4,7 @@ report relies on"). Nothing here touches training code."""
 from __future__ import annotations
 
 import sqlite3
+import tempfile
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,15 +13,25 @@ import numpy as np
 import pandas as pd
 
 from tdrg.tracking.names import (
+    OLD_TAGS,
     TAG_COMMIT,
+    TAG_ENV,
     TAG_EXPERIMENT,
+    TAG_METHOD,
     TAG_SCALE,
+    TAG_SETTING,
     TAG_SWEEP,
     column,
+    legacy_metric,
     sqlite_path,
 )
 
 REPORT_EXPERIMENT = "tdrg-report"
+TAGGED_PARAMS = {TAG_ENV: "env.name", TAG_METHOD: "method.name", TAG_SETTING: "setting.name"}
+TAGGED_PARAMS[TAG_SCALE] = "scale.name"
+"""Tags older runs carried beside these params (a run now logs the params only): the report
+reads the tag columns, filled from the params."""
+ROBUSTNESS = "tables/robustness.csv"
 
 
 class ReportError(RuntimeError):
@@ -76,7 +87,7 @@ def bulk_histories_sqlite(
     starts = np.concatenate([[0], change])
     ends = np.concatenate([change, [len(df)]])
     for s, e in zip(starts, ends, strict=True):
-        out[runs[s]][keys[s]] = (steps[s:e], values[s:e])
+        out[runs[s]][legacy_metric(keys[s])] = (steps[s:e], values[s:e])
     return out
 
 
@@ -91,7 +102,7 @@ def histories_api(client, run_ids: list[str], keys_of) -> dict:
                 if m.step not in latest or m.timestamp >= latest[m.step][0]:
                     latest[m.step] = (m.timestamp, m.value)
             st = np.array(sorted(latest), dtype=np.int64)
-            out[rid][key] = (st, np.array([latest[s][1] for s in st], dtype=float))
+            out[rid][legacy_metric(key)] = (st, np.array([latest[s][1] for s in st], dtype=float))
     return out
 
 
@@ -125,7 +136,7 @@ def load(
         output_format="pandas",
         max_results=200000,
     )
-    runs = _tdrg_runs(runs, experiments)
+    runs = _tdrg_runs(legacy_columns(runs), experiments)
     store = Store(uri, runs)
     if runs.empty:
         return store
@@ -133,9 +144,50 @@ def load(
     if db is not None:
         store.histories = bulk_histories_sqlite(db, done)
     else:
-        keys = {r: [c[8:] for c in runs.columns if c.startswith("metrics.")] for r in done}
+        keys = {r: list(client.get_run(r).data.metrics) for r in done}
         store.histories = histories_api(client, done, lambda r: keys[r])
+    _robustness_tables(client, store, done)
     return store
+
+
+def legacy_columns(runs: pd.DataFrame) -> pd.DataFrame:
+    """The run table in the report's vocabulary: `metrics.train/loss` read as `metrics.loss`
+    (tdrg.tracking.names.legacy_metric, an older run's column filled in), the tags that older
+    runs carried beside their params filled from the params (TAGGED_PARAMS)."""
+    runs = runs.copy()
+    for c in [c for c in runs.columns if c.startswith("metrics.")]:
+        old = "metrics." + legacy_metric(c[len("metrics.") :])
+        if old != c:
+            runs[old] = runs[c].combine_first(runs[old]) if old in runs else runs[c]
+            runs = runs.drop(columns=c)
+    for tag, old in OLD_TAGS.items():
+        if column(old) in runs:
+            o = runs[column(old)]
+            runs[column(tag)] = runs[column(tag)].fillna(o) if column(tag) in runs else o
+    for tag, param in TAGGED_PARAMS.items():
+        p = runs.get(f"params.{param}")
+        if p is not None:
+            runs[column(tag)] = runs[column(tag)].fillna(p) if column(tag) in runs else p
+    return runs
+
+
+def _robustness_tables(client, store: Store, done: list[str]) -> None:
+    """The robustness curve of a run that logs it as the table `tables/robustness.csv` (alpha,
+    draw, reward), read as the legacy `robust_reward` history (step = index into eval.alphas)."""
+    draws = store.runs.set_index("run_id").get("params.eval.draws")
+    for rid in done:
+        if "robust_reward" in store.histories.get(rid, {}):
+            continue
+        if draws is None or str(draws.get(rid, "0")) in ("0", "nan", "None"):
+            continue
+        with tempfile.TemporaryDirectory() as d:
+            try:
+                table = pd.read_csv(client.download_artifacts(rid, ROBUSTNESS, d))
+            except Exception:  # no such table (an older run, no robustness): no curve
+                continue
+        means = table.groupby("alpha", sort=False)["reward"].mean()
+        steps = np.arange(len(means), dtype=np.int64)
+        store.histories.setdefault(rid, {})["robust_reward"] = (steps, means.to_numpy(float))
 
 
 def _filters(
@@ -151,7 +203,7 @@ def _filters(
     if commit:
         filt.append(f"tags.`{TAG_COMMIT}` LIKE '{commit}%'")
     if scale:
-        filt.append(f"tags.`{TAG_SCALE}` = '{scale}'")
+        filt.append(f"params.`scale.name` = '{scale}'")
     return filt
 
 

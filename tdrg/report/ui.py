@@ -1,6 +1,10 @@
-"""`python -m tdrg.report.ui`: print the direct link to each tdrg experiment's runs table
-(`make ui` prints these before serving), and mark tdrg's experiments as model training so the
-MLflow UI opens them on their runs, not on the GenAI onboarding."""
+"""`python -m tdrg.report.ui`: print the link to each tdrg experiment's runs table, opened on
+the comparison's view (`make ui` prints these before serving).
+
+Each tdrg experiment is (re)marked as model training, with its description and its shared view
+(tdrg/tracking/view.py, env read from its runs), so that a store made before these existed
+opens the same way.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +12,29 @@ import argparse
 import sys
 
 from tdrg.config import DEFAULT_STORE_URI
-from tdrg.tracking.names import sqlite_path
+from tdrg.tracking.names import EXPERIMENT_KIND, TAG_EXPERIMENT_KIND, VIEW_KEY, sqlite_path
+
+REPORT = "tdrg-report"
+
+
+def runs_link(base: str, experiment_id: str, view: bool = True) -> str:
+    """The runs table of an experiment in MLflow 3's model-training mode (not GenAI), on the
+    tdrg view."""
+    query = "workflowType=machine_learning"
+    if view:
+        query += f"&viewStateShareKey={VIEW_KEY}"
+    return f"{base}/#/experiments/{experiment_id}/runs?{query}"
+
+
+def _env_of(client, experiment_id: str) -> str | None:
+    runs = client.search_runs([experiment_id], max_results=1)
+    return runs[0].data.params.get("env.name") if runs else None
 
 
 def links(uri: str, base: str) -> list[tuple[str, str]]:
     from mlflow.tracking import MlflowClient
 
-    from tdrg import tracking
+    from tdrg.tracking.runs import experiment_tags
 
     db = sqlite_path(uri)
     if db is not None and not db.exists():
@@ -22,13 +42,15 @@ def links(uri: str, base: str) -> list[tuple[str, str]]:
     client = MlflowClient(uri)
     out = []
     for e in client.search_experiments():
-        if not (e.name.startswith("tdrg-") or e.name == "tdrg-report"):
+        if not e.name.startswith("tdrg-"):
             continue
-        if e.tags.get(tracking.TAG_EXPERIMENT_KIND) != tracking.EXPERIMENT_KIND:
-            client.set_experiment_tag(
-                e.experiment_id, tracking.TAG_EXPERIMENT_KIND, tracking.EXPERIMENT_KIND
-            )
-        out.append((e.name, f"{base}/#/experiments/{e.experiment_id}/runs"))
+        tags = experiment_tags(e.name, _env_of(client, e.experiment_id))
+        if e.name == REPORT:
+            tags = {TAG_EXPERIMENT_KIND: EXPERIMENT_KIND}
+        for k, v in tags.items():
+            if e.tags.get(k) != v:
+                client.set_experiment_tag(e.experiment_id, k, v)
+        out.append((e.name, runs_link(base, e.experiment_id, view=e.name != REPORT)))
     return out
 
 

@@ -26,13 +26,8 @@ from tdrg.run.failures import JobFailed
 from tdrg.run.warm_start import Parent, load_parent, start_from
 from tdrg.tracking import spool
 from tdrg.tracking.artifacts import log_outputs
-from tdrg.tracking.names import (
-    TAG_ENV,
-    TAG_METHOD,
-    TAG_REGIME,
-    TAG_SCALE,
-    TAG_SETTING,
-)
+from tdrg.tracking.names import TAG_REGIME, legacy_metric
+from tdrg.tracking.params import applicable
 from tdrg.training import api
 from tdrg.training.loop import DivergedError
 from tdrg.training.qnet import fingerprint
@@ -272,7 +267,7 @@ def _log_start(
     for tr, m, net, init, parent in zip(
         runs, group.members, nets, inits, group.parents, strict=True
     ):
-        tr.log_params({**flatten(m), **_net_params(net, init, device)})
+        tr.log_params({**applicable(flatten(m)), **_net_params(net, init, device)})
         if parent is not None:
             tr.log_params({"init.parent_fingerprint": parent.fingerprint})
         tr.text(tracking.config_yaml(m), "config.yaml")
@@ -407,7 +402,7 @@ class _Checkpoints:
 
 def _stored_summary(run: Any) -> dict[str, Any]:
     """The summary of a run kept from an earlier command, read back from the store."""
-    m = run.data.metrics
+    m = {legacy_metric(k): v for k, v in run.data.metrics.items()}
     return {
         "run_id": run.info.run_id,
         "name": run.data.tags.get("mlflow.runName", run.info.run_id),
@@ -503,9 +498,8 @@ def name_of(cfg: Config, parent: Parent | None = None) -> str:
     """The MLflow run name of this config (docs/mlflow.md); a run started from another's model
     ends in `-from-{its method}`."""
     phi = cfg.method.phi if cfg.method.name == "residual" else None
-    name = tracking.run_name(
-        cfg.env.name, cfg.method.name, cfg.gamma, cfg.setting.name, cfg.seed, phi
-    )
+    gamma = cfg.gamma if cfg.gamma != cfg.env.gamma else None
+    name = tracking.run_name(cfg.method.name, cfg.seed, gamma, cfg.setting.name, phi)
     if parent is not None:
         name += f"-from-{parent.method or 'model'}"
     return name
@@ -522,10 +516,6 @@ def _tags(
         "mlflow.source.name": "tdrg.train",
         "mlflow.source.type": "LOCAL",
         tracking.TAG_OUTPUT_DIR: output_dir or "",
-        TAG_ENV: cfg.env.name,
-        TAG_METHOD: cfg.method.name,
-        TAG_SETTING: cfg.setting.name,
-        TAG_SCALE: cfg.scale.name,
     }
     if k > 1:
         tags[tracking.TAG_STACK] = f"{i + 1}/{k}"

@@ -14,7 +14,10 @@ from torch import nn
 from tdrg.config import ConfigError
 from tdrg.training.qnet import state_fingerprint
 
+MODEL_DIR = "model"
+"""A run's MLflow pytorch model (`runs:/<id>/model`)."""
 MODEL_FILE = "model/state_dict.pt"
+"""Where runs logged before the MLflow model keep their weights."""
 
 
 @dataclass(frozen=True)
@@ -32,7 +35,9 @@ class Parent:
 def load_parent(spec: str, client: Any) -> Parent:
     """The model named by `init.from_run`: a path to a state_dict, a run id or `runs:/<id>`.
 
-    Loaded with `torch.load(weights_only=True)`: tensors only, never pickled code.
+    A state_dict file is loaded with `torch.load(weights_only=True)` (tensors only); a run's
+    MLflow model as `mlflow.pytorch.load_model` loads it, which unpickles the net: start only
+    from runs of a store you trust.
     """
     from mlflow.exceptions import MlflowException
 
@@ -46,14 +51,28 @@ def load_parent(spec: str, client: Any) -> Parent:
         run = client.get_run(run_id)
     except MlflowException:
         raise ConfigError(f"init.from_run: no run {run_id!r} in the tracking store") from None
-    with tempfile.TemporaryDirectory() as d:
-        try:
-            local = client.download_artifacts(run_id, MODEL_FILE, d)
-        except (MlflowException, OSError):
-            raise ConfigError(f"init.from_run: run {run_id} has no {MODEL_FILE}") from None
-        state = _load(Path(local), spec)
+    state = _run_model(client, run_id, spec)
     method = run.data.params.get("method.name", "")
     return Parent(state, run_id, method, state_fingerprint(state))
+
+
+def _run_model(client: Any, run_id: str, spec: str) -> dict[str, torch.Tensor]:
+    """The weights of a run's MLflow model, loaded as `mlflow.pytorch.load_model` loads
+    `runs:/<id>/model`; a run from before the MLflow model: its `model/state_dict.pt`."""
+    import mlflow.pytorch
+    from mlflow.exceptions import MlflowException
+
+    names = {f.path for f in client.list_artifacts(run_id, MODEL_DIR)}
+    with tempfile.TemporaryDirectory() as d:
+        try:
+            if f"{MODEL_DIR}/MLmodel" in names:
+                local = client.download_artifacts(run_id, MODEL_DIR, d)
+                net = mlflow.pytorch.load_model(local, map_location="cpu")
+                return {k: v.detach().clone() for k, v in net.state_dict().items()}
+            local = client.download_artifacts(run_id, MODEL_FILE, d)
+        except (MlflowException, OSError):
+            raise ConfigError(f"init.from_run: run {run_id} has no model ({MODEL_DIR}/)") from None
+        return _load(Path(local), spec)
 
 
 def _load(path: Path, spec: str) -> dict[str, torch.Tensor]:

@@ -1,19 +1,33 @@
-"""A run's files: tables, figures, and the model with what rebuilds it (`model/`)."""
+"""A run's files: tables, figures, the robustness curve, and the trained net as an MLflow
+pytorch model (`model/`), plus the run's one-line outcome (its description)."""
 
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import torch
+from matplotlib.figure import Figure
 
 from tdrg.evaluation.figures import save
+from tdrg.tracking.names import TAG_LOG_MODEL, TAG_NOTE
+
+MODEL_DIR = "model"
+"""`runs:/<id>/model`: what `mlflow.pytorch.load_model` and `init.from_run` load."""
+ROBUSTNESS_TABLE = "tables/robustness.csv"
+ROBUSTNESS_FIGURE = "figures/robustness.png"
 
 
 def log_outputs(tr: Any, fin: Any, net: torch.nn.Module, in_dim: int, cfg: Any) -> None:
-    """Write `fin`'s tables and figures and the trained model into the run `tr`."""
+    """Write `fin`'s tables and figures, the robustness figure, the trained model and the
+    run's outcome line into the run `tr`."""
+    figures = dict(fin.figures)
+    if ROBUSTNESS_TABLE in fin.tables:
+        figures[ROBUSTNESS_FIGURE] = robustness_figure(fin.tables[ROBUSTNESS_TABLE])
     with tempfile.TemporaryDirectory() as d:
         for rel, df in fin.tables.items():
             path = Path(d) / rel
@@ -23,20 +37,98 @@ def log_outputs(tr: Any, fin: Any, net: torch.nn.Module, in_dim: int, cfg: Any) 
             else:
                 df.to_csv(path, index=False)
             tr.artifact(path, str(Path(rel).parent))
-        for rel, fig in fin.figures.items():
+        for rel, fig in figures.items():
             path = save(fig, Path(d) / rel)
             tr.artifact(path, str(Path(rel).parent))
-        torch.save({k: v.cpu() for k, v in net.state_dict().items()}, Path(d) / "state_dict.pt")
-        spec = {
-            "in_dim": in_dim,
-            "hidden": list(cfg.train.hidden),
-            "n_actions": int(net[-1].out_features),
-            "dtype": cfg.train.dtype,
-            "env": cfg.env.name,
-            "encoding": cfg.env.encoding,
-            "obs_scale": cfg.env.obs_scale,
-            "builder": "tdrg.training.qnet.mlp",
-        }
-        (Path(d) / "model.json").write_text(json.dumps(spec, indent=2))
-        tr.artifact(Path(d) / "state_dict.pt", "model")
-        tr.artifact(Path(d) / "model.json", "model")
+        log_model(tr, net, in_dim, cfg, Path(d) / "mlflow-model")
+    tr.set_tags({TAG_NOTE: outcome(cfg, fin)})
+
+
+def model_spec(net: torch.nn.Module, in_dim: int, cfg: Any) -> dict[str, Any]:
+    """What rebuilds the net and reads its input (`model/model.json`, and the MLmodel's
+    metadata)."""
+    return {
+        "in_dim": in_dim,
+        "hidden": list(cfg.train.hidden),
+        "n_actions": int(net[-1].out_features),
+        "dtype": cfg.train.dtype,
+        "env": cfg.env.name,
+        "encoding": cfg.env.encoding,
+        "obs_scale": cfg.env.obs_scale,
+        "builder": "tdrg.training.qnet.mlp",
+    }
+
+
+def log_model(tr: Any, net: torch.nn.Module, in_dim: int, cfg: Any, where: Path) -> None:
+    """The trained net as an MLflow pytorch model under `model/` (signature: features →
+    Q-values; the config and the net's spec as metadata), file by file through the run (so a
+    spooled run keeps it too), and the `mlflow.log-model.history` tag the UI's Models column
+    reads."""
+    import mlflow.pytorch
+    from mlflow.models import infer_signature
+
+    cpu = _cpu_copy(net)
+    x = torch.zeros(2, in_dim, dtype=next(cpu.parameters()).dtype)
+    with torch.no_grad():
+        y = cpu(x)
+    spec = model_spec(net, in_dim, cfg)
+    mlflow.pytorch.save_model(
+        cpu,
+        str(where),
+        signature=infer_signature(x.numpy(), y.numpy()),
+        input_example=x.numpy(),
+        pip_requirements=[f"torch=={torch.__version__.split('+')[0]}"],
+        metadata={"tdrg": spec},
+    )
+    (where / "model.json").write_text(json.dumps(spec, indent=2))
+    for f in sorted(p for p in where.rglob("*") if p.is_file()):
+        rel = f.relative_to(where).parent
+        tr.artifact(f, str(Path(MODEL_DIR) / rel) if str(rel) != "." else MODEL_DIR)
+    mlmodel = (where / "MLmodel").read_text()
+    entry = {"run_id": tr.run_id, "artifact_path": MODEL_DIR, "flavors": {"pytorch": {}}}
+    if "utc_time_created:" in mlmodel:
+        created = mlmodel.split("utc_time_created:")[1].splitlines()[0].strip().strip("'")
+        entry["utc_time_created"] = created
+    tr.set_tags({TAG_LOG_MODEL: json.dumps([entry])})
+
+
+def _cpu_copy(net: torch.nn.Module) -> torch.nn.Module:
+    """The net on the CPU, in eval mode, without touching the trained one."""
+    import copy
+
+    return copy.deepcopy(net).to("cpu").eval()
+
+
+def robustness_figure(curve: pd.DataFrame) -> Figure:
+    """Mean reward (and each draw) against the noise scale alpha (symlog axis: alpha 0 is the
+    trained net)."""
+    fig = Figure(figsize=(5.0, 3.2))
+    ax = fig.add_axes((0.14, 0.17, 0.82, 0.72))
+    for _, d in curve.groupby("draw"):
+        ax.plot(d["alpha"], d["reward"], color="0.75", lw=0.8, marker=".", ms=3)
+    mean = curve.groupby("alpha", sort=True)["reward"].mean()
+    ax.plot(mean.index, mean.values, color="C0", lw=2, marker="o", ms=4, label="mean")
+    positive = [a for a in mean.index if a > 0]
+    ax.set_xscale("symlog", linthresh=min(positive) if positive else 1e-4)
+    ax.set_xlabel("alpha (noise scale on the parameters)")
+    ax.set_ylabel("reward")
+    ax.set_title("robustness: reward of θ + α·ε", fontsize=10)
+    ax.legend(fontsize=8, frameon=False)
+    return fig
+
+
+def outcome(cfg: Any, fin: Any) -> str:
+    """The run's outcome in one line (its MLflow description)."""
+    m = fin.metrics
+    loss = m.get("final_loss", math.nan)
+    log10 = f"{math.log10(loss):.2f}" if loss > 0 else "n/a"
+    parts = [
+        f"{cfg.method.name} seed {cfg.seed}, γ {cfg.gamma:g}, {cfg.setting.name}:",
+        f"final reward {m.get('final_reward', math.nan):.4g},",
+        f"log10 loss {log10},",
+        f"regime {fin.regime}",
+    ]
+    if "goal_reached" in m:
+        parts[-1] += ","
+        parts.append("goal reached" if m["goal_reached"] == 1 else "goal not reached")
+    return " ".join(parts)

@@ -20,7 +20,9 @@ TAG_STACK = "tdrg.stacked"
 TAG_EXPERIMENT = "tdrg.experiment"
 TAG_INIT_RUN = "tdrg.init_run"
 TAG_FINAL_FINGERPRINT = "tdrg.final_fingerprint"
-TAG_RUN_KEY = "tdrg.run_key"
+PROCESS = "tdrg.process."
+"""Tags that tie a run to the process that owns it, under one prefix (they help no reader)."""
+TAG_RUN_KEY = PROCESS + "run_key"
 TAG_RESUMED = "tdrg.resumed_from_step"
 TAG_ENV = "tdrg.env"
 TAG_METHOD = "tdrg.method"
@@ -28,12 +30,30 @@ TAG_SETTING = "tdrg.setting"
 TAG_SCALE = "tdrg.scale"
 TAG_REGIME = "tdrg.regime"
 TAG_SPOOLED = "tdrg.spooled"
-TAG_HOST = "tdrg.host"
-TAG_PID = "tdrg.pid"
-TAG_PID_STARTED = "tdrg.pid_started"
-TAG_HEARTBEAT = "tdrg.heartbeat"
+TAG_HOST = PROCESS + "host"
+TAG_PID = PROCESS + "pid"
+TAG_PID_STARTED = PROCESS + "pid_started"
+TAG_HEARTBEAT = PROCESS + "heartbeat"
+OLD_TAGS = {
+    TAG_RUN_KEY: "tdrg.run_key",
+    TAG_HOST: "tdrg.host",
+    TAG_PID: "tdrg.pid",
+    TAG_PID_STARTED: "tdrg.pid_started",
+    TAG_HEARTBEAT: "tdrg.heartbeat",
+}
+"""Where stores written before the `tdrg.process.` prefix keep these tags (still read)."""
 TAG_REPORT_KEY = "tdrg.report_key"
 """On a run of experiment tdrg-report: the hash of its filters and runs (a rebuild reuses it)."""
+TAG_USER = "mlflow.user"
+TAG_NOTE = "mlflow.note.content"
+"""A run's (or experiment's) description in the MLflow UI."""
+TAG_LOG_MODEL = "mlflow.log-model.history"
+"""The models a run logged (the UI's Models column)."""
+TAG_PARENT = "mlflow.parentRunId"
+"""A sweep's job runs point to the sweep's parent run (the UI nests them)."""
+TAG_VIEW = "mlflow.sharedViewState."
+"""Prefix of an experiment tag holding a runs-table view the UI opens with `viewStateShareKey`."""
+VIEW_KEY = "tdrg-comparison"
 TAG_EXPERIMENT_KIND = "mlflow.experimentKind"
 EXPERIMENT_KIND = "custom_model_development"
 """The MLflow UI opens experiments of this kind on their runs table (not the GenAI onboarding)."""
@@ -42,6 +62,95 @@ METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
 PARAM_BATCH = 100  # ... and of params
 DATASET_RETRIES = 5
 """Two jobs logging one new dataset at the same moment race on its row; the loser retries."""
+
+
+def tag_value(tags: dict[str, str], name: str) -> str | None:
+    """Tag `name` of a run, also where an older store keeps it (OLD_TAGS)."""
+    v = tags.get(name)
+    return v if v is not None else tags.get(OLD_TAGS.get(name, ""))
+
+
+# --- metric names. Training code (evaluation/, run/) passes the legacy flat names on the left;
+# TrackedRun.metric logs them under the names on the right, grouped by prefix so that the UI's
+# chart sections gather them. The report reads both (`legacy_metric`), so old stores report.
+M_LOSS, M_REWARD = "train/loss", "eval/reward"
+M_FINAL_LOSS, M_FINAL_LOG10_LOSS = "final/loss", "final/log10_loss"
+M_FINAL_REWARD = "final/reward"
+TRAIN_METRICS = ("loss", "lr", "env_steps", "episodes", "episode_return", "buffer_fill")
+EVAL_METRICS = (
+    "reward",
+    "success_rate",
+    "episode_length",
+    "V_T",
+    "V_pT",
+    "V_O",
+    "n_T",
+    "n_pT",
+    "n_O",
+    "vstar_distance",
+    "vstar_distance_mdp",
+    "policy_agreement",
+)
+FINAL_METRICS = (
+    "final_loss",
+    "final_reward",
+    "final_success_rate",
+    "policy_success",
+    "regime_bad",
+    "regime_VO_below",
+    "regime_VpT_below",
+    "regime_VT_below",
+    "goal_reached",
+    "threshold",
+)
+TIME_METRICS = ("train_seconds", "eval_seconds", "tracking_seconds")
+NOT_LOGGED = ("robust_reward",)
+"""Legacy series no longer logged as metrics: the robustness curve is the table
+`tables/robustness.csv` and the figure `figures/robustness.png`, with alpha as their axis."""
+PRECISION = ("reward", "success_rate", "final_reward", "final_success_rate", "episode_return")
+"""Means of float32 returns: logged at the 7 significant digits they have (0.95, not
+0.949999988)."""
+LEGACY_METRICS: dict[str, str] = {
+    **{k: f"train/{k}" for k in TRAIN_METRICS},
+    **{k: f"eval/{k}" for k in EVAL_METRICS},
+    **{k: f"final/{k.removeprefix('final_')}" for k in FINAL_METRICS},
+    **{k: f"time/{k}" for k in TIME_METRICS},
+}
+"""Legacy name → logged name (V_s{i} → values/V_s{ii}, probe_* → final/probe_*: `metric_name`)."""
+_NEW_TO_OLD = {v: k for k, v in LEGACY_METRICS.items()}
+CELL_DIGITS = 2
+
+
+def metric_name(legacy: str) -> str | None:
+    """The name a legacy metric name is logged under (None: not logged as a metric)."""
+    if legacy in NOT_LOGGED:
+        return None
+    if legacy in LEGACY_METRICS:
+        return LEGACY_METRICS[legacy]
+    if legacy.startswith("V_s") and legacy[3:].isdigit():
+        return f"values/V_s{int(legacy[3:]):0{CELL_DIGITS}d}"
+    if legacy.startswith("probe_"):
+        return f"final/{legacy}"
+    return legacy  # already a new name, or one this table does not know
+
+
+def legacy_metric(name: str) -> str:
+    """The legacy name of a logged metric (the report's vocabulary); legacy names map to
+    themselves."""
+    if name in _NEW_TO_OLD:
+        return _NEW_TO_OLD[name]
+    if name.startswith("values/V_s") and name[10:].isdigit():
+        return f"V_s{int(name[10:])}"
+    if name.startswith("final/probe_"):
+        return name.removeprefix("final/")
+    return name
+
+
+def logged_value(legacy: str, value: float) -> float:
+    """`value` at the precision the metric has (PRECISION)."""
+    if legacy in PRECISION and value == value and abs(value) != float("inf"):
+        return float(f"{value:.7g}")
+    return value
 
 
 class TrackingError(RuntimeError):

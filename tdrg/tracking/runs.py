@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import math
 import os
 import subprocess
 import time
@@ -23,15 +24,22 @@ from tdrg.tracking import spool
 from tdrg.tracking.names import (
     DATASET_RETRIES,
     EXPERIMENT_KIND,
+    M_FINAL_LOG10_LOSS,
+    M_FINAL_LOSS,
     METRIC_BATCH,
+    OLD_TAGS,
     PARAM_BATCH,
     SWEEP_ENV,
     TAG_EXPERIMENT_KIND,
     TAG_HEARTBEAT,
+    TAG_NOTE,
     TAG_OUTPUT_DIR,
     TAG_REASON,
     TAG_RUN_KEY,
+    TAG_USER,
     TrackingError,
+    logged_value,
+    metric_name,
     sqlite_path,
 )
 
@@ -42,11 +50,20 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
 
 def run_name(
-    env: str, method: str, gamma: float, setting: str, seed: int, phi: float | None = None
+    method: str,
+    seed: int,
+    gamma: float | None = None,
+    setting: str = "offline",
+    phi: float | None = None,
 ) -> str:
-    """`{env}-{method}-g{gamma}-{setting}-s{seed}`; residual carries its phi: `residual0.5`."""
+    """`{method}-s{seed}`, the distinguishing part first (the experiment already names the env);
+    then `-g{gamma}` when given (γ other than the env's), `-{setting}` when not offline.
+    Residual carries its phi: `residual0.5-s0`."""
     m = f"{method}{phi:g}" if method == "residual" and phi is not None else method
-    return f"{env}-{m}-g{gamma:g}-{setting}-s{seed}"
+    name = f"{m}-s{seed}"
+    if gamma is not None:
+        name += f"-g{gamma:g}"
+    return name if setting == "offline" else f"{name}-{setting}"
 
 
 def _artifact_uri(root: str) -> str:
@@ -92,7 +109,8 @@ def _check_server(uri: str, timeout: float = 5.0) -> None:
 
 
 def experiment_id(client: Any, name: str, artifact_root: str | None) -> str:
-    """The id of experiment `name`, created if missing.
+    """The id of experiment `name`, created if missing, with its kind, description and
+    runs-table view (tdrg/tracking/view.py).
 
     Its artifacts go under `artifact_root` for a local store; a server (http URI) keeps its own.
     """
@@ -107,13 +125,26 @@ def experiment_id(client: Any, name: str, artifact_root: str | None) -> str:
     location = None if remote or not artifact_root else f"{_artifact_uri(artifact_root)}/{name}"
     try:
         return client.create_experiment(
-            name, artifact_location=location, tags={TAG_EXPERIMENT_KIND: EXPERIMENT_KIND}
+            name, artifact_location=location, tags=experiment_tags(name)
         )
     except MlflowException:  # another job created it first
         exp = client.get_experiment_by_name(name)
         if exp is None:
             raise
         return exp.experiment_id
+
+
+def experiment_tags(name: str, env: str | None = None) -> dict[str, str]:
+    """Kind, description and view of a tdrg experiment (`env` read from `tdrg-<env>` if not
+    given; an unknown env gets every column)."""
+    from tdrg.tracking import view
+
+    env = env or name.removeprefix("tdrg-")
+    return {
+        TAG_EXPERIMENT_KIND: EXPERIMENT_KIND,
+        TAG_NOTE: view.description(env),
+        **view.view_tags(env),
+    }
 
 
 def git_commit() -> str:
@@ -181,7 +212,7 @@ class TrackedRun:
         from tdrg.tracking import liveness
 
         self.client = client
-        tags = {**tags, **liveness.owner_tags()}
+        tags = {TAG_USER: _user(), **tags, **liveness.owner_tags()}
         self._skip: dict[str, int] = {}
         self._metrics: list[Any] = []
         self._error: BaseException | None = None
@@ -245,12 +276,21 @@ class TrackedRun:
             )
 
     def metric(self, key: str, value: float, step: int = 0) -> None:
-        """Queue one metric point; points go to the store in batches."""
+        """Queue one metric point under its logged name (names.metric_name: a legacy `loss` is
+        `train/loss`; `final_loss` also gives `final/log10_loss`); points go in batches."""
         from mlflow.entities import Metric
 
-        if self._skip and int(step) <= self._skip.get(key, -1):
+        name = metric_name(key)
+        if name is None:
+            return
+        value = logged_value(key, float(value))
+        if self._skip and int(step) <= self._skip.get(name, -1):
             return  # a resumed run already has this point
-        self._metrics.append(Metric(key, float(value), int(time.time() * 1000), int(step)))
+        now = int(time.time() * 1000)
+        self._metrics.append(Metric(name, value, now, int(step)))
+        if name == M_FINAL_LOSS:
+            log10 = round(math.log10(value), 3) if value > 0 else float("nan")
+            self._metrics.append(Metric(M_FINAL_LOG10_LOSS, log10, now, int(step)))
         if len(self._metrics) >= METRIC_BATCH:
             self.flush()
 
@@ -412,6 +452,16 @@ class ArtifactsMissing(TrackingError):
     """An artifact the run wrote is not in the store at its end: the run fails, not FINISHED."""
 
 
+def _user() -> str:
+    """Who runs this (the UI's User column)."""
+    import getpass
+
+    try:
+        return getpass.getuser()
+    except (KeyError, OSError):
+        return "unknown"
+
+
 def _last_steps(client: Any, run_id: str) -> dict[str, int]:
     """The last logged step of each metric key of a run."""
     keys = client.get_run(run_id).data.metrics
@@ -430,14 +480,18 @@ class Experiment:
         return TrackedRun(self.client, self.experiment_id, name, tags, self.name, run_id)
 
     def find(self, key: str) -> Any | None:
-        """The newest run with run key `key` in this experiment, or None."""
-        runs = self.client.search_runs(
-            [self.experiment_id],
-            filter_string=f"tags.`{TAG_RUN_KEY}` = '{key}'",
-            order_by=["attributes.start_time DESC"],
-            max_results=1,
-        )
-        return runs[0] if runs else None
+        """The newest run with run key `key` in this experiment (tagged under the key's name
+        now, else under its older name), or None."""
+        for tag in (TAG_RUN_KEY, OLD_TAGS[TAG_RUN_KEY]):
+            runs = self.client.search_runs(
+                [self.experiment_id],
+                filter_string=f"tags.`{tag}` = '{key}'",
+                order_by=["attributes.start_time DESC"],
+                max_results=1,
+            )
+            if runs:
+                return runs[0]
+        return None
 
 
 def open_experiment(cfg: Any) -> Experiment:

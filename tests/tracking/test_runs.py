@@ -11,11 +11,32 @@ from tdrg import tracking
 
 
 def test_run_name_follows_the_contract() -> None:
-    assert tracking.run_name("cartpole", "td", 0.87, "offline", 3) == "cartpole-td-g0.87-offline-s3"
-    assert (
-        tracking.run_name("gridworld", "residual", 0.95, "offline", 0, phi=0.25)
-        == "gridworld-residual0.25-g0.95-offline-s0"
-    )
+    assert tracking.run_name("td", 3) == "td-s3"
+    assert tracking.run_name("rg", 3, 0.87) == "rg-s3-g0.87"
+    assert tracking.run_name("td", 0, setting="online") == "td-s0-online"
+    assert tracking.run_name("residual", 0, phi=0.25) == "residual0.25-s0"
+
+
+def test_metrics_are_logged_under_prefixed_names_and_read_back_by_legacy_name(
+    sqlite_uri: str, tmp_path
+) -> None:
+    client = tracking.open_store(sqlite_uri)
+    exp = tracking.experiment_id(client, "t", str(tmp_path / "artifacts"))
+    with tracking.TrackedRun(client, exp, "r", {}) as tr:
+        tr.metrics({"loss": 2e-9, "reward": 0.949999988079071, "V_s7": 1.5}, 10)
+        tr.metric("robust_reward", 0.5, 3)  # the robustness curve is a table, not a metric
+        tr.metric("final_loss", 1.09e-8, 20)
+    got = MlflowClient(sqlite_uri).get_run(tr.run_id).data.metrics
+    assert got == {
+        "train/loss": 2e-9,
+        "eval/reward": 0.95,
+        "values/V_s07": 1.5,
+        "final/loss": 1.09e-8,
+        "final/log10_loss": -7.963,
+    }
+    for new, old in [("train/loss", "loss"), ("values/V_s07", "V_s7"), ("final/loss", "final_loss")]:
+        assert tracking.legacy_metric(new) == old and tracking.metric_name(old) == new
+    assert tracking.legacy_metric("loss") == "loss"  # an old store's name reads as itself
 
 
 def test_finished_run_has_params_and_all_batched_metrics(sqlite_uri: str, tmp_path) -> None:
@@ -25,12 +46,12 @@ def test_finished_run_has_params_and_all_batched_metrics(sqlite_uri: str, tmp_pa
     with tracking.TrackedRun(client, exp, "r1", {tracking.TAG_SWEEP: "s1"}) as tr:
         tr.log_params({f"p{i}": i for i in range(150)})  # more than one params batch
         for step in range(2500):  # more than two metric batches
-            tr.metric("loss", 1.0 / (step + 1), step)
+            tr.metric("train/loss", 1.0 / (step + 1), step)
         tr.text("hello", "note.txt")
     run = MlflowClient(sqlite_uri).get_run(tr.run_id)
     assert run.info.status == "FINISHED" and run.info.run_name == "r1"
     assert len(run.data.params) == 150 and run.data.tags[tracking.TAG_SWEEP] == "s1"
-    history = MlflowClient(sqlite_uri).get_metric_history(tr.run_id, "loss")
+    history = MlflowClient(sqlite_uri).get_metric_history(tr.run_id, "train/loss")
     assert len(history) == 2500 and history[-1].step == 2499
 
 
@@ -43,7 +64,7 @@ def test_error_marks_the_run_failed_with_its_reason(sqlite_uri: str, tmp_path) -
     run = client.get_run(tr.run_id)
     assert run.info.status == "FAILED"
     assert run.data.tags[tracking.TAG_REASON] == "RuntimeError: loss is nan at step 7"
-    assert run.data.metrics["loss"] == 1.0  # what was measured before the error is kept
+    assert run.data.metrics["train/loss"] == 1.0  # what was measured before the error is kept
     files = [f.path for f in client.list_artifacts(tr.run_id)]
     assert "error.txt" in files
 

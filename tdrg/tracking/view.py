@@ -1,0 +1,155 @@
+"""The runs-table view and the description each tdrg experiment carries in the MLflow UI.
+
+MLflow 3 opens `#/experiments/<id>/runs?viewStateShareKey=<key>` with the JSON of experiment
+tag `mlflow.sharedViewState.<key>`: search facets (`orderByKey`, ...) and the table and chart
+state (`selectedColumns`, `compareRunCharts`, ...), the fields of the UI's own
+`ExperimentPageUIState` (mlflow/server/js, checked in tests/report/test_ui_browser.py).
+"""
+
+from __future__ import annotations
+
+import json
+import uuid
+from typing import Any
+
+from tdrg.tracking.names import (
+    FINAL_METRICS,
+    LEGACY_METRICS,
+    TAG_REGIME,
+    TAG_VIEW,
+    TIME_METRICS,
+    VIEW_KEY,
+)
+
+PROBES = [
+    f"probe_{src}{k}"
+    for src in ("", "dataset_", "fresh_")
+    for k in ("pre_terminal_above", "terminal_above", "episodes")
+]
+"""Cart Pole's end counts (single numbers: no chart)."""
+
+
+COLUMN_WIDTH = 96
+"""Pixels per column: the comparison fits a laptop screen beside the run names."""
+CLASSIC = ("cartpole", "mountaincar", "acrobot")
+
+
+def _col(kind: str, key: str) -> str:
+    return f"{kind}.`{key}`"
+
+
+def columns(env: str) -> list[str]:
+    """The comparison's columns: method, seed, γ, setting, regime, goal reached (Grid World)
+    or V_O/V_pT/V_T (classic control), final reward, final log10 loss, the model."""
+    cols = [
+        _col("params", "method.name"),
+        _col("params", "seed"),
+        _col("params", "gamma"),
+        _col("params", "setting.name"),
+        _col("tags", TAG_REGIME),
+    ]
+    if env not in CLASSIC:
+        cols.append(_col("metrics", "final/goal_reached"))
+    cols += [_col("metrics", "final/reward"), _col("metrics", "final/log10_loss")]
+    if env != "gridworld":
+        cols += [_col("metrics", f"eval/{v}") for v in ("V_O", "V_pT", "V_T")]
+    return [*cols, _col("attributes", "Models")]
+
+
+def _line(key: str, section: str, log: bool = False) -> dict[str, Any]:
+    return {
+        "uuid": uuid.uuid5(uuid.NAMESPACE_URL, key).hex,
+        "type": "LINE",
+        "runsCountToCompare": 10,
+        "metricSectionId": section,
+        "deleted": False,
+        "isGenerated": False,
+        "metricKey": key,
+        "displayName": key.split("/")[-1],
+        "lineSmoothness": 0,
+        "xAxisScaleType": "linear",
+        "scaleType": "log" if log else "linear",
+        "range": {},
+        "xAxisKey": "step",
+        "selectedXAxisMetricKey": "",
+        "yAxisKey": "metric",
+        "yAxisExpressions": [],
+        "ignoreOutliers": False,
+        "useGlobalXaxisKey": True,
+        "useGlobalLineSmoothing": True,
+    }
+
+
+def charts() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """(chart cards, sections): train then eval first, loss on a log axis; the single numbers
+    (final/…, time/…) hidden: they are columns of the table, not one-point charts."""
+    names = ("train", "eval", "values", "final", "time")
+    sections = [
+        {
+            "uuid": uuid.uuid5(uuid.NAMESPACE_URL, f"section/{n}").hex,
+            "name": n,
+            "display": n in ("train", "eval", "values"),
+            "isReordered": False,
+            "deleted": False,
+        }
+        for n in names
+    ]
+    sid = {s["name"]: s["uuid"] for s in sections}
+    cards = [_line("train/loss", sid["train"], log=True), _line("eval/reward", sid["eval"])]
+    hidden = [LEGACY_METRICS[k] for k in (*FINAL_METRICS, *TIME_METRICS)]
+    hidden += ["final/log10_loss", *(f"final/{p}" for p in PROBES)]
+    for key in hidden:
+        card = _line(key, sid[key.split("/")[0]])
+        cards.append({**card, "type": "BAR", "deleted": True})
+    return cards, sections
+
+
+def view_state(env: str) -> dict[str, Any]:
+    """The runs-table view of an experiment of `env`: its columns, sorted by method."""
+    cards, sections = charts()
+    return {
+        "orderByKey": _col("params", "method.name"),
+        "orderByAsc": True,
+        "searchFilter": "",
+        "startTime": "ALL",
+        "lifecycleFilter": "Active",
+        "datasetsFilter": [],
+        "modelVersionFilter": "All Runs",
+        "selectedColumns": columns(env),
+        "columnOrder": [],
+        "columnWidths": dict.fromkeys(columns(env), COLUMN_WIDTH),
+        "runsHiddenMode": "SHOW_ALL",
+        "compareRunCharts": cards,
+        "compareRunSections": sections,
+        "isAccordionReordered": True,
+        "hideEmptyCharts": True,
+        "useGroupedValuesInCharts": True,
+        "groupBy": None,
+        "groupsExpanded": {},
+        "viewMaximized": False,
+        "runListHidden": False,
+        "globalLineChartConfig": {"xAxisKey": "step", "lineSmoothness": 0},
+    }
+
+
+def view_tags(env: str) -> dict[str, str]:
+    """The experiment tag holding the view (`mlflow.sharedViewState.<VIEW_KEY>`)."""
+    return {TAG_VIEW + VIEW_KEY: json.dumps(view_state(env))}
+
+
+DESCRIPTION = """tdrg runs on {env}: TD vs residual-gradient (RG) training of a deep Q-network \
+(Yin, Luo, Liu & Xu 2022). One run is one method and seed; the table shows its final reward and \
+log10 Bellman loss.
+
+- **regime** (tag `tdrg.regime`): `good` or `bad`, the paper's reading of the final state values \
+(docs/regimes.md).
+- **V_O / V_pT / V_T**: mean value over the dataset's ordinary states, the states whose greedy \
+action leads to a terminal state, and the terminal states.
+- Metrics: `train/…` (loss, lr), `eval/…` (greedy reward, value sets), `values/…` (Grid World \
+cells), `final/…` and `time/…` (single numbers, in the table).
+"""
+
+
+def description(env: str) -> str:
+    """The experiment's description (Markdown, the UI's `mlflow.note.content`)."""
+    return DESCRIPTION.format(env=env)
