@@ -34,7 +34,8 @@ def test_metrics_are_logged_under_prefixed_names_and_read_back_by_legacy_name(
         "final/loss": 1.09e-8,
         "final/log10_loss": -7.963,
     }
-    for new, old in [("train/loss", "loss"), ("values/V_s07", "V_s7"), ("final/loss", "final_loss")]:
+    pairs = [("train/loss", "loss"), ("values/V_s07", "V_s7"), ("final/loss", "final_loss")]
+    for new, old in pairs:
         assert tracking.legacy_metric(new) == old and tracking.metric_name(old) == new
     assert tracking.legacy_metric("loss") == "loss"  # an old store's name reads as itself
 
