@@ -20,15 +20,13 @@ SERVER_ARTIFACTS ?= mlruns/server-artifacts
 SERVER_HOST      ?= 127.0.0.1
 SERVER_ARGS      ?=
 
-.PHONY: help install demo test test-fast lint format ui server report bench paper-quick paper clean
+.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
 
 $(STAMP): pyproject.toml
-	@command -v chromium >/dev/null || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] \
-	  && (apt-get update -qq && apt-get install -y -qq chromium >/dev/null) \
-	  || echo "note: no chromium (apt-get install chromium); the browser tests will skip"; }
+	@command -v chromium >/dev/null || echo "note: no chromium; the browser tests will skip (make browser installs it)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet $(TORCH)   # first: a bare `torch` would pull a multi-GB CUDA build
@@ -36,6 +34,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 install: $(STAMP)  ## create .venv with torch (CPU) first, then tdrg and its dev tools
+
+browser:  ## install headless Chromium for the browser tests (Debian's package; asks for nothing else)
+	@command -v chromium >/dev/null && echo "chromium is installed: $$(command -v chromium)" || \
+	  { [ "$$(id -u)" = 0 ] && apt-get update -qq && apt-get install -y -qq chromium; } || \
+	  echo "run as root: apt-get install chromium"
 
 demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, a summary, the report
 	$(BIN)/python -m tdrg.train -m $(DEMO_ARGS)
@@ -64,10 +67,11 @@ format: $(STAMP)  ## apply ruff's formatting and safe fixes
 	$(BIN)/ruff check --fix .
 	$(BIN)/ruff format .
 
-ui: $(STAMP)  ## serve the MLflow UI on the local store (http://127.0.0.1:$(PORT)); prints each experiment's runs link
-	@echo "Runs tables (open these; the UI's home page is MLflow's GenAI start page):"
+ui: $(STAMP)  ## serve the MLflow UI on the local store (127.0.0.1:$(PORT), one worker); prints each experiment's runs link
+	@echo "Runs tables, opened on the comparison (the UI's home page is MLflow's GenAI start page):"
 	@$(BIN)/python -m tdrg.report.ui --uri $(STORE) --host 127.0.0.1 --port $(PORT)
-	$(BIN)/mlflow ui --backend-store-uri $(STORE) --host 127.0.0.1 --port $(PORT)
+	MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false $(BIN)/mlflow ui --backend-store-uri $(STORE) \
+	  --host 127.0.0.1 --port $(PORT) --workers 1
 
 server: $(STAMP)  ## an MLflow tracking server on http://$(SERVER_HOST):$(PORT) over $(SERVER_STORE) (docs/server.md)
 	@mkdir -p mlruns $(SERVER_ARTIFACTS)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
@@ -74,15 +75,23 @@ def test_a_run_logs_every_documented_name(tmp_path: Path, env: str, setting: str
             or (when.strip().startswith("online") and setting != "online")
         ):
             continue
-        key = name.replace("{i}", "0")
+        key = name.replace("{ii}", "00")
         assert key in r.data.metrics, f"documented metric {key} missing"
     for name, when in documented("Params"):
         if "only with" in when:  # conditional params (init.from_run): tests/test_experiments.py
             continue
         assert name in r.data.params, f"documented param {name} missing"
-    for tag in ("tdrg.sweep", "tdrg.git_commit", "tdrg.regime", "tdrg.env", "tdrg.scale"):
+    for tag in (
+        "tdrg.sweep",
+        "tdrg.git_commit",
+        "tdrg.regime",
+        "mlflow.user",
+        "mlflow.note.content",
+    ):
         assert tag in r.data.tags
-    assert r.info.run_name == f"{env}-td-g{cfg.gamma:g}-{setting}-s0"
+    assert r.data.tags["tdrg.process.run_key"]
+    assert not [t for t in r.data.tags if t.startswith(("tdrg.pid", "tdrg.host", "tdrg.heart"))]
+    assert r.info.run_name == ("td-s0" if setting == "offline" else "td-s0-online")
     files = walk(client, result["run_id"])
     for name, when in documented("Artifacts"):
         if name == "error.txt" or ("classic" in when and env == "gridworld"):
@@ -92,8 +101,8 @@ def test_a_run_logs_every_documented_name(tmp_path: Path, env: str, setting: str
                 assert any(f.startswith("figures/policy_values_step") for f in files)
             continue
         assert name in files, f"documented artifact {name} missing"
-    robust = client.get_metric_history(result["run_id"], "robust_reward")
-    assert [m.step for m in robust] == [0, 1]
+    assert not [k for k in r.data.metrics if "robust" in k]  # a table and a figure, not a metric
+    assert {"tables/robustness.csv", "figures/robustness.png"} <= files
 
 
 def test_same_config_and_seed_give_the_same_numbers(tmp_path: Path) -> None:
@@ -101,8 +110,36 @@ def test_same_config_and_seed_give_the_same_numbers(tmp_path: Path) -> None:
     (b,) = run(config(tmp_path / "b", "method=rg"))
     ca = MlflowClient(f"sqlite:///{tmp_path}/a/mlruns/mlflow.db")
     cb = MlflowClient(f"sqlite:///{tmp_path}/b/mlruns/mlflow.db")
-    for key in ("loss", "reward", "V_s14"):
+    for key in ("train/loss", "eval/reward", "values/V_s14"):
         ha = [(m.step, m.value) for m in ca.get_metric_history(a["run_id"], key)]
         hb = [(m.step, m.value) for m in cb.get_metric_history(b["run_id"], key)]
         assert ha == hb and len(ha) > 1
     assert a["init_fingerprint"] == b["init_fingerprint"]
+
+
+def test_the_logged_model_loads_and_gives_the_runs_values(tmp_path: Path) -> None:
+    """`mlflow.pytorch.load_model("runs:/<id>/model")` gives the net whose max Q per Grid World
+    cell is the run's last `values/V_s{ii}`, and a run started from it loads the same weights."""
+    import mlflow
+    import torch
+
+    from tdrg.run import registry
+
+    cfg = config(tmp_path, "method=rg")
+    (result,) = run(cfg)
+    mlflow.set_tracking_uri(cfg.tracking.uri)
+    net = mlflow.pytorch.load_model(f"runs:/{result['run_id']}/model")
+    world = registry.make_env(cfg.env)
+    states = world.features(world.as_states(np.arange(world.n_states)))
+    cells = torch.as_tensor(states, dtype=torch.float32)
+    with torch.no_grad():
+        v = net(cells).max(dim=1).values.numpy()
+    client = MlflowClient(cfg.tracking.uri)
+    logged = [
+        client.get_metric_history(result["run_id"], f"values/V_s{c:02d}")[-1].value
+        for c in range(world.n_states)
+    ]
+    np.testing.assert_allclose(v, logged, rtol=0, atol=1e-6)
+    (child,) = run(config(tmp_path, "method=td", f"init.from_run={result['run_id']}"))
+    parent = client.get_run(result["run_id"]).data.tags["tdrg.final_fingerprint"]
+    assert client.get_run(child["run_id"]).data.params["init.parent_fingerprint"] == parent

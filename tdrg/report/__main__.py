@@ -106,7 +106,7 @@ def build(args) -> dict:
     }
     counts = verdicts.tally(vs)
     page = html.page(meta, vs, figs, left_out_rows(not_counted), grs, fam, summaries, group_figs)
-    (out / "index.html").write_text(page)
+    (out / "index.html").write_text(html.inline_images(page, out))
     table = [verdict_row(v) for v in vs]
     (out / "verdicts.json").write_text(json.dumps(table, indent=1, ensure_ascii=False) + "\n")
     summary = {
@@ -220,6 +220,22 @@ def verdict_row(v) -> dict:
     }
 
 
+RUNS_READ = "runs_read.json"
+"""The report run's table of the runs it read (MLflow's table artifact: the UI shows it)."""
+
+
+def runs_read(runs: pd.DataFrame) -> pd.DataFrame:
+    """run_id, experiment_id, name, status of every run the report read."""
+    cols = {
+        "run_id": "run_id",
+        "experiment_id": "experiment_id",
+        "tags.mlflow.runName": "name",
+        "status": "status",
+    }
+    have = [c for c in cols if c in runs]
+    return runs[have].rename(columns=cols).sort_values("run_id").reset_index(drop=True)
+
+
 def log_to_mlflow(args, out: Path, store, filters, counts: dict[str, int]) -> str:
     """The report as a run of experiment tdrg-report; rebuilding the same report reuses its run."""
     from mlflow.tracking import MlflowClient
@@ -245,6 +261,12 @@ def log_to_mlflow(args, out: Path, store, filters, counts: dict[str, int]) -> st
         client.log_param(rid, "n_runs", len(ids))
         for k, n in counts.items():
             client.log_metric(rid, f"n_{k.replace(' ', '_')}", n)
+        client.log_table(rid, runs_read(store.runs), RUNS_READ)
+    commit = tracking.git_commit()
+    client.set_tag(rid, tracking.TAG_COMMIT, commit)
+    client.set_tag(rid, "mlflow.source.git.commit", commit.removesuffix("+dirty"))
+    summary = ", ".join(f"{k} {n}" for k, n in counts.items())
+    client.set_tag(rid, tracking.TAG_NOTE, f"The paper's claims over {len(ids)} runs: {summary}.")
     client.log_artifacts(rid, str(out))
     client.set_terminated(rid, "FINISHED")
     return rid

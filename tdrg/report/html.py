@@ -1,10 +1,14 @@
 """index.html: verdicts (judged, then not run), groups, figures, left-out runs. No external
-assets: the per-run strips beside value claims are inline SVG."""
+assets: the per-run strips beside value claims are inline SVG, the figures data URIs
+(`inline_images`), so the page renders inside MLflow's artifact viewer too."""
 
 from __future__ import annotations
 
+import base64
 import html
 import math
+import re
+from pathlib import Path
 
 from tdrg.report import stats
 from tdrg.report.verdicts import tally
@@ -92,11 +96,52 @@ def _row(v, e) -> str:
     )
     return (
         f"<tr class='{_cls(v.verdict)}'><td>{e(c.figure)}</td><td><b>{e(c.id)}</b> "
-        f"<span class='ex'>({e(c.kind)})</span><br>{e(c.text)}</td><td>{e(v.group)}</td>"
+        f"<span class='ex'>({e(c.kind)})</span><br>{e(c.text)}</td>"
+        f"<td>{_group_link(v, e)}</td>"
         f"<td class='v'>{e(v.verdict)}{holm}</td><td>{ours}{''.join(notes)}</td>"
         f"<td>{e(v.paper)}</td></tr>"
     )
 
+
+def _group_link(v, e) -> str:
+    """The verdict's group, linked to its section (which links each of its runs)."""
+    key = getattr(v, "group_key", "")
+    return f"<a href='#g-{e(key)}'>{e(v.group)}</a>" if key else e(v.group)
+
+
+def run_link(experiment_id: str, run_id: str) -> str:
+    """A run's page in the MLflow UI, relative to the UI's address (the report opened inside
+    MLflow's artifact viewer resolves it there)."""
+    return f"#/experiments/{experiment_id}/runs/{run_id}"
+
+
+def _runs_line(runs, e) -> str:
+    """The group's runs, each linked to its MLflow page."""
+    if runs is None or "run_id" not in runs:
+        return ""
+    links = []
+    for _, r in runs.iterrows():
+        name = r.get("tags.mlflow.runName") or r["run_id"][:8]
+        href = run_link(str(r.get("experiment_id", "")), str(r["run_id"]))
+        links.append(f"<a target='_top' href='{e(href)}'>{e(str(name))}</a>")
+    return f"<p class='meta runs'>runs: {', '.join(links)}</p>"
+
+
+def inline_images(page_html: str, folder: Path) -> str:
+    """Every `<img src='x.png'>` of the page as a data URI, so the page renders wherever it
+    is opened (inside MLflow's sandboxed artifact viewer, or copied alone)."""
+
+    def data(m: re.Match) -> str:
+        path = folder / html.unescape(m.group(2))
+        if not path.is_file():
+            return m.group(0)
+        b64 = base64.b64encode(path.read_bytes()).decode()
+        return f"{m.group(1)}data:image/png;base64,{b64}{m.group(3)}"
+
+    return IMG.sub(data, page_html)
+
+
+IMG = re.compile(r"(<img src=')([^':]+\.png)(')")
 
 HEAD = (
     "<table class='verdicts' {id}><thead><tr><th>figure</th><th>claim</th><th>group</th>"
@@ -179,6 +224,7 @@ def _groups(groups, families: dict, summaries: dict, group_figs: dict) -> list[s
             f" · {len(g.runs)} runs · family {m} claims · expected false verdicts ≤ "
             f"{0.05 * m:.2f} (reproductions) and P(any false contradiction) ≤ 0.05</p>"
         )
+        out.append(_runs_line(g.runs, e))
         lines = summaries.get(g.key, [])
         if lines:
             out.append("<table><tbody>")

@@ -110,7 +110,7 @@ def test_a1_numbers_match_an_independent_read_of_the_store(store, tmp_path):
         for m in per:
             got = []
             for rid in runs.loc[runs["tags.tdrg.method"] == m, "run_id"]:
-                h = sorted(client.get_metric_history(rid, "reward"), key=lambda p: p.step)
+                h = sorted(client.get_metric_history(rid, "eval/reward"), key=lambda p: p.step)
                 v = np.array([p.value for p in h])
                 late = v[len(v) - len(v) // 2 :].mean()
                 got.append((late - lo) / (hi - lo))

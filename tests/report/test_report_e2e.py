@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
+from tdrg import tracking
 from tdrg.report import claims, figures, query
 from tdrg.report.__main__ import main
 
@@ -53,8 +54,8 @@ def test_bulk_read_equals_history_on_a_real_run(store):
     rid = s.runs.loc[s.runs["status"] == "FINISHED", "run_id"].iloc[0]
     keys = [c[8:] for c in s.runs.columns if c.startswith("metrics.")]
     assert "V_pT" in keys and "loss" in keys
-    for key in keys:
-        want = client.get_metric_history(rid, key)
+    for key in keys:  # the report's (legacy) names; the store's are tracking.metric_name's
+        want = client.get_metric_history(rid, tracking.metric_name(key))
         got = s.history(rid, key)
         assert len(got[0]) == len({m.step for m in want}), key
         for m in want:
