@@ -194,6 +194,8 @@ class TrackingConfig:
     retry_seconds: float = 30.0
     """On a server (http URI): give up on a call after about this long (MLflow's HTTP retries
     and timeouts are set from it); the run then spools its data locally (docs/server.md)."""
+    system_metrics: bool = True
+    """Log MLflow's system metrics (`system/…`: CPU, memory, disk, network, GPU) every 10 s."""
 
 
 @dataclass

@@ -35,10 +35,13 @@ def links(uri: str, base: str) -> list[tuple[str, str]]:
     from mlflow.tracking import MlflowClient
 
     from tdrg.tracking.runs import experiment_tags
+    from tdrg.tracking.store_setup import rehome
 
     db = sqlite_path(uri)
     if db is not None and not db.exists():
         return []
+    if db is not None:
+        rehome(db)  # a moved or copied store: the UI finds its artifacts again
     client = MlflowClient(uri)
     out = []
     for e in client.search_experiments():

@@ -5,6 +5,7 @@ and exit 2 (`config.refuse`)."""
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 import uuid
@@ -15,9 +16,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from tdrg.config import ConfigError, check_fresh_dir, check_known, refuse
 from tdrg.run.progress import start_sweep
+from tdrg.tracking import sweeps
 from tdrg.tracking.liveness import reap
 from tdrg.tracking.names import SWEEP_ENV, TrackingError
-from tdrg.tracking.runs import open_store
+from tdrg.tracking.runs import experiment_id, open_store
+
+log = logging.getLogger(__name__)
 
 
 class PreflightCallback(Callback):
@@ -60,5 +64,33 @@ class StoreCallback(Callback):
         os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
         params = OmegaConf.select(config, "hydra.sweeper.params") or {}
         params = OmegaConf.to_container(params, resolve=True) if params else {}
-        start_sweep(params, list(OmegaConf.select(config, "hydra.overrides.task") or []))
+        overrides = list(OmegaConf.select(config, "hydra.overrides.task") or [])
+        start_sweep(params, overrides)
         self._prepare(config)
+        self._parent = _sweep_parent(config, overrides, params)
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        parent = getattr(self, "_parent", None)
+        if parent is not None:
+            try:
+                sweeps.end(*parent)
+            except Exception as e:  # the store went away: the runs themselves are recorded
+                log.warning("sweep parent run %s not closed: %s", parent[1], e)
+
+
+def _sweep_parent(config: DictConfig, overrides: list[str], params: dict) -> tuple | None:
+    """The sweep's parent run in its base experiment (None without a local store to hold it)."""
+    uri = OmegaConf.select(config, "tracking.uri")
+    if not uri:
+        return None
+    try:
+        client = open_store(str(uri))
+        exp = experiment_id(
+            client,
+            str(OmegaConf.select(config, "tracking.experiment")),
+            OmegaConf.select(config, "tracking.artifact_root"),
+        )
+        return client, sweeps.start(client, exp, os.environ[SWEEP_ENV], overrides, params)
+    except Exception as e:  # the sweep goes on; its runs are not nested
+        log.warning("no sweep parent run: %s", e)
+        return None

@@ -10,6 +10,8 @@ from pathlib import Path
 from urllib.parse import unquote
 
 SWEEP_ENV = "TDRG_SWEEP_ID"
+PARENT_ENV = "TDRG_SWEEP_PARENT_RUN"
+"""The environment variable holding the sweep's parent run id (tdrg/tracking/sweeps.py)."""
 """The environment variable holding the sweep id that every job of a sweep tags its runs with."""
 
 TAG_SWEEP = "tdrg.sweep"
@@ -62,6 +64,16 @@ METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
 PARAM_BATCH = 100  # ... and of params
 DATASET_RETRIES = 5
 """Two jobs logging one new dataset at the same moment race on its row; the loser retries."""
+
+
+def current_user() -> str:
+    """Who runs this (`mlflow.user`, the UI's User column)."""
+    import getpass
+
+    try:
+        return getpass.getuser()
+    except (KeyError, OSError):
+        return "unknown"
 
 
 def tag_value(tags: dict[str, str], name: str) -> str | None:

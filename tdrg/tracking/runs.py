@@ -38,6 +38,7 @@ from tdrg.tracking.names import (
     TAG_RUN_KEY,
     TAG_USER,
     TrackingError,
+    current_user,
     logged_value,
     metric_name,
     sqlite_path,
@@ -85,6 +86,8 @@ def open_store(uri: str, retry_seconds: float = 30.0, write: bool = True) -> Any
     db = sqlite_path(uri)
     if db is not None and (write or not db.exists()):
         store_setup.prepare_sqlite(db, uri)
+    if db is not None:
+        store_setup.rehome(db)  # a moved or copied store finds its artifacts again
     if spool.is_remote(uri):
         spool.bound_retries(retry_seconds)
         _check_server(uri, timeout=min(5.0, retry_seconds))
@@ -208,11 +211,14 @@ class TrackedRun:
         tags: dict[str, str],
         experiment_name: str = "",
         run_id: str | None = None,
+        system_metrics: bool = False,
     ) -> None:
         from tdrg.tracking import liveness
 
         self.client = client
-        tags = {TAG_USER: _user(), **tags, **liveness.owner_tags()}
+        from tdrg.tracking.sweeps import parent_tags
+
+        tags = {TAG_USER: current_user(), **parent_tags(), **tags, **liveness.owner_tags()}
         self._skip: dict[str, int] = {}
         self._metrics: list[Any] = []
         self._error: BaseException | None = None
@@ -240,6 +246,30 @@ class TrackedRun:
             self.run = client.get_run(run_id)
             self.run_id = run_id
             self.set_tags(tags)
+        self._monitor = self._system_metrics() if system_metrics and self.spool is None else None
+
+    def _system_metrics(self) -> Any:
+        """MLflow's system-metrics thread for this run (None where it cannot start)."""
+        try:
+            from mlflow.system_metrics.system_metrics_monitor import SystemMetricsMonitor
+
+            logging.getLogger("mlflow.system_metrics").setLevel(logging.WARNING)  # no chatter
+
+            monitor = SystemMetricsMonitor(
+                self.run_id,
+                resume_logging=self.resumed,
+                tracking_uri=str(self.client.tracking_uri),
+            )
+            monitor.start()
+            return monitor
+        except Exception as e:  # psutil missing, ...: the run goes on without them
+            log.debug("no system metrics for run %s: %s", self.run_id, e)
+            return None
+
+    def _stop_system_metrics(self) -> None:
+        if self._monitor is not None:
+            self._monitor.finish()
+            self._monitor = None
 
     def fail(self, error: BaseException) -> None:
         """Mark the run FAILED with `error` when it closes (one member of a stacked group)."""
@@ -388,6 +418,7 @@ class TrackedRun:
             )
         if exc is None and self._error is not None:
             exc, exc_type, tb = self._error, type(self._error), self._error.__traceback__
+        self._stop_system_metrics()
         try:
             if exc is not None:
                 status = "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED"
@@ -452,16 +483,6 @@ class ArtifactsMissing(TrackingError):
     """An artifact the run wrote is not in the store at its end: the run fails, not FINISHED."""
 
 
-def _user() -> str:
-    """Who runs this (the UI's User column)."""
-    import getpass
-
-    try:
-        return getpass.getuser()
-    except (KeyError, OSError):
-        return "unknown"
-
-
 def _last_steps(client: Any, run_id: str) -> dict[str, int]:
     """The last logged step of each metric key of a run."""
     keys = client.get_run(run_id).data.metrics
@@ -471,13 +492,18 @@ def _last_steps(client: Any, run_id: str) -> dict[str, int]:
 class Experiment:
     """An MLflow experiment in an open store: where a job's runs are created."""
 
-    def __init__(self, client: Any, experiment_id: str, name: str = "") -> None:
+    def __init__(
+        self, client: Any, experiment_id: str, name: str = "", system_metrics: bool = False
+    ) -> None:
         self.client, self.experiment_id, self.name = client, experiment_id, name
+        self.system_metrics = system_metrics
 
     def start_run(self, name: str, tags: dict[str, str], run_id: str | None = None) -> TrackedRun:
         """A new RUNNING run (or `run_id` reopened to resume); use it as a context manager so
         it always ends with a status."""
-        return TrackedRun(self.client, self.experiment_id, name, tags, self.name, run_id)
+        return TrackedRun(
+            self.client, self.experiment_id, name, tags, self.name, run_id, self.system_metrics
+        )
 
     def find(self, key: str) -> Any | None:
         """The newest run with run key `key` in this experiment (tagged under the key's name
@@ -498,7 +524,7 @@ def open_experiment(cfg: Any) -> Experiment:
     """The experiment named by a TrackingConfig, in its store (both created if missing)."""
     client = open_store(cfg.uri, getattr(cfg, "retry_seconds", 30.0))
     exp_id = experiment_id(client, cfg.experiment, cfg.artifact_root)
-    return Experiment(client, exp_id, cfg.experiment)
+    return Experiment(client, exp_id, cfg.experiment, getattr(cfg, "system_metrics", False))
 
 
 def config_yaml(cfg: Any) -> str:

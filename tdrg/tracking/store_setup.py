@@ -223,3 +223,54 @@ def prepare_sqlite(db: Path, uri: str) -> None:
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink()
+
+
+ARTIFACTS = "artifacts"
+"""A local store's artifacts live in `<store folder>/artifacts/<experiment>/` (the default
+`tracking.artifact_root`, mlruns/artifacts beside mlruns/mlflow.db)."""
+
+
+def _local(location: str) -> Path | None:
+    from urllib.parse import unquote, urlparse
+
+    if location.startswith("file://"):
+        return Path(unquote(urlparse(location).path))
+    return Path(location) if location.startswith("/") else None
+
+
+def rehome(db: Path) -> list[tuple[str, str]]:
+    """A store that was moved or copied (its folder with mlflow.db and artifacts/): point each
+    experiment whose artifact folder is gone at `<db folder>/artifacts/<its folder name>` if
+    that exists, and its runs' artifact URIs with it. MLflow keeps absolute locations, so this
+    is what makes a copied `mlruns/` open every artifact. Returns (old, new) per experiment."""
+    if not db.exists():
+        return []
+    moved = []
+    con = sqlite3.connect(db, timeout=30)
+    try:
+        rows = con.execute("SELECT experiment_id, artifact_location FROM experiments").fetchall()
+        for exp_id, location in rows:
+            old = _local(location or "")
+            if old is None or old.exists():
+                continue
+            new = (db.parent / ARTIFACTS / old.name).resolve()
+            if not new.is_dir():
+                continue
+            old_uri, new_uri = location.rstrip("/"), new.as_uri()
+            with con:
+                con.execute(
+                    "UPDATE experiments SET artifact_location = ? WHERE experiment_id = ?",
+                    (new_uri, exp_id),
+                )
+                con.execute(
+                    "UPDATE runs SET artifact_uri = ? || substr(artifact_uri, ?) "
+                    "WHERE experiment_id = ? AND substr(artifact_uri, 1, ?) = ?",
+                    (new_uri, len(old_uri) + 1, exp_id, len(old_uri), old_uri),
+                )
+            moved.append((old_uri, new_uri))
+            log.info("store moved: experiment %s artifacts now at %s", exp_id, new_uri)
+    except sqlite3.Error as e:  # a read-only copy: artifacts stay where the store says
+        log.warning("store %s not re-homed: %s", db, e)
+    finally:
+        con.close()
+    return moved

@@ -1,0 +1,62 @@
+"""A Hydra sweep as an MLflow parent run: its jobs' runs are its children
+(`mlflow.parentRunId`), so the runs table can collapse a sweep; the parent holds the sweep's
+overrides and, at the end, how many runs it made and how they ended."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from tdrg.tracking.names import (
+    PARENT_ENV,
+    TAG_NOTE,
+    TAG_PARENT,
+    TAG_SWEEP,
+    TAG_USER,
+    current_user,
+)
+
+STATUSES = ("FINISHED", "FAILED", "KILLED", "RUNNING")
+
+
+def parent_tags() -> dict[str, str]:
+    """The tag a job's run gets inside a sweep: its parent (none outside a sweep)."""
+    parent = os.environ.get(PARENT_ENV)
+    return {TAG_PARENT: parent} if parent else {}
+
+
+def start(client: Any, experiment_id: str, sweep: str, overrides: list[str], swept: dict) -> str:
+    """Create the sweep's parent run (RUNNING) and export its id to the sweep's jobs."""
+    from tdrg.tracking import liveness
+
+    what = " ".join(overrides) or "(no overrides)"
+    tags = {
+        TAG_SWEEP: sweep,
+        TAG_USER: current_user(),
+        TAG_NOTE: f"Hydra sweep {sweep}: `{what}`; its jobs' runs are nested under it.",
+        "mlflow.source.name": "tdrg.train -m",
+        **liveness.owner_tags(),  # a killed sweep's parent is found and marked KILLED
+    }
+    run = client.create_run(experiment_id, run_name=sweep, tags=tags)
+    rid = run.info.run_id
+    client.log_param(rid, "overrides", what[:6000])
+    for key, values in sorted(swept.items()):
+        client.log_param(rid, f"sweep.{key}", str(values)[:6000])
+    os.environ[PARENT_ENV] = rid
+    return rid
+
+
+def end(client: Any, run_id: str) -> dict[str, int]:
+    """Log how many child runs the sweep made and how they ended; FINISHED."""
+    parent = client.get_run(run_id)
+    sweep = parent.data.tags.get(TAG_SWEEP, "")
+    exps = [e.experiment_id for e in client.search_experiments()]
+    runs = client.search_runs(exps, f"tags.`{TAG_SWEEP}` = '{sweep}'", max_results=50000)
+    children = [r for r in runs if r.data.tags.get(TAG_PARENT) == run_id]
+    counts = {"runs": len(children)}
+    for status in STATUSES:
+        counts[status.lower()] = sum(r.info.status == status for r in children)
+    for k, n in counts.items():
+        client.log_metric(run_id, f"sweep/{k}", n)
+    client.set_terminated(run_id, "FINISHED")
+    return counts
