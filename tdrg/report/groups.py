@@ -19,6 +19,7 @@ import pandas as pd
 
 from tdrg.report.query import Store
 from tdrg.tracking.names import (
+    OLD_TAGS,
     TAG_COMMIT,
     TAG_ENV,
     TAG_EXPERIMENT,
@@ -104,11 +105,15 @@ def counted(store: Store) -> tuple[pd.DataFrame, pd.DataFrame]:
         return r, r
     keep = (r["status"] == "FINISHED") | diverged(r)
     c = r[keep]
-    col = column(TAG_RUN_KEY)
-    if col in c:
-        keyed = c[c[col].fillna("").astype(str) != ""].sort_values("start_time", kind="stable")
-        repeated = keyed[keyed.duplicated(col, keep="last")]
-        c = c.drop(repeated.index)
+    key = pd.Series("", index=c.index)
+    for tag in (OLD_TAGS[TAG_RUN_KEY], TAG_RUN_KEY):  # the run key under its old and new name
+        if column(tag) in c:
+            v = c[column(tag)].fillna("").astype(str)
+            key = key.where(v == "", v)
+    keyed = key[key != ""].to_frame("key").join(c["start_time"])
+    keyed = keyed.sort_values("start_time", kind="stable")
+    repeated = keyed[keyed.duplicated("key", keep="last")]
+    c = c.drop(repeated.index)
     return c, r.drop(c.index)
 
 

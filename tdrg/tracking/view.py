@@ -29,7 +29,7 @@ PROBES = [
 """Cart Pole's end counts (single numbers: no chart)."""
 
 
-COLUMN_WIDTH = 96
+COLUMN_WIDTH = 84
 """Pixels per column: the comparison fits a laptop screen beside the run names."""
 CLASSIC = ("cartpole", "mountaincar", "acrobot")
 

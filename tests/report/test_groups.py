@@ -25,7 +25,8 @@ def copy_run(c: MlflowClient, s: query.Store, rid: str, status: str = "FINISHED"
     row = s.runs[s.runs["run_id"] == rid].iloc[0]
     exp = row["experiment_id"]
     tags = {k[5:]: str(v) for k, v in row.items() if k.startswith("tags.") and isinstance(v, str)}
-    tags.pop("tdrg.run_key", None)
+    tags.pop("tdrg.run_key", None)  # an older store's name of the run key
+    tags.pop("tdrg.process.run_key", None)
     tags.pop("mlflow.runName", None)
     for k, v in change.items():
         if k.startswith("tag_"):
