@@ -39,8 +39,8 @@ def _col(kind: str, key: str) -> str:
 
 
 def columns(env: str) -> list[str]:
-    """The comparison's columns: method, seed, γ, setting, regime, goal reached (Grid World)
-    or V_O/V_pT/V_T (classic control), final reward, final log10 loss, the model."""
+    """The comparison's columns in their order: method, seed, γ, setting, regime, goal reached
+    (Grid World), final reward, final log10 loss, V_O/V_pT/V_T (classic control), the model."""
     cols = [
         _col("params", "method.name"),
         _col("params", "seed"),
@@ -54,6 +54,20 @@ def columns(env: str) -> list[str]:
     if env != "gridworld":
         cols += [_col("metrics", f"eval/{v}") for v in ("V_O", "V_pT", "V_T")]
     return [*cols, _col("attributes", "Models")]
+
+
+LEADING = {_col("attributes", "Run Name"): 140, "runDateAndNestInfo": 120, "duration": 70}
+"""The table's own first columns (the UI's column ids: name, created, duration) and
+their widths in pixels; the comparison's columns follow, COLUMN_WIDTH each."""
+
+
+def column_state(env: str) -> tuple[list[str], dict[str, int]]:
+    """(column order, widths): the comparison right after the run name, narrow enough to fit a
+    1920-pixel screen beside MLflow's assistant panel."""
+    cols = columns(env)
+    widths = {**LEADING, **dict.fromkeys(cols, COLUMN_WIDTH)}
+    widths[_col("attributes", "Models")] = 90
+    return [*LEADING, *cols], widths
 
 
 def _line(key: str, section: str, log: bool = False) -> dict[str, Any]:
@@ -107,6 +121,7 @@ def charts() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
 def view_state(env: str) -> dict[str, Any]:
     """The runs-table view of an experiment of `env`: its columns, sorted by method."""
     cards, sections = charts()
+    order, widths = column_state(env)
     return {
         "orderByKey": _col("params", "method.name"),
         "orderByAsc": True,
@@ -116,8 +131,8 @@ def view_state(env: str) -> dict[str, Any]:
         "datasetsFilter": [],
         "modelVersionFilter": "All Runs",
         "selectedColumns": columns(env),
-        "columnOrder": [],
-        "columnWidths": dict.fromkeys(columns(env), COLUMN_WIDTH),
+        "columnOrder": order,
+        "columnWidths": widths,
         "runsHiddenMode": "SHOW_ALL",
         "compareRunCharts": cards,
         "compareRunSections": sections,
