@@ -194,7 +194,10 @@ def test_mlflow_ui_lists_the_runs(store, tmp_path):
         assert exp.tags.get("mlflow.experimentKind") == "custom_model_development"
         run = c.search_runs([exp.experiment_id], "tags.`tdrg.experiment` = 'td_vs_rg_cartpole'")[0]
         assert run.data.tags["mlflow.source.git.commit"] and run.inputs.dataset_inputs
-        url = f"http://127.0.0.1:{port}/#/experiments/{exp.experiment_id}/runs"
+        from tdrg.report import ui as ui_links
+
+        links = dict(ui_links.links(store, f"http://127.0.0.1:{port}"))
+        url = links["tdrg-cartpole"]  # the printed link: the comparison's view, runs unnested
         page = browser.dom(url, budget_ms=20000)
         assert run.info.run_name in page, "the runs table does not list the runs"
         browser.screenshot(url, tmp_path / "mlflow-ui-runs.png", size="1400,900", budget_ms=20000)
