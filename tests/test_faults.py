@@ -568,7 +568,8 @@ FAULTS = [
         rc=0,
         check=half_made_moved_aside,
         slow=True,
-    ),    # --- rows from the ui branch
+    ),
+    # --- rows from the ui branch
     Fault(  # checkpoint.* is no MLflow param (only config.yaml): a rerun may change it
         "SIGKILL of a job, then the same command with another checkpoint.every",
         [a if not a.startswith("checkpoint.every=") else "checkpoint.every=300" for a in SHORT],
