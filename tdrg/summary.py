@@ -8,7 +8,15 @@ import sys
 import pandas as pd
 
 from tdrg.config import DEFAULT_STORE_URI
-from tdrg.tracking import TAG_REGIME, TAG_SWEEP, TrackingError, column, open_store
+from tdrg.tracking import (
+    TAG_COMMIT,
+    TAG_REGIME,
+    TAG_SWEEP,
+    TrackingError,
+    column,
+    legacy_metric,
+    open_store,
+)
 
 COLUMNS = {
     "tags.mlflow.runName": "run",
@@ -45,6 +53,11 @@ def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> 
     df = mlflow.search_runs(experiment_ids=exps, order_by=["start_time DESC"])
     if df.empty:
         return pd.DataFrame(columns=list(COLUMNS.values()))
+    df = df.rename(
+        columns=lambda c: f"metrics.{legacy_metric(c[8:])}" if c.startswith("metrics.") else c
+    )
+    if column(TAG_COMMIT) in df:  # a sweep's parent run holds no results of its own
+        df = df[df[column(TAG_COMMIT)].notna()]
     key = column(TAG_SWEEP)
     if last_sweep and key in df:
         sweep = df[key].iloc[0]
