@@ -53,9 +53,11 @@ def runs_table(uri: str, sweep: str | None = None, last_sweep: bool = False) -> 
     df = mlflow.search_runs(experiment_ids=exps, order_by=["start_time DESC"])
     if df.empty:
         return pd.DataFrame(columns=list(COLUMNS.values()))
-    df = df.rename(
-        columns=lambda c: f"metrics.{legacy_metric(c[8:])}" if c.startswith("metrics.") else c
-    )
+    for c in [c for c in df.columns if c.startswith("metrics.")]:  # new names, read as old
+        old = f"metrics.{legacy_metric(c[8:])}"
+        if old != c:
+            df[old] = df[c].combine_first(df[old]) if old in df else df[c]
+            df = df.drop(columns=c)
     if column(TAG_COMMIT) in df:  # a sweep's parent run holds no results of its own
         df = df[df[column(TAG_COMMIT)].notna()]
     key = column(TAG_SWEEP)
