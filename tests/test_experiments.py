@@ -187,15 +187,15 @@ def test_rg_then_td_continues_from_the_rg_models_through_the_loss_spike(tmp_path
     assert res.returncode == 0, res.stderr[-3000:]
     runs = {r.info.run_name: r for r in runs_in(tmp_path)}
     assert sorted(runs) == [
-        "gridworld-rg-g0.95-offline-s0",
-        "gridworld-rg-g0.95-offline-s1",
-        "gridworld-td-g0.95-offline-s0-from-rg",
-        "gridworld-td-g0.95-offline-s1-from-rg",
+        "rg-s0",
+        "rg-s1",
+        "td-s0-from-rg",
+        "td-s1-from-rg",
     ]
     client = MlflowClient(f"sqlite:///{tmp_path}/mlruns/mlflow.db")
     for seed in (0, 1):
-        rg = runs[f"gridworld-rg-g0.95-offline-s{seed}"]
-        td = runs[f"gridworld-td-g0.95-offline-s{seed}-from-rg"]
+        rg = runs[f"rg-s{seed}"]
+        td = runs[f"td-s{seed}-from-rg"]
         assert td.info.status == rg.info.status == "FINISHED"
         assert td.data.tags["tdrg.init_run"] == rg.info.run_id
         final = rg.data.tags["tdrg.final_fingerprint"]
@@ -203,8 +203,8 @@ def test_rg_then_td_continues_from_the_rg_models_through_the_loss_spike(tmp_path
             td.data.params["init_fingerprint"] == td.data.params["init.parent_fingerprint"] == final
         )
         assert td.data.params["method.name"] == "td" and td.data.params["train.steps"] == "30"
-        rg_loss = client.get_metric_history(rg.info.run_id, "loss")[-1].value
-        td_loss = [m.value for m in client.get_metric_history(td.info.run_id, "loss")]
+        rg_loss = client.get_metric_history(rg.info.run_id, "train/loss")[-1].value
+        td_loss = [m.value for m in client.get_metric_history(td.info.run_id, "train/loss")]
         assert td_loss[0] == pytest.approx(rg_loss, rel=1e-4)  # the same parameters, same data
         assert td.data.tags["tdrg.experiment"] == "rg_then_td"
 

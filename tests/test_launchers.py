@@ -64,8 +64,8 @@ def test_submitit_local_sweep_gives_each_job_its_folder_log_and_run(tmp_path: Pa
     assert out.returncode == 0, out.stderr[-3000:]
     runs = runs_in(tmp_path)
     assert sorted(r.info.run_name for r in runs) == [
-        "gridworld-rg-g0.95-offline-s0",
-        "gridworld-td-g0.95-offline-s0",
+        "rg-s0",
+        "td-s0",
     ]
     assert {r.info.status for r in runs} == {"FINISHED"}
     sweep_ids = {r.data.tags["tdrg.sweep"] for r in runs}

@@ -277,7 +277,7 @@ def test_run_without_a_server_is_spooled_under_a_placeholder(tmp_path: Path) -> 
     assert str(pickle.loads(pickle.dumps(in_sweep))) == str(in_sweep)
     back = spool.read(where / tr.run_id)
     assert back.run["placeholder"] and back.run["run_name"] == "r0"
-    assert back.params == {"seed": "0"} and back.metrics[0][:2] == ("loss", 1.0)
+    assert back.params == {"seed": "0"} and back.metrics[0][:2] == ("train/loss", 1.0)
     assert back.status == "FINISHED" and spool.read(where / tr1.run_id).metrics[0][1] == 2.0
 
 
@@ -330,7 +330,7 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
     while time.monotonic() < deadline and proc.poll() is None:  # the run has its first batch
         exps = client.search_experiments()
         runs = client.search_runs([e.experiment_id for e in exps]) if exps else []
-        if runs and client.get_metric_history(runs[0].info.run_id, "loss"):
+        if runs and client.get_metric_history(runs[0].info.run_id, "train/loss"):
             run_id = runs[0].info.run_id
             break
         time.sleep(0.2)
@@ -362,7 +362,7 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
     assert first.returncode == 0, first.stderr[-3000:]
     (line,) = first.stdout.strip().splitlines()
     print(line)
-    assert line.startswith(f"gridworld-td-g0.95-offline-s0 ({run_id}, existing run)")
+    assert line.startswith(f"td-s0 ({run_id}, existing run)")
     sent = int(re.search(r"(\d+) metric points sent", line)[1])
     assert sent > 0
 
@@ -392,7 +392,7 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
     assert sum(len(v) for v in reference.values()) > 12000
     want = {k: v for k, v in ref_run.data.params.items() if k != "tracking.experiment"}
     assert {k: v for k, v in after.data.params.items() if k != "tracking.experiment"} == want
-    for tag in ("tdrg.regime", tracking.TAG_FINAL_FINGERPRINT, "tdrg.env"):
+    for tag in ("tdrg.regime", tracking.TAG_FINAL_FINGERPRINT):
         assert after.data.tags[tag] == ref_run.data.tags[tag]
 
     def files(rid: str, path: str | None = None) -> set[str]:
@@ -443,9 +443,9 @@ def test_a_run_the_server_never_got_is_created_by_the_replay(
     assert run.info.status == "FAILED"
     assert run.data.tags[tracking.TAG_REASON] == "RuntimeError: diverged at step 2"
     assert run.data.params == {"seed": "0", "gamma": "0.95"}
-    loss = client.get_metric_history(run.info.run_id, "loss")
+    loss = client.get_metric_history(run.info.run_id, "train/loss")
     assert sorted((m.step, m.value) for m in loss) == [(1, 0.5), (2, 0.25)]
-    assert math.isnan(client.get_metric_history(run.info.run_id, "V_T")[0].value)
+    assert math.isnan(client.get_metric_history(run.info.run_id, "eval/V_T")[0].value)
     assert {f.path for f in client.list_artifacts(run.info.run_id)} == {
         "config.yaml",
         "error.txt",
@@ -456,4 +456,4 @@ def test_a_run_the_server_never_got_is_created_by_the_replay(
     assert again.returncode == 0 and "existing run" in again.stdout, again.stderr[-2000:]
     assert "0 metric points sent" in again.stdout
     assert len(client.search_runs([run.info.experiment_id])) == 1
-    assert len(client.get_metric_history(run.info.run_id, "loss")) == 2
+    assert len(client.get_metric_history(run.info.run_id, "train/loss")) == 2

@@ -22,13 +22,15 @@ def cli(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def runs_in(cwd: Path) -> list:
+def runs_in(cwd: Path, parents: bool = False) -> list:
+    """The jobs' runs in `cwd`'s store (with `parents`, the sweeps' parent runs too)."""
     db = cwd / "mlruns" / "mlflow.db"
     if not db.exists():
         return []
     client = MlflowClient(f"sqlite:///{db}")
     exps = client.search_experiments()
-    return client.search_runs([e.experiment_id for e in exps]) if exps else []
+    runs = client.search_runs([e.experiment_id for e in exps]) if exps else []
+    return runs if parents else [r for r in runs if "tdrg.git_commit" in r.data.tags]
 
 
 @pytest.mark.slow
@@ -37,11 +39,15 @@ def test_cartpole_sweep_leaves_one_finished_run_per_job(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr[-3000:]
     runs = runs_in(tmp_path)
     assert sorted(r.info.run_name for r in runs) == [
-        "cartpole-rg-g0.87-offline-s0",
-        "cartpole-rg-g0.87-offline-s1",
-        "cartpole-td-g0.87-offline-s0",
-        "cartpole-td-g0.87-offline-s1",
+        "rg-s0",
+        "rg-s1",
+        "td-s0",
+        "td-s1",
     ]
+    (parent,) = [r for r in runs_in(tmp_path, parents=True) if r not in runs]
+    assert {r.data.tags["mlflow.parentRunId"] for r in runs} == {parent.info.run_id}
+    assert parent.info.status == "FINISHED" and parent.data.metrics["sweep/finished"] == 4
+    assert "method=td,rg" in parent.data.params["overrides"]
     assert {r.info.status for r in runs} == {"FINISHED"}
     assert {r.data.params["data.size"] for r in runs} == {"2184"}
     fp = {
@@ -53,7 +59,7 @@ def test_cartpole_sweep_leaves_one_finished_run_per_job(tmp_path: Path) -> None:
     assert all(
         len(
             MlflowClient(f"sqlite:///{tmp_path}/mlruns/mlflow.db").get_metric_history(
-                r.info.run_id, "loss"
+                r.info.run_id, "train/loss"
             )
         )
         == 5
@@ -212,12 +218,11 @@ def test_online_sweep_over_two_envs(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr[-3000:]
     runs = runs_in(tmp_path)
     assert len(runs) == 8 and {r.info.status for r in runs} == {"FINISHED"}
-    assert all(r.info.run_name.split("-")[3] == "online" for r in runs)
+    assert all(r.info.run_name.endswith("-online") for r in runs)
     for r in runs:
-        assert {"reward", "episode_return", "buffer_fill", "env_steps", "V_O"} <= set(
-            r.data.metrics
-        )
-        assert r.data.metrics["env_steps"] == 20 + 20  # warm-up + one per gradient step
+        want = {"eval/reward", "train/episode_return", "train/buffer_fill", "train/env_steps"}
+        assert {*want, "eval/V_O"} <= set(r.data.metrics)
+        assert r.data.metrics["train/env_steps"] == 20 + 20  # warm-up + one per gradient step
 
 
 @pytest.mark.slow

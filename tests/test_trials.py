@@ -41,7 +41,7 @@ def test_four_stacked_trials_write_the_runs_of_four_single_runs(tmp_path: Path) 
     res = cli(alone, "-m", "method=rg", "seed=range(4)", "train.progress=false", *SHORT)
     assert res.returncode == 0, res.stderr[-3000:]
     a, b = by_name(stacked), by_name(alone)
-    assert sorted(a) == sorted(b) == [f"gridworld-rg-g0.95-offline-s{i}" for i in range(4)]
+    assert sorted(a) == sorted(b) == [f"rg-s{i}" for i in range(4)]
     assert len({r.data.tags["tdrg.output_dir"] for r in a.values()}) == 1  # one job
     assert sorted(r.data.tags["tdrg.stacked"] for r in a.values()) == ["1/4", "2/4", "3/4", "4/4"]
     for name, ra in a.items():

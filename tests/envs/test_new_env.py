@@ -71,10 +71,10 @@ def test_a_registered_toy_env_trains_end_to_end(tmp_path: Path, monkeypatch) -> 
         )
     )
     (summary,) = run(cfg, progress=False)
-    assert summary["name"] == "chain-td-g0.9-offline-s0"
+    assert summary["name"] == "td-s0"
     assert summary["final_reward"] == pytest.approx(0.9)  # right (-0.1), right: the goal (+1)
     assert summary["regime"] == "good"
     r = MlflowClient(cfg.tracking.uri).get_run(summary["run_id"])
     assert r.info.status == "FINISHED" and r.data.params["data.size"] == "4"
-    assert r.data.metrics["final_success_rate"] == 1.0
-    assert r.data.metrics["V_pT"] > 0.5  # V(1) -> 1, far above the threshold -1
+    assert r.data.metrics["final/success_rate"] == 1.0
+    assert r.data.metrics["eval/V_pT"] > 0.5  # V(1) -> 1, far above the threshold -1
