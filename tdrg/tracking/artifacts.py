@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -131,4 +132,21 @@ def outcome(cfg: Any, fin: Any) -> str:
     if "goal_reached" in m:
         parts[-1] += ","
         parts.append("goal reached" if m["goal_reached"] == 1 else "goal not reached")
-    return " ".join(parts)
+    line = " ".join(parts)
+    notes = [n for n in (cfg.scale.note, experiment_note(cfg.experiment, cfg.scale.name)) if n]
+    return line + ("\n\n" + "; ".join(notes) if notes else "")
+
+
+def experiment_note(experiment: Any, scale: str) -> str:
+    """The experiment's note, true for the trials this sweep trains (`experiment.trials`):
+    "8 of the paper's 80 trials" becomes "2 of ..." when the demo trains 2."""
+    note, trials = experiment.note, dict(experiment.trials).get(scale)
+    if not note or trials is None:
+        return note
+    fixed = TRIALS_OF_PAPER.sub(lambda m: f"{trials} of the paper's {m.group(2)} trials", note)
+    if fixed == note and str(trials) not in note:
+        fixed += f" (this sweep: {trials} trials)"
+    return f"{experiment.name}: {fixed}"
+
+
+TRIALS_OF_PAPER = re.compile(r"\b(\d+) of the paper's (\d+) trials")

@@ -114,3 +114,20 @@ def test_parallel_jobs_logging_one_new_dataset_all_get_it(tmp_path) -> None:
         r = client.get_run(run_id)
         assert r.info.status == "FINISHED"
         assert [d.dataset.digest for d in r.inputs.dataset_inputs] == ["abc123"]
+
+
+def test_the_experiment_note_says_the_trials_this_sweep_trains() -> None:
+    from types import SimpleNamespace
+
+    from tdrg.tracking.artifacts import experiment_note
+
+    exp = SimpleNamespace(
+        name="td_vs_rg_gridworld",
+        note="quick: 8 of the paper's 80 trials, 20000 of its 30000 steps",
+        trials={"quick": 2, "paper": 80},
+    )
+    assert experiment_note(exp, "quick") == (
+        "td_vs_rg_gridworld: quick: 2 of the paper's 80 trials, 20000 of its 30000 steps"
+    )
+    other = SimpleNamespace(name="x", note="trials unspecified: 4 at quick", trials={"quick": 3})
+    assert experiment_note(other, "quick").endswith("(this sweep: 3 trials)")
