@@ -44,7 +44,8 @@ def test_cartpole_sweep_leaves_one_finished_run_per_job(tmp_path: Path) -> None:
         "td-s0",
         "td-s1",
     ]
-    (parent,) = [r for r in runs_in(tmp_path, parents=True) if r not in runs]
+    jobs = {r.info.run_id for r in runs}
+    (parent,) = [r for r in runs_in(tmp_path, parents=True) if r.info.run_id not in jobs]
     assert {r.data.tags["mlflow.parentRunId"] for r in runs} == {parent.info.run_id}
     assert parent.info.status == "FINISHED" and parent.data.metrics["sweep/finished"] == 4
     assert "method=td,rg" in parent.data.params["overrides"]

@@ -103,7 +103,7 @@ def charts() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
             "uuid": uuid.uuid5(uuid.NAMESPACE_URL, f"section/{n}").hex,
             "name": n,
             "display": n in ("train", "eval", "values"),
-            "isReordered": False,
+            "isReordered": True,  # the UI appends new charts after ours, loss and reward first
             "deleted": False,
         }
         for n in names

@@ -31,7 +31,7 @@ def copy_run(c: MlflowClient, s: query.Store, rid: str, status: str = "FINISHED"
     for k, v in change.items():
         if k.startswith("tag_"):
             tags[k[4:]] = v
-    params = {k[7:]: str(v) for k, v in row.items() if k.startswith("params.") and v is not None}
+    params = {k[7:]: v for k, v in row.items() if k.startswith("params.") and isinstance(v, str)}
     params.update({k: str(v) for k, v in change.items() if not k.startswith("tag_")})
     new = c.create_run(exp, tags=tags).info.run_id
     ps = [Param(k, v) for k, v in params.items()]
