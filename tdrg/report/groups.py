@@ -20,6 +20,7 @@ import pandas as pd
 
 from tdrg.report.query import Store
 from tdrg.tracking.names import (
+    OLD_TAGS,
     TAG_COMMIT,
     TAG_ENV,
     TAG_EXPERIMENT,
@@ -30,6 +31,7 @@ from tdrg.tracking.names import (
     TAG_SEED_BASE,
     column,
 )
+from tdrg.tracking.params import applicable
 
 NOT_NUMBERS = (
     "tracking.",
@@ -76,16 +78,16 @@ class Group:
 
 
 def number_params(row: pd.Series) -> dict[str, str]:
-    """The params of a run that define its numbers (see NOT_NUMBERS)."""
+    """The params of a run that define its numbers and apply to it (tdrg.tracking.params; an
+    older run logged every config key), less NOT_NUMBERS."""
     out = {}
     for k, v in row.items():
         if not isinstance(k, str) or not k.startswith("params."):
             continue
-        name = k[len("params.") :]
-        if name.startswith(NOT_NUMBERS) or v is None or (isinstance(v, float) and v != v):
+        if v is None or (isinstance(v, float) and v != v):
             continue
-        out[name] = str(v)
-    return out
+        out[k[len("params.") :]] = str(v)
+    return {k: v for k, v in applicable(out).items() if not k.startswith(NOT_NUMBERS)}
 
 
 def stage(row: pd.Series) -> str:
@@ -105,11 +107,15 @@ def counted(store: Store) -> tuple[pd.DataFrame, pd.DataFrame]:
         return r, r
     keep = (r["status"] == "FINISHED") | diverged(r)
     c = r[keep]
-    col = column(TAG_RUN_KEY)
-    if col in c:
-        keyed = c[c[col].fillna("").astype(str) != ""].sort_values("start_time", kind="stable")
-        repeated = keyed[keyed.duplicated(col, keep="last")]
-        c = c.drop(repeated.index)
+    key = pd.Series("", index=c.index)
+    for tag in (OLD_TAGS[TAG_RUN_KEY], TAG_RUN_KEY):  # the run key under its old and new name
+        if column(tag) in c:
+            v = c[column(tag)].fillna("").astype(str)
+            key = key.where(v == "", v)
+    keyed = key[key != ""].to_frame("key").join(c["start_time"])
+    keyed = keyed.sort_values("start_time", kind="stable")
+    repeated = keyed[keyed.duplicated("key", keep="last")]
+    c = c.drop(repeated.index)
     return c, r.drop(c.index)
 
 

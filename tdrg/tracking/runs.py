@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import math
 import os
 import subprocess
 import time
@@ -23,15 +24,23 @@ from tdrg.tracking import spool
 from tdrg.tracking.names import (
     DATASET_RETRIES,
     EXPERIMENT_KIND,
+    M_FINAL_LOG10_LOSS,
+    M_FINAL_LOSS,
     METRIC_BATCH,
+    OLD_TAGS,
     PARAM_BATCH,
     SWEEP_ENV,
     TAG_EXPERIMENT_KIND,
     TAG_HEARTBEAT,
+    TAG_NOTE,
     TAG_OUTPUT_DIR,
     TAG_REASON,
     TAG_RUN_KEY,
+    TAG_USER,
     TrackingError,
+    current_user,
+    logged_value,
+    metric_name,
     sqlite_path,
 )
 
@@ -42,11 +51,20 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 
 
 def run_name(
-    env: str, method: str, gamma: float, setting: str, seed: int, phi: float | None = None
+    method: str,
+    seed: int,
+    gamma: float | None = None,
+    setting: str = "offline",
+    phi: float | None = None,
 ) -> str:
-    """`{env}-{method}-g{gamma}-{setting}-s{seed}`; residual carries its phi: `residual0.5`."""
+    """`{method}-s{seed}`, the distinguishing part first (the experiment already names the env);
+    then `-g{gamma}` when given (γ other than the env's), `-{setting}` when not offline.
+    Residual carries its phi: `residual0.5-s0`."""
     m = f"{method}{phi:g}" if method == "residual" and phi is not None else method
-    return f"{env}-{m}-g{gamma:g}-{setting}-s{seed}"
+    name = f"{m}-s{seed}"
+    if gamma is not None:
+        name += f"-g{gamma:g}"
+    return name if setting == "offline" else f"{name}-{setting}"
 
 
 def _artifact_uri(root: str) -> str:
@@ -68,6 +86,8 @@ def open_store(uri: str, retry_seconds: float = 30.0, write: bool = True) -> Any
     db = sqlite_path(uri)
     if db is not None and (write or not db.exists()):
         store_setup.prepare_sqlite(db, uri)
+    if db is not None:
+        store_setup.rehome(db)  # a moved or copied store finds its artifacts again
     if spool.is_remote(uri):
         spool.bound_retries(retry_seconds)
         _check_server(uri, timeout=min(5.0, retry_seconds))
@@ -92,7 +112,8 @@ def _check_server(uri: str, timeout: float = 5.0) -> None:
 
 
 def experiment_id(client: Any, name: str, artifact_root: str | None) -> str:
-    """The id of experiment `name`, created if missing.
+    """The id of experiment `name`, created if missing, with its kind, description and
+    runs-table view (tdrg/tracking/view.py).
 
     Its artifacts go under `artifact_root` for a local store; a server (http URI) keeps its own.
     """
@@ -107,13 +128,26 @@ def experiment_id(client: Any, name: str, artifact_root: str | None) -> str:
     location = None if remote or not artifact_root else f"{_artifact_uri(artifact_root)}/{name}"
     try:
         return client.create_experiment(
-            name, artifact_location=location, tags={TAG_EXPERIMENT_KIND: EXPERIMENT_KIND}
+            name, artifact_location=location, tags=experiment_tags(name)
         )
     except MlflowException:  # another job created it first
         exp = client.get_experiment_by_name(name)
         if exp is None:
             raise
         return exp.experiment_id
+
+
+def experiment_tags(name: str, env: str | None = None) -> dict[str, str]:
+    """Kind, description and view of a tdrg experiment (`env` read from `tdrg-<env>` if not
+    given; an unknown env gets every column)."""
+    from tdrg.tracking import view
+
+    env = env or name.removeprefix("tdrg-")
+    return {
+        TAG_EXPERIMENT_KIND: EXPERIMENT_KIND,
+        TAG_NOTE: view.description(env),
+        **view.view_tags(env),
+    }
 
 
 def git_commit() -> str:
@@ -177,11 +211,14 @@ class TrackedRun:
         tags: dict[str, str],
         experiment_name: str = "",
         run_id: str | None = None,
+        system_metrics: bool = False,
     ) -> None:
         from tdrg.tracking import liveness
 
         self.client = client
-        tags = {**tags, **liveness.owner_tags()}
+        from tdrg.tracking.sweeps import parent_tags
+
+        tags = {TAG_USER: current_user(), **parent_tags(), **tags, **liveness.owner_tags()}
         self._skip: dict[str, int] = {}
         self._metrics: list[Any] = []
         self._error: BaseException | None = None
@@ -209,6 +246,30 @@ class TrackedRun:
             self.run = client.get_run(run_id)
             self.run_id = run_id
             self.set_tags(tags)
+        self._monitor = self._system_metrics() if system_metrics and self.spool is None else None
+
+    def _system_metrics(self) -> Any:
+        """MLflow's system-metrics thread for this run (None where it cannot start)."""
+        try:
+            from mlflow.system_metrics.system_metrics_monitor import SystemMetricsMonitor
+
+            logging.getLogger("mlflow.system_metrics").setLevel(logging.WARNING)  # no chatter
+
+            monitor = SystemMetricsMonitor(
+                self.run_id,
+                resume_logging=self.resumed,
+                tracking_uri=str(self.client.tracking_uri),
+            )
+            monitor.start()
+            return monitor
+        except Exception as e:  # psutil missing, ...: the run goes on without them
+            log.debug("no system metrics for run %s: %s", self.run_id, e)
+            return None
+
+    def _stop_system_metrics(self) -> None:
+        if self._monitor is not None:
+            self._monitor.finish()
+            self._monitor = None
 
     def fail(self, error: BaseException) -> None:
         """Mark the run FAILED with `error` when it closes (one member of a stacked group)."""
@@ -245,12 +306,21 @@ class TrackedRun:
             )
 
     def metric(self, key: str, value: float, step: int = 0) -> None:
-        """Queue one metric point; points go to the store in batches."""
+        """Queue one metric point under its logged name (names.metric_name: a legacy `loss` is
+        `train/loss`; `final_loss` also gives `final/log10_loss`); points go in batches."""
         from mlflow.entities import Metric
 
-        if self._skip and int(step) <= self._skip.get(key, -1):
+        name = metric_name(key)
+        if name is None:
+            return
+        value = logged_value(key, float(value))
+        if self._skip and int(step) <= self._skip.get(name, -1):
             return  # a resumed run already has this point
-        self._metrics.append(Metric(key, float(value), int(time.time() * 1000), int(step)))
+        now = int(time.time() * 1000)
+        self._metrics.append(Metric(name, value, now, int(step)))
+        if name == M_FINAL_LOSS:
+            log10 = round(math.log10(value), 3) if value > 0 else float("nan")
+            self._metrics.append(Metric(M_FINAL_LOG10_LOSS, log10, now, int(step)))
         if len(self._metrics) >= METRIC_BATCH:
             self.flush()
 
@@ -348,6 +418,7 @@ class TrackedRun:
             )
         if exc is None and self._error is not None:
             exc, exc_type, tb = self._error, type(self._error), self._error.__traceback__
+        self._stop_system_metrics()
         try:
             if exc is not None:
                 status = "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED"
@@ -421,30 +492,39 @@ def _last_steps(client: Any, run_id: str) -> dict[str, int]:
 class Experiment:
     """An MLflow experiment in an open store: where a job's runs are created."""
 
-    def __init__(self, client: Any, experiment_id: str, name: str = "") -> None:
+    def __init__(
+        self, client: Any, experiment_id: str, name: str = "", system_metrics: bool = False
+    ) -> None:
         self.client, self.experiment_id, self.name = client, experiment_id, name
+        self.system_metrics = system_metrics
 
     def start_run(self, name: str, tags: dict[str, str], run_id: str | None = None) -> TrackedRun:
         """A new RUNNING run (or `run_id` reopened to resume); use it as a context manager so
         it always ends with a status."""
-        return TrackedRun(self.client, self.experiment_id, name, tags, self.name, run_id)
+        return TrackedRun(
+            self.client, self.experiment_id, name, tags, self.name, run_id, self.system_metrics
+        )
 
     def find(self, key: str) -> Any | None:
-        """The newest run with run key `key` in this experiment, or None."""
-        runs = self.client.search_runs(
-            [self.experiment_id],
-            filter_string=f"tags.`{TAG_RUN_KEY}` = '{key}'",
-            order_by=["attributes.start_time DESC"],
-            max_results=1,
-        )
-        return runs[0] if runs else None
+        """The newest run with run key `key` in this experiment (tagged under the key's name
+        now, else under its older name), or None."""
+        for tag in (TAG_RUN_KEY, OLD_TAGS[TAG_RUN_KEY]):
+            runs = self.client.search_runs(
+                [self.experiment_id],
+                filter_string=f"tags.`{tag}` = '{key}'",
+                order_by=["attributes.start_time DESC"],
+                max_results=1,
+            )
+            if runs:
+                return runs[0]
+        return None
 
 
 def open_experiment(cfg: Any) -> Experiment:
     """The experiment named by a TrackingConfig, in its store (both created if missing)."""
     client = open_store(cfg.uri, getattr(cfg, "retry_seconds", 30.0))
     exp_id = experiment_id(client, cfg.experiment, cfg.artifact_root)
-    return Experiment(client, exp_id, cfg.experiment)
+    return Experiment(client, exp_id, cfg.experiment, getattr(cfg, "system_metrics", False))
 
 
 def config_yaml(cfg: Any) -> str:

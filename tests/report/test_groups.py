@@ -25,12 +25,13 @@ def copy_run(c: MlflowClient, s: query.Store, rid: str, status: str = "FINISHED"
     row = s.runs[s.runs["run_id"] == rid].iloc[0]
     exp = row["experiment_id"]
     tags = {k[5:]: str(v) for k, v in row.items() if k.startswith("tags.") and isinstance(v, str)}
-    tags.pop("tdrg.run_key", None)
+    tags.pop("tdrg.run_key", None)  # an older store's name of the run key
+    tags.pop("tdrg.process.run_key", None)
     tags.pop("mlflow.runName", None)
     for k, v in change.items():
         if k.startswith("tag_"):
             tags[k[4:]] = v
-    params = {k[7:]: str(v) for k, v in row.items() if k.startswith("params.") and v is not None}
+    params = {k[7:]: v for k, v in row.items() if k.startswith("params.") and isinstance(v, str)}
     params.update({k: str(v) for k, v in change.items() if not k.startswith("tag_")})
     new = c.create_run(exp, tags=tags).info.run_id
     ps = [Param(k, v) for k, v in params.items()]

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
+from tdrg import tracking
 from tdrg.report import claims, figures, query
 from tdrg.report.__main__ import main
 
@@ -53,8 +54,8 @@ def test_bulk_read_equals_history_on_a_real_run(store):
     rid = s.runs.loc[s.runs["status"] == "FINISHED", "run_id"].iloc[0]
     keys = [c[8:] for c in s.runs.columns if c.startswith("metrics.")]
     assert "V_pT" in keys and "loss" in keys
-    for key in keys:
-        want = client.get_metric_history(rid, key)
+    for key in keys:  # the report's (legacy) names; the store's are tracking.metric_name's
+        want = client.get_metric_history(rid, tracking.metric_name(key))
         got = s.history(rid, key)
         assert len(got[0]) == len({m.step for m in want}), key
         for m in want:
@@ -193,7 +194,10 @@ def test_mlflow_ui_lists_the_runs(store, tmp_path):
         assert exp.tags.get("mlflow.experimentKind") == "custom_model_development"
         run = c.search_runs([exp.experiment_id], "tags.`tdrg.experiment` = 'td_vs_rg_cartpole'")[0]
         assert run.data.tags["mlflow.source.git.commit"] and run.inputs.dataset_inputs
-        url = f"http://127.0.0.1:{port}/#/experiments/{exp.experiment_id}/runs"
+        from tdrg.report import ui as ui_links
+
+        links = dict(ui_links.links(store, f"http://127.0.0.1:{port}"))
+        url = links["tdrg-cartpole"]  # the printed link: the comparison's view, runs unnested
         page = browser.dom(url, budget_ms=20000)
         assert run.info.run_name in page, "the runs table does not list the runs"
         browser.screenshot(url, tmp_path / "mlflow-ui-runs.png", size="1400,900", budget_ms=20000)
