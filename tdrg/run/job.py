@@ -11,6 +11,7 @@ import logging
 import time
 from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -24,7 +25,7 @@ from tdrg.evaluation.evaluator import Evaluator
 from tdrg.run import checkpoint, registry, signals
 from tdrg.run.failures import JobFailed
 from tdrg.run.warm_start import Parent, load_parent, start_from
-from tdrg.tracking import spool
+from tdrg.tracking import replay, spool
 from tdrg.tracking.artifacts import log_outputs
 from tdrg.tracking.names import (
     TAG_ENV,
@@ -57,7 +58,7 @@ def _run(cfg: Config, output_dir: str | None, progress: bool) -> list[dict[str, 
     try:
         return _stages(job, cfg)
     except Exception as e:
-        raise JobFailed(e, job.opened) from e
+        raise JobFailed(e, job.opened, {r: tracking.runs.ending(r) for r in job.opened}) from e
 
 
 def _stages(job: _Job, cfg: Config) -> list[dict[str, Any]]:
@@ -156,6 +157,7 @@ def _run_group(
     if kept is not None:
         return kept
     state = checkpoint.load(group.path) if group.head.resume and all(group.reopen) else None
+    _take_in_spools(job, group, state)
     nets, inits = _nets(job, group)
     with ExitStack() as stack:
         runs = _open_runs(job, group, stack)
@@ -234,6 +236,23 @@ def _find_group(
         for f in found
     ]
     return _Group(members, parents, names, keys, reopen, path), None
+
+
+def _take_in_spools(job: _Job, group: _Group, state: dict[str, Any] | None) -> None:
+    """Before a run resumes, the points it spooled while its server was gone (the checkpoint
+    names the spools) go into the store, so that the resumed run skips them as its own."""
+    spools = state.get("spools") if state is not None else None
+    for run_id, root in zip(group.reopen, spools or [], strict=False):
+        if run_id and root:
+            done = replay.take_in(Path(root), job.store.client, run_id)
+            if done is not None:
+                log.info(
+                    "run %s: took in its spool %s (%d metric points, %d already there)",
+                    run_id,
+                    root,
+                    done.metrics,
+                    done.metrics_present,
+                )
 
 
 def _nets(job: _Job, group: _Group) -> tuple[list[torch.nn.Module], list[str]]:
@@ -399,6 +418,7 @@ class _Checkpoints:
             "learner": self.learner.state_dict(),
             "evaluators": [ev.state_dict() for ev in self.evaluators],
             "eval_seconds": list(self.hooks.eval_seconds),
+            "spools": [str(tr.spool.root) if tr.spool else None for tr in self.runs],
         }
         checkpoint.save(self.path, state)
         self.last = time.monotonic()

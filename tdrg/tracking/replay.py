@@ -1,8 +1,10 @@
 """Replay of spooled runs: `python -m tdrg.tracking replay DIR [--uri URI] [--force]`.
 
 Sends each spool folder (tdrg/tracking/spool.py) to the store: the run is found again or
-created once, params and tags already there are kept, metric points already there are not
-sent twice, so a replay can be repeated or interrupted safely. See docs/server.md.
+created once, params and tags already there are kept, a metric point whose (key, step) the
+run already has is not sent again, so a replay can be repeated or interrupted safely; and a
+run the store holds FINISHED (a rerun resumed and ended it) stays FINISHED. A resumed run
+takes in its own spool first (`take_in`). See docs/server.md.
 """
 
 from __future__ import annotations
@@ -10,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import os
 import sys
 from dataclasses import dataclass
@@ -25,7 +26,6 @@ REPLAYED = "replayed.json"
 """Written into a spool folder once its replay succeeded; a later replay skips the folder."""
 CREATED = "created.json"
 """The id of the run a replay created for a placeholder, so an interrupted replay reuses it."""
-FLOAT_MAX = sys.float_info.max
 
 log = logging.getLogger(__name__)
 
@@ -46,6 +46,8 @@ class Replayed:
     datasets: int = 0
     status: str = ""
     skipped: bool = False
+    kept: bool = False
+    """The store's status was kept (FINISHED there: a replay never moves a run backwards)."""
 
     def line(self) -> str:
         if self.skipped:
@@ -58,18 +60,8 @@ class Replayed:
             f"({self.params_present} already there{conflict}), {self.tags} tags, "
             f"{self.metrics} metric points sent ({self.metrics_present} already there), "
             f"{self.artifacts} artifact files, {self.datasets} datasets, status {self.status}"
+            + (" (the store's, kept)" if self.kept else "")
         )
-
-
-def _point(value: float, timestamp: int, step: int) -> tuple[int, int, str]:
-    """A metric point as the store gives it back: NaN as such, ±inf as ±float max."""
-    if math.isnan(value):
-        v = "nan"
-    elif math.isinf(value):
-        v = repr(math.copysign(FLOAT_MAX, value))
-    else:
-        v = repr(float(value))
-    return (int(timestamp), int(step), v)
 
 
 def replay_one(root: Path, client: Any, force: bool = False) -> Replayed:
@@ -81,24 +73,53 @@ def replay_one(root: Path, client: Any, force: bool = False) -> Replayed:
         prev = json.loads(done.read_text())
         return Replayed(root, prev.get("run_id", meta["run_id"]), meta["run_name"], skipped=True)
     run, created = _target_run(root, client, meta)
+    out = _send_data(client, run, sp, created)
+    _close(client, run, sp, out)
+    done.write_text(json.dumps({**out.__dict__, "root": str(root), "uri": client.tracking_uri}))
+    return out
+
+
+def take_in(root: Path, client: Any, run_id: str) -> Replayed | None:
+    """Send the spool at `root` into the KILLED run `run_id` that is about to resume, without
+    closing it: what the run logged while its server was gone joins what the store has, and a
+    later replay of the folder finds it done. None if the folder is gone or already sent."""
+    if not (root / EVENTS).is_file() or (root / REPLAYED).exists():
+        return None
+    sp = read(root)
+    out = _send_data(client, client.get_run(run_id), sp, False)
+    out.status = "taken in by the resumed run"
+    (root / REPLAYED).write_text(json.dumps({**out.__dict__, "root": str(root)}))
+    return out
+
+
+def _send_data(client: Any, run: Any, sp: Spooled, created: bool) -> Replayed:
+    """Everything of the spool but its status: params, tags, metrics, artifacts, datasets."""
     run_id = run.info.run_id
-    out = Replayed(root, run_id, meta["run_name"], created=created)
+    out = Replayed(sp.root, run_id, sp.run["run_name"], created=created)
     _send_params(client, run, sp, out)
-    _send_tags(client, run_id, sp, out)
+    _send_tags(client, run, sp, out)
     _send_metrics(client, run_id, sp, out)
     for rel, artifact_path in sp.artifacts.items():
-        client.log_artifact(run_id, str(root / ARTIFACTS / rel), artifact_path)
+        client.log_artifact(run_id, str(sp.root / ARTIFACTS / rel), artifact_path)
         out.artifacts += 1
     _send_datasets(client, run_id, sp, out)
+    return out
+
+
+def _close(client: Any, run: Any, sp: Spooled, out: Replayed) -> None:
+    """The spool's final status, unless the store's run is FINISHED (a rerun ended it) or
+    already ended while the spool has none (a killed job: KILLED stays resumable)."""
+    run_id, now = run.info.run_id, run.info.status
     status, end_time = sp.status, sp.end_time
+    if now == "FINISHED" or (status is None and now in ("KILLED", "FAILED")):
+        out.status, out.kept = now, True
+        return
     if status is None:  # the job died before it could close the run
         status, end_time = "FAILED", None
         reason = "the job ended before closing the run (its spool has no final status)"
         client.set_tag(run_id, TAG_REASON, reason)
     client.set_terminated(run_id, status, end_time)
     out.status = status
-    done.write_text(json.dumps({**out.__dict__, "root": str(root), "uri": client.tracking_uri}))
-    return out
 
 
 def _target_run(root: Path, client: Any, meta: dict[str, Any]) -> tuple[Any, bool]:
@@ -155,11 +176,15 @@ def _send_params(client: Any, run: Any, sp: Spooled, out: Replayed) -> None:
     out.params = len(items)
 
 
-def _send_tags(client: Any, run_id: str, sp: Spooled, out: Replayed) -> None:
-    """The spooled tags, and `tdrg.spooled`: why, and from where."""
+def _send_tags(client: Any, run: Any, sp: Spooled, out: Replayed) -> None:
+    """The spooled tags, and `tdrg.spooled`: why, and from where. A run that has ended in the
+    store since keeps its own status reason (the spool's would be stale)."""
     from mlflow.entities import RunTag
 
+    run_id = run.info.run_id
     tags = {**sp.tags, TAG_SPOOLED: f"{sp.run['reason']}; replayed from {sp.root}"}
+    if run.info.status != "RUNNING":
+        tags.pop(TAG_REASON, None)
     titems = [RunTag(k, v) for k, v in tags.items()]
     for i in range(0, len(titems), PARAM_BATCH):
         client.log_batch(run_id, tags=titems[i : i + PARAM_BATCH])
@@ -167,7 +192,8 @@ def _send_tags(client: Any, run_id: str, sp: Spooled, out: Replayed) -> None:
 
 
 def _send_metrics(client: Any, run_id: str, sp: Spooled, out: Replayed) -> None:
-    """Metric points the store does not have yet (same value, timestamp and step)."""
+    """Metric points the store does not have yet: by (key, step), as a resumed run skips the
+    points it has (a point re-logged after a resume has another timestamp, the same value)."""
     from mlflow.entities import Metric
 
     by_key: dict[str, list[tuple[str, float, int, int]]] = {}
@@ -175,14 +201,12 @@ def _send_metrics(client: Any, run_id: str, sp: Spooled, out: Replayed) -> None:
         by_key.setdefault(m[0], []).append(m)
     send: list[Any] = []
     for key, points in by_key.items():
-        history = client.get_metric_history(run_id, key)
-        known = {_point(h.value, h.timestamp, h.step) for h in history}
+        known = {h.step for h in client.get_metric_history(run_id, key)}
         for _, value, ts, step in points:
-            p = _point(value, ts, step)
-            if p in known:
+            if step in known:
                 out.metrics_present += 1
             else:
-                known.add(p)
+                known.add(step)
                 send.append(Metric(key, value, ts, step))
     for i in range(0, len(send), METRIC_BATCH):
         client.log_batch(run_id, metrics=send[i : i + METRIC_BATCH])

@@ -34,6 +34,7 @@ from tdrg.tracking.names import (
     TrackingError,
     sqlite_path,
 )
+from tdrg.tracking.store_setup import store_cause
 
 log = logging.getLogger(__name__)
 
@@ -209,6 +210,8 @@ class TrackedRun:
             self.run = client.get_run(run_id)
             self.run_id = run_id
             self.set_tags(tags)
+            if TAG_REASON in self.run.data.tags:  # why it stopped last time: no longer true
+                client.delete_tag(run_id, TAG_REASON)
 
     def fail(self, error: BaseException) -> None:
         """Mark the run FAILED with `error` when it closes (one member of a stacked group)."""
@@ -226,6 +229,8 @@ class TrackedRun:
         from mlflow.entities import Param
 
         items = [Param(k, str(v)[:6000]) for k, v in sorted(params.items())]
+        if self.resumed:
+            _check_unchanged(self.run, items)
         for i in range(0, len(items), PARAM_BATCH):
             batch = items[i : i + PARAM_BATCH]
             self._send(
@@ -339,7 +344,6 @@ class TrackedRun:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        status = "FINISHED"
         lost: ArtifactsMissing | None = None
         if exc is None and self._error is None and (missing := self.missing_artifacts()):
             lost = self._error = ArtifactsMissing(
@@ -348,21 +352,49 @@ class TrackedRun:
             )
         if exc is None and self._error is not None:
             exc, exc_type, tb = self._error, type(self._error), self._error.__traceback__
+        if exc is None:
+            self._end("FINISHED")
+        else:
+            self._end_with(exc, exc_type, tb)
+        if lost is not None:
+            raise lost  # the job fails too: its results are not all in the store
+
+    def _end(self, status: str) -> None:
+        """Flush, then the final status; the status is sent even when the flush fails."""
         try:
-            if exc is not None:
-                status = "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED"
-                reason = f"{type(exc).__name__}: {exc}".strip()
-                self._metrics.clear() if status == "KILLED" else None
-                self.set_tags({TAG_REASON: reason})
-                self.text("".join(traceback.format_exception(exc_type, exc, tb)), "error.txt")
             self.flush()
         finally:
             self._send(
                 lambda: self.client.set_terminated(self.run_id, status),
                 lambda s: s.terminated(status),
             )
-        if lost is not None:
-            raise lost  # the job fails too: its results are not all in the store
+        ENDED[self.run_id] = status
+
+    def _end_with(
+        self, exc: BaseException, exc_type: type[BaseException] | None, tb: TracebackType | None
+    ) -> None:
+        """End with `exc`'s status, reason and error.txt (a refused resume: KILLED, as it
+        was). What the store refuses now is logged, never raised over `exc`, and what can be
+        written still is (a failing error.txt does not skip the flush)."""
+        killed = isinstance(exc, KeyboardInterrupt | ParamsChanged)
+        status = "KILLED" if killed else "FAILED"
+        if isinstance(exc, KeyboardInterrupt):
+            self._metrics.clear()  # the checkpoint flushed what the resumed run will not redo
+        self._try("its status reason", lambda: self.set_tags({TAG_REASON: _reason(exc)}))
+        if not isinstance(exc, ParamsChanged):
+            text = "".join(traceback.format_exception(exc_type, exc, tb))
+            if not self._try("error.txt", lambda: self.text(text, "error.txt")):
+                self._artifacts.remove("error.txt")
+        self._try(f"its {status} status", lambda: self._end(status))
+
+    def _try(self, what: str, call: Callable[[], None]) -> bool:
+        try:
+            call()
+            return True
+        except Exception as e:
+            log.warning("run %s: %s not recorded: %s", self.run_id, what, spool.first_line(e))
+            NOT_RECORDED.setdefault(self.run_id, []).append(f"{what}: {store_cause(e)}")
+            return False
 
     def _send(self, call: Callable[[], Any], spooled: Callable[[spool.Spool], None]) -> None:
         """`call` the store; once its server is gone (here or in another run of this process),
@@ -406,6 +438,45 @@ class TrackedRun:
             sp.root,
         )
         return sp
+
+
+ENDED: dict[str, str] = {}
+"""Run id -> the status this process recorded for it at its end (absent: none could be)."""
+NOT_RECORDED: dict[str, list[str]] = {}
+"""Run id -> what of its end the store refused (what a failure's last line must not claim)."""
+
+
+def ending(run_id: str) -> str:
+    """How run `run_id` ended in this process, as a failure's last line says it."""
+    refused = NOT_RECORDED.get(run_id, [])
+    if run_id not in ENDED:
+        why = refused[-1].split(": ", 1)[-1] if refused else "its end was not reached"
+        return f"could not be marked FAILED ({why}); the next command marks it KILLED"
+    said = f"is marked {ENDED[run_id]}"
+    if ENDED[run_id] != "FAILED":
+        return said
+    lost = [r for r in refused if r.startswith("error.txt")]
+    return f"{said}, without error.txt ({lost[0][11:]})" if lost else f"{said}, with error.txt"
+
+
+def _reason(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}".strip()
+
+
+class ParamsChanged(TrackingError):
+    """A resumed run would log a param with another value than it has: refused in one line;
+    the run stays as it was (KILLED, resumable with the old value)."""
+
+
+def _check_unchanged(run: Any, items: list[Any]) -> None:
+    have = run.data.params
+    changed = [p for p in items if p.key in have and have[p.key] != p.value]
+    if changed:
+        diff = ", ".join(f"{p.key}={have[p.key]} (now {p.value})" for p in changed)
+        raise ParamsChanged(
+            f"run {run.info.run_id} was started with {diff}; MLflow keeps a run's params: "
+            "rerun with the old value to resume it, or resume=false to train anew"
+        )
 
 
 class ArtifactsMissing(TrackingError):

@@ -203,9 +203,10 @@ def raise_if_unsent() -> Iterator[None]:
             log.error("%s", unsent)
             raise unsent from e
         raise
-    except BaseException:  # Ctrl-C: say where the data is, then stop as asked
+    except BaseException as e:  # Ctrl-C: say where the data is, then stop as asked
         if _written[start:]:
             log.error("%s", _unsent(_written[start:]))
+            e.spooled = list(_written[start:])  # type: ignore[attr-defined]  # its last line
         raise
     dirs = _written[start:]
     if dirs:

@@ -223,3 +223,42 @@ def prepare_sqlite(db: Path, uri: str) -> None:
     finally:
         with contextlib.suppress(OSError):
             tmp.unlink()
+
+
+STORE_CAUSES = (
+    ("database or disk is full", "the disk is full (database or disk is full)"),
+    ("readonly database", "the database is read-only (attempt to write a readonly database)"),
+    ("no such table", "the database was deleted or replaced ({})"),
+    ("file is not a database", "the database was overwritten ({})"),
+    ("disk i/o error", "disk I/O error ({})"),
+    ("unable to open database", "the database cannot be opened ({})"),
+)
+"""SQLite's messages for a store that broke under a run, and how they are said."""
+
+
+def sqlite_error(error: BaseException) -> BaseException | None:
+    """SQLite's own error somewhere in `error`'s chain (SQLAlchemy wraps it in its own, and
+    MLflow wraps that with SQLAlchemy's hints), or None: not a failure of the database."""
+    seen: set[int] = set()
+    stack: list[BaseException | None] = [error]
+    while stack:
+        e = stack.pop()
+        if e is None or id(e) in seen:
+            continue
+        seen.add(id(e))
+        if isinstance(e, sqlite3.Error):
+            return e
+        stack += [e.__cause__, e.__context__, getattr(e, "orig", None)]
+    return None
+
+
+def store_cause(error: BaseException) -> str:
+    """The underlying cause of a store call's failure, said plainly (disk full, read-only,
+    deleted or replaced); otherwise the error's first line."""
+    e = sqlite_error(error) or error
+    text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    low = text.lower()
+    for needle, said in STORE_CAUSES:
+        if needle in low:
+            return said.format(text)
+    return text
