@@ -16,7 +16,7 @@ from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from tdrg.config import register, to_config
-from tdrg.run.failures import JobFailed
+from tdrg.run.failures import JobFailed, WorkerDied
 from tdrg.tracking.spool import Unsent
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
@@ -106,13 +106,13 @@ def cli() -> None:
     try:
         main()
     except BaseException as e:
-        runs: list[str] = []
+        failed = JobFailed(e, [])
         if isinstance(e, JobFailed):  # the job's own error, and the runs it had opened
-            e, runs = e.error, e.run_ids
-        sys.exit(_exit_code(e, runs))
+            e, failed = e.error, e
+        sys.exit(_exit_code(e, failed))
 
 
-def _exit_code(e: BaseException, runs: list[str]) -> int:
+def _exit_code(e: BaseException, failed: JobFailed) -> int:
     """Say why the command stopped, in one line (a traceback only for a run's own failure),
     and the exit code that goes with it."""
     from tdrg.run import signals
@@ -122,12 +122,10 @@ def _exit_code(e: BaseException, runs: list[str]) -> int:
     if isinstance(e, SystemExit):
         raise e
     if isinstance(e, KeyboardInterrupt):
+        from tdrg.run.shutdown import stopped_line
+
         signum = e.signum if isinstance(e, signals.Interrupted) else signal.SIGINT
-        print(
-            f"tdrg: stopped by {signal.Signals(signum).name}: open runs are marked KILLED "
-            "(checkpointed); run the same command again to resume them",
-            file=sys.stderr,
-        )
+        print(stopped_line(signum, getattr(e, "spooled", None)), file=sys.stderr)
         return 128 + signum
     if isinstance(e, Unsent):  # trained, but the runs' data is in a local spool, not in the store
         print(f"tdrg: error: {e}", file=sys.stderr)
@@ -135,6 +133,9 @@ def _exit_code(e: BaseException, runs: list[str]) -> int:
     if isinstance(e, (HydraException, OmegaConfBaseException, TrackingError)):
         print(f"tdrg: error: {one_line(e)}", file=sys.stderr)
         return 2
+    if isinstance(e, WorkerDied):
+        print(f"tdrg: error: {e}", file=sys.stderr)
+        return 1
     if isinstance(e, DivergedError):
         print(f"tdrg: error: run diverged ({e}); its MLflow run is marked FAILED", file=sys.stderr)
         return 1
@@ -143,13 +144,16 @@ def _exit_code(e: BaseException, runs: list[str]) -> int:
     if isinstance(e, ValueError) and _from_hydra_command_line(e):  # e.g. -m with --cfg
         print(f"tdrg: error: {_first_line(e)} (see --hydra-help)", file=sys.stderr)
         return 2
+    from tdrg.tracking.store_setup import sqlite_error, store_cause
+
+    if sqlite_error(e) is not None:  # the store broke under the run: its cause, no traceback
+        print(
+            f"tdrg: error: tracking store failed: {store_cause(e)} ({failed.where()})",
+            file=sys.stderr,
+        )
+        return 1
     traceback.print_exception(e)
-    where = (
-        f"its MLflow run {', '.join(runs)} is marked FAILED, with error.txt"
-        if runs
-        else "no MLflow run was created"
-    )
-    print(f"tdrg: error: {type(e).__name__}: {_first_line(e)} ({where})", file=sys.stderr)
+    print(f"tdrg: error: {type(e).__name__}: {_first_line(e)} ({failed.where()})", file=sys.stderr)
     return 1
 
 

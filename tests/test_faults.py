@@ -228,6 +228,7 @@ def start(cwd: Path, *args: str) -> subprocess.Popen[str]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,  # its own process group: what a terminal's Ctrl-C reaches
     )
 
 
@@ -262,6 +263,38 @@ def send(sig: int) -> Callable[[Path, subprocess.Popen[str]], None]:
         proc.send_signal(sig)
 
     return act
+
+
+def send_group(sig: int) -> Callable[[Path, subprocess.Popen[str]], None]:
+    """`sig` to the command's whole process group, as a terminal's Ctrl-C sends it."""
+
+    def act(cwd: Path, proc: subprocess.Popen[str]) -> None:
+        send(0)(cwd, proc)  # records the family
+        os.killpg(proc.pid, sig)
+
+    return act
+
+
+def kill_td_worker(cwd: Path, proc: subprocess.Popen[str]) -> None:
+    """SIGKILL the worker that trains the TD run, as the OOM killer would."""
+    (td,) = [r for r in runs_in(cwd) if r.data.params.get("method.name") == "td"]
+    os.kill(int(td.data.tags["tdrg.pid"]), signal.SIGKILL)
+
+
+def dead_worker_resumed(cwd: Path) -> None:
+    """The healthy job FINISHED, the dead one's run KILLED with the reason; the same command
+    again resumes it from its checkpoint."""
+    runs = {r.data.params["method.name"]: r for r in runs_in(cwd)}
+    assert runs["rg"].info.status == "FINISHED"
+    assert runs["td"].info.status == "KILLED"
+    reason = runs["td"].data.tags["tdrg.status_reason"]
+    assert reason == "KILLED: worker died: signal 9 (SIGKILL), likely out of memory"
+    out = cli(cwd, "-m", "method=td,rg", *SHORT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    runs = {r.data.params["method.name"]: r for r in runs_in(cwd)}
+    assert [r.info.status for r in runs.values()] == ["FINISHED", "FINISHED"]
+    assert len(runs_in(cwd)) == 2
+    assert int(runs["td"].data.tags["tdrg.resumed_from_step"]) > 0
 
 
 def remove_artifacts(cwd: Path, proc: subprocess.Popen[str]) -> None:
@@ -348,6 +381,111 @@ def replayed_into_the_restarted_server(cwd: Path) -> None:
         assert [r.info.status for r in runs] == ["FINISHED"]
     finally:
         srv.kill()
+
+
+def _server_runs(uri: str) -> list[Any]:
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(uri)
+    exps = client.search_experiments()
+    return client.search_runs([e.experiment_id for e in exps]) if exps else []
+
+
+def _wait_for(what: str, ok: Callable[[], bool], proc: subprocess.Popen[str]) -> None:
+    end = time.monotonic() + 300
+    while not ok():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < end, f"no {what} in time"
+        time.sleep(0.2)
+
+
+def _spool_dirs(cwd: Path) -> list[Path]:
+    return [p.parent for p in cwd.glob("multirun/single/*/unsent/*/events.jsonl")]
+
+
+def spooling_checkpointed(cwd: Path, proc: subprocess.Popen[str]) -> None:
+    """Kill the server once the run logs, then wait until the run spools and a checkpoint
+    is written after that (it holds points the store never got)."""
+    server_killed_once_the_run_logs(cwd, proc)
+    _wait_for("spool", lambda: bool(_spool_dirs(cwd)), proc)
+    since = _spool_dirs(cwd)[0].stat().st_mtime
+    _wait_for(
+        "checkpoint after the spool",
+        lambda: any(p.stat().st_mtime > since + 0.5 for p in (cwd / "ck").glob("*.pt")),
+        proc,
+    )
+
+
+SPOOLED = [*SHORT, "tracking.uri={uri}", "tracking.retry_seconds=5"]
+
+
+def spooled_then_killed(cwd: Path) -> None:
+    """Server killed mid-run, the job SIGKILLed after a checkpoint into its spool, the server
+    back: the rerun (the row's command) must take in the spool."""
+    server_up(cwd)
+    uri = (cwd / "uri").read_text()
+    proc = start(cwd, *[a.format(uri=uri) for a in SPOOLED])
+    spooling_checkpointed(cwd, proc)
+    proc.kill()
+    proc.wait(30)
+    SERVERS[cwd].start()
+
+
+def _counts(uri: str, run_id: str) -> dict[str, int]:
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(uri)
+    keys = client.get_run(run_id).data.metrics
+    return {k: len(client.get_metric_history(run_id, k)) for k in sorted(keys)}
+
+
+def every_point_once_after_replay(cwd: Path) -> None:
+    """One FINISHED run with the points of an uninterrupted run, one each, before and after
+    the old spool's replay (which keeps the run FINISHED)."""
+    uri = SERVERS[cwd].uri
+    (run,) = _server_runs(uri)
+    ref = cli(cwd, *[a.format(uri=uri) for a in SPOOLED], "tracking.experiment=reference")
+    assert ref.returncode == 0, ref.stderr[-2000:]
+    (ref_run,) = [r for r in _server_runs(uri) if r.info.run_id != run.info.run_id]
+    want = _counts(uri, ref_run.info.run_id)
+    got = _counts(uri, run.info.run_id)
+    print("points per metric, resumed:", got, "uninterrupted:", want)
+    assert run.info.status == "FINISHED", run.data.tags
+    assert "tdrg.status_reason" not in run.data.tags  # the kill's reason is no longer true
+    assert got == want
+    for where in _spool_dirs(cwd):
+        out = subprocess.run(
+            [sys.executable, "-m", "tdrg.tracking", "replay", str(where), "--force"],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert out.returncode == 0, out.stderr[-2000:]
+        assert "0 metric points sent" in out.stdout, out.stdout
+    after = [r for r in _server_runs(uri) if r.info.run_id == run.info.run_id]
+    assert [r.info.status for r in after] == ["FINISHED"]
+    assert _counts(uri, run.info.run_id) == want
+
+
+def rerun_resumes_every_point(cwd: Path) -> None:
+    """The server back, the same command again: the run resumes and ends with every point
+    once, also after the spool's replay."""
+    SERVERS[cwd].start()
+    uri = SERVERS[cwd].uri
+    (run,) = _server_runs(uri)
+    assert run.info.status == "RUNNING"  # its KILLED went to the spool; the rerun reaps it
+    out = cli(cwd, *[a.format(uri=uri) for a in SPOOLED])
+    assert out.returncode == 0, out.stderr[-2000:]
+    every_point_once_after_replay(cwd)
+
+
+def changed_setting_refused(cwd: Path) -> None:
+    """The killed run is still KILLED (not FAILED), and the unchanged command resumes it."""
+    assert [r.info.status for r in runs_in(cwd)] == ["KILLED"]
+    out = cli(cwd, *SHORT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    resumed_into_one_run(cwd)
 
 
 def corrupt_cache(cwd: Path) -> None:
@@ -509,7 +647,8 @@ FAULTS = [
         during=then(checkpoints(2), send(signal.SIGTERM)),
         rc=128 + signal.SIGTERM,
         prefix="tdrg: stopped by SIGTERM",
-        line=r": open runs are marked KILLED \(checkpointed\); run the same command again",
+        line=r": marked KILLED \(checkpointed\): gridworld-rg-\S+, gridworld-td-\S+; "
+        r"run the same command again to resume them$",
         check=stopped_whole("KILLED", "KILLED"),
         tiny=False,
         seconds=300,
@@ -521,7 +660,7 @@ FAULTS = [
         during=then(checkpoints(1), send(signal.SIGINT)),
         rc=128 + signal.SIGINT,
         prefix="tdrg: stopped by SIGINT",
-        line=r": open runs are marked KILLED",
+        line=r": marked KILLED \(checkpointed\): gridworld-td-\S+; run the same command again",
         check=stopped_whole("KILLED"),
         tiny=False,
         seconds=300,
@@ -550,6 +689,70 @@ FAULTS = [
         check=replayed_into_the_restarted_server,
         tiny=False,
         seconds=400,
+        only_line=False,
+        slow=True,
+    ),
+    Fault(
+        "server killed, job SIGKILLed, rerun, replay",
+        SPOOLED,
+        setup=spooled_then_killed,
+        rc=0,
+        check=every_point_once_after_replay,
+        tiny=False,
+        seconds=400,
+        slow=True,
+    ),
+    Fault(
+        "server killed, then SIGTERM: the line names the spool",
+        SPOOLED,
+        setup=server_up,
+        during=then(spooling_checkpointed, send(signal.SIGTERM)),
+        rc=128 + signal.SIGTERM,
+        prefix="tdrg: stopped by SIGTERM: ",
+        line=r".*; run data spooled to \S+/unsent/\w+; replay with: python -m tdrg\.tracking "
+        r"replay \S+$",
+        check=rerun_resumes_every_point,
+        tiny=False,
+        seconds=400,
+        only_line=False,
+        slow=True,
+    ),
+    Fault(
+        "rerun of a killed run with a changed checkpoint setting",
+        [*SHORT, "checkpoint.every=300"],
+        setup=killed_job,
+        rc=2,
+        line=r"run \w+ was started with checkpoint\.every=200 \(now 300\); MLflow keeps a "
+        r"run's params: rerun with the old value to resume it, or resume=false to train anew$",
+        check=changed_setting_refused,
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "Ctrl-C (SIGINT) to a sweep's whole process group",
+        ["-m", "method=td,rg", *SHORT],
+        during=then(checkpoints(2), send_group(signal.SIGINT)),
+        rc=128 + signal.SIGINT,
+        prefix="tdrg: stopped by SIGINT",
+        line=r": marked KILLED \(checkpointed\): gridworld-rg-\S+, gridworld-td-\S+; "
+        r"run the same command again to resume them$",
+        check=stopped_whole("KILLED", "KILLED"),
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "one worker of a 2-job sweep SIGKILLed (as by the OOM killer)",
+        ["-m", "method=td,rg", *SHORT],
+        during=then(checkpoints(2), kill_td_worker),
+        rc=1,
+        line=r"job #0's worker died: signal 9 \(SIGKILL\), likely out of memory; its runs "
+        r"gridworld-td-\S+ are marked KILLED; 1 of 2 jobs finished, 1 worker died; run the "
+        r"same command again to resume$",
+        check=dead_worker_resumed,
+        tiny=False,
+        seconds=300,
         only_line=False,
         slow=True,
     ),

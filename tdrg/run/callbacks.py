@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from tdrg.config import ConfigError, check_fresh_dir, check_known, refuse
 from tdrg.run.progress import start_sweep
+from tdrg.run.shutdown import OUTPUT_ENV, URI_ENV
 from tdrg.tracking.liveness import reap
 from tdrg.tracking.names import SWEEP_ENV, TrackingError
 from tdrg.tracking.runs import open_store
@@ -43,10 +44,12 @@ class StoreCallback(Callback):
     """Create the tracking store before any job starts, so parallel jobs never race for it;
     at a sweep's start, give it an id and record its size for the progress lines."""
 
-    def _prepare(self, config: DictConfig) -> None:
+    def _prepare(self, config: DictConfig, output_dir: str) -> None:
         uri = OmegaConf.select(config, "tracking.uri")
         seconds = OmegaConf.select(config, "tracking.retry_seconds") or 30.0
+        os.environ[OUTPUT_ENV] = output_dir  # what a signal's last line looks in (shutdown.py)
         if uri:
+            os.environ[URI_ENV] = str(uri)
             try:
                 client = open_store(str(uri), max(float(seconds), 1.0))
             except TrackingError as e:  # stop before any job starts (or is submitted)
@@ -54,11 +57,12 @@ class StoreCallback(Callback):
             reap(client)  # runs of killed processes: KILLED, before any job looks for its own
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        self._prepare(config)
+        os.environ[SWEEP_ENV] = f"single-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
+        self._prepare(config, str(config.hydra.run.dir))
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
         params = OmegaConf.select(config, "hydra.sweeper.params") or {}
         params = OmegaConf.to_container(params, resolve=True) if params else {}
         start_sweep(params, list(OmegaConf.select(config, "hydra.overrides.task") or []))
-        self._prepare(config)
+        self._prepare(config, str(config.hydra.sweep.dir))

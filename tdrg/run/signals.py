@@ -22,7 +22,11 @@ PID_ENV = "TDRG_CLI_PID"
 """The pid of the command's first process (set by the CLI; workers inherit it)."""
 HANDLED = (signal.SIGTERM, signal.SIGINT)
 
+ECHO_SECONDS = 2.0
+"""The same signal again this soon is the first one's echo (group and parent), not a second."""
+
 _requested: int | None = None
+_first_at = 0.0
 _deferring = 0
 
 
@@ -100,8 +104,12 @@ def _wait(kids: list, grace: float) -> None:
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
-    global _requested
+    global _requested, _first_at
     first = _requested is None
+    if not first and signum == _requested and time.monotonic() - _first_at < ECHO_SECONDS:
+        return  # Ctrl-C reaches the whole process group, and the parent forwards it too
+    if first:
+        _first_at = time.monotonic()
     _requested = signum
     kids = _forward(signum)
     if first and _deferring:
