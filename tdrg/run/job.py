@@ -23,7 +23,7 @@ from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
 from tdrg.evaluation.evaluator import Evaluator
 from tdrg.run import checkpoint, registry, signals
-from tdrg.run.failures import JobFailed
+from tdrg.run.failures import CheckpointError, JobFailed
 from tdrg.run.warm_start import Parent, load_parent, start_from
 from tdrg.tracking import replay, spool
 from tdrg.tracking.artifacts import log_outputs
@@ -402,6 +402,8 @@ class _Checkpoints:
         self.path, self.cfg = path, cfg.checkpoint
         self.learner, self.evaluators, self.hooks, self.runs = learner, evaluators, hooks, runs
         self.last = time.monotonic()
+        self.good = 0
+        """The step of the last checkpoint written (0: none yet)."""
 
     def due(self, step: int) -> bool:
         by_steps = self.cfg.every > 0 and step % self.cfg.every == 0
@@ -420,8 +422,14 @@ class _Checkpoints:
             "eval_seconds": list(self.hooks.eval_seconds),
             "spools": [str(tr.spool.root) if tr.spool else None for tr in self.runs],
         }
-        checkpoint.save(self.path, state)
         self.last = time.monotonic()
+        try:
+            checkpoint.save(self.path, state)
+        except CheckpointError as e:  # training goes on; the next checkpoint tries again
+            resumes = f"step {self.good}" if self.good else "the start"
+            log.warning("%s; training goes on, a stop now resumes from %s", e, resumes)
+            return
+        self.good = step
         log.debug("checkpoint at step %d: %s", step, self.path)
 
 

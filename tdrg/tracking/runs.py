@@ -451,7 +451,7 @@ def ending(run_id: str) -> str:
     refused = NOT_RECORDED.get(run_id, [])
     if run_id not in ENDED:
         why = refused[-1].split(": ", 1)[-1] if refused else "its end was not reached"
-        return f"could not be marked FAILED ({why}); the next command marks it KILLED"
+        return f"could not be marked FAILED ({why})"
     said = f"is marked {ENDED[run_id]}"
     if ENDED[run_id] != "FAILED":
         return said
