@@ -328,6 +328,13 @@ def _check(ok: bool, message: str) -> None:
         raise ConfigError(message)
 
 
+MAX_TRIALS = 1000
+"""The most stacked seeds one job trains (the paper uses at most 20; a job of more sets up for
+minutes, one network and one MLflow run each, before its first step)."""
+MAX_RETRY_SECONDS = 3600.0
+"""The longest a run waits on a tracking server before it spools (tdrg/tracking/spool.py)."""
+
+
 def validate(cfg: Config) -> Config:
     """Range checks Hydra's type checks cannot do; raise ConfigError with a one-line reason.
 
@@ -337,12 +344,18 @@ def validate(cfg: Config) -> Config:
     _check_eval(cfg)
     _check_setting(cfg)
     _check(
-        cfg.tracking.retry_seconds > 0,
-        f"tracking.retry_seconds must be positive, got {cfg.tracking.retry_seconds}",
+        0 < cfg.tracking.retry_seconds <= MAX_RETRY_SECONDS,
+        f"tracking.retry_seconds must be in (0, {MAX_RETRY_SECONDS}], got "
+        f"{cfg.tracking.retry_seconds}",
     )
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
     _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")
+    _check(
+        cfg.trials <= MAX_TRIALS,
+        f"trials={cfg.trials} is more than {MAX_TRIALS} stacked seeds in one job; split the "
+        f"seeds over jobs (-m seed=range(0,N,{MAX_TRIALS}) trials={MAX_TRIALS})",
+    )
     _check(
         cfg.checkpoint.seconds >= 0 and cfg.checkpoint.every >= 0,
         "checkpoint.seconds and checkpoint.every must be non-negative",

@@ -145,14 +145,24 @@ def _filters(
     `_tdrg_runs` keeps those with a tdrg commit or experiment tag)."""
     filt = []
     if experiments and len(experiments) == 1:  # tags take = / != / LIKE, not IN
-        filt = [f"tags.`{TAG_EXPERIMENT}` = '{experiments[0]}'"]
+        filt = [f"tags.`{TAG_EXPERIMENT}` = {_quoted('--experiment', experiments[0])}"]
     if sweep:
-        filt.append(f"tags.`{TAG_SWEEP}` = '{sweep}'")
+        filt.append(f"tags.`{TAG_SWEEP}` = {_quoted('--sweep', sweep)}")
     if commit:
-        filt.append(f"tags.`{TAG_COMMIT}` LIKE '{commit}%'")
+        filt.append(f"tags.`{TAG_COMMIT}` LIKE {_quoted('--commit', commit + '%')}")
     if scale:
-        filt.append(f"tags.`{TAG_SCALE}` = '{scale}'")
+        filt.append(f"tags.`{TAG_SCALE}` = {_quoted('--scale', scale)}")
     return filt
+
+
+def _quoted(flag: str, value: str) -> str:
+    """`value` as a string of MLflow's filter language, which has no escapes: in the quotes
+    it does not hold; one that holds both kinds cannot be searched for."""
+    if "'" not in value:
+        return f"'{value}'"
+    if '"' not in value:
+        return f'"{value}"'
+    raise ReportError(f"{flag} {value!r}: a value with both ' and \" cannot be searched for")
 
 
 def _tdrg_runs(runs: pd.DataFrame, experiments: list[str] | None) -> pd.DataFrame:

@@ -6,14 +6,16 @@ and exit 2 (`config.refuse`)."""
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 import uuid
+from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from tdrg.config import ConfigError, check_fresh_dir, check_known, refuse
+from tdrg.config import MAX_RETRY_SECONDS, ConfigError, check_fresh_dir, check_known, refuse
 from tdrg.run.progress import start_sweep
 from tdrg.run.shutdown import OUTPUT_ENV, URI_ENV
 from tdrg.tracking.liveness import reap
@@ -32,6 +34,7 @@ class PreflightCallback(Callback):
             check_fresh_dir(path, key)
         except ConfigError as e:
             refuse(str(e))
+        _check_writable(path, key)
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
         self._check(config, str(config.hydra.run.dir), "hydra.run.dir")
@@ -48,6 +51,8 @@ class StoreCallback(Callback):
         uri = OmegaConf.select(config, "tracking.uri")
         seconds = OmegaConf.select(config, "tracking.retry_seconds") or 30.0
         os.environ[OUTPUT_ENV] = output_dir  # what a signal's last line looks in (shutdown.py)
+        if not 0 < float(seconds) <= MAX_RETRY_SECONDS:  # before retry_plan divides by it
+            refuse(f"tracking.retry_seconds must be in (0, {MAX_RETRY_SECONDS}], got {seconds}")
         if uri:
             os.environ[URI_ENV] = str(uri)
             try:
@@ -66,3 +71,15 @@ class StoreCallback(Callback):
         params = OmegaConf.to_container(params, resolve=True) if params else {}
         start_sweep(params, list(OmegaConf.select(config, "hydra.overrides.task") or []))
         self._prepare(config, str(config.hydra.sweep.dir))
+
+
+def _check_writable(path: str, key: str) -> None:
+    """The output folder can be made and written in (Hydra would fail later with a traceback)."""
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".tdrg-probe-", dir=p)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        refuse(f"{key}={path}: cannot write there ({e.strerror or type(e).__name__})")

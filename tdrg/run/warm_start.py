@@ -41,6 +41,8 @@ def load_parent(spec: str, client: Any) -> Parent:
     if path.is_file():
         state = _load(path, spec)
         return Parent(state, "", "", state_fingerprint(state))
+    if not spec.startswith("runs:/") and (os.sep in spec or path.suffix):
+        raise ConfigError(f"init.from_run: {spec}: no such file")
     run_id = spec.removeprefix("runs:/").strip("/").split("/")[0]
     try:
         run = client.get_run(run_id)
