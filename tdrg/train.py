@@ -16,7 +16,7 @@ from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from tdrg.config import register, to_config
-from tdrg.run.failures import JobFailed, WorkerDied
+from tdrg.run.failures import CheckpointError, JobFailed, WorkerDied
 from tdrg.tracking.spool import Unsent
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
@@ -133,7 +133,7 @@ def _exit_code(e: BaseException, failed: JobFailed) -> int:
     if isinstance(e, (HydraException, OmegaConfBaseException, TrackingError)):
         print(f"tdrg: error: {one_line(e)}", file=sys.stderr)
         return 2
-    if isinstance(e, WorkerDied):
+    if isinstance(e, WorkerDied | CheckpointError):
         print(f"tdrg: error: {e}", file=sys.stderr)
         return 1
     if isinstance(e, DivergedError):
@@ -144,16 +144,22 @@ def _exit_code(e: BaseException, failed: JobFailed) -> int:
     if isinstance(e, ValueError) and _from_hydra_command_line(e):  # e.g. -m with --cfg
         print(f"tdrg: error: {_first_line(e)} (see --hydra-help)", file=sys.stderr)
         return 2
+    return _runtime_failure(e, failed)
+
+
+def _runtime_failure(e: Exception, failed: JobFailed) -> int:
+    """A run's failure: a broken store or a folder refusing files in one line; anything else
+    with its traceback. Each names what became of the job's runs."""
     from tdrg.tracking.store_setup import sqlite_error, store_cause
 
     if sqlite_error(e) is not None:  # the store broke under the run: its cause, no traceback
-        print(
-            f"tdrg: error: tracking store failed: {store_cause(e)} ({failed.where()})",
-            file=sys.stderr,
-        )
-        return 1
-    traceback.print_exception(e)
-    print(f"tdrg: error: {type(e).__name__}: {_first_line(e)} ({failed.where()})", file=sys.stderr)
+        line = f"tracking store failed: {store_cause(e)}"
+    elif isinstance(e, OSError) and e.filename and e.strerror:  # a folder that refuses files
+        line = f"cannot write {e.filename}: {e.strerror}"
+    else:
+        traceback.print_exception(e)
+        line = f"{type(e).__name__}: {_first_line(e)}"
+    print(f"tdrg: error: {line} ({failed.where()})", file=sys.stderr)
     return 1
 
 

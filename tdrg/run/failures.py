@@ -30,3 +30,29 @@ class JobFailed(Exception):
             for rid in self.run_ids
         ]
         return f"its MLflow run {'; '.join(said)}"
+
+
+class WorkerDied(RuntimeError):
+    """A sweep job's process died (the OOM killer, a SIGKILL) before it could answer; its runs
+    are marked KILLED (`run_names`). The other jobs went on (tdrg/run/launcher.py)."""
+
+    def __init__(self, message: str, run_names: list[str]) -> None:
+        super().__init__(message)
+        self.message, self.run_names = message, list(run_names)
+
+    def counted(self, finished: int, dead: int, total: int) -> WorkerDied:
+        """The same, with the sweep's count: what the sweep's last line says."""
+        runs = (
+            f"its runs {', '.join(self.run_names)} are marked KILLED"
+            if self.run_names
+            else "it had no run open"
+        )
+        return WorkerDied(
+            f"{self.message}; {runs}; {finished} of {total} jobs finished, {dead} worker"
+            f"{'s' if dead > 1 else ''} died; run the same command again to resume",
+            self.run_names,
+        )
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be written or read, said in one line (its cause, what to do)."""
