@@ -291,9 +291,9 @@ def dead_worker_resumed(cwd: Path) -> None:
     assert reason == "KILLED: worker died: signal 9 (SIGKILL), likely out of memory"
     out = cli(cwd, "-m", "method=td,rg", *SHORT)
     assert out.returncode == 0, out.stderr[-2000:]
+    assert len(runs_in(cwd)) == 2
     runs = {r.data.params["method.name"]: r for r in runs_in(cwd)}
     assert [r.info.status for r in runs.values()] == ["FINISHED", "FINISHED"]
-    assert len(runs_in(cwd)) == 2
     assert int(runs["td"].data.tags["tdrg.resumed_from_step"]) > 0
 
 
@@ -486,6 +486,67 @@ def changed_setting_refused(cwd: Path) -> None:
     out = cli(cwd, *SHORT)
     assert out.returncode == 0, out.stderr[-2000:]
     resumed_into_one_run(cwd)
+
+
+MOUNTS: list[Path] = []
+
+
+def full_checkpoint_dir(cwd: Path) -> None:
+    """ck/ on a 4 KiB tmpfs: no checkpoint of the run fits (skipped where mount is refused)."""
+    (cwd / "ck").mkdir()
+    out = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=4k", "tmpfs", str(cwd / "ck")],
+        capture_output=True,
+        text=True,
+    )
+    if out.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {out.stderr.strip()}")
+    MOUNTS.append(cwd / "ck")
+
+
+def finished_with_a_warning(cwd: Path) -> None:
+    """The run trained to its end; each failed checkpoint was one warning with its cause."""
+    statuses("FINISHED")(cwd)
+    (log,) = cwd.glob("multirun/single/*/train.log")
+    text = log.read_text()
+    assert "not written: No space left on device" in text, text[-2000:]
+    assert "training goes on, a stop now resumes from the start" in text
+    assert "Traceback" not in text
+
+
+def frozen_multirun(cwd: Path) -> None:
+    (cwd / "multirun").mkdir()
+    chattr(cwd / "multirun")
+
+
+def truncated_checkpoint(cwd: Path) -> None:
+    """A killed job whose checkpoint a crash of the disk cut in half."""
+    killed_job(cwd)
+    (ck,) = (cwd / "ck").glob("*.pt")
+    ck.write_bytes(ck.read_bytes()[: ck.stat().st_size // 2])
+
+
+def overwrite_store(cwd: Path, proc: subprocess.Popen[str]) -> None:
+    """Garbage over the store's database, in place, while the run writes to it."""
+    with open(cwd / DB, "r+b") as f:
+        f.write(b"not a database any more " * 400)
+
+
+def freeze_run_artifacts(cwd: Path, proc: subprocess.Popen[str]) -> None:
+    """The run's artifact folder stops taking files (immutable), its database is fine."""
+    (cfg,) = (cwd / "mlruns" / "artifacts").rglob("config.yaml")
+    chattr(cfg.parent)
+
+
+def failed_with_every_point(cwd: Path) -> None:
+    """FAILED, and yet every loss point and the final metrics reached the store."""
+    from mlflow.tracking import MlflowClient
+
+    (run,) = runs_in(cwd)
+    assert run.info.status == "FAILED"
+    assert "final_reward" in run.data.metrics
+    loss = MlflowClient(f"sqlite:///{cwd / DB}").get_metric_history(run.info.run_id, "loss")
+    assert len(loss) == 4000 // 10 + 1  # SHORT: a point every 10 steps, and step 0
 
 
 def corrupt_cache(cwd: Path) -> None:
@@ -757,6 +818,83 @@ FAULTS = [
         slow=True,
     ),
     Fault(
+        "checkpoint folder on a full file system",
+        SHORT,
+        setup=full_checkpoint_dir,
+        rc=0,
+        check=finished_with_a_warning,
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "trials far beyond what one job can hold",
+        ["trials=100000"],
+        line=r"trials=100000 is more than 1000 stacked seeds in one job; split the seeds over "
+        r"jobs \(-m seed=range\(0,N,1000\) trials=1000\)$",
+        check=no_runs,
+        seconds=60,
+    ),
+    Fault(
+        "infinite tracking retry",
+        ["tracking.retry_seconds=inf"],
+        line=r"tracking\.retry_seconds must be in \(0, 3600\.0\], got inf$",
+        check=no_runs,
+        seconds=60,
+    ),
+    Fault(
+        "init.from_run names a missing file",
+        ["init.from_run=/missing/file.pt"],
+        line=r"init\.from_run: /missing/file\.pt: no such file$",
+        check=no_runs,
+    ),
+    Fault(
+        "multirun/ is not writable",
+        [],
+        setup=frozen_multirun,
+        line=r"hydra\.run\.dir=multirun/single/\S+: cannot write there "
+        r"\(Operation not permitted\)$",
+        check=no_runs,
+        needs_chattr=True,
+    ),
+    Fault(
+        "a truncated checkpoint",
+        SHORT,
+        setup=truncated_checkpoint,
+        rc=1,
+        line=r"checkpoint \S+\.pt is unreadable \(.*\); delete it to start over$",
+        check=statuses("KILLED"),
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "store overwritten mid-run",
+        SHORT,
+        during=then(checkpoints(1), overwrite_store),
+        rc=1,
+        line=r"tracking store failed: the database was overwritten \(file is not a database\) "
+        r"\(its MLflow run \w+ could not be marked FAILED",
+        tiny=False,
+        seconds=300,
+        only_line=False,
+        slow=True,
+    ),
+    Fault(
+        "run's artifact folder not writable mid-run",
+        SHORT,
+        during=then(checkpoints(1), freeze_run_artifacts),
+        rc=1,
+        line=r"cannot write \S+: Operation not permitted \(its MLflow run \w+ is marked FAILED, "
+        r"without error\.txt \(.*\)\)$",
+        check=failed_with_every_point,
+        tiny=False,
+        seconds=300,
+        only_line=False,
+        needs_chattr=True,
+        slow=True,
+    ),
+    Fault(
         "killed during the store's schema creation",
         [],
         setup=kill_during_schema_creation(OPEN_STORE),
@@ -817,6 +955,9 @@ def test_fault(tmp_path: Path, fault: Fault) -> None:
             os.environ["TDRG_CACHE_DIR"] = cache  # a set-up may point it elsewhere
         if (srv := SERVERS.pop(tmp_path, None)) is not None:
             srv.kill()
+        for m in [m for m in MOUNTS if m.is_relative_to(tmp_path)]:
+            subprocess.run(["umount", str(m)], capture_output=True)
+            MOUNTS.remove(m)
 
 
 @pytest.mark.slow

@@ -9,7 +9,7 @@ defaults:
   - scale: quick
   - preset: ${setting}_${env}_${scale}
   - method: td  # after the preset: a method with its own schedule (bsg) overrides it
-  - override hydra/launcher: joblib  # stock Hydra: one job per CPU core, one thread each
+  - override hydra/launcher: tdrg_joblib  # joblib: one job per CPU core, a dead worker is not fatal
   - _self_
 
 hydra:

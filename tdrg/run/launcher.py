@@ -1,0 +1,131 @@
+"""The sweep launcher (`hydra/launcher: tdrg_joblib`, the plugin in hydra_plugins/): Hydra's
+joblib launcher, where one dead worker is not the whole sweep's end.
+
+joblib's loky pool treats a worker killed from outside (the OOM killer's SIGKILL) as a broken
+pool: it kills every other worker, healthy ones mid-run without a checkpoint, and drops the
+jobs not started. Here each job runs in a process of its own (spawned, `n_jobs` at a time):
+when one dies, its runs are marked KILLED with the reason, the other jobs go on, and the
+sweep then ends with one line that counts them (`WorkerDied`); the same command resumes.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import signal
+from collections.abc import Sequence
+from dataclasses import dataclass
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+from hydra.core.singleton import Singleton
+from hydra.core.utils import JobReturn, JobStatus, configure_log, filter_overrides, setup_globals
+from hydra_plugins.hydra_joblib_launcher._core import execute_job
+
+from tdrg.run.failures import WorkerDied
+from tdrg.run.shutdown import mark_worker_runs
+
+log = logging.getLogger(__name__)
+
+
+def _child(payload: bytes, conn: Connection) -> None:
+    """Run one job in this process and send its JobReturn back."""
+    import cloudpickle  # joblib's loky pickles jobs with it too (an MLflow dependency)
+
+    fn, args = cloudpickle.loads(payload)
+    conn.send_bytes(cloudpickle.dumps(fn(*args)))
+    conn.close()
+
+
+@dataclass
+class _Worker:
+    idx: int
+    overrides: Sequence[str]
+    proc: Any
+    conn: Connection
+
+
+def launch(
+    launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_idx: int
+) -> Sequence[JobReturn]:
+    """Hydra's joblib launch, one spawned process per job (`n_jobs` at a time)."""
+    import cloudpickle  # joblib's loky pickles jobs with it too (an MLflow dependency)
+
+    setup_globals()
+    assert launcher.config is not None and launcher.hydra_context is not None
+    configure_log(launcher.config.hydra.hydra_logging, launcher.config.hydra.verbose)
+    n_jobs = int(launcher.joblib.get("n_jobs") or -1)
+    n_jobs = (os.cpu_count() or 1) if n_jobs < 1 else n_jobs
+    log.info("Launching %d jobs, %d at a time, one process each", len(job_overrides), n_jobs)
+    state = Singleton.get_state()
+    ctx, cfg, fn = launcher.hydra_context, launcher.config, launcher.task_function
+    todo = [
+        (idx, o, cloudpickle.dumps((execute_job, (idx, o, ctx, cfg, fn, state))))
+        for idx, o in enumerate(job_overrides, start=initial_job_idx)
+    ]
+    for idx, overrides, _ in todo:
+        log.info("\t#%d : %s", idx, " ".join(filter_overrides(overrides)))
+    returns = _run_all(todo, n_jobs)
+    _explain_deaths(returns, len(todo))
+    return [returns[idx] for idx, _, _ in todo]
+
+
+def _run_all(todo: list[tuple[int, Sequence[str], bytes]], n_jobs: int) -> dict[int, JobReturn]:
+    """Each job in its own spawned process, `n_jobs` at a time; a job whose process died
+    without an answer gets a FAILED return holding `WorkerDied` (message filled in later)."""
+    ctx = multiprocessing.get_context("spawn")
+    pending, running, out = list(todo), [], {}
+    while pending or running:
+        while pending and len(running) < n_jobs:
+            idx, overrides, payload = pending.pop(0)
+            recv, send = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_child, args=(payload, send), name=f"tdrg-job-{idx}")
+            proc.start()
+            send.close()
+            running.append(_Worker(idx, overrides, proc, recv))
+        ready = wait([w.conn for w in running] + [w.proc.sentinel for w in running])
+        for w in [w for w in running if w.conn in ready or w.proc.sentinel in ready]:
+            ret = _answer(w)
+            if ret is None and w.proc.is_alive():
+                continue  # its answer is on the way
+            running.remove(w)
+            out[w.idx] = ret if ret is not None else _died(w)
+    return out
+
+
+def _answer(w: _Worker) -> JobReturn | None:
+    import cloudpickle  # joblib's loky pickles jobs with it too (an MLflow dependency)
+
+    try:
+        if w.conn.poll():
+            ret = cloudpickle.loads(w.conn.recv_bytes())
+            w.proc.join()
+            return ret
+    except (EOFError, OSError):
+        pass
+    return None
+
+
+def _died(w: _Worker) -> JobReturn:
+    w.proc.join()
+    code = w.proc.exitcode or 0
+    ret = JobReturn(overrides=list(w.overrides), status=JobStatus.FAILED)
+    if code > 128:  # ended itself after a signal (signals.exit_worker): its runs are closed
+        ret.return_value = WorkerDied(f"job #{w.idx} stopped by signal {code - 128}", [])
+        return ret
+    sig = -code if code < 0 else 0
+    why = f"signal {sig} ({signal.Signals(sig).name})" if sig else f"exit code {code}"
+    if sig == signal.SIGKILL:
+        why += ", likely out of memory"
+    names = mark_worker_runs(w.proc.pid, f"worker died: {why}")
+    ret.return_value = WorkerDied(f"job #{w.idx}'s worker died: {why}", names)
+    return ret
+
+
+def _explain_deaths(returns: dict[int, JobReturn], total: int) -> None:
+    """Each dead job's error says how the whole sweep went (the sweep raises the first)."""
+    dead = [r for r in returns.values() if isinstance(r._return_value, WorkerDied)]
+    ok = sum(r.status == JobStatus.COMPLETED for r in returns.values())
+    for r in dead:
+        r.return_value = r._return_value.counted(ok, len(dead), total)
