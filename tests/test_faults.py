@@ -11,6 +11,7 @@ the store's folder should be. Rows that need `chattr` skip where it is not avail
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -449,7 +450,9 @@ def every_point_once_after_replay(cwd: Path) -> None:
     (ref_run,) = [r for r in _server_runs(uri) if r.info.run_id != run.info.run_id]
     want = _counts(uri, ref_run.info.run_id)
     got = _counts(uri, run.info.run_id)
-    print("points per metric, resumed:", got, "uninterrupted:", want)
+    if record := os.environ.get("TDRG_FAULT_COUNTS"):  # for a note: the measured counts
+        with open(record, "a") as f:
+            f.write(json.dumps({"resumed": got, "uninterrupted": want}) + "\n")
     assert run.info.status == "FINISHED", run.data.tags
     assert "tdrg.status_reason" not in run.data.tags  # the kill's reason is no longer true
     assert got == want
