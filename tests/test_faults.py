@@ -839,6 +839,14 @@ FAULTS = [
         seconds=60,
     ),
     Fault(
+        "trials whose networks cannot fit the memory",
+        ["trials=900", "train.hidden=[4096,4096]"],
+        line=r"trials=900 needs about \d+\.\d GiB for its networks \(900 × \d+ params × 8 "
+        r"copies\), more than the \d+\.\d GiB free on cpu; use fewer trials per job$",
+        check=no_runs,
+        seconds=60,
+    ),
+    Fault(
         "infinite tracking retry",
         ["tracking.retry_seconds=inf"],
         line=r"tracking\.retry_seconds must be in \(0, 3600\.0\], got inf$",

@@ -22,7 +22,7 @@ from tdrg.data.cache import content_digest
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
 from tdrg.evaluation.evaluator import Evaluator
-from tdrg.run import checkpoint, registry, signals
+from tdrg.run import bounds, checkpoint, registry, signals
 from tdrg.run.failures import CheckpointError, JobFailed
 from tdrg.run.warm_start import Parent, load_parent, start_from
 from tdrg.tracking import replay, spool
@@ -40,6 +40,9 @@ from tdrg.training.qnet import fingerprint
 
 log = logging.getLogger(__name__)
 
+SETUP_NOTE = 50
+"""A stack of this many trials or more says so before its set-up (networks, runs)."""
+
 
 def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> list[dict[str, Any]]:
     """Train every trial of the job; return one summary per MLflow run (raise if one failed).
@@ -52,6 +55,7 @@ def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> li
 def _run(cfg: Config, output_dir: str | None, progress: bool) -> list[dict[str, Any]]:
     device, dtype = setup_torch(cfg)
     env = registry.make_env(cfg.env)
+    bounds.check_fits(cfg, env.feature_dim, env.n_actions, device, dtype)
     data = registry.dataset(env, cfg.data) if api.stacks(cfg) else None
     store = tracking.open_experiment(cfg.tracking)
     job = _Job(env, data, store, device, dtype, output_dir, progress)
@@ -153,6 +157,8 @@ def _run_group(
     FINISHED is kept as it is, and one with KILLED runs goes on from its checkpoint in the
     same runs.
     """
+    if len(members) >= SETUP_NOTE:  # a large stack sets up for a while before its first step
+        log.info("%s: setting up %d stacked trials", name_of(members[0]), len(members))
     group, kept = _find_group(job, members, parents)
     if kept is not None:
         return kept
