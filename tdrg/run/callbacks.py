@@ -7,15 +7,18 @@ from __future__ import annotations
 
 import logging
 import os
+import tempfile
 import time
 import uuid
+from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from tdrg.config import ConfigError, check_fresh_dir, check_known, refuse
+from tdrg.config import MAX_RETRY_SECONDS, ConfigError, check_fresh_dir, check_known, refuse
 from tdrg.run.progress import start_sweep
+from tdrg.run.shutdown import OUTPUT_ENV, URI_ENV
 from tdrg.tracking import sweeps
 from tdrg.tracking.liveness import reap
 from tdrg.tracking.names import SWEEP_ENV, TrackingError
@@ -35,6 +38,7 @@ class PreflightCallback(Callback):
             check_fresh_dir(path, key)
         except ConfigError as e:
             refuse(str(e))
+        _check_writable(path, key)
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
         self._check(config, str(config.hydra.run.dir), "hydra.run.dir")
@@ -47,10 +51,14 @@ class StoreCallback(Callback):
     """Create the tracking store before any job starts, so parallel jobs never race for it;
     at a sweep's start, give it an id and record its size for the progress lines."""
 
-    def _prepare(self, config: DictConfig) -> None:
+    def _prepare(self, config: DictConfig, output_dir: str) -> None:
         uri = OmegaConf.select(config, "tracking.uri")
         seconds = OmegaConf.select(config, "tracking.retry_seconds") or 30.0
+        os.environ[OUTPUT_ENV] = output_dir  # what a signal's last line looks in (shutdown.py)
+        if not 0 < float(seconds) <= MAX_RETRY_SECONDS:  # before retry_plan divides by it
+            refuse(f"tracking.retry_seconds must be in (0, {MAX_RETRY_SECONDS}], got {seconds}")
         if uri:
+            os.environ[URI_ENV] = str(uri)
             try:
                 client = open_store(str(uri), max(float(seconds), 1.0))
             except TrackingError as e:  # stop before any job starts (or is submitted)
@@ -58,7 +66,8 @@ class StoreCallback(Callback):
             reap(client)  # runs of killed processes: KILLED, before any job looks for its own
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        self._prepare(config)
+        os.environ[SWEEP_ENV] = f"single-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
+        self._prepare(config, str(config.hydra.run.dir))
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
@@ -66,7 +75,7 @@ class StoreCallback(Callback):
         params = OmegaConf.to_container(params, resolve=True) if params else {}
         overrides = list(OmegaConf.select(config, "hydra.overrides.task") or [])
         start_sweep(params, overrides)
-        self._prepare(config)
+        self._prepare(config, str(config.hydra.sweep.dir))
         self._parent = _sweep_parent(config, overrides, params)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
@@ -94,3 +103,15 @@ def _sweep_parent(config: DictConfig, overrides: list[str], params: dict) -> tup
     except Exception as e:  # the sweep goes on; its runs are not nested
         log.warning("no sweep parent run: %s", e)
         return None
+
+
+def _check_writable(path: str, key: str) -> None:
+    """The output folder can be made and written in (Hydra would fail later with a traceback)."""
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".tdrg-probe-", dir=p)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        refuse(f"{key}={path}: cannot write there ({e.strerror or type(e).__name__})")

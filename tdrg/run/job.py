@@ -11,6 +11,7 @@ import logging
 import time
 from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -21,10 +22,10 @@ from tdrg.data.cache import content_digest
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
 from tdrg.evaluation.evaluator import Evaluator
-from tdrg.run import checkpoint, registry, signals
-from tdrg.run.failures import JobFailed
+from tdrg.run import bounds, checkpoint, registry, signals
+from tdrg.run.failures import CheckpointError, JobFailed
 from tdrg.run.warm_start import Parent, load_parent, start_from
-from tdrg.tracking import spool
+from tdrg.tracking import replay, spool
 from tdrg.tracking.artifacts import log_outputs
 from tdrg.tracking.names import TAG_REGIME, TAG_SEED_BASE, legacy_metric
 from tdrg.tracking.params import applicable
@@ -33,6 +34,9 @@ from tdrg.training.loop import DivergedError
 from tdrg.training.qnet import fingerprint
 
 log = logging.getLogger(__name__)
+
+SETUP_NOTE = 50
+"""A stack of this many trials or more says so before its set-up (networks, runs)."""
 
 
 def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> list[dict[str, Any]]:
@@ -46,13 +50,14 @@ def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> li
 def _run(cfg: Config, output_dir: str | None, progress: bool) -> list[dict[str, Any]]:
     device, dtype = setup_torch(cfg)
     env = registry.make_env(cfg.env)
+    bounds.check_fits(cfg, env.feature_dim, env.n_actions, device, dtype)
     data = registry.dataset(env, cfg.data) if api.stacks(cfg) else None
     store = tracking.open_experiment(cfg.tracking)
     job = _Job(env, data, store, device, dtype, output_dir, progress)
     try:
         return _stages(job, cfg)
     except Exception as e:
-        raise JobFailed(e, job.opened) from e
+        raise JobFailed(e, job.opened, {r: tracking.runs.ending(r) for r in job.opened}) from e
 
 
 def _stages(job: _Job, cfg: Config) -> list[dict[str, Any]]:
@@ -147,10 +152,13 @@ def _run_group(
     FINISHED is kept as it is, and one with KILLED runs goes on from its checkpoint in the
     same runs.
     """
+    if len(members) >= SETUP_NOTE:  # a large stack sets up for a while before its first step
+        log.info("%s: setting up %d stacked trials", name_of(members[0]), len(members))
     group, kept = _find_group(job, members, parents)
     if kept is not None:
         return kept
     state = checkpoint.load(group.path) if group.head.resume and all(group.reopen) else None
+    _take_in_spools(job, group, state)
     nets, inits = _nets(job, group)
     with ExitStack() as stack:
         runs = _open_runs(job, group, stack)
@@ -229,6 +237,23 @@ def _find_group(
         for f in found
     ]
     return _Group(members, parents, names, keys, reopen, path), None
+
+
+def _take_in_spools(job: _Job, group: _Group, state: dict[str, Any] | None) -> None:
+    """Before a run resumes, the points it spooled while its server was gone (the checkpoint
+    names the spools) go into the store, so that the resumed run skips them as its own."""
+    spools = state.get("spools") if state is not None else None
+    for run_id, root in zip(group.reopen, spools or [], strict=False):
+        if run_id and root:
+            done = replay.take_in(Path(root), job.store.client, run_id)
+            if done is not None:
+                log.info(
+                    "run %s: took in its spool %s (%d metric points, %d already there)",
+                    run_id,
+                    root,
+                    done.metrics,
+                    done.metrics_present,
+                )
 
 
 def _nets(job: _Job, group: _Group) -> tuple[list[torch.nn.Module], list[str]]:
@@ -378,6 +403,8 @@ class _Checkpoints:
         self.path, self.cfg = path, cfg.checkpoint
         self.learner, self.evaluators, self.hooks, self.runs = learner, evaluators, hooks, runs
         self.last = time.monotonic()
+        self.good = 0
+        """The step of the last checkpoint written (0: none yet)."""
 
     def due(self, step: int) -> bool:
         by_steps = self.cfg.every > 0 and step % self.cfg.every == 0
@@ -394,9 +421,16 @@ class _Checkpoints:
             "learner": self.learner.state_dict(),
             "evaluators": [ev.state_dict() for ev in self.evaluators],
             "eval_seconds": list(self.hooks.eval_seconds),
+            "spools": [str(tr.spool.root) if tr.spool else None for tr in self.runs],
         }
-        checkpoint.save(self.path, state)
         self.last = time.monotonic()
+        try:
+            checkpoint.save(self.path, state)
+        except CheckpointError as e:  # training goes on; the next checkpoint tries again
+            resumes = f"step {self.good}" if self.good else "the start"
+            log.warning("%s; training goes on, a stop now resumes from %s", e, resumes)
+            return
+        self.good = step
         log.debug("checkpoint at step %d: %s", step, self.path)
 
 
