@@ -16,7 +16,9 @@ from hydra.core.config_store import ConfigStore
 from hydra.errors import CompactHydraException
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-METHODS = ("td", "rg", "bsg", "residual")
+METHODS = ("td", "rg", "bsg", "residual", "rg_ds")
+MODELS = ("mlp", "linear")
+OPTIMIZERS = ("adam", "sgd")
 SETTINGS = ("offline", "online")
 DEVICES = ("auto", "cpu", "cuda")
 DTYPES = ("float32", "float64")
@@ -42,9 +44,12 @@ class EnvConfig:
     obs_scale: bool = False
     """Scale classic-control features to about [-1, 1] (fixed per-env factors; not in the paper)."""
     encoding: str = "onehot"
-    """Grid World state encoding: onehot | coords."""
+    """State encoding: onehot | coords (Grid World) | features (Baird's classic linear features)."""
     layout: list[str] = field(default_factory=lambda: [".....", ".....", "STTTG"])
     """Grid World map: rows of . (empty) S (start) T (trap) G (goal)."""
+    slip: float = 0.0
+    """Grid World: with this probability in [0, 1) the action is replaced by a uniformly random
+    one (0: the paper's deterministic world)."""
 
 
 @dataclass
@@ -57,6 +62,8 @@ class DataConfig:
     """Random-play episodes; the paper's per env."""
     exact_math: bool = False
     """Acrobot: correctly rounded sin/cos/squares (gives the paper's 13771 samples)."""
+    second_next: bool = False
+    """Draw a second, independent next state per sample (method=rg_ds sets it)."""
     cache_dir: str = "${oc.env:TDRG_CACHE_DIR,'~/.cache/tdrg'}"
     """Where built datasets are kept, keyed by a hash of what defines them."""
 
@@ -66,11 +73,23 @@ class MethodConfig:
     """One member of the TD/RG family: where the stop-gradients go."""
 
     name: str = "td"
-    """td | rg | bsg (backward-semi) | residual (Baird, weight phi on the bootstrap gradient)."""
+    """td | rg | bsg (backward-semi) | residual (Baird, weight phi on the bootstrap gradient) |
+    rg_ds (RG with double sampling: the bootstrap gradient on an independent next state)."""
     phi: float = 0.5
     """Residual weight in [0, 1]: 0 is TD, 1 is RG (used by `residual` only)."""
     terminal: str = "bootstrap"
     """bootstrap: gamma * max Q(s') even at terminal s' (the paper) | mask: no bootstrap there."""
+    target_period: int = 0
+    """0: bootstrap from the net itself (the paper) | C > 0: from a copy of the net refreshed every
+    C steps (DQN's target network; on the residual family on both sides of the residual)."""
+
+
+@dataclass
+class ModelConfig:
+    """Which Q-function: the paper's ReLU MLP, or a linear Q on the env's given features."""
+
+    name: str = "mlp"
+    """mlp (`train.hidden` wide) | linear (Q(s, .) = phi(s) W, no bias; env.encoding=features)."""
 
 
 @dataclass
@@ -84,6 +103,8 @@ class TrainConfig:
     lr_decay: float = MISSING
     """Multiply the learning rate by this every `lr_decay_every` steps."""
     lr_decay_every: int = MISSING
+    optimizer: str = "adam"
+    """adam (the paper) | sgd (plain gradient steps: the textbook expected update)."""
     hidden: list[int] = field(default_factory=lambda: [512, 1024, 1024])
     """Hidden widths of the ReLU MLP (the paper: 512, 1024, 1024)."""
     log_every: int = 100
@@ -251,6 +272,7 @@ class Config:
     env: EnvConfig = field(default_factory=EnvConfig)
     data: DataConfig = field(default_factory=DataConfig)
     method: MethodConfig = field(default_factory=MethodConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
     setting: SettingConfig = field(default_factory=SettingConfig)
     scale: ScaleConfig = field(default_factory=ScaleConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
@@ -354,6 +376,7 @@ def validate(cfg: Config) -> Config:
     if cfg.then.method:
         _choice("then.method", cfg.then.method, METHODS)
         _check(cfg.then.steps >= 0, f"then.steps must be non-negative, got {cfg.then.steps}")
+    _check_beyond(cfg)
     if cfg.train.reference:
         t = cfg.train
         t.distinct_states = t.fused_adam = t.flush_denormal = False
@@ -366,9 +389,27 @@ def _check_choices(cfg: Config) -> None:
     _choice("device", cfg.device, DEVICES)
     _choice("train.dtype", cfg.train.dtype, DTYPES)
     _choice("method.terminal", cfg.method.terminal, ("bootstrap", "mask"))
-    _choice("env.encoding", cfg.env.encoding, ("onehot", "coords"))
+    _choice("env.encoding", cfg.env.encoding, ("onehot", "coords", "features"))
+    _choice("model", cfg.model.name, MODELS)
+    _choice("train.optimizer", cfg.train.optimizer, OPTIMIZERS)
     _choice("train.plain_layout", cfg.train.plain_layout, ("two_pass", "joined"))
     _choice("probe.episodes", cfg.probe.episodes, PROBE_SOURCES)
+
+
+def _check_beyond(cfg: Config) -> None:
+    """The options beyond the paper: a linear Q needs given features, a target network is
+    offline, double sampling asks the dataset for a second next state."""
+    _check(
+        cfg.model.name != "linear" or cfg.env.encoding == "features",
+        f"model=linear needs an env with given linear features (env.encoding=features, e.g. "
+        f"env=baird); env={cfg.env.name} with encoding {cfg.env.encoding} has none",
+    )
+    _check(
+        cfg.method.target_period == 0 or cfg.setting.name == "offline",
+        "method.target_period > 0 is offline only (setting=offline)",
+    )
+    if cfg.method.name == "rg_ds":
+        cfg.data.second_next = True
 
 
 def _check_training(cfg: Config) -> None:
@@ -377,6 +418,15 @@ def _check_training(cfg: Config) -> None:
         f"gamma must be in [0, 1), got {cfg.gamma}",
     )
     _check(0.0 <= cfg.method.phi <= 1.0, f"method.phi must be in [0, 1], got {cfg.method.phi}")
+    _check(
+        cfg.method.target_period >= 0,
+        f"method.target_period must be non-negative (0: no target network), "
+        f"got {cfg.method.target_period}",
+    )
+    _check(
+        math.isfinite(cfg.env.slip) and 0.0 <= cfg.env.slip < 1.0,
+        f"env.slip must be in [0, 1), got {cfg.env.slip}",
+    )
     _check(cfg.train.steps > 0, f"train.steps must be positive, got {cfg.train.steps}")
     _check(cfg.train.lr > 0, f"train.lr must be positive, got {cfg.train.lr}")
     _check(

@@ -12,6 +12,7 @@ from omegaconf import OmegaConf, open_dict
 from tdrg.config import register, to_config
 from tdrg.paper import EXPERIMENTS, plan
 from tdrg.report import claims
+from tdrg.report.beyond import BEYOND_EXPERIMENTS
 from tdrg.run.job import run
 from tdrg.train import CONF_DIR
 from tests.test_train_cli import cli, runs_in
@@ -63,7 +64,9 @@ def composed(name: str, scale: str, *overrides: str):
 
 def test_every_experiment_has_a_preset_and_the_paper_order_lists_them_all() -> None:
     files = {p.stem for p in (Path(CONF_DIR) / "experiment").glob("*.yaml")}
-    assert files == set(EXPERIMENTS) == set(PAPER)
+    assert (
+        files - set(BEYOND_EXPERIMENTS) == set(EXPERIMENTS) == set(PAPER)
+    )  # beyond: its own tests
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
@@ -125,7 +128,7 @@ def test_bsg_alone_carries_its_own_schedule_at_every_scale() -> None:
 
 def test_every_claim_names_a_known_experiment() -> None:
     for c in claims.load():
-        assert c.experiment in EXPERIMENTS, c.id
+        assert c.experiment in (*EXPERIMENTS, *BEYOND_EXPERIMENTS), c.id
 
 
 def test_plan_counts_jobs_and_runs() -> None:

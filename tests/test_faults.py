@@ -569,6 +569,38 @@ FAULTS = [
         check=half_made_moved_aside,
         slow=True,
     ),
+    # --- rows from the beyond branch
+    Fault(
+        "slip at 1",
+        ["env.slip=1.0"],
+        line=r"env\.slip must be in \[0, 1\), got 1\.0$",
+        check=no_runs,
+    ),
+    Fault(
+        "negative slip",
+        ["env.slip=-0.1"],
+        line=r"env\.slip must be in \[0, 1\), got -0\.1$",
+        check=no_runs,
+    ),
+    Fault(
+        "linear model without features",
+        ["model=linear"],
+        line=r"model=linear needs an env with given linear features \(env\.encoding=features, "
+        r"e\.g\. env=baird\); env=gridworld with encoding onehot has none$",
+        check=no_runs,
+    ),
+    Fault(
+        "negative target period",
+        ["method.target_period=-1"],
+        line=r"method\.target_period must be non-negative \(0: no target network\), got -1$",
+        check=no_runs,
+    ),
+    Fault(
+        "target network online",
+        ["setting=online", "method.target_period=10"],
+        line=r"method\.target_period > 0 is offline only \(setting=offline\)$",
+        check=no_runs,
+    ),
 ]
 
 

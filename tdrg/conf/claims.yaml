@@ -500,3 +500,49 @@ claims:
     method: bsg
     condition: "goal_lowest == 1"
     paper: {k: 1, n: 1}
+  # --- beyond the paper: the textbook counterpoints, judged by the same rules (docs/report.md)
+  - id: baird_td_diverges
+    experiment: baird
+    figure: B1
+    text: "Baird 1995; Sutton & Barto 2018 §11.2: on Baird's star, off-policy semi-gradient TD's weights grow without bound (the weights and the loss both grow)"
+    kind: conjunction
+    of: [baird_td_weights_grow, baird_td_loss_grows]
+  - id: baird_td_weights_grow
+    experiment: baird
+    figure: B1
+    text: "Sutton & Barto 2018 §11.2 (Fig. 11.2): with the classic linear features and the expected update, semi-gradient TD's weights grow without bound (here: to over 1000 times their initial norm within the run)"
+    kind: all
+    method: td
+    condition: "weight_growth > 1000"
+    failed: meet  # the guard stops a Baird run only on NaN/inf: its weights overflowed
+    paper: {k: 1, n: 1}  # the textbook's one figure: every init diverges
+  - id: baird_td_loss_grows
+    experiment: baird
+    figure: B1
+    text: "Baird 1995: TD's Bellman residual on the star grows with its weights (log10 loss, late half minus early half, increasing)"
+    kind: trend
+    metric: loss
+    method: td
+    direction: increasing
+  - id: baird_rg_converges
+    experiment: baird
+    figure: B1
+    text: "Baird 1995: residual gradient converges on the star: its loss falls toward 0 and its weights stay bounded"
+    kind: conjunction
+    of: [baird_rg_loss_falls, baird_rg_weights_bounded]
+  - id: baird_rg_loss_falls
+    experiment: baird
+    figure: B1
+    text: "Baird 1995: residual gradient's Bellman residual on the star falls toward 0 (log10 loss, late half minus early half, decreasing)"
+    kind: trend
+    metric: loss
+    method: rg
+    direction: decreasing
+  - id: baird_rg_weights_bounded
+    experiment: baird
+    figure: B1
+    text: "Baird 1995: residual gradient's weights stay bounded on the star (final norm under twice the initial: gradient descent on RG's convex quadratic at a stable step never leaves the initial norm)"
+    kind: all
+    method: rg
+    condition: "weight_growth < 2"
+    paper: {k: 1, n: 1}  # Baird's one run

@@ -9,6 +9,7 @@ defaults:
   - scale: quick
   - preset: ${setting}_${env}_${scale}
   - method: td  # after the preset: a method with its own schedule (bsg) overrides it
+  - model: mlp  # the Q-function: mlp (the paper) | linear (given features: env=baird)
   - override hydra/launcher: joblib  # stock Hydra: one job per CPU core, one thread each
   - _self_
 

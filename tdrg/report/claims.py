@@ -37,6 +37,10 @@ FINAL_METRICS = (
     "threshold",
     "probe_pre_terminal_above",
     "probe_terminal_above",
+    # beyond the paper (tdrg/report/beyond.py): Baird's weights, the stochastic Grid World
+    "weight_growth",
+    "final_weight_norm",
+    "value_error",
 )
 """Quantities that are a run's last logged value of the metric of that name (docs/mlflow.md)."""
 GRID_QUANTITIES = (

@@ -192,8 +192,9 @@ def groups(store: Store, experiments: list[str] | None = None) -> list[Group]:
 
     `experiments`: the candidates to match (default: every preset of tdrg.paper)."""
     from tdrg.paper import EXPERIMENTS
+    from tdrg.report.beyond import BEYOND_EXPERIMENTS
 
-    cands = list(experiments or EXPERIMENTS)
+    cands = list(experiments or (*EXPERIMENTS, *BEYOND_EXPERIMENTS))
     runs, other = counted(store)
     if runs.empty:
         return []

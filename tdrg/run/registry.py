@@ -11,14 +11,19 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from tdrg.config import Config, ConfigError, DataConfig, EnvConfig
+from tdrg.data.baird_dataset import baird_dataset
 from tdrg.data.grid_dataset import grid_dataset
 from tdrg.data.offline import random_play_dataset
 from tdrg.data.transitions import Transitions
+from tdrg.envs.baird import N_STATES, Baird
 from tdrg.envs.base import PaperEnv
 from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld
 from tdrg.evaluation.measurements import GridCells, Measurement, TerminalProbe, ValueSnapshots
+from tdrg.evaluation.weights import WeightGrowth
 
 EnvFactory = Callable[[EnvConfig], PaperEnv]
 DatasetBuilder = Callable[[Any, DataConfig], Transitions]
@@ -44,6 +49,15 @@ def _gridworld(cfg: EnvConfig) -> PaperEnv:
 
 def _classic(cfg: EnvConfig) -> PaperEnv:
     return make_classic(cfg.name, obs_scale=cfg.obs_scale)
+
+
+def _baird(cfg: EnvConfig) -> PaperEnv:
+    return Baird(encoding=cfg.encoding)
+
+
+def _baird_weights(env: Baird, cfg: Config) -> list[Measurement]:
+    """Weight norm, its growth, and the value error against the true values (all 0)."""
+    return [WeightGrowth(env, np.zeros((N_STATES, env.n_actions)))]
 
 
 def _grid_cells(env: GridWorld, cfg: Config) -> list[Measurement]:
@@ -73,6 +87,7 @@ _ENTRIES: dict[str, EnvEntry] = {
     "cartpole": EnvEntry(_classic, _random_play, _snapshots_and_probe),
     "mountaincar": EnvEntry(_classic, _random_play, _snapshots),
     "acrobot": EnvEntry(_classic, _random_play, _snapshots),
+    "baird": EnvEntry(_baird, lambda env, data: baird_dataset(), _baird_weights),
 }
 
 

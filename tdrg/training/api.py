@@ -22,6 +22,7 @@ from tdrg.config import Config
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
 from tdrg.training.gradients import method_weights
+from tdrg.training.linear import build_linear_q
 from tdrg.training.loop import Checkpoints, DivergedError, Hooks, Stop, fit
 from tdrg.training.offline import OfflineLearner, OfflineProblem
 from tdrg.training.online import OnlineLearner
@@ -67,7 +68,10 @@ def stacks(cfg: Config) -> bool:
 def build_nets(
     cfg: Config, env: PaperEnv, seeds: list[int], dtype: torch.dtype = torch.float32
 ) -> list[nn.Module]:
-    """One freshly initialised Q-network per seed (`train.hidden` wide), on the CPU."""
+    """One freshly initialised Q-network per seed (`train.hidden` wide, or `model=linear`), on
+    the CPU."""
+    if cfg.model.name == "linear":
+        return [build_linear_q(env.feature_dim, env.n_actions, s, dtype) for s in seeds]
     return [build_qnet(env.feature_dim, cfg.train.hidden, env.n_actions, s, dtype) for s in seeds]
 
 
@@ -101,7 +105,9 @@ def make_learner(
         data = distinct(transitions)
     layout = "distinct" if cfg.train.distinct_states else cfg.train.plain_layout
     problem = OfflineProblem.build(data, env, cfg.gamma, cfg.method.terminal, device, dtype, layout)
-    return OfflineLearner(nets, problem, weights, cfg.train, device, data, transitions)
+    return OfflineLearner(
+        nets, problem, weights, cfg.train, device, data, transitions, cfg.method.target_period
+    )
 
 
 def train(

@@ -28,6 +28,7 @@ def method_weights(name: str, phi: float = 0.5) -> MethodWeights:
         "rg": MethodWeights(1.0, 1.0),
         "bsg": MethodWeights(0.0, 1.0),
         "residual": MethodWeights(1.0, float(phi)),
+        "rg_ds": MethodWeights(1.0, 1.0),  # RG, its bootstrap gradient on a second next state
     }
     if name not in table:
         raise ValueError(f"unknown method {name!r}; choose one of: {', '.join(table)}")
@@ -63,3 +64,51 @@ def bellman_loss(
         boot = boot * bootstrap_mask
     delta = _weighted(q_sa, weights.prediction) - rewards - gamma * boot
     return delta.square().mean(dim=-1)
+
+
+def _boot(q_next: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    v = q_next.max(dim=-1).values
+    return v if mask is None else v * mask
+
+
+def target_bellman_loss(
+    q_sa: torch.Tensor,
+    q_next: torch.Tensor,
+    t_sa: torch.Tensor,
+    t_next: torch.Tensor,
+    rewards: torch.Tensor,
+    gamma: float,
+    weights: MethodWeights,
+    bootstrap_mask: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """The family with target networks on both sides (t_*: the target net's Q, no gradient).
+
+    Its gradient is w_p·2δ_f·dQ(s,a) − w_b·2γ·δ_b·d max Q(s',.), δ_f = Q(s,a) − r − γ max T(s')
+    and δ_b = T(s,a) − r − γ max Q(s'): DQN's TD for (1, 0), Zhang, Boehmer & Whiteson's
+    bidirectional target network for the residual family. Its value is the online net's true
+    Bellman residual (what `bellman_loss` gives), so logged losses mean the same as without.
+    """
+    v_next, tv_next = _boot(q_next, bootstrap_mask), _boot(t_next, bootstrap_mask).detach()
+    forward = (q_sa - rewards - gamma * tv_next).square()
+    backward = (t_sa.detach() - rewards - gamma * v_next).square()
+    descended = (weights.prediction * forward + weights.bootstrap * backward).mean(dim=-1)
+    true = (q_sa - rewards - gamma * v_next).square().mean(dim=-1)
+    return descended + (true - descended).detach()
+
+
+def double_sample_loss(
+    q_sa: torch.Tensor,
+    q_next: torch.Tensor,
+    q_next2: torch.Tensor,
+    rewards: torch.Tensor,
+    gamma: float,
+    bootstrap_mask: torch.Tensor | None = None,
+    bootstrap_mask2: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """RG with double sampling: the residual on one next state times the gradient of the
+    residual on an independent one, so the gradient is unbiased for the mean squared Bellman
+    error (E[δ | s, a])²; the value is the first sample's squared residual."""
+    d1 = q_sa - rewards - gamma * _boot(q_next, bootstrap_mask)
+    d2 = q_sa - rewards - gamma * _boot(q_next2, bootstrap_mask2)
+    g = d1.detach() * d2 + d2.detach() * d1  # gradient δ1·dδ2 + δ2·dδ1: E = d (E δ)²
+    return (g + (d1.square() - g).detach()).mean(dim=-1)

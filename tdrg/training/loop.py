@@ -108,10 +108,15 @@ class Hooks(Protocol):
 
 def make_optimizer(
     params: Any, cfg: TrainConfig, device: torch.device
-) -> tuple[torch.optim.Adam, torch.optim.lr_scheduler.StepLR]:
-    """Adam with the paper's step decay (lr x decay every `lr_decay_every` steps)."""
+) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.StepLR]:
+    """Adam (or `train.optimizer=sgd`) with the paper's step decay (lr x decay every
+    `lr_decay_every` steps)."""
     fused = cfg.fused_adam and (device.type in ("cpu", "cuda"))
-    opt = torch.optim.Adam(params, lr=cfg.lr, fused=fused or None)
+    opt: Any
+    if cfg.optimizer == "sgd":  # the textbook expected update: plain gradient steps
+        opt = torch.optim.SGD(params, lr=cfg.lr)
+    else:
+        opt = torch.optim.Adam(params, lr=cfg.lr, fused=fused or None)
     sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_decay_every, gamma=cfg.lr_decay)
     return opt, sched
 

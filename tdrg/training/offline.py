@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,7 +13,8 @@ from torch import nn
 from tdrg.config import TrainConfig
 from tdrg.data.transitions import DistinctStates, Transitions
 from tdrg.envs.base import PaperEnv
-from tdrg.training.gradients import MethodWeights, bellman_loss
+from tdrg.training.gradients import MethodWeights, bellman_loss, target_bellman_loss
+from tdrg.training.linear import stack_members
 from tdrg.training.loop import descend, make_optimizer
 
 
@@ -29,6 +31,9 @@ class OfflineProblem:
     gamma: float
     two_pass: bool = False
     """x holds the N states, then the N next states, and `loss` runs the net over each half."""
+    next_target: torch.Tensor | None = None
+    """(N,) the env's target-policy action at each s' (Baird: solid): the bootstrap is
+    Q(s', that action) instead of max Q(s', .). None: the max (every paper env)."""
 
     @classmethod
     def build(
@@ -69,6 +74,8 @@ class OfflineProblem:
         mask = None
         if terminal == "mask":
             mask = t(1.0 - data.terminated.astype(np.float64), dtype)
+        policy = getattr(env, "target_policy", None)
+        next_target = None if policy is None else t(policy(data.states[data.next_idx]), torch.long)
         return cls(
             x=t(env.features(data.states), dtype),
             s_idx=t(data.s_idx, torch.long),
@@ -78,22 +85,41 @@ class OfflineProblem:
             bootstrap_mask=mask,
             gamma=gamma,
             two_pass=layout == "two_pass",
+            next_target=next_target,
         )
 
-    def loss(self, net: nn.Module, weights: MethodWeights) -> torch.Tensor:
-        """The Bellman loss of `net` on the whole dataset, with the method's gradient.
-
-        A stacked net (output (K, U, A)) gives one loss per member, shape (K,)."""
+    def _q(self, net: nn.Module, grad_next: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        """Q(s_i, a_i) (..., N) and Q(s'_i, .) (..., N, A), or (..., N, 1) under a target policy."""
         if self.two_pass:
             n = len(self.actions)
             q_sa = net(self.x[:n])[..., self.s_idx, self.actions]
-            with torch.set_grad_enabled(torch.is_grad_enabled() and weights.bootstrap != 0):
+            with torch.set_grad_enabled(torch.is_grad_enabled() and grad_next):
                 q_next = net(self.x[n:])[..., self.next_idx - n, :]
         else:
             q = net(self.x)  # (U, A), or (K, U, A) for K stacked members
             q_sa = q[..., self.s_idx, self.actions]
             q_next = q[..., self.next_idx, :]
-        return bellman_loss(q_sa, q_next, self.rewards, self.gamma, weights, self.bootstrap_mask)
+        if self.next_target is not None:
+            q_next = q_next.gather(-1, self.next_target.expand(q_next.shape[:-1]).unsqueeze(-1))
+        return q_sa, q_next
+
+    def loss(
+        self, net: nn.Module, weights: MethodWeights, target: nn.Module | None = None
+    ) -> torch.Tensor:
+        """The Bellman loss of `net` on the whole dataset, with the method's gradient; with a
+        `target` net, the target-network gradient (its value is still `net`'s residual).
+
+        A stacked net (output (K, U, A)) gives one loss per member, shape (K,)."""
+        q_sa, q_next = self._q(net, weights.bootstrap != 0)
+        if target is None:
+            return bellman_loss(
+                q_sa, q_next, self.rewards, self.gamma, weights, self.bootstrap_mask
+            )
+        with torch.no_grad():
+            t_sa, t_next = self._q(target, False)
+        return target_bellman_loss(
+            q_sa, q_next, t_sa, t_next, self.rewards, self.gamma, weights, self.bootstrap_mask
+        )
 
 
 class OfflineLearner:
@@ -117,21 +143,24 @@ class OfflineLearner:
         device: torch.device,
         data: DistinctStates | None = None,
         transitions: Transitions | None = None,
+        target_period: int = 0,
     ) -> None:
         self.nets, self.problem, self.weights = nets, problem, weights
         self._data, self._transitions = data, transitions
         self.k = len(nets)
-        if self.k == 1:
-            self.model: nn.Module = nets[0]
-        else:
-            from tdrg.training.stacked import StackedMLP
-
-            self.model = StackedMLP.from_members(nets)
+        self.model: nn.Module = nets[0] if self.k == 1 else stack_members(nets)
         self.opt, self.sched = make_optimizer(self.model.parameters(), cfg, device)
+        self.target_period = target_period
+        self.target: nn.Module | None = None
+        """A copy of the model refreshed every `target_period` steps (None: no target net)."""
+        if target_period > 0:
+            self.target = copy.deepcopy(self.model).requires_grad_(False)
         self._to_freeze: list[int] = []  # frozen after this step's update: its graph needs them
 
     def losses(self, step: int) -> torch.Tensor:
-        return self.problem.loss(self.model, self.weights).reshape(self.k)
+        if self.target is not None and step >= 0 and step % self.target_period == 0:
+            self.target.load_state_dict(self.model.state_dict())
+        return self.problem.loss(self.model, self.weights, self.target).reshape(self.k)
 
     def update(self, total: torch.Tensor) -> None:
         descend(total, self.opt, self.sched)
@@ -161,16 +190,21 @@ class OfflineLearner:
 
     def state_dict(self) -> dict[str, Any]:
         """The (stacked) parameters, Adam's moments and the schedule: all a step depends on."""
-        return {
+        state = {
             "model": self.model.state_dict(),
             "opt": self.opt.state_dict(),
             "sched": self.sched.state_dict(),
         }
+        if self.target is not None:
+            state["target"] = self.target.state_dict()
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.model.load_state_dict(state["model"])
         self.opt.load_state_dict(state["opt"])
         self.sched.load_state_dict(state["sched"])
+        if self.target is not None:
+            self.target.load_state_dict(state["target"])
 
     def eval_data(self) -> DistinctStates:
         """The dataset in distinct-state form: what state values and sets are over."""
