@@ -242,6 +242,11 @@ class ExperimentConfig:
     """Per scale: steps of the second stage (`then.steps`), where the experiment has one."""
     note: str = ""
     """What the experiment shows, and how quick scale departs from the paper."""
+    steps: dict[str, int] = field(default_factory=dict)
+    """Per scale: `train.steps`, for an experiment that departs from its presets' (its yaml
+    sets `train.steps: ${experiment.steps.${scale.name}}`); empty: the presets'."""
+    hidden: dict[str, list[int]] = field(default_factory=dict)
+    """Per scale: `train.hidden`, likewise."""
 
 
 @dataclass

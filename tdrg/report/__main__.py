@@ -81,7 +81,7 @@ def figure_runs(grs, exps) -> tuple[dict, dict]:
 
 def build(args) -> dict:
     """Write the report folder; the summary dict (also logged)."""
-    from tdrg.report import comparison, html
+    from tdrg.report import beyond_figures, comparison, html
 
     t0 = time.perf_counter()
     filters = {
@@ -106,6 +106,7 @@ def build(args) -> dict:
     }
     counts = verdicts.tally(vs)
     page = html.page(meta, vs, figs, left_out_rows(not_counted), grs, fam, summaries, group_figs)
+    page = beyond_figures.with_section(page, store, out)  # "Beyond the paper", before </body>
     (out / "index.html").write_text(page)
     table = [verdict_row(v) for v in vs]
     (out / "verdicts.json").write_text(json.dumps(table, indent=1, ensure_ascii=False) + "\n")

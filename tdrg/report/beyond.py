@@ -3,5 +3,5 @@ their names, which the report matches groups against beside the paper's (tdrg.pa
 
 from __future__ import annotations
 
-BEYOND_EXPERIMENTS = ("baird", "baird_residual", "baird_mlp")
+BEYOND_EXPERIMENTS = ("baird", "baird_residual", "baird_mlp", "target_network")
 """conf/experiment/ presets that are not the paper's, in the order the report draws them."""

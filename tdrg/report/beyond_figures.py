@@ -1,0 +1,219 @@
+"""The report's section "Beyond the paper": one figure per experiment of tdrg.report.beyond,
+from the FINISHED runs tagged with it at their latest code version, and the target-network
+table. The claims of these experiments are judged in the verdict table like the paper's."""
+
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from tdrg.report import figures  # noqa: E402
+from tdrg.report.beyond import BEYOND_EXPERIMENTS  # noqa: E402
+from tdrg.report.query import Store  # noqa: E402
+from tdrg.tracking.names import TAG_COMMIT, TAG_EXPERIMENT, column  # noqa: E402
+
+
+def experiment_runs(store: Store, name: str) -> pd.DataFrame:
+    """FINISHED runs tagged `tdrg.experiment = name`, of the code version that ran last."""
+    r = store.runs
+    tag, commit = column(TAG_EXPERIMENT), column(TAG_COMMIT)
+    if r.empty or tag not in r or commit not in r:
+        return r.iloc[0:0]
+    mine = r[(r[tag] == name) & (r["status"] == "FINISHED")]
+    if mine.empty:
+        return mine
+    latest = mine.sort_values("start_time", kind="stable").iloc[-1][commit]
+    return mine[mine[commit] == latest]
+
+
+def _param(runs: pd.DataFrame, key: str, default: str = "") -> pd.Series:
+    col = f"params.{key}"
+    return runs[col].fillna(default).astype(str) if col in runs else pd.Series(default, runs.index)
+
+
+def _metric(runs: pd.DataFrame, key: str) -> np.ndarray:
+    col = f"metrics.{key}"
+    return runs[col].to_numpy(float) if col in runs else np.full(len(runs), np.nan)
+
+
+def _empty(ax, what: str) -> None:
+    ax.axis("off")
+    ax.text(0.5, 0.5, f"not run: {what}", ha="center", va="center", color="#999")
+
+
+def _training(ax, store: Store, runs: pd.DataFrame, key: str, label: str, title: str) -> None:
+    if runs.empty:
+        _empty(ax, title)
+        return
+    figures.training_panel(ax, store, runs, key, label, log=True)
+    ax.set_title(title, fontsize=9)
+
+
+def _phi_panel(ax, baird: pd.DataFrame, residual: pd.DataFrame) -> None:
+    """Final weight growth against phi: TD at 0, the residual sweep, RG at 1."""
+    meth = _param(baird, "method.name")
+    pts = [(0.0, _metric(baird[meth == "td"], "weight_growth"), "td")]
+    phis = _param(residual, "method.phi")
+    for phi in sorted(set(phis), key=float):
+        pts.append((float(phi), _metric(residual[phis == phi], "weight_growth"), "residual"))
+    pts.append((1.0, _metric(baird[meth == "rg"], "weight_growth"), "rg"))
+    drawn = False
+    for x, ys, m in pts:
+        ys = ys[np.isfinite(ys) & (ys > 0)]
+        if ys.size:
+            ax.scatter(np.full(ys.size, x), ys, color=figures.color(m), s=14, alpha=0.7)
+            drawn = True
+    if not drawn:
+        _empty(ax, "baird, baird_residual")
+        return
+    ax.set_yscale("log")
+    ax.axhline(1.0, color="k", lw=0.8, ls=":")
+    ax.set_xscale("symlog", linthresh=0.02)
+    ax.set_xlim(-0.004, 1.3)
+    ax.set_xlabel("φ (0: TD, 1: RG)")
+    ax.set_ylabel("final ‖w‖ / initial ‖w‖")
+    ax.set_title("residual algorithms: where divergence stops", fontsize=9)
+    ax.grid(alpha=0.3)
+
+
+def baird_figure(store: Store, path: Path) -> str:
+    """B1: Baird's star, linear features (weights, loss), the phi sweep, and the MLP."""
+    baird = experiment_runs(store, "baird")
+    residual = experiment_runs(store, "baird_residual")
+    mlp = experiment_runs(store, "baird_mlp")
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7.5))
+    _training(ax[0, 0], store, baird, "weight_norm", "‖w‖", "linear features: weight norm")
+    _training(ax[0, 1], store, baird, "loss", "Bellman loss", "linear features: loss")
+    _phi_panel(ax[1, 0], baird, residual)
+    _training(ax[1, 1], store, mlp, "weight_norm", "‖θ‖", "MLP 64-64 on one-hot states")
+    fig.suptitle("B1 · Baird's star (Baird 1995; Sutton & Barto 2018 §11.2)")
+    figures._save(fig, path)
+    n = {k: len(v) for k, v in (("baird", baird), ("baird_residual", residual), ("mlp", mlp))}
+    return (
+        f"Baird's star with the expected update (sgd, 49 equal-weight rows): {n['baird']} runs "
+        f"of TD and RG on the classic linear features (top: weight norm and loss per step, log "
+        f"scale; {figures.BAND}); bottom left: each run's final weight norm over its initial "
+        f"one against φ ({n['baird_residual']} residual runs between TD at 0 and RG at 1; the "
+        f"dotted line is no growth); bottom right: the MLP on one-hot states ({n['mlp']} runs, "
+        "no claim)."
+    )
+
+
+def target_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per env, method and target period C: runs, geometric-mean final loss, mean final reward,
+    and the policy outcomes (Grid World: goal reached; every env: the bad regime)."""
+    if runs.empty:
+        return pd.DataFrame()
+    df = pd.DataFrame(
+        {
+            "env": _param(runs, "env.name"),
+            "method": _param(runs, "method.name"),
+            "C": _param(runs, "method.target_period", "0").astype(int),
+            "loss": _metric(runs, "final_loss"),
+            "reward": _metric(runs, "final_reward"),
+            "bad": _metric(runs, "regime_bad"),
+            "goal": _metric(runs, "goal_reached"),
+        }
+    )
+    rows = []
+    for (env, meth, c), g in df.groupby(["env", "method", "C"], sort=True):
+        loss = g["loss"][g["loss"] > 0]
+        rows.append(
+            {
+                "env": env,
+                "method": meth,
+                "C": c,
+                "runs": len(g),
+                "final loss (geo. mean)": 10 ** np.log10(loss).mean() if len(loss) else math.nan,
+                "final reward (mean)": g["reward"].mean(),
+                "bad regime": f"{int(np.nansum(g['bad']))}/{len(g)}",
+                "goal reached": f"{int(np.nansum(g['goal']))}/{len(g)}"
+                if g["goal"].notna().any()
+                else "—",
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def target_figure(store: Store, path: Path) -> tuple[str, pd.DataFrame]:
+    """B2: final reward and loss per (method, C), one column per env."""
+    runs = experiment_runs(store, "target_network")
+    table = target_table(runs)
+    envs = sorted(set(table["env"])) if len(table) else ["gridworld", "cartpole"]
+    fig, ax = plt.subplots(2, len(envs), figsize=(5.5 * len(envs), 7), squeeze=False)
+    for j, env in enumerate(envs):
+        mine = runs[_param(runs, "env.name") == env]
+        if mine.empty:
+            _empty(ax[0, j], f"target_network {env}")
+            _empty(ax[1, j], f"target_network {env}")
+            continue
+        _outcome_panel(ax[0, j], mine, "final_reward", "final reward", env, log=False)
+        _outcome_panel(ax[1, j], mine, "final_loss", "final loss", env, log=True)
+    fig.suptitle("B2 · target networks: TD and RG with the bootstrap from a copy every C steps")
+    figures._save(fig, path)
+    cap = (
+        f"{len(runs)} runs of `target_network`: each dot one run's final reward (top) and final "
+        "loss (bottom, log) per method and target period C (0: no target network, the paper's "
+        "methods). Exploratory, no claim; the table below gives the counts."
+    )
+    return cap, table
+
+
+def _outcome_panel(ax, runs: pd.DataFrame, key: str, label: str, env: str, log: bool) -> None:
+    meth, c = _param(runs, "method.name"), _param(runs, "method.target_period", "0").astype(int)
+    ticks = []
+    for i, (m, period) in enumerate(sorted(set(zip(meth, c, strict=True)))):
+        ys = _metric(runs[(meth == m) & (c == period)], key)
+        ax.scatter(np.full(ys.size, i), ys, color=figures.color(m), s=16, alpha=0.8)
+        ticks.append(f"{m.upper()}\nC={period}")
+    ax.set_xticks(range(len(ticks)), ticks, fontsize=8)
+    if log:
+        ax.set_yscale("log")
+    ax.set_ylabel(label)
+    ax.set_title(env, fontsize=9)
+    ax.grid(alpha=0.3)
+
+
+def _table_html(table: pd.DataFrame) -> str:
+    if table.empty:
+        return "<p class='meta'>target_network: not run.</p>"
+    fmt = {"final loss (geo. mean)": "{:.3g}".format, "final reward (mean)": "{:.3f}".format}
+    return table.to_html(index=False, formatters=fmt, border=0, classes="beyond")
+
+
+def section(store: Store, out: Path) -> str:
+    """Draw the section's figures into `out`; its HTML (appended to index.html)."""
+    e = html.escape
+    parts = [
+        "<h2 id='beyond'>Beyond the paper</h2>",
+        "<p class='meta'>The textbook counterpoints the paper leaves out (experiments "
+        f"{', '.join(BEYOND_EXPERIMENTS)}; docs/experiments.md). Their claims are judged above "
+        "with the paper's rules; the figures draw the FINISHED runs tagged with each "
+        "experiment, at the code version that ran last.</p>",
+    ]
+    cap = baird_figure(store, out / "B1.png")
+    parts.append(
+        f"<figure id='B1'><img src='B1.png' alt='B1'><figcaption><b>B1.</b> {e(cap)}"
+        "</figcaption></figure>"
+    )
+    cap, table = target_figure(store, out / "B2.png")
+    parts.append(
+        f"<figure id='B2'><img src='B2.png' alt='B2'><figcaption><b>B2.</b> {e(cap)}"
+        "</figcaption></figure>"
+    )
+    parts.append(_table_html(table))
+    return "\n".join(parts)
+
+
+def with_section(page: str, store: Store, out: Path) -> str:
+    """`page` (index.html) with the section inserted before its closing tags."""
+    head, sep, tail = page.rpartition("</body>")
+    return f"{head}{section(store, out)}\n{sep}{tail}" if sep else page + section(store, out)
