@@ -20,7 +20,7 @@ SERVER_ARTIFACTS ?= mlruns/server-artifacts
 SERVER_HOST      ?= 127.0.0.1
 SERVER_ARGS      ?=
 
-.PHONY: help install demo test test-fast lint format ui server report bench paper-quick paper clean
+.PHONY: help install demo test test-fast lint format ui server report bench paper-quick paper beyond-quick clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -46,6 +46,13 @@ demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, a sum
 
 paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; 49 min on 2 cores)
 	$(BIN)/python -m tdrg.paper --scale quick $(PAPER_ARGS)
+
+BEYOND := baird baird_residual baird_mlp target_network gridworld_slip
+beyond-quick: $(STAMP)  ## the experiments beyond the paper at quick scale into mlruns/ (docs/experiments.md)
+	@for e in $(BEYOND); do \
+	  echo "== +experiment=$$e"; \
+	  $(BIN)/python -m tdrg.train -m +experiment=$$e scale=quick train.progress=false $(BEYOND_ARGS) || exit 1; \
+	done
 
 paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its cost estimate first)
 	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)

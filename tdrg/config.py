@@ -63,7 +63,10 @@ class DataConfig:
     exact_math: bool = False
     """Acrobot: correctly rounded sin/cos/squares (gives the paper's 13771 samples)."""
     second_next: bool = False
-    """Draw a second, independent next state per sample (method=rg_ds sets it)."""
+    """The dataset must hold several independent next states per (s, a) for double sampling
+    to pair (method=rg_ds sets it; random-play datasets cannot)."""
+    samples: int = 10
+    """Grid World with env.slip > 0: sampled next states per (cell, action), drawn with `seed`."""
     cache_dir: str = "${oc.env:TDRG_CACHE_DIR,'~/.cache/tdrg'}"
     """Where built datasets are kept, keyed by a hash of what defines them."""
 
@@ -414,6 +417,10 @@ def _check_beyond(cfg: Config) -> None:
         "method.target_period > 0 is offline only (setting=offline)",
     )
     if cfg.method.name == "rg_ds":
+        _check(
+            cfg.train.distinct_states and not cfg.train.reference and cfg.method.target_period == 0,
+            "method=rg_ds needs train.distinct_states=true and no target network",
+        )
         cfg.data.second_next = True
 
 

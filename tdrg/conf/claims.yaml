@@ -546,3 +546,84 @@ claims:
     method: rg
     condition: "weight_growth < 2"
     paper: {k: 1, n: 1}  # Baird's one run
+  - id: slip_rg_farther_p01
+    experiment: gridworld_slip
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: in a stochastic MDP single-sample RG minimises E[δ²], not the Bellman error, and converges to the wrong values: at slip 0.1 RG's distance to V* (max over non-terminal cells) is larger than TD's, pair by pair"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: rg
+    b: td
+    direction: greater
+  - id: slip_rg_ds_near_td_p01
+    experiment: gridworld_slip
+    figure: B3
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.1 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: td
+    b: rg_ds
+    direction: greater_equal
+    margin: 0.05  # 5 % of the goal reward r_G = 1
+  - id: slip_td_policy_optimal_p01
+    experiment: gridworld_slip
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.1: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    kind: all
+    method: td
+    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    paper: {k: 1, n: 1}  # the textbook's statement
+  - id: slip_rg_farther_p02
+    experiment: gridworld_slip_p02
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: in a stochastic MDP single-sample RG minimises E[δ²], not the Bellman error, and converges to the wrong values: at slip 0.2 RG's distance to V* (max over non-terminal cells) is larger than TD's, pair by pair"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: rg
+    b: td
+    direction: greater
+  - id: slip_rg_ds_near_td_p02
+    experiment: gridworld_slip_p02
+    figure: B3
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.2 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: td
+    b: rg_ds
+    direction: greater_equal
+    margin: 0.05  # 5 % of the goal reward r_G = 1
+  - id: slip_td_policy_optimal_p02
+    experiment: gridworld_slip_p02
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.2: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    kind: all
+    method: td
+    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    paper: {k: 1, n: 1}  # the textbook's statement
+  - id: slip_rg_farther_p03
+    experiment: gridworld_slip_p03
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: in a stochastic MDP single-sample RG minimises E[δ²], not the Bellman error, and converges to the wrong values: at slip 0.3 RG's distance to V* (max over non-terminal cells) is larger than TD's, pair by pair"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: rg
+    b: td
+    direction: greater
+  - id: slip_rg_ds_near_td_p03
+    experiment: gridworld_slip_p03
+    figure: B3
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.3 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: td
+    b: rg_ds
+    direction: greater_equal
+    margin: 0.05  # 5 % of the goal reward r_G = 1
+  - id: slip_td_policy_optimal_p03
+    experiment: gridworld_slip_p03
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.3: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    kind: all
+    method: td
+    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    paper: {k: 1, n: 1}  # the textbook's statement

@@ -27,3 +27,23 @@ def grid_dataset(env: GridWorld) -> Transitions:
         truncated=np.zeros(n, dtype=bool),
         episodes=np.zeros(n, dtype=np.int64),
     )
+
+
+def slip_dataset(env: GridWorld, samples: int, seed: int) -> Transitions:
+    """Grid World with slip: `samples` sampled next states per (non-terminal cell, action),
+    cell-major, then action, then sample, drawn with `seed` (the empirical model of the MDP)."""
+    cells = np.repeat(env.nonterminal_states, env.n_actions * samples)
+    per_cell = np.repeat(np.arange(env.n_actions, dtype=np.int64), samples)
+    actions = np.tile(per_cell, len(env.nonterminal_states))
+    states = env.as_states(cells)
+    nxt, rew, term = env.sample(states, actions, np.random.default_rng(seed))
+    n = len(cells)
+    return Transitions(
+        states=states,
+        actions=actions,
+        rewards=rew,
+        next_states=nxt,
+        terminated=term,
+        truncated=np.zeros(n, dtype=bool),
+        episodes=np.zeros(n, dtype=np.int64),
+    )

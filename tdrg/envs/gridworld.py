@@ -131,9 +131,15 @@ class GridWorld:
         step_reward: float = -0.01,
         goal_reward: float = 1.0,
         trap_reward: float = -1.0,
+        slip: float = 0.0,
     ) -> None:
         if encoding not in ("onehot", "coords"):
             raise ValueError(f"unknown encoding {encoding!r} (expected 'onehot' or 'coords')")
+        if not 0.0 <= slip < 1.0:
+            raise ValueError(f"slip must be in [0, 1), got {slip}")
+        self.slip = float(slip)
+        """With this probability the action is replaced by a uniformly random one (0: the
+        paper's deterministic world). `simulate` stays the intended move; `sample` slips."""
         self.layout = layout if isinstance(layout, Layout) else parse_layout(layout)
         self.encoding = encoding
         self.default_gamma = float(gamma)
@@ -236,6 +242,23 @@ class GridWorld:
         nxt = self._next[cells, acts]
         return self.as_states(nxt), self._reward[cells, acts].copy(), self._terminal[nxt].copy()
 
+    def sample(
+        self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`simulate` after the slip: each action is replaced by a uniform one with prob. slip."""
+        acts = np.asarray(actions).reshape(-1).astype(np.int64)
+        slipped = rng.random(len(acts)) < self.slip
+        random = rng.integers(0, self.n_actions, len(acts))
+        return self.simulate(states, np.where(slipped, random, acts))
+
+    def backup(self, v: np.ndarray, gamma: float) -> np.ndarray:
+        """(n_states, 4) E[r + γ v(s')] under the slip: (1 − p)·the intended move + p·the
+        mean over all four (exactly r + γ v(f(s, a)) at slip 0)."""
+        q = self._reward + gamma * v[self._next]
+        if self.slip == 0.0:
+            return q
+        return (1.0 - self.slip) * q + self.slip * q.mean(axis=1, keepdims=True)
+
     def eval_starts(self, n_episodes: int, seed: int) -> np.ndarray:
         """Its start cell every time (the model is deterministic)."""
         return np.full((n_episodes, 1), float(self.start), dtype=np.float64)
@@ -313,14 +336,15 @@ class GridWorldEnv(gym.Env[int, int]):
 def value_iteration(
     env: GridWorld, gamma: float, tol: float = 1e-12, max_iter: int = 100_000
 ) -> tuple[np.ndarray, np.ndarray]:
-    """V* (terminal cells 0: episodes end there) and the greedy optimal action per cell.
+    """V* (terminal cells 0: episodes end there) and the greedy optimal action per cell, by
+    the expected backup (`GridWorld.backup`: exact under the slip).
 
     Ties go to the lowest action index (Up, Down, Left, Right); terminal cells get action 0.
     """
-    nxt, rew, term = env.next_state_table, env.reward_table, env.terminal_mask
+    term = env.terminal_mask
     v = np.zeros(env.n_states)
     for _ in range(max_iter):
-        q = rew + gamma * v[nxt]
+        q = env.backup(v, gamma)  # the expectation over the slip (none at slip 0)
         v_new = np.where(term, 0.0, q.max(axis=1))
         done = np.max(np.abs(v_new - v)) < tol
         v = v_new
@@ -328,7 +352,7 @@ def value_iteration(
             break
     else:
         raise RuntimeError(f"value iteration did not converge in {max_iter} sweeps")
-    q = rew + gamma * v[nxt]
+    q = env.backup(v, gamma)
     near = q >= q.max(axis=1, keepdims=True) - 1e-9 * max(1.0, float(np.abs(q).max()))
     policy = np.where(term, 0, np.argmax(near, axis=1)).astype(np.int64)
     return v, policy

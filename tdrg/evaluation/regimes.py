@@ -144,11 +144,11 @@ def bootstrapped_values(
     dataset leave V(terminal) free, so this is the unique zero-residual V given the run's own
     terminal values. With terminal values 0 it is V* of the real MDP.
     """
-    nxt, rew, term = world.next_state_table, world.reward_table, world.terminal_mask
+    term = world.terminal_mask
     fixed = np.where(term, np.asarray(terminal_values, dtype=np.float64).reshape(-1), 0.0)
     v = fixed.copy()
     for _ in range(100_000):
-        v_new = np.where(term, fixed, (rew + gamma * v[nxt]).max(axis=1))
+        v_new = np.where(term, fixed, world.backup(v, gamma).max(axis=1))
         if np.max(np.abs(v_new - v)) < tol:
             return v_new
         v = v_new
@@ -178,7 +178,7 @@ def grid_truth(
         raise ValueError(f"values and greedy need one entry per cell ({world.n_states})")
     vstar, _ = value_iteration(world, gamma)
     cells = world.nonterminal_states
-    qstar = world.reward_table + gamma * vstar[world.next_state_table]
+    qstar = world.backup(vstar, gamma)
     chosen = qstar[cells, a[cells]]
     optimal = chosen >= qstar[cells].max(axis=1) - 1e-9
     if terminal == "bootstrap":

@@ -41,6 +41,10 @@ FINAL_METRICS = (
     "weight_growth",
     "final_weight_norm",
     "value_error",
+    "vstar_distance_mdp",
+    "policy_agreement",
+    "slip_success_rate",
+    "slip_success_gap",
 )
 """Quantities that are a run's last logged value of the metric of that name (docs/mlflow.md)."""
 GRID_QUANTITIES = (

@@ -15,7 +15,7 @@ import numpy as np
 
 from tdrg.config import Config, ConfigError, DataConfig, EnvConfig
 from tdrg.data.baird_dataset import baird_dataset
-from tdrg.data.grid_dataset import grid_dataset
+from tdrg.data.grid_dataset import grid_dataset, slip_dataset
 from tdrg.data.offline import random_play_dataset
 from tdrg.data.transitions import Transitions
 from tdrg.envs.baird import N_STATES, Baird
@@ -23,8 +23,11 @@ from tdrg.envs.base import PaperEnv
 from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld
 from tdrg.evaluation.measurements import GridCells, Measurement, TerminalProbe, ValueSnapshots
+from tdrg.evaluation.slip import SlipRollouts
 from tdrg.evaluation.weights import WeightGrowth
 
+SLIP_EPISODES = 1000
+"""Grid World with slip: stochastic episodes of the greedy policy's success rate."""
 EnvFactory = Callable[[EnvConfig], PaperEnv]
 DatasetBuilder = Callable[[Any, DataConfig], Transitions]
 """(env, data config) -> the env's offline dataset (ConfigError if `data` cannot define one)."""
@@ -41,10 +44,20 @@ class EnvEntry:
     """None: the env has no offline dataset (online only)."""
     measurements: MeasurementsBuilder | None = None
     """None: no measurements beyond the evaluator's own."""
+    second_next: bool = False
+    """Its dataset can draw a second, independent next state per sample (method=rg_ds)."""
 
 
 def _gridworld(cfg: EnvConfig) -> PaperEnv:
-    return GridWorld(layout=tuple(cfg.layout), encoding=cfg.encoding)
+    return GridWorld(layout=tuple(cfg.layout), encoding=cfg.encoding, slip=cfg.slip)
+
+
+def _grid_data(env: GridWorld, data: DataConfig) -> Transitions:
+    """Every (cell, action) once (the paper), or `data.samples` sampled next states each under
+    the slip: the samples of one (cell, action) are the draws double sampling pairs."""
+    if env.slip > 0:
+        return slip_dataset(env, data.samples, data.seed)
+    return grid_dataset(env)
 
 
 def _classic(cfg: EnvConfig) -> PaperEnv:
@@ -63,7 +76,10 @@ def _baird_weights(env: Baird, cfg: Config) -> list[Measurement]:
 def _grid_cells(env: GridWorld, cfg: Config) -> list[Measurement]:
     """Per-cell values, V* distance, policy agreement, pictures, goal reached."""
     horizon = cfg.eval.horizon or env.horizon
-    return [GridCells(env, cfg.gamma, cfg.method.terminal, horizon)]
+    cells: list[Measurement] = [GridCells(env, cfg.gamma, cfg.method.terminal, horizon)]
+    if env.slip > 0:
+        cells.append(SlipRollouts(env, cfg.gamma, SLIP_EPISODES, horizon))
+    return cells
 
 
 def _random_play(env: Any, data: DataConfig) -> Transitions:
@@ -83,7 +99,7 @@ def _snapshots_and_probe(env: Any, cfg: Config) -> list[Measurement]:
 
 
 _ENTRIES: dict[str, EnvEntry] = {
-    "gridworld": EnvEntry(_gridworld, lambda env, data: grid_dataset(env), _grid_cells),
+    "gridworld": EnvEntry(_gridworld, _grid_data, _grid_cells, second_next=True),
     "cartpole": EnvEntry(_classic, _random_play, _snapshots_and_probe),
     "mountaincar": EnvEntry(_classic, _random_play, _snapshots),
     "acrobot": EnvEntry(_classic, _random_play, _snapshots),
@@ -96,10 +112,12 @@ def register_env(
     factory: EnvFactory,
     dataset: DatasetBuilder | None = None,
     measurements: MeasurementsBuilder | None = None,
+    second_next: bool = False,
 ) -> None:
     """Make `env=<name>` (env.name) buildable: `factory(EnvConfig)` returns the PaperEnv,
-    `dataset(env, DataConfig)` its offline data, `measurements(env, Config)` its extras."""
-    _ENTRIES[name] = EnvEntry(factory, dataset, measurements)
+    `dataset(env, DataConfig)` its offline data, `measurements(env, Config)` its extras;
+    `second_next`: its dataset honours `data.second_next` (method=rg_ds)."""
+    _ENTRIES[name] = EnvEntry(factory, dataset, measurements, second_next)
 
 
 def env_names() -> tuple[str, ...]:
@@ -127,10 +145,15 @@ def make_env(cfg: EnvConfig) -> PaperEnv:
 
 def dataset(env: PaperEnv, data: DataConfig) -> Transitions:
     """The paper's offline dataset of `env` (ConfigError if it has none or `data` is bad)."""
-    build = _entry(env.name).dataset
-    if build is None:
+    entry = _entry(env.name)
+    if entry.dataset is None:
         raise ConfigError(f"env {env.name!r} has no offline dataset; use setting=online")
-    return build(env, data)
+    if data.second_next and not entry.second_next:
+        raise ConfigError(
+            f"method=rg_ds needs a second, independent next state per sample; env={env.name}'s "
+            "dataset cannot draw one (env=gridworld can)"
+        )
+    return entry.dataset(env, data)
 
 
 def measurements(env: PaperEnv, cfg: Config) -> list[Measurement]:

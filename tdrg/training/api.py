@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -105,6 +106,11 @@ def make_learner(
         data = distinct(transitions)
     layout = "distinct" if cfg.train.distinct_states else cfg.train.plain_layout
     problem = OfflineProblem.build(data, env, cfg.gamma, cfg.method.terminal, device, dtype, layout)
+    if cfg.method.name == "rg_ds":
+        pairs = np.stack([data.s_idx, data.actions], axis=1)
+        _, groups = np.unique(pairs, axis=0, return_inverse=True)
+        index = torch.as_tensor(groups.reshape(-1), dtype=torch.long, device=device)
+        problem = replace(problem, groups=index, n_groups=int(groups.max()) + 1)
     return OfflineLearner(
         nets, problem, weights, cfg.train, device, data, transitions, cfg.method.target_period
     )

@@ -99,16 +99,21 @@ def target_bellman_loss(
 def double_sample_loss(
     q_sa: torch.Tensor,
     q_next: torch.Tensor,
-    q_next2: torch.Tensor,
     rewards: torch.Tensor,
     gamma: float,
+    groups: torch.Tensor,
+    n_groups: int,
     bootstrap_mask: torch.Tensor | None = None,
-    bootstrap_mask2: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """RG with double sampling: the residual on one next state times the gradient of the
-    residual on an independent one, so the gradient is unbiased for the mean squared Bellman
-    error (E[δ | s, a])²; the value is the first sample's squared residual."""
-    d1 = q_sa - rewards - gamma * _boot(q_next, bootstrap_mask)
-    d2 = q_sa - rewards - gamma * _boot(q_next2, bootstrap_mask2)
-    g = d1.detach() * d2 + d2.detach() * d1  # gradient δ1·dδ2 + δ2·dδ1: E = d (E δ)²
-    return (g + (d1.square() - g).detach()).mean(dim=-1)
+    """RG with double sampling, full batch: `groups` (N,) numbers each row's (s, a); its
+    samples are independent draws of s'. The gradient is the mean over every pair (j, k) of
+    draws of one (s, a), taken independently, of δ_j · dδ_k: the gradient of the squared mean
+    residual per (s, a), weighted by its rows, which is unbiased for the mean squared Bellman
+    error of the dataset's model (single-sample RG's E[δ²] adds the variance of the target).
+    The value is the mean squared sample residual, as every method logs."""
+    delta = q_sa - rewards - gamma * _boot(q_next, bootstrap_mask)
+    sums = delta.new_zeros((*delta.shape[:-1], n_groups)).index_add(-1, groups, delta)
+    counts = torch.bincount(groups, minlength=n_groups).to(delta.dtype)
+    msbe = (sums.square() / counts).sum(dim=-1) / delta.shape[-1]
+    true = delta.square().mean(dim=-1)
+    return msbe + (true - msbe).detach()

@@ -13,7 +13,12 @@ from torch import nn
 from tdrg.config import TrainConfig
 from tdrg.data.transitions import DistinctStates, Transitions
 from tdrg.envs.base import PaperEnv
-from tdrg.training.gradients import MethodWeights, bellman_loss, target_bellman_loss
+from tdrg.training.gradients import (
+    MethodWeights,
+    bellman_loss,
+    double_sample_loss,
+    target_bellman_loss,
+)
 from tdrg.training.linear import stack_members
 from tdrg.training.loop import descend, make_optimizer
 
@@ -34,6 +39,10 @@ class OfflineProblem:
     next_target: torch.Tensor | None = None
     """(N,) the env's target-policy action at each s' (Baird: solid): the bootstrap is
     Q(s', that action) instead of max Q(s', .). None: the max (every paper env)."""
+    groups: torch.Tensor | None = None
+    """(N,) which (s, a) each row samples: set, the loss is double-sampling RG (method=rg_ds)
+    over the rows of each (s, a)."""
+    n_groups: int = 0
 
     @classmethod
     def build(
@@ -99,9 +108,7 @@ class OfflineProblem:
             q = net(self.x)  # (U, A), or (K, U, A) for K stacked members
             q_sa = q[..., self.s_idx, self.actions]
             q_next = q[..., self.next_idx, :]
-        if self.next_target is not None:
-            q_next = q_next.gather(-1, self.next_target.expand(q_next.shape[:-1]).unsqueeze(-1))
-        return q_sa, q_next
+        return q_sa, self._target_action(q_next)
 
     def loss(
         self, net: nn.Module, weights: MethodWeights, target: nn.Module | None = None
@@ -110,6 +117,17 @@ class OfflineProblem:
         `target` net, the target-network gradient (its value is still `net`'s residual).
 
         A stacked net (output (K, U, A)) gives one loss per member, shape (K,)."""
+        if self.groups is not None:
+            q_sa, q_next = self._q(net, True)
+            return double_sample_loss(
+                q_sa,
+                q_next,
+                self.rewards,
+                self.gamma,
+                self.groups,
+                self.n_groups,
+                self.bootstrap_mask,
+            )
         q_sa, q_next = self._q(net, weights.bootstrap != 0)
         if target is None:
             return bellman_loss(
@@ -120,6 +138,11 @@ class OfflineProblem:
         return target_bellman_loss(
             q_sa, q_next, t_sa, t_next, self.rewards, self.gamma, weights, self.bootstrap_mask
         )
+
+    def _target_action(self, q_next: torch.Tensor) -> torch.Tensor:
+        if self.next_target is None:
+            return q_next
+        return q_next.gather(-1, self.next_target.expand(q_next.shape[:-1]).unsqueeze(-1))
 
 
 class OfflineLearner:
