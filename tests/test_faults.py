@@ -601,6 +601,13 @@ FAULTS = [
         line=r"method\.target_period > 0 is offline only \(setting=offline\)$",
         check=no_runs,
     ),
+    Fault(
+        "double sampling on a random-play dataset",
+        ["env=cartpole", "method=rg_ds"],
+        line=r"method=rg_ds needs a second, independent next state per sample; env=cartpole's "
+        r"dataset cannot draw one \(env=gridworld can\)$",
+        check=no_runs,
+    ),
 ]
 
 

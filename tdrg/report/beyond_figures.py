@@ -21,6 +21,11 @@ from tdrg.report.query import Store  # noqa: E402
 from tdrg.tracking.names import TAG_COMMIT, TAG_EXPERIMENT, column  # noqa: E402
 
 
+def _color(method: str) -> str:
+    """The report's method colours, and orange for double-sampling RG."""
+    return "#ff7f0e" if method == "rg_ds" else figures.color(method)
+
+
 def experiment_runs(store: Store, name: str) -> pd.DataFrame:
     """FINISHED runs tagged `tdrg.experiment = name`, of the code version that ran last."""
     r = store.runs
@@ -182,6 +187,50 @@ def _outcome_panel(ax, runs: pd.DataFrame, key: str, label: str, env: str, log: 
     ax.grid(alpha=0.3)
 
 
+SLIP_EXPERIMENTS = ("gridworld_slip", "gridworld_slip_p02", "gridworld_slip_p03")
+
+
+def slip_figure(store: Store, path: Path) -> str:
+    """B3: distance to V* and greedy success under slip, per method, against p."""
+    parts = [experiment_runs(store, e) for e in SLIP_EXPERIMENTS]
+    runs = pd.concat([r for r in parts if not r.empty]) if any(len(r) for r in parts) else parts[0]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    if runs.empty:
+        _empty(ax[0], "gridworld_slip")
+        _empty(ax[1], "gridworld_slip")
+    else:
+        runs = runs.drop_duplicates("run_id")
+        _slip_panel(ax[0], runs, "vstar_distance_mdp", "max |V − V*| (non-terminal cells)")
+        _slip_panel(ax[1], runs, "slip_success_rate", "greedy success, 1000 episodes")
+        p = _param(runs, "env.slip").astype(float)
+        best = runs.assign(p=p).groupby("p")["metrics.slip_success_optimal"].mean()
+        ax[1].plot(best.index, best.values, "k--", lw=1, label="optimal policy")
+        ax[1].legend(fontsize=8)
+    fig.suptitle("B3 · Grid World with slip p: single-sample RG, double-sampling RG, TD")
+    figures._save(fig, path)
+    return (
+        f"{len(runs)} runs of gridworld_slip: each dot one run (offset per method), the line "
+        "the mean per p. Left: the largest distance of V = max Q to the true V* (value "
+        "iteration on the known model) over the non-terminal cells; right: the greedy policy's "
+        "success over 1000 stochastic episodes from the start, the dashed line the optimal "
+        "policy's."
+    )
+
+
+def _slip_panel(ax, runs: pd.DataFrame, key: str, label: str) -> None:
+    meth, p = _param(runs, "method.name"), _param(runs, "env.slip").astype(float)
+    for i, m in enumerate(sorted(set(meth))):
+        mine = runs[meth == m]
+        xs, ys = p[meth == m].to_numpy() + 0.006 * (i - 1), _metric(mine, key)
+        ax.scatter(xs, ys, color=_color(m), s=12, alpha=0.6)
+        means = pd.Series(ys, index=p[meth == m].to_numpy()).groupby(level=0).mean()
+        ax.plot(means.index, means.values, color=_color(m), lw=2, label=m.upper())
+    ax.set_xlabel("slip p")
+    ax.set_ylabel(label)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+
+
 def _table_html(table: pd.DataFrame) -> str:
     if table.empty:
         return "<p class='meta'>target_network: not run.</p>"
@@ -210,6 +259,11 @@ def section(store: Store, out: Path) -> str:
         "</figcaption></figure>"
     )
     parts.append(_table_html(table))
+    cap = slip_figure(store, out / "B3.png")
+    parts.append(
+        f"<figure id='B3'><img src='B3.png' alt='B3'><figcaption><b>B3.</b> {e(cap)}"
+        "</figcaption></figure>"
+    )
     return "\n".join(parts)
 
 
