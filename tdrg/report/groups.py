@@ -44,6 +44,7 @@ NOT_NUMBERS = (
     "device",
     "scale.note",
     "data.cache_dir",
+    "data.second_next",  # follows from method.name (rg_ds): its runs pair with TD's and RG's
     "data.size",
     "data.distinct_states",
     "data.n_episodes",
