@@ -20,7 +20,7 @@ SERVER_ARTIFACTS ?= mlruns/server-artifacts
 SERVER_HOST      ?= 127.0.0.1
 SERVER_ARGS      ?=
 
-.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper gridworld-sensitivity clean
+.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper gridworld-sensitivity beyond-quick clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -52,6 +52,13 @@ paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (re
 
 gridworld-sensitivity: $(STAMP)  ## RG's Grid World bad share under 7 settings, 20 trials each (resumable; ~2 h)
 	$(BIN)/python -m tdrg.train -m +experiment=gridworld_sensitivity $(SENSITIVITY_ARGS)
+
+BEYOND := baird baird_residual baird_mlp target_network gridworld_slip
+beyond-quick: $(STAMP)  ## the experiments beyond the paper at quick scale into mlruns/ (docs/experiments.md)
+	@for e in $(BEYOND); do \
+	  echo "== +experiment=$$e"; \
+	  $(BIN)/python -m tdrg.train -m +experiment=$$e scale=quick train.progress=false $(BEYOND_ARGS) || exit 1; \
+	done
 
 paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its cost estimate first)
 	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)

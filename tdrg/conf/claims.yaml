@@ -512,3 +512,130 @@ claims:
     method: bsg
     condition: "goal_lowest == 1"
     paper: {k: 1, n: 1}
+  # --- beyond the paper: the textbook counterpoints, judged by the same rules (docs/report.md)
+  - id: baird_td_diverges
+    experiment: baird
+    figure: B1
+    text: "Baird 1995; Sutton & Barto 2018 §11.2: on Baird's star, off-policy semi-gradient TD's weights grow without bound (the weights and the loss both grow)"
+    kind: conjunction
+    of: [baird_td_weights_grow, baird_td_loss_grows]
+  - id: baird_td_weights_grow
+    experiment: baird
+    figure: B1
+    text: "Sutton & Barto 2018 §11.2 (Fig. 11.2): with the classic linear features and the expected update, semi-gradient TD's weights grow without bound (here: to over 1000 times their initial norm within the run)"
+    kind: all
+    method: td
+    condition: "weight_growth > 1000"
+    failed: meet  # the guard stops a Baird run only on NaN/inf: its weights overflowed
+    paper: {k: 1, n: 1}  # the textbook's one figure: every init diverges
+  - id: baird_td_loss_grows
+    experiment: baird
+    figure: B1
+    text: "Baird 1995: TD's Bellman residual on the star grows with its weights (log10 loss, late half minus early half, increasing)"
+    kind: trend
+    metric: loss
+    method: td
+    direction: increasing
+  - id: baird_rg_converges
+    experiment: baird
+    figure: B1
+    text: "Baird 1995: residual gradient converges on the star: its loss falls toward 0 and its weights stay bounded"
+    kind: conjunction
+    of: [baird_rg_loss_falls, baird_rg_weights_bounded]
+  - id: baird_rg_loss_falls
+    experiment: baird
+    figure: B1
+    text: "Baird 1995: residual gradient's Bellman residual on the star falls toward 0 (log10 loss, late half minus early half, decreasing)"
+    kind: trend
+    metric: loss
+    method: rg
+    direction: decreasing
+  - id: baird_rg_weights_bounded
+    experiment: baird
+    figure: B1
+    text: "Baird 1995: residual gradient's weights stay bounded on the star (final norm under twice the initial: gradient descent on RG's convex quadratic at a stable step never leaves the initial norm)"
+    kind: all
+    method: rg
+    condition: "weight_growth < 2"
+    paper: {k: 1, n: 1}  # Baird's one run
+  - id: slip_rg_farther_p01
+    experiment: gridworld_slip
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: in a stochastic MDP single-sample RG minimises E[δ²], not the Bellman error, and converges to the wrong values: at slip 0.1 RG's distance to V* (max over non-terminal cells) is larger than TD's, pair by pair"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: rg
+    b: td
+    direction: greater
+  - id: slip_rg_ds_near_td_p01
+    experiment: gridworld_slip
+    figure: B3
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.1 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: td
+    b: rg_ds
+    direction: greater_equal
+    margin: 0.05  # 5 % of the goal reward r_G = 1
+  - id: slip_td_policy_optimal_p01
+    experiment: gridworld_slip
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.1: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    kind: all
+    method: td
+    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    paper: {k: 1, n: 1}  # the textbook's statement
+  - id: slip_rg_farther_p02
+    experiment: gridworld_slip_p02
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: in a stochastic MDP single-sample RG minimises E[δ²], not the Bellman error, and converges to the wrong values: at slip 0.2 RG's distance to V* (max over non-terminal cells) is larger than TD's, pair by pair"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: rg
+    b: td
+    direction: greater
+  - id: slip_rg_ds_near_td_p02
+    experiment: gridworld_slip_p02
+    figure: B3
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.2 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: td
+    b: rg_ds
+    direction: greater_equal
+    margin: 0.05  # 5 % of the goal reward r_G = 1
+  - id: slip_td_policy_optimal_p02
+    experiment: gridworld_slip_p02
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.2: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    kind: all
+    method: td
+    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    paper: {k: 1, n: 1}  # the textbook's statement
+  - id: slip_rg_farther_p03
+    experiment: gridworld_slip_p03
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: in a stochastic MDP single-sample RG minimises E[δ²], not the Bellman error, and converges to the wrong values: at slip 0.3 RG's distance to V* (max over non-terminal cells) is larger than TD's, pair by pair"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: rg
+    b: td
+    direction: greater
+  - id: slip_rg_ds_near_td_p03
+    experiment: gridworld_slip_p03
+    figure: B3
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.3 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    kind: paired
+    metric: vstar_distance_mdp
+    a: td
+    b: rg_ds
+    direction: greater_equal
+    margin: 0.05  # 5 % of the goal reward r_G = 1
+  - id: slip_td_policy_optimal_p03
+    experiment: gridworld_slip_p03
+    figure: B3
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.3: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    kind: all
+    method: td
+    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    paper: {k: 1, n: 1}  # the textbook's statement

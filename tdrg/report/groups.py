@@ -48,6 +48,7 @@ NOT_NUMBERS = (
     "device",
     "scale.note",
     "data.cache_dir",
+    "data.second_next",  # follows from method.name (rg_ds): its runs pair with TD's and RG's
     "data.size",
     "data.distinct_states",
     "data.n_episodes",
@@ -214,8 +215,9 @@ def groups(
     `experiments`: the candidates to match (default: every preset of tdrg.paper);
     `pool_seeds`: one group across seed bases (held-out seeds judged with the others)."""
     from tdrg.paper import EXPERIMENTS
+    from tdrg.report.beyond import BEYOND_EXPERIMENTS
 
-    cands = list(experiments or EXPERIMENTS)
+    cands = list(experiments or (*EXPERIMENTS, *BEYOND_EXPERIMENTS))
     runs, other = counted(store)
     if runs.empty:
         return []

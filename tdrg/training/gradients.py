@@ -28,6 +28,7 @@ def method_weights(name: str, phi: float = 0.5) -> MethodWeights:
         "rg": MethodWeights(1.0, 1.0),
         "bsg": MethodWeights(0.0, 1.0),
         "residual": MethodWeights(1.0, float(phi)),
+        "rg_ds": MethodWeights(1.0, 1.0),  # RG, its bootstrap gradient on a second next state
     }
     if name not in table:
         raise ValueError(f"unknown method {name!r}; choose one of: {', '.join(table)}")
@@ -63,3 +64,56 @@ def bellman_loss(
         boot = boot * bootstrap_mask
     delta = _weighted(q_sa, weights.prediction) - rewards - gamma * boot
     return delta.square().mean(dim=-1)
+
+
+def _boot(q_next: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    v = q_next.max(dim=-1).values
+    return v if mask is None else v * mask
+
+
+def target_bellman_loss(
+    q_sa: torch.Tensor,
+    q_next: torch.Tensor,
+    t_sa: torch.Tensor,
+    t_next: torch.Tensor,
+    rewards: torch.Tensor,
+    gamma: float,
+    weights: MethodWeights,
+    bootstrap_mask: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """The family with target networks on both sides (t_*: the target net's Q, no gradient).
+
+    Its gradient is w_p·2δ_f·dQ(s,a) − w_b·2γ·δ_b·d max Q(s',.), δ_f = Q(s,a) − r − γ max T(s')
+    and δ_b = T(s,a) − r − γ max Q(s'): DQN's TD for (1, 0), Zhang, Boehmer & Whiteson's
+    bidirectional target network for the residual family. Its value is the online net's true
+    Bellman residual (what `bellman_loss` gives), so logged losses mean the same as without.
+    """
+    v_next, tv_next = _boot(q_next, bootstrap_mask), _boot(t_next, bootstrap_mask).detach()
+    forward = (q_sa - rewards - gamma * tv_next).square()
+    backward = (t_sa.detach() - rewards - gamma * v_next).square()
+    descended = (weights.prediction * forward + weights.bootstrap * backward).mean(dim=-1)
+    true = (q_sa - rewards - gamma * v_next).square().mean(dim=-1)
+    return descended + (true - descended).detach()
+
+
+def double_sample_loss(
+    q_sa: torch.Tensor,
+    q_next: torch.Tensor,
+    rewards: torch.Tensor,
+    gamma: float,
+    groups: torch.Tensor,
+    n_groups: int,
+    bootstrap_mask: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """RG with double sampling, full batch: `groups` (N,) numbers each row's (s, a); its
+    samples are independent draws of s'. The gradient is the mean over every pair (j, k) of
+    draws of one (s, a), taken independently, of δ_j · dδ_k: the gradient of the squared mean
+    residual per (s, a), weighted by its rows, which is unbiased for the mean squared Bellman
+    error of the dataset's model (single-sample RG's E[δ²] adds the variance of the target).
+    The value is the mean squared sample residual, as every method logs."""
+    delta = q_sa - rewards - gamma * _boot(q_next, bootstrap_mask)
+    sums = delta.new_zeros((*delta.shape[:-1], n_groups)).index_add(-1, groups, delta)
+    counts = torch.bincount(groups, minlength=n_groups).to(delta.dtype)
+    msbe = (sums.square() / counts).sum(dim=-1) / delta.shape[-1]
+    true = delta.square().mean(dim=-1)
+    return msbe + (true - msbe).detach()
