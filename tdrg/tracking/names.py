@@ -105,6 +105,8 @@ EVAL_METRICS = (
     "vstar_distance",
     "vstar_distance_mdp",
     "policy_agreement",
+    "weight_norm",
+    "value_error",
 )
 FINAL_METRICS = (
     "final_loss",
@@ -117,6 +119,11 @@ FINAL_METRICS = (
     "regime_VT_below",
     "goal_reached",
     "threshold",
+    "final_weight_norm",
+    "weight_growth",
+    "slip_success_rate",
+    "slip_success_optimal",
+    "slip_success_gap",
 )
 TIME_METRICS = ("train_seconds", "eval_seconds", "tracking_seconds")
 NOT_LOGGED = ("robust_reward",)
