@@ -32,7 +32,8 @@ KNOBS = [
     "MLFLOW_HTTP_REQUEST_TIMEOUT",
 ]
 TIMING = {"train_seconds", "eval_seconds", "tracking_seconds"}
-"""Wall-time metrics: the only ones two runs of one config do not share bit for bit."""
+"""Wall-time metrics (`time/…` now), with the machine's `system/…` ones the only metrics two
+runs of one config do not share bit for bit."""
 JOB = [
     "env=gridworld",
     "train.steps=6000",
@@ -294,7 +295,7 @@ def _points(client: MlflowClient, run_id: str) -> dict[str, list[tuple[int, floa
     run = client.get_run(run_id)
     out = {}
     for key in run.data.metrics:
-        if key not in TIMING:
+        if key not in TIMING and not key.startswith(("time/", "system/")):
             hist = client.get_metric_history(run_id, key)
             out[key] = sorted((m.step, _v(m.value)) for m in hist)
     return out
