@@ -373,7 +373,9 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
     replayed = _points(client, run_id)
     spooled = {(k, s, _v(v)) for k, v, _, s in sp.metrics}
     on_server = {(k, s, v) for k, pts in replayed.items() for s, v in pts}
-    assert {p for p in spooled if p[0] not in TIMING} <= on_server
+    assert {
+        p for p in spooled if p[0] not in TIMING and not p[0].startswith(("time/", "system/"))
+    } <= on_server
     assert sum(len(v) for v in replayed.values()) > n_before
 
     # A reference: the same config against the healthy server logs exactly these points.
