@@ -404,7 +404,7 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
             out |= files(rid, f.path) if f.is_dir else {f.path}
         return out
 
-    assert files(run_id) == files(ref_run.info.run_id) >= {"config.yaml", "model/state_dict.pt"}
+    assert files(run_id) == files(ref_run.info.run_id) >= {"config.yaml", "model/MLmodel"}
     assert [d.dataset.digest for d in after.inputs.dataset_inputs] == [
         d.dataset.digest for d in ref_run.inputs.dataset_inputs
     ]
