@@ -32,7 +32,8 @@ KNOBS = [
     "MLFLOW_HTTP_REQUEST_TIMEOUT",
 ]
 TIMING = {"train_seconds", "eval_seconds", "tracking_seconds"}
-"""Wall-time metrics: the only ones two runs of one config do not share bit for bit."""
+"""Wall-time metrics (`time/…` now), with the machine's `system/…` ones the only metrics two
+runs of one config do not share bit for bit."""
 JOB = [
     "env=gridworld",
     "train.steps=6000",
@@ -294,7 +295,7 @@ def _points(client: MlflowClient, run_id: str) -> dict[str, list[tuple[int, floa
     run = client.get_run(run_id)
     out = {}
     for key in run.data.metrics:
-        if key not in TIMING:
+        if key not in TIMING and not key.startswith(("time/", "system/")):
             hist = client.get_metric_history(run_id, key)
             out[key] = sorted((m.step, _v(m.value)) for m in hist)
     return out
@@ -372,7 +373,9 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
     replayed = _points(client, run_id)
     spooled = {(k, s, _v(v)) for k, v, _, s in sp.metrics}
     on_server = {(k, s, v) for k, pts in replayed.items() for s, v in pts}
-    assert {p for p in spooled if p[0] not in TIMING} <= on_server
+    assert {
+        p for p in spooled if p[0] not in TIMING and not p[0].startswith(("time/", "system/"))
+    } <= on_server
     assert sum(len(v) for v in replayed.values()) > n_before
 
     # A reference: the same config against the healthy server logs exactly these points.
@@ -401,7 +404,7 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
             out |= files(rid, f.path) if f.is_dir else {f.path}
         return out
 
-    assert files(run_id) == files(ref_run.info.run_id) >= {"config.yaml", "model/state_dict.pt"}
+    assert files(run_id) == files(ref_run.info.run_id) >= {"config.yaml", "model/MLmodel"}
     assert [d.dataset.digest for d in after.inputs.dataset_inputs] == [
         d.dataset.digest for d in ref_run.inputs.dataset_inputs
     ]
