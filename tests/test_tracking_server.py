@@ -147,7 +147,7 @@ def test_retry_seconds_must_be_positive(value: str) -> None:
     register()
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         d = compose(config_name="config", overrides=[f"tracking.retry_seconds={value}"])
-    with pytest.raises(ConfigError, match="tracking.retry_seconds must be positive"):
+    with pytest.raises(ConfigError, match=r"tracking.retry_seconds must be in \(0, 3600"):
         to_config(d)
 
 
