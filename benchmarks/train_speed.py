@@ -239,6 +239,7 @@ def final_policies(uri: str) -> pd.DataFrame:
     from mlflow.tracking import MlflowClient
 
     from tdrg.envs.gridworld import GridWorld
+    from tdrg.tracking.names import legacy_metric
 
     os.environ["MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR"] = "false"
     live = ~GridWorld().terminal_mask
@@ -246,6 +247,10 @@ def final_policies(uri: str) -> pd.DataFrame:
     client = MlflowClient(uri)
     exps = [e.experiment_id for e in client.search_experiments()]
     runs = mlflow.search_runs(experiment_ids=exps)
+    runs = runs[runs["tags.tdrg.git_commit"].notna()]  # the training runs, not the sweep's parent
+    runs = runs.rename(
+        columns=lambda c: f"metrics.{legacy_metric(c[8:])}" if c[:8] == "metrics." else c
+    )
     rows = []
     with tempfile.TemporaryDirectory() as d:
         for _, r in runs.iterrows():

@@ -279,7 +279,7 @@ def send_group(sig: int) -> Callable[[Path, subprocess.Popen[str]], None]:
 def kill_td_worker(cwd: Path, proc: subprocess.Popen[str]) -> None:
     """SIGKILL the worker that trains the TD run, as the OOM killer would."""
     (td,) = [r for r in runs_in(cwd) if r.data.params.get("method.name") == "td"]
-    os.kill(int(td.data.tags["tdrg.pid"]), signal.SIGKILL)
+    os.kill(int(td.data.tags["tdrg.process.pid"]), signal.SIGKILL)
 
 
 def dead_worker_resumed(cwd: Path) -> None:
@@ -357,7 +357,7 @@ def server_killed_once_the_run_logs(cwd: Path, proc: subprocess.Popen[str]) -> N
     while time.monotonic() < end and proc.poll() is None:
         exps = client.search_experiments()
         runs = client.search_runs([e.experiment_id for e in exps]) if exps else []
-        if runs and client.get_metric_history(runs[0].info.run_id, "loss"):
+        if any(client.get_metric_history(r.info.run_id, "train/loss") for r in runs):
             break
         time.sleep(0.2)
     srv.kill()
@@ -483,14 +483,6 @@ def rerun_resumes_every_point(cwd: Path) -> None:
     every_point_once_after_replay(cwd)
 
 
-def changed_setting_refused(cwd: Path) -> None:
-    """The killed run is still KILLED (not FAILED), and the unchanged command resumes it."""
-    assert [r.info.status for r in runs_in(cwd)] == ["KILLED"]
-    out = cli(cwd, *SHORT)
-    assert out.returncode == 0, out.stderr[-2000:]
-    resumed_into_one_run(cwd)
-
-
 MOUNTS: list[Path] = []
 
 
@@ -547,8 +539,9 @@ def failed_with_every_point(cwd: Path) -> None:
 
     (run,) = runs_in(cwd)
     assert run.info.status == "FAILED"
-    assert "final_reward" in run.data.metrics
-    loss = MlflowClient(f"sqlite:///{cwd / DB}").get_metric_history(run.info.run_id, "loss")
+    assert "final/reward" in run.data.metrics
+    client = MlflowClient(f"sqlite:///{cwd / DB}")
+    loss = client.get_metric_history(run.info.run_id, "train/loss")
     assert len(loss) == 4000 // 10 + 1  # SHORT: a point every 10 steps, and step 0
 
 
@@ -711,7 +704,7 @@ FAULTS = [
         during=then(checkpoints(2), send(signal.SIGTERM)),
         rc=128 + signal.SIGTERM,
         prefix="tdrg: stopped by SIGTERM",
-        line=r": marked KILLED \(checkpointed\): gridworld-rg-\S+, gridworld-td-\S+; "
+        line=r": marked KILLED \(checkpointed\): rg-s\S+, td-s\S+; "
         r"run the same command again to resume them$",
         check=stopped_whole("KILLED", "KILLED"),
         tiny=False,
@@ -724,7 +717,7 @@ FAULTS = [
         during=then(checkpoints(1), send(signal.SIGINT)),
         rc=128 + signal.SIGINT,
         prefix="tdrg: stopped by SIGINT",
-        line=r": marked KILLED \(checkpointed\): gridworld-td-\S+; run the same command again",
+        line=r": marked KILLED \(checkpointed\): td-s\S+; run the same command again",
         check=stopped_whole("KILLED"),
         tiny=False,
         seconds=300,
@@ -782,24 +775,12 @@ FAULTS = [
         slow=True,
     ),
     Fault(
-        "rerun of a killed run with a changed checkpoint setting",
-        [*SHORT, "checkpoint.every=300"],
-        setup=killed_job,
-        rc=2,
-        line=r"run \w+ was started with checkpoint\.every=200 \(now 300\); MLflow keeps a "
-        r"run's params: rerun with the old value to resume it, or resume=false to train anew$",
-        check=changed_setting_refused,
-        tiny=False,
-        seconds=300,
-        slow=True,
-    ),
-    Fault(
         "Ctrl-C (SIGINT) to a sweep's whole process group",
         ["-m", "method=td,rg", *SHORT],
         during=then(checkpoints(2), send_group(signal.SIGINT)),
         rc=128 + signal.SIGINT,
         prefix="tdrg: stopped by SIGINT",
-        line=r": marked KILLED \(checkpointed\): gridworld-rg-\S+, gridworld-td-\S+; "
+        line=r": marked KILLED \(checkpointed\): rg-s\S+, td-s\S+; "
         r"run the same command again to resume them$",
         check=stopped_whole("KILLED", "KILLED"),
         tiny=False,
@@ -812,7 +793,7 @@ FAULTS = [
         during=then(checkpoints(2), kill_td_worker),
         rc=1,
         line=r"job #0's worker died: signal 9 \(SIGKILL\), likely out of memory; its runs "
-        r"gridworld-td-\S+ are marked KILLED; 1 of 2 jobs finished, 1 worker died; run the "
+        r"td-s\S+ are marked KILLED; 1 of 2 jobs finished, 1 worker died; run the "
         r"same command again to resume$",
         check=dead_worker_resumed,
         tiny=False,

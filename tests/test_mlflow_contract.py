@@ -73,6 +73,8 @@ def test_a_run_logs_every_documented_name(tmp_path: Path, env: str, setting: str
             ("Grid World" in when and env != "gridworld")
             or ("Cart Pole" in when and env != "cartpole")
             or (when.strip().startswith("online") and setting != "online")
+            or ("env=baird" in when and env != "baird")
+            or "env.slip" in when  # these runs have no slip
         ):
             continue
         key = name.replace("{ii}", "00")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
 
+from tdrg.tracking.names import metric_name
 from tests.test_train_cli import TINY, cli, runs_in
 
 SHORT = ["train.steps=200", "train.log_every=20", "eval.every=50", "eval.draws=1"]
@@ -20,7 +21,7 @@ def by_name(cwd: Path) -> dict[str, object]:
 
 def history(cwd: Path, run_id: str, key: str) -> list[float]:
     client = MlflowClient(f"sqlite:///{cwd}/mlruns/mlflow.db")
-    return [m.value for m in client.get_metric_history(run_id, key)]
+    return [m.value for m in client.get_metric_history(run_id, metric_name(key) or key)]
 
 
 def artifacts(cwd: Path, run_id: str, path: str | None = None) -> set[str]:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from tdrg.tracking import replay, spool
 from tdrg.tracking.liveness import gone_reason
-from tdrg.tracking.names import SWEEP_ENV, TAG_PID, TAG_REASON, TAG_SWEEP
+from tdrg.tracking.names import SWEEP_ENV, TAG_COMMIT, TAG_PID, TAG_REASON, TAG_SWEEP
 
 log = logging.getLogger(__name__)
 
@@ -53,6 +53,11 @@ def _runs(uri: str, sweep: str) -> list[tuple[str, str]]:
     out = []
     for r in sorted(runs, key=lambda r: r.info.run_name or ""):
         tags, status = r.data.tags, r.info.status
+        if TAG_COMMIT not in tags:  # the sweep's parent run (this process): not a job's run
+            if status == "RUNNING" and tags.get(TAG_PID) == str(os.getpid()):
+                client.set_tag(r.info.run_id, TAG_REASON, "KILLED: the sweep was stopped")
+                client.set_terminated(r.info.run_id, "KILLED")
+            continue
         if status == "RUNNING" and (why := gone_reason(tags)) is not None:
             client.set_tag(r.info.run_id, TAG_REASON, f"KILLED: {why} (found by tdrg)")
             client.set_terminated(r.info.run_id, "KILLED")

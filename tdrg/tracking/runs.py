@@ -249,7 +249,11 @@ class TrackedRun:
             self.set_tags(tags)
             if TAG_REASON in self.run.data.tags:  # why it stopped last time: no longer true
                 client.delete_tag(run_id, TAG_REASON)
-        self._monitor = self._system_metrics() if system_metrics and self.spool is None else None
+        # one monitor per process: the members of a stacked job share the machine it measures
+        alone = not MONITORED
+        self._monitor = (
+            self._system_metrics() if system_metrics and alone and self.spool is None else None
+        )
 
     def _system_metrics(self) -> Any:
         """MLflow's system-metrics thread for this run (None where it cannot start)."""
@@ -264,6 +268,7 @@ class TrackedRun:
                 tracking_uri=str(self.client.tracking_uri),
             )
             monitor.start()
+            MONITORED.add(self.run_id)
             return monitor
         except Exception as e:  # psutil missing, ...: the run goes on without them
             log.debug("no system metrics for run %s: %s", self.run_id, e)
@@ -273,6 +278,7 @@ class TrackedRun:
         if self._monitor is not None:
             self._monitor.finish()
             self._monitor = None
+            MONITORED.discard(self.run_id)
 
     def fail(self, error: BaseException) -> None:
         """Mark the run FAILED with `error` when it closes (one member of a stacked group)."""
@@ -558,6 +564,10 @@ def _last_steps(client: Any, run_id: str) -> dict[str, int]:
     """The last logged step of each metric key of a run."""
     keys = client.get_run(run_id).data.metrics
     return {k: max(m.step for m in client.get_metric_history(run_id, k)) for k in keys}
+
+
+MONITORED: set[str] = set()
+"""Runs of this process whose system metrics are being logged (at most one at a time)."""
 
 
 class Experiment:

@@ -122,5 +122,5 @@ def test_baird_preset_is_judged_and_drawn(tmp_path: Path) -> None:
     assert rows["baird_td_weights_grow"]["verdict"] == "inconclusive"
     assert rows["baird_rg_weights_bounded"]["verdict"] == "inconclusive"
     page = (tmp_path / "rep" / "index.html").read_text()
-    assert "<h2 id='beyond'>Beyond the paper</h2>" in page and "B1.png" in page
+    assert "<h2 id='beyond'>Beyond the paper</h2>" in page and "alt='B1'" in page
     assert (tmp_path / "rep" / "B1.png").stat().st_size > 10_000
