@@ -191,8 +191,11 @@ def test_training_into_a_real_mlflow_server_on_loopback(tmp_path: Path) -> None:
         assert out.returncode == 0, out.stderr[-3000:]
         client = MlflowClient(uri)
         exp = client.get_experiment_by_name("tdrg-gridworld")
-        runs = client.search_runs([exp.experiment_id])
+        every = client.search_runs([exp.experiment_id])
+        runs = [r for r in every if "tdrg.git_commit" in r.data.tags]  # not the sweep's parent
         assert sorted(r.info.status for r in runs) == ["FINISHED", "FINISHED"]
+        (parent,) = [r for r in every if r not in runs]
+        assert {r.data.tags["mlflow.parentRunId"] for r in runs} == {parent.info.run_id}
         assert "config.yaml" in {f.path for f in client.list_artifacts(runs[0].info.run_id)}
         assert any((tmp_path / "server-artifacts").rglob("state_dict.pt"))
     finally:
