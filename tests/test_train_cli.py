@@ -197,7 +197,7 @@ def test_training_into_a_real_mlflow_server_on_loopback(tmp_path: Path) -> None:
         (parent,) = [r for r in every if r not in runs]
         assert {r.data.tags["mlflow.parentRunId"] for r in runs} == {parent.info.run_id}
         assert "config.yaml" in {f.path for f in client.list_artifacts(runs[0].info.run_id)}
-        assert any((tmp_path / "server-artifacts").rglob("state_dict.pt"))
+        assert any((tmp_path / "server-artifacts").rglob("MLmodel"))  # the logged model
     finally:
         server.terminate()
         server.wait(timeout=30)

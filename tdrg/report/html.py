@@ -76,7 +76,7 @@ def strip(values: list[float], band: tuple[float, float], target: float) -> str:
     return "".join(parts)
 
 
-def _row(v, e) -> str:
+def _row(v, e, runs=None) -> str:
     c = v.claim
     ours = e(v.ours)
     if v.values and v.band is not None and v.target is not None:
@@ -98,10 +98,18 @@ def _row(v, e) -> str:
     return (
         f"<tr class='{_cls(v.verdict)}'><td>{e(c.figure)}</td><td><b>{e(c.id)}</b> "
         f"<span class='ex'>({e(c.kind)})</span><br>{e(c.text)}</td>"
-        f"<td>{_group_link(v, e)}</td>"
+        f"<td>{_group_link(v, e)}{_verdict_runs(runs, e)}</td>"
         f"<td class='v'>{e(v.verdict)}{holm}</td><td>{ours}{''.join(notes)}</td>"
         f"<td>{e(v.paper)}</td></tr>"
     )
+
+
+def _verdict_runs(runs, e) -> str:
+    """The runs behind a verdict row, each linked to its MLflow page (folded: '14 runs')."""
+    line = _runs_line(runs, e)
+    if not line:
+        return ""
+    return f"<details><summary>{len(runs)} runs</summary>{line}</details>"
 
 
 def _group_link(v, e) -> str:
@@ -166,7 +174,8 @@ def page(
     judged = [v for v in verdicts if v.verdict != stats.NOT_RUN]
     not_run = [v for v in verdicts if v.verdict == stats.NOT_RUN]
     out = _head(meta, tally(verdicts), left_out, groups)
-    out += [_row(v, e) for v in judged]
+    runs_of = {g.key: g.runs for g in groups}
+    out += [_row(v, e, runs_of.get(getattr(v, "group_key", ""))) for v in judged]
     out.append("</tbody></table>")
     out += _groups(groups, families or {}, summaries or {}, group_figs or {})
     out.append("<h2 id='figures'>Figures</h2>")

@@ -158,3 +158,24 @@ def test_sensitivity_groups_stand_apart_from_the_paper_claims(tmp_path) -> None:
     rows = bad_share.settings(s, gs, 38 / 80)
     assert sorted(r.label for r in rows) == ["the quick preset", "train.lr=0.0003"]
     assert all(r.n == 2 and 0 <= r.k <= 2 for r in rows)
+
+
+def test_a_verdict_row_links_each_of_its_runs() -> None:
+    import html as h
+
+    from tdrg.report import html as page
+    from tdrg.report.verdicts import Verdict
+
+    c = next(c for c in claims.load() if c.id == "td_more_reward_gridworld")
+    v = Verdict(c, "group label", "reproduced", "ours", "paper", group_key="k")
+    runs = pd.DataFrame(
+        {
+            "run_id": ["a1", "b2"],
+            "experiment_id": ["3", "3"],
+            "tags.mlflow.runName": ["td-s0", "rg-s0"],
+        }
+    )
+    row = page._row(v, h.escape, runs)
+    assert "<summary>2 runs</summary>" in row
+    assert "href='#/experiments/3/runs/a1'" in row and "href='#/experiments/3/runs/b2'" in row
+    assert "<details>" not in page._row(v, h.escape, None)
