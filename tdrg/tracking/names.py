@@ -6,6 +6,7 @@ nothing of tdrg, so whoever reads the store (tdrg/report) can take every name fr
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from urllib.parse import unquote
 
@@ -190,3 +191,17 @@ def sqlite_path(uri: str) -> Path | None:
     if not uri.startswith("sqlite:///"):
         return None
     return Path(unquote(uri[len("sqlite:///") :]))
+
+
+def error_chain(error: BaseException) -> Iterator[BaseException]:
+    """`error` and every error it was raised from or during (`__cause__`, `__context__`,
+    SQLAlchemy's `.orig`), each once: MLflow and SQLAlchemy wrap the error that says why."""
+    seen: set[int] = set()
+    stack: list[BaseException | None] = [error]
+    while stack:
+        e = stack.pop()
+        if e is None or id(e) in seen:
+            continue
+        seen.add(id(e))
+        yield e
+        stack += [e.__cause__, e.__context__, getattr(e, "orig", None)]

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tdrg.tracking.names import error_chain
+
 log = logging.getLogger(__name__)
 
 EVENTS = "events.jsonl"
@@ -105,13 +107,7 @@ def server_down(error: BaseException) -> bool:
     import urllib3.exceptions as u3
     from mlflow.exceptions import MlflowException, RestException
 
-    seen: set[int] = set()
-    stack: list[BaseException | None] = [error]
-    while stack:
-        e = stack.pop()
-        if e is None or id(e) in seen:
-            continue
-        seen.add(id(e))
+    for e in error_chain(error):
         if isinstance(
             e,
             requests.ConnectionError
@@ -136,7 +132,6 @@ def server_down(error: BaseException) -> bool:
             answered = isinstance(e, RestException) or text.startswith("API request to endpoint")
             if answered and e.get_http_status_code() >= 500:
                 return True
-        stack += [e.__cause__, e.__context__]
     return False
 
 

@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tdrg.tracking.names import TrackingError
+from tdrg.tracking.names import TrackingError, error_chain
 
 log = logging.getLogger(__name__)
 
@@ -290,17 +290,7 @@ STORE_CAUSES = (
 def sqlite_error(error: BaseException) -> BaseException | None:
     """SQLite's own error somewhere in `error`'s chain (SQLAlchemy wraps it in its own, and
     MLflow wraps that with SQLAlchemy's hints), or None: not a failure of the database."""
-    seen: set[int] = set()
-    stack: list[BaseException | None] = [error]
-    while stack:
-        e = stack.pop()
-        if e is None or id(e) in seen:
-            continue
-        seen.add(id(e))
-        if isinstance(e, sqlite3.Error):
-            return e
-        stack += [e.__cause__, e.__context__, getattr(e, "orig", None)]
-    return None
+    return next((e for e in error_chain(error) if isinstance(e, sqlite3.Error)), None)
 
 
 def store_cause(error: BaseException) -> str:

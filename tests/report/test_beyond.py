@@ -8,32 +8,17 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf, open_dict
 
-from tdrg.config import register, to_config
+from tdrg.config import register
 from tdrg.report import beyond_figures
 from tdrg.report.__main__ import main as report_main
 from tdrg.report.beyond import BEYOND_EXPERIMENTS
 from tdrg.report.query import Store
 from tdrg.tracking.names import TAG_COMMIT, TAG_EXPERIMENT, column
-from tdrg.train import CONF_DIR
+from tests.test_experiments import composed
 from tests.test_train_cli import cli
 
 register()
-
-
-def composed(name: str, scale: str, *overrides: str):
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        d = compose(
-            config_name="config",
-            overrides=[f"+experiment={name}", f"scale={scale}", *overrides],
-            return_hydra_config=True,
-        )
-    params = OmegaConf.to_container(d.hydra.sweeper.params, resolve=True)
-    with open_dict(d):
-        del d["hydra"]
-    return to_config(d), params
 
 
 @pytest.mark.parametrize("name", BEYOND_EXPERIMENTS)
