@@ -19,6 +19,10 @@ def by_name(cwd: Path) -> dict[str, object]:
     return {r.info.run_name: r for r in runs_in(cwd)}
 
 
+def results(metrics: dict) -> set[str]:
+    return {k for k in metrics if not k.startswith("system/")}
+
+
 def history(cwd: Path, run_id: str, key: str) -> list[float]:
     client = MlflowClient(f"sqlite:///{cwd}/mlruns/mlflow.db")
     return [m.value for m in client.get_metric_history(run_id, metric_name(key) or key)]
