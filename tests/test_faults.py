@@ -417,6 +417,9 @@ def spooling_checkpointed(cwd: Path, proc: subprocess.Popen[str]) -> None:
     )
 
 
+LONGER = [  # SHORT for ten times as many steps: the store is overwritten well before the end
+    *[a if not a.startswith("train.steps=") else "train.steps=40000" for a in SHORT],
+]
 SPOOLED = [*SHORT, "tracking.uri={uri}", "tracking.retry_seconds=5"]
 
 
@@ -436,7 +439,7 @@ def _counts(uri: str, run_id: str) -> dict[str, int]:
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(uri)
-    keys = client.get_run(run_id).data.metrics
+    keys = [k for k in client.get_run(run_id).data.metrics if not k.startswith("system/")]
     return {k: len(client.get_metric_history(run_id, k)) for k in sorted(keys)}
 
 
@@ -862,7 +865,7 @@ FAULTS = [
     ),
     Fault(
         "store overwritten mid-run",
-        SHORT,
+        LONGER,
         during=then(checkpoints(1), overwrite_store),
         rc=1,
         line=r"tracking store failed: the database was overwritten \(file is not a database\) "
