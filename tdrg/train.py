@@ -115,12 +115,12 @@ def cli() -> None:
 def _exit_code(e: BaseException, failed: JobFailed) -> int:
     """Say why the command stopped, in one line (a traceback only for a run's own failure),
     and the exit code that goes with it."""
+    if isinstance(e, SystemExit):  # a refusal has said its line already
+        raise e
     from tdrg.run import signals
     from tdrg.tracking import TrackingError
     from tdrg.training.loop import DivergedError
 
-    if isinstance(e, SystemExit):
-        raise e
     if isinstance(e, KeyboardInterrupt):
         from tdrg.run.shutdown import stopped_line
 

@@ -16,7 +16,14 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from tdrg.config import MAX_RETRY_SECONDS, ConfigError, check_fresh_dir, check_known, refuse
+from tdrg.config import (
+    MAX_RETRY_SECONDS,
+    ConfigError,
+    check_fresh_dir,
+    check_known,
+    refuse,
+    to_config,
+)
 from tdrg.run.progress import start_sweep
 from tdrg.run.shutdown import OUTPUT_ENV, URI_ENV
 from tdrg.tracking import sweeps
@@ -42,6 +49,7 @@ class PreflightCallback(Callback):
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
         self._check(config, str(config.hydra.run.dir), "hydra.run.dir")
+        _check_values(config)
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         self._check(config, str(config.hydra.sweep.dir), "hydra.sweep.dir")
@@ -103,6 +111,18 @@ def _sweep_parent(config: DictConfig, overrides: list[str], params: dict) -> tup
     except Exception as e:  # the sweep goes on; its runs are not nested
         log.warning("no sweep parent run: %s", e)
         return None
+
+
+def _check_values(config: DictConfig) -> None:
+    """A single run's values, range-checked before the store opens (a bad value costs no
+    store start-up); what only the job can resolve is left to the job."""
+    job = OmegaConf.masked_copy(config, [k for k in config if k != "hydra"])
+    try:
+        to_config(job)
+    except ConfigError as e:
+        refuse(str(e))
+    except Exception:  # e.g. an interpolation only the running job resolves
+        pass
 
 
 def _check_writable(path: str, key: str) -> None:

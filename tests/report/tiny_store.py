@@ -17,7 +17,7 @@ COMMON = [
     "eval.draws=1",
     "eval.alphas=[0,0.1]",
     "train.progress=false",
-    "hydra.launcher.n_jobs=1",
+    "hydra/launcher=basic",
 ]
 RUNS = {
     "td_vs_rg_gridworld": ["experiment.trials.quick=2"],
