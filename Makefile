@@ -64,7 +64,7 @@ paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its
 	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)
 
 test: $(STAMP) lint  ## lint and format check, then the whole suite, slow tests included (one worker per core)
-	$(BIN)/pytest -n auto
+	$(BIN)/pytest -n auto --durations=25
 
 test-fast: $(STAMP) lint  ## lint, then the suite without the slow tests
 	$(BIN)/pytest -n auto -m "not slow"

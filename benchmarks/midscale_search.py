@@ -4,6 +4,10 @@
         [--sweep ID ...] [--last-sweeps N] [--filter "params.train.steps = '4000'"]
         [--seeds 0-9] [--pairs]
 
+Beside the paired table, per setting: TD's median final loss, the TD runs in the paper's good
+regime and the RG runs in its bad one (the `tdrg.regime` tag: V_O, V_pT and V_T against the
+threshold), which is what a setting must show to make the paper's Cart Pole numbers comparable.
+
 Per run: late mean reward = mean of the `reward` history over the evaluations in the second
 half of training (step > train.steps / 2, the final one included). Runs are grouped into
 settings by the params in SETTING_KEYS; within a setting, TD and RG of one seed are a pair
@@ -27,6 +31,7 @@ import pandas as pd
 from scipy import stats
 
 from tdrg.config import DEFAULT_STORE_URI
+from tdrg.tracking.names import legacy_metric, metric_name
 
 SETTING_KEYS = (
     "env.name",
@@ -65,11 +70,14 @@ class Row:
     n_needed: str
     cost_median: float
     cost_max: float
+    td_loss: float
+    td_good: int
+    rg_bad: int
 
 
 def late_mean_reward(client: object, run_id: str, steps: int) -> float:
     """Mean `reward` over evaluations at step > steps / 2 (NaN if there are none)."""
-    hist = client.get_metric_history(run_id, "reward")  # type: ignore[attr-defined]
+    hist = client.get_metric_history(run_id, metric_name("reward"))  # type: ignore[attr-defined]
     vals = [m.value for m in hist if m.step > steps / 2]
     return float(np.mean(vals)) if vals else math.nan
 
@@ -112,7 +120,9 @@ def load_runs(uri: str, env: str | None, sweeps: list[str], last: int, filt: str
         df = df[df[key].isin(newest)]
     if sweeps:
         df = df[df[key].isin(sweeps)]
-    df = df.copy()
+    df = df.rename(  # the logged names (eval/reward, ...) to the report's
+        columns=lambda c: f"metrics.{legacy_metric(c[8:])}" if c.startswith("metrics.") else c
+    ).copy()
     df["seed"] = df["params.seed"].astype(int)
     df["cost"] = df["metrics.train_seconds"] + df["metrics.eval_seconds"]
     df["late"] = [
@@ -196,6 +206,9 @@ def paired_rows(df: pd.DataFrame, show_pairs: bool) -> list[Row]:
                 n_needed=needed_pairs(d),
                 cost_median=float(cost.median()),
                 cost_max=float(cost.max()),
+                td_loss=float(td.loc[seeds, "metrics.final_loss"].median()),
+                td_good=int((td.loc[seeds, "tags.tdrg.regime"] == "good").sum()),
+                rg_bad=int((rg.loc[seeds, "tags.tdrg.regime"] == "bad").sum()),
             )
         )
     return rows
@@ -204,15 +217,17 @@ def paired_rows(df: pd.DataFrame, show_pairs: bool) -> list[Row]:
 def markdown(rows: list[Row]) -> str:
     head = (
         "| setting | seeds | TD late | RG late | mean TD − RG [95 % CI] | TD / RG / tie "
-        "| Wilcoxon p (1-sided) | pairs for 80 % power | s per run (median, max) |\n"
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| Wilcoxon p (1-sided) | pairs for 80 % power | s per run (median, max) "
+        "| TD final loss (median) | TD good / RG bad |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )
     lines = [head]
     for r in rows:
         lines.append(
             f"| {r.setting} | {r.seeds} | {r.td:.1f} | {r.rg:.1f} "
             f"| {r.mean_d:+.1f} [{r.lo:+.1f}, {r.hi:+.1f}] | {r.n_td} / {r.n_rg} / {r.n_tie} "
-            f"| {r.p_wilcoxon:.3g} | {r.n_needed} | {r.cost_median:.0f}, {r.cost_max:.0f} |"
+            f"| {r.p_wilcoxon:.3g} | {r.n_needed} | {r.cost_median:.0f}, {r.cost_max:.0f} "
+            f"| {r.td_loss:.3g} | {r.td_good} / {r.rg_bad} of {r.n} |"
         )
     return "\n".join(lines)
 

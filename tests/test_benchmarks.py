@@ -44,3 +44,21 @@ def test_train_speed_prints_the_step_table_and_compares_both_sweeps(tmp_path: Pa
 def test_gpu_check_smoke_runs_every_path_on_the_cpu(tmp_path: Path) -> None:
     text = script("gpu_check.py", "--smoke", "--steps", "20", "--time-steps", "2", cwd=tmp_path)
     assert "CPU (smoke run)" in text
+
+
+@pytest.mark.slow
+def test_midscale_search_tables_a_real_cartpole_sweep(tmp_path: Path) -> None:
+    from tests.report import tiny_store
+
+    uri = tiny_store.build(tmp_path / "store", {"td_vs_rg_cartpole": ["experiment.trials.quick=3"]})
+    text = script("midscale_search.py", "--uri", uri, "--env", "cartpole", "--pairs", cwd=tmp_path)
+    (row,) = [line for line in text.splitlines() if line.startswith("| hidden=")]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1] == "10-12"  # the preset's held-out seeds
+    td_wins, rg_wins, ties = (int(x) for x in cells[5].split(" / "))
+    assert td_wins + rg_wins + ties == 3
+    assert float(cells[9]) > 0  # TD's median final loss
+    good, bad = cells[10].removesuffix(" of 3").split(" / ")
+    assert 0 <= int(good) <= 3 and 0 <= int(bad) <= 3
+    pairs = [line.split("|")[1].strip() for line in text.splitlines() if line[:3] == "| 1"]
+    assert pairs == ["10", "11", "12"]  # --pairs: one line per seed

@@ -163,6 +163,7 @@ def kill_during_schema_creation(code: str) -> Callable[[Path], None]:
             capture_output=True,
             text=True,
             timeout=300,
+            env={**os.environ, "TDRG_CACHE_DIR": str(cwd / "no-cache")},  # migrate, not copy
         )
         assert out.returncode == 0, out.stdout + out.stderr
 
@@ -361,27 +362,6 @@ def server_killed_once_the_run_logs(cwd: Path, proc: subprocess.Popen[str]) -> N
             break
         time.sleep(0.2)
     srv.kill()
-
-
-def replayed_into_the_restarted_server(cwd: Path) -> None:
-    from mlflow.tracking import MlflowClient
-
-    srv = SERVERS.pop(cwd).start()
-    try:
-        (where,) = cwd.glob("multirun/single/*/unsent/*")
-        out = subprocess.run(
-            [sys.executable, "-m", "tdrg.tracking", "replay", str(where)],
-            cwd=cwd,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        assert out.returncode == 0, out.stderr[-2000:]
-        client = MlflowClient(srv.uri)
-        runs = client.search_runs([e.experiment_id for e in client.search_experiments()])
-        assert [r.info.status for r in runs] == ["FINISHED"]
-    finally:
-        srv.kill()
 
 
 def _server_runs(uri: str) -> list[Any]:
@@ -738,20 +718,7 @@ FAULTS = [
         seconds=300,
         slow=True,
     ),
-    Fault(
-        "tracking server killed mid-run",
-        [*SHORT, "tracking.uri={uri}", "tracking.retry_seconds=5"],
-        setup=server_up,
-        during=server_killed_once_the_run_logs,
-        rc=3,
-        line=r"tracking server http://127\.0\.0\.1:\d+ unreachable; run data spooled to "
-        r".*/unsent/\w+; replay with: python -m tdrg\.tracking replay ",
-        check=replayed_into_the_restarted_server,
-        tiny=False,
-        seconds=400,
-        only_line=False,
-        slow=True,
-    ),
+    # "tracking server killed mid-run" alone (exit 3, the spool line, replay): test_tracking_server
     Fault(
         "server killed, job SIGKILLed, rerun, replay",
         SPOOLED,

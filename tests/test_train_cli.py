@@ -96,6 +96,8 @@ def test_bad_input_exits_non_zero_with_one_line_and_no_finished_run(
     assert last.startswith("tdrg: error: ") and reason in last
     assert "Traceback" not in out.stderr
     assert not [r for r in runs_in(tmp_path) if r.info.status == "FINISHED"]
+    if "-m" not in flags:  # a single run's values are checked before the store opens
+        assert not (tmp_path / "mlruns").exists()
 
 
 def test_unreachable_tracking_server_is_one_line(tmp_path: Path) -> None:

@@ -52,7 +52,7 @@ def test_four_stacked_trials_write_the_runs_of_four_single_runs(tmp_path: Path) 
     for name, ra in a.items():
         rb = b[name]
         assert ra.info.status == rb.info.status == "FINISHED"
-        assert set(ra.data.metrics) == set(rb.data.metrics)
+        assert results(ra.data.metrics) == results(rb.data.metrics)
         assert ra.data.params == rb.data.params  # trials=1 and its own seed, as alone
         assert artifacts(stacked, ra.info.run_id) == artifacts(alone, rb.info.run_id)
         for key in SHOWN:

@@ -10,6 +10,10 @@ seconds with one true line, and a fresh SQLite store never exists half-made.
   build leaves only the temporary file, never a database that every later command refuses
   (`table _alembic_tmp_... already exists`). A store a killed build of an older tdrg left
   half-made, with no runs in it, is moved aside and built again.
+- The migrations take seconds, so the first build on a machine also keeps a copy of the empty
+  store in the cache (`$TDRG_CACHE_DIR`, default ~/.cache/tdrg, `empty-store/`), one per MLflow
+  version; later fresh stores are copies of it, with the Default experiment re-dated and
+  re-homed. A cached copy that is not a complete store is ignored and built again.
 """
 
 from __future__ import annotations
@@ -18,9 +22,11 @@ import contextlib
 import errno
 import logging
 import os
+import shutil
 import sqlite3
 import tempfile
 import time
+from importlib import metadata
 from pathlib import Path
 
 from tdrg.tracking.names import TrackingError, error_chain
@@ -138,8 +144,60 @@ def _remove_stale(folder: Path) -> None:
                 p.unlink()
 
 
+def _template() -> Path:
+    """Where this MLflow version's empty store is cached."""
+    cache = Path(os.environ.get("TDRG_CACHE_DIR") or "~/.cache/tdrg").expanduser()
+    return cache / "empty-store" / f"mlflow-{metadata.version('mlflow')}.db"
+
+
+def _from_template(template: Path, path: Path) -> bool:
+    """Copy the cached empty store into `path`, its Default experiment dated now and homed
+    where MLflow would home it from here; False when there is no usable copy."""
+    try:
+        if not template.is_file() or not _holds_tables(template):
+            return False
+        if _count(template, "alembic_version") != 1 or _count(template, "runs") != 0:
+            return False
+        shutil.copyfile(template, path)
+        now = int(time.time() * 1000)
+        home = str(Path.cwd() / "mlruns" / "0")  # MLflow's `./mlruns`, resolved, + the id
+        with contextlib.closing(sqlite3.connect(path)) as db, db:
+            db.execute(
+                "UPDATE experiments SET artifact_location = ?, creation_time = ?, "
+                "last_update_time = ? WHERE experiment_id = 0",
+                (home, now, now),
+            )
+        return True
+    except (OSError, sqlite3.Error):
+        return False
+
+
+def _keep_template(path: Path, template: Path) -> None:
+    """Cache the freshly migrated empty store `path` (atomically; best effort)."""
+    with contextlib.suppress(OSError):
+        template.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=TMP_PREFIX, suffix=".db", dir=template.parent)
+        os.close(fd)
+        try:
+            shutil.copyfile(path, name)
+            os.replace(name, template)
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(name)
+
+
 def _build_schema(path: Path) -> None:
-    """MLflow's full schema (and its Default experiment) in the SQLite file `path`."""
+    """MLflow's full schema (and its Default experiment) in the SQLite file `path`: a copy of
+    the cached empty store when there is one, else MLflow's migrations (then cached)."""
+    template = _template()
+    if _from_template(template, path):
+        return
+    _migrate(path)
+    _keep_template(path, template)
+
+
+def _migrate(path: Path) -> None:
+    """MLflow's full schema (and its Default experiment), built by its migrations in `path`."""
     from mlflow.store.tracking import DEFAULT_LOCAL_FILE_AND_ARTIFACT_PATH
     from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
 
