@@ -35,8 +35,8 @@ def histories(client: MlflowClient, run) -> dict[str, list[tuple[int, float]]]:
     """Every metric's points (NaN as a string so that equal histories compare equal)."""
     out = {}
     for key in run.data.metrics:
-        if key.endswith("_seconds"):
-            continue  # wall times differ between any two runs
+        if key.endswith("_seconds") or key.startswith("system/"):
+            continue  # wall times, and the process's machine samples, differ between any two runs
         pts = client.get_metric_history(run.info.run_id, key)
         out[key] = sorted((m.step, "nan" if math.isnan(m.value) else m.value) for m in pts)
     return out

@@ -138,7 +138,9 @@ def seed_base(row: pd.Series) -> str:
 def _key_fields(row: pd.Series, pool_seeds: bool = False) -> dict:
     p = number_params(row)
     scale = row.get(column(TAG_SCALE)) or p.get("scale.name", "?")
+    tagged = row.get(column(TAG_EXPERIMENT))
     return {
+        "preset": tagged if isinstance(tagged, str) else "",
         "seeds": POOLED if pool_seeds else seed_base(row),
         "env": p.get("env.name", row.get(column(TAG_ENV), "?")),
         "setting": p.get("setting.name", "?"),
@@ -256,6 +258,7 @@ def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Gr
             if methods <= set(preset_methods(e))
             and (ref := preset_params(e, f["scale"], method)) is not None
             and not differences(ours, ref)
+            and f["preset"] in ("", e)  # a preset's runs are its own, even where configs agree
         ]
     else:  # continued runs: the experiments of the runs they continue
         parents = g_runs[column(TAG_INIT_RUN)].map(by_run.get)
@@ -264,7 +267,9 @@ def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Gr
     over = differences(ours, ref) if ref is not None else {}
     return Group(
         key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['commit'])}"
-        f"-{f['stage']}-{f['config']}" + ("" if f["seeds"] in ("0", POOLED) else f"-s{f['seeds']}"),
+        f"-{f['stage']}-{f['config']}"
+        + ("" if f["seeds"] in ("0", POOLED) else f"-s{f['seeds']}")
+        + (f"-{f['preset']}" if f["preset"] else ""),
         label=label(f, matched, over, seeds_of(g_runs)),
         runs=g_runs,
         fields=f,

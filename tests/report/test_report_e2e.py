@@ -14,7 +14,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from tdrg import tracking
-from tdrg.report import claims, figures, query
+from tdrg.report import claims, figures, groups, query
 from tdrg.report.__main__ import main
 
 from . import browser, tiny_store
@@ -61,6 +61,22 @@ def test_bulk_read_equals_history_on_a_real_run(store):
         for m in want:
             v = got[1][list(got[0]).index(m.step)]
             assert (v != v and m.value != m.value) or v == m.value, key
+
+
+def test_a_presets_runs_stay_its_own_where_another_preset_shares_the_config(store):
+    """rg_then_td's first phase is td_vs_rg_gridworld's RG config, seed for seed: pooled, the
+    same computations would count twice, and the continued runs would lose their preset."""
+    tagged = {}
+    for g in groups.groups(query.load(store)):
+        tags = set(g.runs[f"tags.{tracking.TAG_EXPERIMENT}"].dropna())
+        assert len(tags) == 1, (g.key, tags)  # every run here is a preset's
+        assert set(g.experiments) <= tags, (g.key, g.experiments, tags)
+        tagged.setdefault(tags.pop(), []).append(g)
+    (grid,) = tagged["td_vs_rg_gridworld"]
+    assert len(grid.runs) == 4  # 2 TD + 2 RG, rg_then_td's RG run not among them
+    then = tagged["rg_then_td"]
+    assert sorted(g.fields["stage"] for g in then) == ["first", "second"]
+    assert [len(g.runs) for g in then] == [1, 1]
 
 
 def test_every_figure_and_claim(report):

@@ -13,7 +13,7 @@ from tests.test_mlflow_contract import config
 
 
 def histories(client: MlflowClient, run_id: str) -> dict[str, list[tuple[int, float]]]:
-    keys = client.get_run(run_id).data.metrics
+    keys = [k for k in client.get_run(run_id).data.metrics if not k.startswith("system/")]
     return {
         k: sorted((m.step, m.value) for m in client.get_metric_history(run_id, k)) for k in keys
     }
