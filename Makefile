@@ -47,7 +47,7 @@ demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, a sum
 	@echo "Runs are in mlruns/ (SQLite store mlruns/mlflow.db); Hydra's job folders in multirun/."
 	@echo "The report is report/index.html. Browse the runs with: make ui   (then open http://127.0.0.1:$(PORT))"
 
-paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; ~80 min on 2 cores)
+paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; 83 min on 2 cores)
 	$(BIN)/python -m tdrg.paper --scale quick $(PAPER_ARGS)
 
 gridworld-sensitivity: $(STAMP)  ## RG's Grid World bad share under 7 settings, 20 trials each (resumable; ~2 h)
