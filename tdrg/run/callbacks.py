@@ -36,7 +36,8 @@ log = logging.getLogger(__name__)
 
 class PreflightCallback(Callback):
     """What can be refused before any job starts (or is submitted to a cluster), refused there,
-    in one line: a key the schema does not know, an output folder already in use."""
+    in one line: a key the schema does not know, an output folder already in use, and (for a
+    single run) a value out of range."""
 
     @staticmethod
     def _check(config: DictConfig, path: str, key: str) -> None:
