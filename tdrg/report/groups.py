@@ -175,23 +175,37 @@ def _composed(overrides: tuple[str, ...]) -> tuple[tuple[str, str], ...] | None:
 
 
 @lru_cache(maxsize=32)
-def preset_methods(experiment: str) -> tuple[str, ...]:
-    """The methods a preset's sweep trains (`hydra.sweeper.params.method`, else its method)."""
+def _preset(experiment: str):
+    """The preset's composed config, hydra section included (None where it cannot compose)."""
     try:
         from hydra import compose, initialize_config_dir
 
         from tdrg.train import CONF_DIR
 
         with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            d = compose(
+            return compose(
                 config_name="config",
                 overrides=[f"+experiment={experiment}"],
                 return_hydra_config=True,
             )
-        swept = d.hydra.sweeper.params.get("method") if d.hydra.sweeper.get("params") else None
-        return tuple(str(swept).split(",")) if swept else (str(d.method.name),)
     except Exception:
+        return None
+
+
+def preset_methods(experiment: str) -> tuple[str, ...]:
+    """The methods a preset's sweep trains (`hydra.sweeper.params.method`, else its method)."""
+    d = _preset(experiment)
+    if d is None:
         return ()
+    swept = d.hydra.sweeper.params.get("method") if d.hydra.sweeper.get("params") else None
+    return tuple(str(swept).split(",")) if swept else (str(d.method.name),)
+
+
+def preset_seed_base(experiment: str) -> str:
+    """The seed base a preset sweeps from when none is given ("0" where it cannot compose):
+    Mountain Car's and Cart Pole's lie past the seeds they were tuned on."""
+    d = _preset(experiment)
+    return str(d.experiment.seed_base) if d is not None else "0"
 
 
 def preset_params(experiment: str, scale: str, method: str) -> dict[str, str] | None:

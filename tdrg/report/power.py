@@ -220,11 +220,23 @@ def needs_line(v) -> str:
         return f"not decidable within {limit(c)} runs at {nd.basis}"
     unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
     holm = " at 5 % alone; Holm over the group's claims needs more" if "Holm" in v.reason else ""
+    head = f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm})"
+    if not (c.condition and c.kind == "value"):
+        return f"{head}: `{command(c.experiment, nd.n)}`"
+    met, total = getattr(v, "met", None) or (0, 0)
+    if met == 0:
+        return f"{head} meeting {c.condition!r}, and none of this group's runs does"
+    trials = conditioned_trials(nd.n, met, total)
     return (
-        f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm}): "
-        f"`{command(c.experiment, nd.n)}`"
-        + (f" (runs meeting {c.condition!r} count)" if c.condition and c.kind == "value" else "")
+        f"{head} meeting {c.condition!r}; {met} of {total} runs here do, so about {trials} "
+        f"trials: `{command(c.experiment, trials)}`"
     )
+
+
+def conditioned_trials(n: int, met: int, total: int) -> int:
+    """Trials at which the expected count of runs meeting a condition (met of total here)
+    reaches n: ceil(n · total / met), never below n."""
+    return max(n, math.ceil(n * total / met))
 
 
 def plan(claims: list[Claim]) -> list[tuple[str, str, str]]:

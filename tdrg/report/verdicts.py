@@ -56,6 +56,8 @@ class Verdict:
     p_holm: float = math.nan
     error: str = ""
     """Pairing errors (a duplicate seed, an init fingerprint mismatch): shown on the row."""
+    met: tuple[int, int] | None = None
+    """A conditioned value claim: (runs that meet the condition, the method's runs)."""
 
 
 def fmt(x) -> str:
@@ -245,6 +247,7 @@ def _measured(r: _Row) -> tuple[np.ndarray, float | None, float | None]:
         )
     if c.condition:
         r.excl.append(f"{len(rids) - len(qq)} {c.method} runs where not ({c.condition})")
+        r.v.met = (len(qq), len(rids))
     return x[fin], target, tol
 
 
@@ -392,11 +395,14 @@ def _fails(c, rid: str, div: set[str], hold: pd.Series) -> bool | None:
 
 
 def version(g: groups_mod.Group) -> str:
-    """'quick scale · 5ad4066ac989' (+ ' · seed base 1000' for held-out seeds): the runs a
-    conjunction combines share it."""
+    """'quick scale · 5ad4066ac989', + ' · seed base 1000' where the runs were swept from a base
+    other than their preset's default: the runs a conjunction combines share it, so parts run
+    on each preset's own default seeds combine, as do parts all run from one `--seed-base`."""
     f = g.fields
     base = f.get("seeds", "0")
-    held = "" if base in ("0", groups_mod.POOLED) else f" · seed base {base}"
+    presets = g.experiments or ([f["preset"]] if f.get("preset") else [])
+    default = {groups_mod.preset_seed_base(e) for e in presets} or {"0"}
+    held = "" if base == groups_mod.POOLED or base in default else f" · seed base {base}"
     return f"{f['scale']} scale · {groups_mod.short(f['commit'])}{held}"
 
 

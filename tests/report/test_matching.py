@@ -58,3 +58,19 @@ def test_power_at_the_papers_effect_hand_values():
     assert power.need(by["bsg_traps_highest"]).n == 5  # 0.5^5 < 0.05 < 0.5^4
     assert power.mcnemar_need(1.0, 0.0, "x").n == 5
     assert power.need(by["rg_above_threshold_cartpole"]).n is None  # the paper's n = 10
+
+
+def test_a_conditioned_value_row_asks_for_trials_that_yield_enough_conditioned_runs():
+    by = {c.id: c for c in claims.load()}
+    c = by["rg_at_threshold_gamma085"]  # RG's values, over runs that miss the goal
+    assert c.condition and c.kind == "value"
+    d = stats.Decision(stats.INCONCLUSIVE, numbers={"n": 1})
+    v = verdicts.Verdict(c, "g", stats.INCONCLUSIVE, "", "", decision=d, met=(1, 5))
+    need = power.need(c, d.numbers).n
+    line = power.needs_line(v)
+    assert f"1 of 5 runs here do, so about {5 * need} trials" in line
+    assert line.endswith(f"experiment.trials.quick={5 * need}`")
+    v.met = (0, 5)
+    assert "none of this group's runs does" in power.needs_line(v)
+    assert "trials.quick" not in power.needs_line(v)
+    assert power.conditioned_trials(11, 2, 2) == 11 and power.conditioned_trials(3, 2, 7) == 11

@@ -91,3 +91,19 @@ def test_two_seed_bases_are_two_groups_unless_pooled(tmp_path) -> None:
     )
     assert vs[0].verdict == NOT_COMPARABLE
     assert vs[0].ours.startswith("log10 mean")  # the quick number is shown beside the paper's
+
+
+def _group(preset: str, seeds: str) -> groups.Group:
+    f = {"scale": "quick", "commit": "5ad4066ac989aa", "seeds": seeds, "preset": preset}
+    return groups.Group(key=preset + seeds, label="", runs=None, fields=f, experiments=[preset])
+
+
+def test_parts_on_their_presets_default_seeds_share_a_version() -> None:
+    gw, mc = "td_vs_rg_gridworld", "td_vs_rg_mountaincar"
+    assert groups.preset_seed_base(gw) == "0" and groups.preset_seed_base(mc) == "10"
+    default = {verdicts.version(_group(gw, "0")), verdicts.version(_group(mc, "10"))}
+    held = {verdicts.version(_group(gw, "1000")), verdicts.version(_group(mc, "1000"))}
+    assert len(default) == 1 and len(held) == 1 and default != held
+    assert held == {"quick scale · 5ad4066ac989 · seed base 1000"}
+    # Grid World from Mountain Car's default base is held out: not Grid World's default seeds
+    assert verdicts.version(_group(gw, "10")) not in default
