@@ -505,9 +505,14 @@ def truncated_checkpoint(cwd: Path) -> None:
 
 
 def overwrite_store(cwd: Path, proc: subprocess.Popen[str]) -> None:
-    """Garbage over the store's database, in place, while the run writes to it."""
-    with open(cwd / DB, "r+b") as f:
-        f.write(b"not a database any more " * 400)
+    """Garbage over the store's database, in place, while the run writes to it; again every
+    half second until the run stops: garbage that lands inside a write transaction is healed
+    when SQLite writes those pages back at its commit, and the run then ends unharmed."""
+    end = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < end:
+        with open(cwd / DB, "r+b") as f:
+            f.write(b"not a database any more " * 400)
+        time.sleep(0.5)
 
 
 def freeze_run_artifacts(cwd: Path, proc: subprocess.Popen[str]) -> None:
