@@ -223,7 +223,7 @@ def needs_line(v) -> str:
     head = f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm})"
     if not (c.condition and c.kind == "value"):
         return f"{head}: `{command(c.experiment, nd.n)}`"
-    met, total = getattr(v, "met", None) or (0, 0)
+    met, total = v.met or (0, 0)
     if met == 0:
         return f"{head} meeting {c.condition!r}, and none of this group's runs does"
     trials = conditioned_trials(nd.n, met, total)
