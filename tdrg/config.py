@@ -204,7 +204,8 @@ class SettingConfig:
 @dataclass
 class ScaleConfig:
     name: str = "quick"
-    """quick: minutes on a laptop CPU, still showing the paper's phenomena | paper: as published."""
+    """quick: minutes on a laptop CPU, still showing the paper's phenomena | mid: offline Cart
+    Pole trained until its budget-set numbers compare (conf/scale/mid.yaml) | paper: the paper's."""
     note: str = ""
     """What this scale changes for the env, and what it still shows (from the preset)."""
 

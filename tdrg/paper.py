@@ -1,12 +1,13 @@
-"""Every experiment of the paper in one command: `python -m tdrg.paper --scale quick|paper`.
+"""Every experiment of the paper in one command: `python -m tdrg.paper --scale quick|mid|paper`.
 
 Runs each `conf/experiment/` preset as a real Hydra sweep (`python -m tdrg.train -m
 +experiment=<name> scale=<scale>`) into one store, in the paper's order. Rerunning skips the
 experiments whose runs are already FINISHED for this commit and scale, so a killed suite
 resumes where it stopped. `--seed-base N` runs every preset on seeds N … N + trials − 1
-(held-out seeds: a base no preset was tuned on). `--estimate` prints the cost model's FLOPs
-and hours per experiment (3·F·U per full-batch step, docs/performance.md) on the detected
-device and stops.
+(held-out seeds: a base no preset was tuned on). At a scale only some envs have (mid: offline
+Cart Pole) the experiments without a preset there are skipped, and named. `--estimate` prints
+the cost model's FLOPs and hours per experiment (3·F·U per full-batch step,
+docs/performance.md) on the detected device and stops.
 """
 
 from __future__ import annotations
@@ -32,6 +33,9 @@ EXPERIMENTS = (
     "bsg_gridworld",
 )
 """Paper order: Fig. 2-4 (four envs), 5, 6, 7, 8-9 (Cart Pole), 10, 11."""
+SCALES = ("quick", "mid", "paper")
+"""quick: minutes on a CPU; mid: where the budget-set numbers are comparable (Cart Pole only);
+paper: as published."""
 STUDIES = ("gridworld_sensitivity",)
 """Presets that are no paper experiment (run on their own: `make gridworld-sensitivity`)."""
 
@@ -168,7 +172,7 @@ def estimate(plans: list[Plan], device: str) -> None:
 
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--scale", default="quick", choices=("quick", "paper"))
+    ap.add_argument("--scale", default="quick", choices=SCALES)
     ap.add_argument("--only", default="", help="a comma-separated subset (run in paper order)")
     ap.add_argument("--estimate", action="store_true", help="print the cost estimate and stop")
     ap.add_argument(
@@ -200,17 +204,14 @@ def main(argv: list[str] | None = None) -> int:
         args.overrides = [f"experiment.seed_base={args.seed_base}", *args.overrides]
     import torch
 
-    from tdrg.config import ConfigError
-
     only = [n for n in args.only.split(",") if n]
     unknown = sorted(set(only) - set(EXPERIMENTS))
     if unknown:
         return _error(f"unknown experiment {unknown[0]!r}; choose from {', '.join(EXPERIMENTS)}")
     names = [n for n in EXPERIMENTS if not only or n in only]
-    try:
-        plans = [plan(n, args.scale, args.overrides) for n in names]
-    except ConfigError as e:
-        return _error(str(e))
+    plans, why = _plans(names, args.scale, args.overrides, bool(only))
+    if why:
+        return _error(why)
     devices = [o.split("=", 1)[1] for o in args.overrides if o.startswith("device=")]
     device = devices[-1] if devices else "auto"  # Hydra's rule: the last override wins
     if device == "cuda" and not torch.cuda.is_available():
@@ -223,6 +224,35 @@ def main(argv: list[str] | None = None) -> int:
         if args.estimate:
             return 0
     return _run_all(plans, args)
+
+
+def _plans(
+    names: list[str], scale: str, overrides: list[str], only: bool
+) -> tuple[list[Plan], str]:
+    """The plans of the named experiments and "", or the one-line reason none can run. An
+    experiment without a preset at this scale is skipped (named), or refused where `--only`
+    asked for it."""
+    from hydra.errors import MissingConfigException
+
+    from tdrg.config import ConfigError
+    from tdrg.train import one_line
+
+    plans, skipped = [], []
+    try:
+        for n in names:
+            try:
+                plans.append(plan(n, scale, overrides))
+            except MissingConfigException as e:
+                if not (e.missing_cfg_file or "").startswith("preset/"):
+                    raise
+                skipped.append(n)
+    except (ConfigError, MissingConfigException) as e:
+        return [], one_line(e)
+    if skipped and (only or not plans):
+        return [], f"no {scale} preset for {', '.join(skipped)}"
+    if skipped:
+        print(f"tdrg.paper: no {scale} preset for {', '.join(skipped)}: skipped")
+    return plans, ""
 
 
 def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:

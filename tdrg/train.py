@@ -66,12 +66,30 @@ def one_line(e: BaseException) -> str:
     """A bad input's reason in one line (Hydra and OmegaConf spread theirs over several)."""
     if isinstance(e, MissingConfigException) and e.options:
         where = (e.missing_cfg_file or "").split("/")[0] or "option"
+        if where == "preset" and (line := missing_preset(e.missing_cfg_file, e.options)):
+            return line
         return f"{_first_line(e)} (available {where}: {', '.join(sorted(e.options))})"
     line = _first_line(e)
     cause = e.__cause__
     if isinstance(cause, OmegaConfBaseException) and _first_line(cause) not in line:
         line = f"{line.rstrip('.')}: {_first_line(cause)}"
     return line
+
+
+def missing_preset(missing: str, options: list[str]) -> str:
+    """'no mid preset for offline gridworld (…); mid scale has: offline_cartpole_mid': a scale
+    that only some (setting, env) pairs have; "" where the name is not setting_env_scale."""
+    parts = missing.split("/", 1)[-1].split("_")
+    if len(parts) != 3:
+        return ""
+    setting, env, scale = parts
+    have = sorted(o for o in options if o.endswith(f"_{scale}"))
+    if not have:
+        return ""
+    return (
+        f"no {scale} preset for {setting} {env} (conf/preset/{setting}_{env}_{scale}.yaml); "
+        f"{scale} scale has: {', '.join(have)}"
+    )
 
 
 class _QuietHydra:

@@ -241,3 +241,23 @@ def test_paper_on_a_machine_without_cuda_says_so_in_one_line(tmp_path: Path) -> 
         "pass device=cpu (or device=auto) to run or estimate on this machine"
     ]
     assert not (tmp_path / "mlruns").exists()
+
+
+def test_mid_scale_is_offline_cart_pole_trained_longer(capsys) -> None:
+    from tdrg import paper
+
+    assert paper.main(["--scale", "mid", "--estimate"]) == 0
+    out = capsys.readouterr().out
+    ran = [w[0] for line in out.splitlines() if (w := line.split()) and w[0] in EXPERIMENTS]
+    assert ran == ["td_vs_rg_cartpole", "cartpole_gamma08"]
+    assert "no mid preset for td_vs_rg_gridworld" in out
+    quick, mid = (plan("td_vs_rg_cartpole", s, []).cfg for s in ("quick", "mid"))
+    assert (mid.train.steps, mid.train.lr_decay_every) == (20000, 1400)
+    assert (mid.train.lr, list(mid.train.hidden), mid.env.obs_scale) == (
+        quick.train.lr,
+        list(quick.train.hidden),
+        True,
+    )
+    assert mid.seed == mid.experiment.seed_base == 10  # past the tuning seeds 0-9
+    assert paper.main(["--scale", "mid", "--only", "td_vs_rg_gridworld", "--estimate"]) == 2
+    assert "no mid preset for td_vs_rg_gridworld" in capsys.readouterr().err

@@ -80,6 +80,7 @@ def test_cartpole_sweep_leaves_one_finished_run_per_job(tmp_path: Path) -> None:
     ("args", "reason"),
     [
         (["env=nope"], "Could not find 'env/nope'"),
+        (["scale=mid"], "no mid preset for offline gridworld"),
         (["gamma=1.0"], "gamma must be in [0, 1), got 1.0"),
         (["train.steps=-3"], "train.steps must be positive, got -3"),
         (["method=residual", "method.phi=2"], "method.phi must be in [0, 1], got 2.0"),

@@ -18,9 +18,9 @@
 # - conjunction: every claim `of` holds (same code version).
 # `failed`: a diverged (FAILED) run is a run that does not meet the condition (fail, the
 # default), one that does (meet: a diverged run learnt no good policy), or left out (exclude).
-# `budget: paper`: the claim's number is set by the training budget (a final loss, TD's V_O and
-# the regimes read from it): runs below paper scale are shown beside the paper's number as
-# "not comparable", never judged (docs/report.md).
+# `budget: paper` (or `mid`): the claim's number is set by the training budget (a final loss,
+# TD's V_O and the regimes read from it): runs below paper (mid) scale are shown beside the
+# paper's number as "not comparable", never judged (docs/report.md).
 # `select: {stage: second}` keeps continuation runs (tdrg.init_run set), `first` the others.
 claims:
   # --- the central thesis: a lower loss and a worse policy, from the same init ----------------
@@ -71,7 +71,7 @@ claims:
     figure: F8
     text: "RG is more likely to learn a policy in a bad regime (Cart Pole: RG 9 of 10 above 7.69, TD's models in the good regime)"
     kind: mcnemar
-    budget: paper  # set by the training budget: judged at paper scale only
+    budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     a: rg
     b: td
     condition: "regime_bad == 1"
@@ -353,7 +353,7 @@ claims:
     figure: F8
     text: "Models learned by TD are in the good policy regime"
     kind: all
-    budget: paper  # set by the training budget: judged at paper scale only
+    budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     method: td
     condition: "regime_bad == 0"
     paper: {k: 10, n: 10}
@@ -379,7 +379,7 @@ claims:
     figure: F8
     text: "and V_O are around 7"
     kind: value
-    budget: paper  # set by the training budget: judged at paper scale only
+    budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     metric: V_O
     method: td
     paper: 7.0
@@ -389,7 +389,7 @@ claims:
     figure: F8
     text: "The mean loss for TD is 0.138"
     kind: value
-    budget: paper  # set by the training budget: judged at paper scale only
+    budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     metric: final_loss
     method: td
     paper: 0.138

@@ -1,5 +1,5 @@
 """`python -m tdrg.report [--uri URI] [--experiment NAME ...] [--sweep ID] [--commit SHA]
-[--scale quick|paper] [--out report/] [--no-mlflow] [--plan]`: figures, statistics, verdicts."""
+[--scale quick|mid|paper] [--out report/] [--no-mlflow] [--plan]`: figures, statistics, verdicts."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import pandas as pd
 from tdrg.config import DEFAULT_STORE_URI
 from tdrg.report import groups as groups_mod
 from tdrg.report import query, stats, verdicts
-from tdrg.report.claims import ClaimsError
+from tdrg.report.claims import SCALES, ClaimsError
 from tdrg.report.query import ReportError
 from tdrg.tracking.names import TAG_EXPERIMENT, TAG_REASON, TAG_REPORT_KEY, column, sqlite_path
 
@@ -26,7 +26,7 @@ def parse(argv=None):
     p.add_argument("--experiment", action="append", help="paper experiment (repeatable)")
     p.add_argument("--sweep", help="tdrg.sweep tag")
     p.add_argument("--commit", help="tdrg.git_commit prefix")
-    p.add_argument("--scale", choices=("quick", "paper"), help="tdrg.scale tag")
+    p.add_argument("--scale", choices=SCALES, help="tdrg.scale tag")
     p.add_argument("--out", default="report", help="output folder (default report/)")
     p.add_argument("--no-mlflow", action="store_true", help="do not log the report as a run")
     p.add_argument(

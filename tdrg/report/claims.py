@@ -73,8 +73,11 @@ QUANTITIES = (
     "loss_spike_ratio",
 )
 """Per-run quantities a claim may name (computed by the report from the store)."""
-BUDGETS = ("", "paper")
-"""A claim's `budget`: "" (judged at any scale) or "paper" (judged at paper scale only)."""
+SCALES = ("quick", "mid", "paper")
+"""The training scales, from the smallest budget to the paper's."""
+BUDGETS = ("", "mid", "paper")
+"""A claim's `budget`: "" (judged at any scale), "mid" (at mid or paper scale) or "paper" (at
+paper scale only)."""
 FAILED_RULES = ("fail", "meet", "exclude")
 """What a diverged (FAILED) run is to a count claim: a run that fails its condition, one that
 meets it (a bad outcome: it learnt no good policy), or one left
@@ -107,8 +110,8 @@ class Claim:
     margin: float | None = None
     failed: str = "fail"
     budget: str = ""
-    """"paper": the number depends on the training budget; runs below the paper's scale are
-    shown, not judged ("not comparable at quick scale")."""
+    """The smallest scale whose runs can judge the claim ("" any, "mid", "paper"): the number
+    depends on the training budget; runs below it are shown, not judged ("not comparable")."""
     of: tuple[str, ...] = ()
     select: dict[str, str] = field(default_factory=dict)
 

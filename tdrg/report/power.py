@@ -202,10 +202,10 @@ def limit(c: Claim) -> int:
     return MCNEMAR_MAX if c.kind == "mcnemar" else GRID[-1]
 
 
-def command(experiment: str, trials: int | None = None) -> str:
-    """The command that runs an experiment (with `trials` at quick scale)."""
-    extra = f" experiment.trials.quick={trials}" if trials else ""
-    return f"python -m tdrg.train -m +experiment={experiment} scale=quick{extra}"
+def command(experiment: str, trials: int | None = None, scale: str = "quick") -> str:
+    """The command that runs an experiment at `scale` (with `trials` there)."""
+    extra = f" experiment.trials.{scale}={trials}" if trials else ""
+    return f"python -m tdrg.train -m +experiment={experiment} scale={scale}{extra}"
 
 
 def needs_line(v) -> str:
@@ -222,14 +222,14 @@ def needs_line(v) -> str:
     holm = " at 5 % alone; Holm over the group's claims needs more" if "Holm" in v.reason else ""
     head = f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm})"
     if not (c.condition and c.kind == "value"):
-        return f"{head}: `{command(c.experiment, nd.n)}`"
+        return f"{head}: `{command(c.experiment, nd.n, v.scale)}`"
     met, total = v.met or (0, 0)
     if met == 0:
         return f"{head} meeting {c.condition!r}, and none of this group's runs does"
     trials = conditioned_trials(nd.n, met, total)
     return (
         f"{head} meeting {c.condition!r}; {met} of {total} runs here do, so about {trials} "
-        f"trials: `{command(c.experiment, trials)}`"
+        f"trials: `{command(c.experiment, trials, v.scale)}`"
     )
 
 

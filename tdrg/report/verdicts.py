@@ -58,6 +58,8 @@ class Verdict:
     """Pairing errors (a duplicate seed, an init fingerprint mismatch): shown on the row."""
     met: tuple[int, int] | None = None
     """A conditioned value claim: (runs that meet the condition, the method's runs)."""
+    scale: str = "quick"
+    """The group's training scale (the scale a "needs N trials" command runs at)."""
 
 
 def fmt(x) -> str:
@@ -366,15 +368,17 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
     runs = select(g.runs, c)
     div = set(runs.loc[groups_mod.diverged(runs), "run_id"])
     v = Verdict(c, g.label, INCONCLUSIVE, "", _paper(c), group_key=g.key, version=version(g))
+    v.scale = g.fields.get("scale", "quick")
     row = _Row(c, runs, q, div, v, _not_counted(g))
     d = RULES[c.kind](row)
     v.decision = d
     v.verdict, v.reason = d.verdict, d.reason
     if not comparable(c, g):
         v.verdict = NOT_COMPARABLE
+        at = "paper scale only" if c.budget == "paper" else f"{c.budget} or paper scale"
         v.reason = (
             f"at {g.fields['scale']} scale: the number depends on the training budget, and "
-            f"{g.fields['scale']} scale trains less than the paper (judged at paper scale only)"
+            f"{g.fields['scale']} scale trains less than the paper (judged at {at})"
         )
     v.excluded = "; ".join(e for e in row.excl if not e.startswith("0 ")) or "none"
     return v
@@ -382,8 +386,12 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
 
 def comparable(c: claims_mod.Claim, g: groups_mod.Group) -> bool:
     """Can this group's runs judge the claim? Not when the claim's number is set by the
-    training budget (`budget: paper`) and the group trained below paper scale."""
-    return c.budget != "paper" or g.fields.get("scale") == "paper"
+    training budget (`budget: mid` or `paper`) and the group trained below that scale."""
+    if not c.budget:
+        return True
+    order = claims_mod.SCALES
+    scale = g.fields.get("scale")
+    return scale in order and order.index(scale) >= order.index(c.budget)
 
 
 def _fails(c, rid: str, div: set[str], hold: pd.Series) -> bool | None:

@@ -136,6 +136,16 @@ def test_every_sensitivity_setting_changes_one_thing_from_the_quick_preset() -> 
         assert len(changed) == (0 if name == "base" else 1), (name, changed)
 
 
+def test_the_sensitivity_sweep_trains_every_setting_at_a_seed_before_the_next_seed() -> None:
+    from hydra import compose, initialize_config_dir
+
+    from tdrg.train import CONF_DIR
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        d = compose("config", ["+experiment=gridworld_sensitivity"], return_hydra_config=True)
+    assert list(d.hydra.sweeper.params) == ["seed", "+sensitivity"]  # the first is outermost
+
+
 @pytest.mark.slow
 def test_sensitivity_groups_stand_apart_from_the_paper_claims(tmp_path) -> None:
     from tdrg.report import groups, query

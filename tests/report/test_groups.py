@@ -117,7 +117,7 @@ def test_a_two_trial_store_decides_nothing_and_says_why(store, tmp_path):
     judged = [v for v in vs if v.verdict != verdicts.NOT_RUN]
     assert judged, "no claim was judged"
     for v in judged:
-        if v.claim.budget == "paper":  # quick-scale runs: shown beside the paper, not judged
+        if v.claim.budget:  # quick-scale runs: shown beside the paper, not judged
             assert v.verdict == verdicts.NOT_COMPARABLE and v.ours, (v.claim.id, v.verdict)
             assert v.reason.startswith("at quick scale"), v.reason
             continue

@@ -1,6 +1,6 @@
 """Held-out seeds and budget-bound claims: a preset swept from `experiment.seed_base`, runs of two
-seed bases kept apart (pooled only when asked), and `budget: paper` claims not judged below paper
-scale. The real CLI at toy sizes."""
+seed bases kept apart (pooled only when asked), and budget-bound claims (`budget: mid|paper`) not
+judged below their scale. The real CLI at toy sizes."""
 
 from __future__ import annotations
 
@@ -43,14 +43,22 @@ def test_a_negative_seed_base_is_refused(capsys) -> None:
     assert "--seed-base must be non-negative" in capsys.readouterr().err
 
 
-def test_budget_claims_are_judged_at_paper_scale_only() -> None:
-    budget = [c for c in claims.load() if c.budget == "paper"]
-    assert {"td_loss_cartpole", "td_vo_cartpole", "rg_loss_gridworld"} <= {c.id for c in budget}
-    g = groups.Group("k", "l", None, fields={"scale": "quick"})
-    assert not verdicts.comparable(budget[0], g)
-    assert verdicts.comparable(budget[0], dataclasses.replace(g, fields={"scale": "paper"}))
-    free = next(c for c in claims.load() if c.id == "td_more_reward_gridworld")
-    assert verdicts.comparable(free, g)
+def test_budget_claims_are_judged_at_their_scale_and_above() -> None:
+    by_id = {c.id: c for c in claims.load()}
+    mid = {i for i, c in by_id.items() if c.budget == "mid"}
+    paper_only = {i for i, c in by_id.items() if c.budget == "paper"}
+    assert {"td_loss_cartpole", "td_vo_cartpole", "td_good_regime_cartpole"} <= mid
+    assert {"rg_loss_cartpole", "rg_loss_gridworld", "td_vo_gamma08"} <= paper_only
+    at = {s: groups.Group("k", "l", None, fields={"scale": s}) for s in claims.SCALES}
+    judged = {
+        i: [s for s, g in at.items() if verdicts.comparable(by_id[i], g)]
+        for i in ("td_loss_cartpole", "rg_loss_cartpole", "td_more_reward_gridworld")
+    }
+    assert judged == {
+        "td_loss_cartpole": ["mid", "paper"],
+        "rg_loss_cartpole": ["paper"],
+        "td_more_reward_gridworld": ["quick", "mid", "paper"],
+    }
 
 
 def test_an_unknown_budget_is_a_one_line_error(tmp_path) -> None:
@@ -107,3 +115,22 @@ def test_parts_on_their_presets_default_seeds_share_a_version() -> None:
     assert held == {"quick scale · 5ad4066ac989 · seed base 1000"}
     # Grid World from Mountain Car's default base is held out: not Grid World's default seeds
     assert verdicts.version(_group(gw, "10")) not in default
+
+
+@pytest.mark.slow
+def test_mid_cart_pole_judges_the_claims_its_budget_makes_comparable(tmp_path) -> None:
+    uri = tiny_store.build(
+        tmp_path / "store", {"td_vs_rg_cartpole": ["scale=mid", "experiment.trials.mid=2"]}
+    )
+    s = query.load(uri)
+    (g,) = groups.groups(s)
+    assert g.fields["scale"] == "mid" and "mid scale" in g.label
+    g = dataclasses.replace(g, experiments=["td_vs_rg_cartpole"])  # toy sizes: not the preset's
+    ids = ("td_loss_cartpole", "td_vo_cartpole", "rg_loss_cartpole")
+    vs, *_ = verdicts.all_verdicts(s, [c for c in claims.load() if c.id in ids], [g])
+    by_id = {v.claim.id: v for v in vs}
+    assert by_id["rg_loss_cartpole"].verdict == NOT_COMPARABLE
+    assert "judged at paper scale only" in by_id["rg_loss_cartpole"].reason
+    for i in ("td_loss_cartpole", "td_vo_cartpole"):  # judged: 2 runs decide nothing
+        assert by_id[i].verdict == verdicts.INCONCLUSIVE, (i, by_id[i].reason)
+        assert "scale=mid experiment.trials.mid=" in by_id[i].needs, by_id[i].needs

@@ -4,11 +4,11 @@ defaults:
   - override /env: cartpole
 experiment:
   name: cartpole_gamma08
-  trials: {quick: 14, paper: 10}
-  tuned_seeds: "0-9"  # the quick Cart Pole preset was chosen on these (docs/presets.md)
+  trials: {quick: 14, mid: 14, paper: 10}
+  tuned_seeds: "0-9"  # the quick and mid Cart Pole presets were chosen on these (docs/presets.md)
   seed_base: 10
   trials_reason: "14: td_vpt_gamma08 is all-or-none (14 runs with no exception decide)"
-  note: "quick: ${experiment.trials.quick} trials (the paper: ${experiment.trials.paper}) at the quick Cart Pole preset"
+  note: "${scale.name}: ${experiment.trials.${scale.name}} trials (the paper: ${experiment.trials.paper}) at the ${scale.name} Cart Pole preset"
 gamma: 0.8
 hydra:
   sweeper:

@@ -5,11 +5,11 @@ defaults:
   - override /env: cartpole
 experiment:
   name: td_vs_rg_cartpole
-  trials: {quick: 14, paper: 10}
-  tuned_seeds: "0-9"  # the quick Cart Pole preset was chosen on these (docs/presets.md)
+  trials: {quick: 14, mid: 14, paper: 10}
+  tuned_seeds: "0-9"  # the quick and mid Cart Pole presets were chosen on these (docs/presets.md)
   seed_base: 10
   trials_reason: "14: td_good_regime_cartpole and td_vt_cartpole are all-or-none claims (14 runs with no exception bound the exception rate below 0.2); the paired claims need 8"
-  note: "quick: ${experiment.trials.quick} trials (the paper: ${experiment.trials.paper}) on a 64-128-128 net, 2000 steps, inputs scaled"
+  note: "${scale.name}: ${experiment.trials.${scale.name}} trials (the paper: ${experiment.trials.paper}) at the ${scale.name} Cart Pole preset"
 hydra:
   sweeper:
     params:
