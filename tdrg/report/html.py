@@ -210,8 +210,9 @@ def _head(meta: dict, counts: dict[str, int], left_out, groups) -> list[str]:
         "whose config is the claim's experiment (one code version, one config; no statistic "
         "mixes groups). Reproduced and contradicted each need a test at 5 %; contradictions are "
         "Holm-corrected within a group. Quick-scale rows judge quick-scale runs against the "
-        "paper's numbers. Rules: docs/report.md. Value strips: runs (red), band (green), the "
-        "paper's value (black).</p>",
+        "paper's numbers, except a number the training budget sets: below its scale (mid or "
+        "paper) it is shown, not judged. Rules: docs/report.md. Value strips: runs (red), "
+        "band (green), the paper's value (black).</p>",
         HEAD.format(id="id='verdict-table'"),
     ]
 
