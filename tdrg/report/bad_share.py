@@ -191,17 +191,31 @@ def settings(store: Store, grs: list, paper_share: float) -> list[Setting]:
 
 
 def sentence(rows: list[Setting], paper: Mark | None) -> str:
-    """The study's answer in one sentence."""
+    """The study's answer in one sentence: the settings at which RG's bad share is the
+    paper's, then those whose interval lies wholly above or below it, or is too wide to tell."""
     if not rows or paper is None:
         return "No sensitivity runs yet: `make gridworld-sensitivity` runs the study."
-    hit = [r.label for r in rows if r.reaches]
-    share = f"{paper.k}/{paper.n} = {paper.k / paper.n:.0%}"
+    p = paper.k / paper.n
+    share = f"{paper.k}/{paper.n} = {p:.0%}"
+
+    def named(rs: list[Setting]) -> str:
+        return ", ".join(f"{r.label} ({r.k}/{r.n})" for r in rs)
+
+    hit = [r for r in rows if r.reaches]
+    sides = [
+        ("above it at", [r for r in rows if r.lo > p]),
+        ("below it at", [r for r in rows if r.hi < p]),
+        ("too few trials to tell at", [r for r in rows if not r.reaches and r.lo <= p <= r.hi]),
+    ]
+    rest = "; ".join(f"{what}: {named(rs)}" for what, rs in sides if rs)
     if hit:
-        return f"RG's bad share is consistent with the paper's {share} at: {'; '.join(hit)}."
-    return (
-        f"At none of the {len(rows)} settings tried is RG's bad share consistent with the "
-        f"paper's {share} while below {PAPER_SHARE_FAR:.0%}."
-    )
+        head = f"RG's bad share is consistent with the paper's {share} at: {named(hit)}"
+    else:
+        head = (
+            f"At none of the {len(rows)} settings tried is RG's bad share consistent with the "
+            f"paper's {share} while below {PAPER_SHARE_FAR:.0%}"
+        )
+    return f"{head}; {rest}." if rest else f"{head}."
 
 
 def _paper_steps() -> int:

@@ -116,10 +116,27 @@ def test_sentence_names_the_settings_that_reach_the_paper() -> None:
     mark = bad_share.Mark("rg", 38, 80, 30000)
     hit = bad_share.Setting("train.steps=30000", 9, 20, *bad_share.clopper_pearson(9, 20), True)
     miss = bad_share.Setting("the quick preset", 17, 20, *bad_share.clopper_pearson(17, 20), False)
-    assert "train.steps=30000" in bad_share.sentence([hit, miss], mark)
-    assert "the quick preset" not in bad_share.sentence([hit, miss], mark)
+    consistent = bad_share.sentence([hit, miss], mark).split(";")[0]
+    assert "train.steps=30000" in consistent and "the quick preset" not in consistent
     assert bad_share.sentence([miss], mark).startswith("At none of the 1 settings")
     assert "make gridworld-sensitivity" in bad_share.sentence([], mark)
+
+
+def test_sentence_says_on_which_side_of_the_paper_every_other_setting_lies() -> None:
+    mark = bad_share.Mark("rg", 38, 80, 30000)
+
+    def at(label: str, k: int, n: int) -> bad_share.Setting:
+        lo, hi = bad_share.clopper_pearson(k, n)
+        return bad_share.Setting(label, k, n, lo, hi, lo <= 38 / 80 <= hi and hi < 0.8)
+
+    rows = [at("high", 17, 20), at("low", 0, 20), at("wide", 2, 3), at("paper", 9, 20)]
+    line = bad_share.sentence(rows, mark)
+    assert line == (
+        "RG's bad share is consistent with the paper's 38/80 = 48% at: paper (9/20); "
+        "above it at: high (17/20); below it at: low (0/20); "
+        "too few trials to tell at: wide (2/3)."
+    )
+    assert bad_share.sentence(rows[:2], mark).startswith("At none of the 2 settings")
 
 
 def test_every_sensitivity_setting_changes_one_thing_from_the_quick_preset() -> None:
