@@ -50,7 +50,7 @@ demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, a sum
 paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; 83 min on 2 cores)
 	$(BIN)/python -m tdrg.paper --scale quick $(PAPER_ARGS)
 
-gridworld-sensitivity: $(STAMP)  ## RG's Grid World bad share under 7 settings, 20 trials each (resumable; ~2 h)
+gridworld-sensitivity: $(STAMP)  ## RG's Grid World bad share under 7 settings, 20 trials each (resumable; ~2.5 h)
 	$(BIN)/python -m tdrg.train -m +experiment=gridworld_sensitivity $(SENSITIVITY_ARGS)
 
 BEYOND := baird baird_residual baird_mlp target_network gridworld_slip
