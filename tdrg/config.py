@@ -201,6 +201,10 @@ class SettingConfig:
     """Online: time limit of a behaviour episode (truncation, not termination); 0: the env's."""
 
 
+SCALES = ("quick", "mid", "paper")
+"""The training scales, from the smallest budget to the paper's (conf/scale/)."""
+
+
 @dataclass
 class ScaleConfig:
     name: str = "quick"

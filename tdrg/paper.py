@@ -33,9 +33,6 @@ EXPERIMENTS = (
     "bsg_gridworld",
 )
 """Paper order: Fig. 2-4 (four envs), 5, 6, 7, 8-9 (Cart Pole), 10, 11."""
-SCALES = ("quick", "mid", "paper")
-"""quick: minutes on a CPU; mid: where the budget-set numbers are comparable (Cart Pole only);
-paper: as published."""
 STUDIES = ("gridworld_sensitivity",)
 """Presets that are no paper experiment (run on their own: `make gridworld-sensitivity`)."""
 
@@ -172,6 +169,8 @@ def estimate(plans: list[Plan], device: str) -> None:
 
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    from tdrg.config import SCALES
+
     ap.add_argument("--scale", default="quick", choices=SCALES)
     ap.add_argument("--only", default="", help="a comma-separated subset (run in paper order)")
     ap.add_argument("--estimate", action="store_true", help="print the cost estimate and stop")

@@ -13,6 +13,8 @@ from typing import Any
 
 import yaml
 
+from tdrg.config import SCALES  # noqa: F401  (re-exported: claims.SCALES orders the budgets)
+
 CLAIMS_FILE = Path(__file__).resolve().parent.parent / "conf" / "claims.yaml"
 KINDS = ("value", "paired", "mcnemar", "rate", "all", "typical", "trend", "conjunction")
 """value: "about X" (equivalence); paired: A vs B on shared inits; mcnemar: a binary outcome
@@ -73,8 +75,6 @@ QUANTITIES = (
     "loss_spike_ratio",
 )
 """Per-run quantities a claim may name (computed by the report from the store)."""
-SCALES = ("quick", "mid", "paper")
-"""The training scales, from the smallest budget to the paper's."""
 BUDGETS = ("", "mid", "paper")
 """A claim's `budget`: "" (judged at any scale), "mid" (at mid or paper scale) or "paper" (at
 paper scale only)."""
