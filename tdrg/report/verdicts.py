@@ -48,6 +48,9 @@ class Verdict:
     """Inconclusive rows: the n at which the test has 80 % power, and the command."""
     group_key: str = ""
     version: str = ""
+    aliases: tuple[str, ...] = ()
+    """Other versions the group also belongs to (`versions`): a conjunction at one of them
+    takes this row as its part."""
     decision: stats.Decision | None = None
     values: list[float] = field(default_factory=list)
     """Per-run values of a value claim (the page's strip)."""
@@ -368,6 +371,7 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
     runs = select(g.runs, c)
     div = set(runs.loc[groups_mod.diverged(runs), "run_id"])
     v = Verdict(c, g.label, INCONCLUSIVE, "", _paper(c), group_key=g.key, version=version(g))
+    v.aliases = versions(g)[1:]
     v.scale = g.fields.get("scale", "quick")
     row = _Row(c, runs, q, div, v, _not_counted(g))
     d = RULES[c.kind](row)
@@ -406,12 +410,23 @@ def version(g: groups_mod.Group) -> str:
     """'quick scale · 5ad4066ac989', + ' · seed base 1000' where the runs were swept from a base
     other than their preset's default: the runs a conjunction combines share it, so parts run
     on each preset's own default seeds combine, as do parts all run from one `--seed-base`."""
+    return versions(g)[0]
+
+
+def versions(g: groups_mod.Group) -> tuple[str, ...]:
+    """The group's version, then the one alias a group on its preset's default seeds also has:
+    'seed base N' for that default N, so `--seed-base N` equal to one preset's default still
+    finds that preset's runs (the same seeds) beside the other parts run from N."""
     f = g.fields
     base = f.get("seeds", "0")
     presets = g.experiments or ([f["preset"]] if f.get("preset") else [])
     default = {groups_mod.preset_seed_base(e) for e in presets} or {"0"}
-    held = "" if base == groups_mod.POOLED or base in default else f" · seed base {base}"
-    return f"{f['scale']} scale · {groups_mod.short(f['commit'])}{held}"
+    head = f"{f['scale']} scale · {groups_mod.short(f['commit'])}"
+    if base == groups_mod.POOLED:
+        return (head,)
+    if base in default:
+        return (head, f"{head} · seed base {base}")
+    return (f"{head} · seed base {base}",)
 
 
 def apply_holm(vs: list[Verdict]) -> dict[str, int]:
@@ -440,10 +455,9 @@ def apply_holm(vs: list[Verdict]) -> dict[str, int]:
 def conjunctions(c: claims_mod.Claim, vs: list[Verdict]) -> list[Verdict]:
     """Rows of a conjunction: per code version, its parts' final verdicts combined."""
     parts = {i: [v for v in vs if v.claim.id == i and v.verdict != NOT_RUN] for i in c.of}
-    versions = sorted({v.version for rows in parts.values() for v in rows})
     out = []
-    for ver in versions:
-        rows = {i: [v for v in r if v.version == ver] for i, r in parts.items()}
+    for ver in sorted({v.version for rows in parts.values() for v in rows}):
+        rows = {i: [v for v in r if ver == v.version or ver in v.aliases] for i, r in parts.items()}
         missing = [i for i, r in rows.items() if len(r) != 1]
         v = Verdict(c, ver, INCONCLUSIVE, "", _paper(c), version=ver, group_key=f"conj:{ver}")
         if missing:

@@ -9,7 +9,7 @@ import dataclasses
 import pytest
 
 from tdrg import paper
-from tdrg.report import claims, groups, query, verdicts
+from tdrg.report import claims, groups, query, stats, verdicts
 from tdrg.report.stats import NOT_COMPARABLE
 
 from . import tiny_store
@@ -115,6 +115,35 @@ def test_parts_on_their_presets_default_seeds_share_a_version() -> None:
     assert held == {"quick scale · 5ad4066ac989 · seed base 1000"}
     # Grid World from Mountain Car's default base is held out: not Grid World's default seeds
     assert verdicts.version(_group(gw, "10")) not in default
+
+
+def _row(claim_id: str, g: groups.Group, verdict: str) -> verdicts.Verdict:
+    c = next(c for c in claims.load() if c.id == claim_id)
+    v = verdicts.Verdict(c, g.label, verdict, "", "", version=verdicts.version(g))
+    v.aliases = verdicts.versions(g)[1:]
+    v.decision = stats.Decision(verdict, p_reproduce=0.001, p_contradict=0.9)
+    v.p_holm = 0.9
+    return v
+
+
+def test_a_seed_base_equal_to_one_presets_default_still_combines_its_parts() -> None:
+    """`--seed-base 10`: Mountain Car's runs from 10 are its default runs (the same seeds), so
+    a conjunction at 'seed base 10' takes them beside Cart Pole's and Grid World's from 10."""
+    conj = next(c for c in claims.load() if c.id == "td_outperforms_all_four")
+    assert groups.preset_seed_base("td_vs_rg_mountaincar") == "10"
+    parts = {
+        "td_more_reward_gridworld": "td_vs_rg_gridworld",
+        "td_more_reward_cartpole": "td_vs_rg_cartpole",
+        "td_more_reward_mountaincar": "td_vs_rg_mountaincar",
+        "td_more_reward_acrobot": "td_vs_rg_acrobot",
+    }
+    assert set(parts) == set(conj.of)
+    rows = [_row(i, _group(p, "10"), stats.REPRODUCED) for i, p in parts.items()]
+    held = [v for v in verdicts.conjunctions(conj, rows) if "seed base 10" in v.version]
+    assert len(held) == 1
+    assert held[0].verdict == stats.REPRODUCED, held[0].reason
+    # without the alias, Mountain Car's part would be missing at 'seed base 10'
+    assert "seed base 10" not in verdicts.version(_group("td_vs_rg_mountaincar", "10"))
 
 
 @pytest.mark.slow
