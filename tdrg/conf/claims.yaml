@@ -362,6 +362,7 @@ claims:
     figure: F8
     text: "For all the models learned by TD, V_pT are around -30"
     kind: value
+    budget: mid  # set by the training budget: -28 at quick (loss 1.5), -62 at mid (loss 0.19), seeds 10-23
     metric: V_pT
     method: td
     paper: -30.0
