@@ -47,7 +47,12 @@ def test_budget_claims_are_judged_at_their_scale_and_above() -> None:
     by_id = {c.id: c for c in claims.load()}
     mid = {i for i, c in by_id.items() if c.budget == "mid"}
     paper_only = {i for i, c in by_id.items() if c.budget == "paper"}
-    assert {"td_loss_cartpole", "td_vo_cartpole", "td_vpt_cartpole", "td_good_regime_cartpole"} <= mid
+    assert {
+        "td_loss_cartpole",
+        "td_vo_cartpole",
+        "td_vpt_cartpole",
+        "td_good_regime_cartpole",
+    } <= mid
     assert {"rg_loss_cartpole", "rg_loss_gridworld", "td_vo_gamma08"} <= paper_only
     at = {s: groups.Group("k", "l", None, fields={"scale": s}) for s in claims.SCALES}
     judged = {
