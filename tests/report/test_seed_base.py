@@ -132,8 +132,9 @@ def _row(claim_id: str, g: groups.Group, verdict: str) -> verdicts.Verdict:
 
 
 def test_a_seed_base_equal_to_one_presets_default_still_combines_its_parts() -> None:
-    """`--seed-base 10`: Mountain Car's runs from 10 are its default runs (the same seeds), so
-    a conjunction at 'seed base 10' takes them beside Cart Pole's and Grid World's from 10."""
+    """`--seed-base 10`: Mountain Car's and Cart Pole's runs from 10 are their default runs (the
+    same seeds), so a conjunction at 'seed base 10' takes them beside Grid World's and
+    Acrobot's from 10."""
     conj = next(c for c in claims.load() if c.id == "td_outperforms_all_four")
     assert groups.preset_seed_base("td_vs_rg_mountaincar") == "10"
     parts = {
