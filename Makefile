@@ -20,7 +20,7 @@ SERVER_ARTIFACTS ?= mlruns/server-artifacts
 SERVER_HOST      ?= 127.0.0.1
 SERVER_ARGS      ?=
 
-.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper gridworld-sensitivity beyond-quick clean
+.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper gridworld-sensitivity beyond-quick clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -49,6 +49,9 @@ demo: $(STAMP)  ## a quick real sweep (TD vs RG, Grid World) into mlruns/, a sum
 
 paper-quick: $(STAMP)  ## every paper experiment at quick scale into mlruns/ (resumable; 83 min on 2 cores)
 	$(BIN)/python -m tdrg.paper --scale quick $(PAPER_ARGS)
+
+paper-mid: $(STAMP)  ## offline Cart Pole at mid scale, where TD's loss is the paper's (56 runs, resumable; ~50 min)
+	$(BIN)/python -m tdrg.paper --scale mid $(PAPER_ARGS)
 
 gridworld-sensitivity: $(STAMP)  ## RG's Grid World bad share under 7 settings, 20 trials each (resumable; ~2.5 h)
 	$(BIN)/python -m tdrg.train -m +experiment=gridworld_sensitivity $(SENSITIVITY_ARGS)
