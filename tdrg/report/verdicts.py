@@ -370,8 +370,9 @@ def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Stor
     """The claim's rule over the group's runs (q: the per-run quantities, indexed by run_id)."""
     runs = select(g.runs, c)
     div = set(runs.loc[groups_mod.diverged(runs), "run_id"])
-    v = Verdict(c, g.label, INCONCLUSIVE, "", _paper(c), group_key=g.key, version=version(g))
-    v.aliases = versions(g)[1:]
+    ver, *aliases = versions(g)
+    v = Verdict(c, g.label, INCONCLUSIVE, "", _paper(c), group_key=g.key, version=ver)
+    v.aliases = tuple(aliases)
     v.scale = g.fields.get("scale", "quick")
     row = _Row(c, runs, q, div, v, _not_counted(g))
     d = RULES[c.kind](row)
