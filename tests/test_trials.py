@@ -11,7 +11,13 @@ from mlflow.tracking import MlflowClient
 from tdrg.tracking.names import metric_name
 from tests.test_train_cli import TINY, cli, runs_in
 
-SHORT = ["train.steps=200", "train.log_every=20", "eval.every=50", "eval.draws=1"]
+SHORT = [
+    "train.steps=200",
+    "train.log_every=20",
+    "eval.every=50",
+    "eval.draws=1",
+    "train.dtype=float64",
+]
 SHOWN = ("loss", "reward", "V_O", "V_s0", "V_s14")
 
 
@@ -38,7 +44,9 @@ def artifacts(cwd: Path, run_id: str, path: str | None = None) -> set[str]:
 
 @pytest.mark.slow
 def test_four_stacked_trials_write_the_runs_of_four_single_runs(tmp_path: Path) -> None:
-    """The quick Grid World preset (paper width), shortened: stacked = alone within rounding."""
+    """The quick Grid World preset (paper width), shortened: stacked = alone within rounding.
+    In float64, where 200 RG steps keep rounding far below the tolerance on any kernels; in
+    float32 only one step is promised (tests/training/test_ensemble.py)."""
     stacked, alone = tmp_path / "stacked", tmp_path / "alone"
     stacked.mkdir(), alone.mkdir()
     res = cli(stacked, "method=rg", "trials=4", "train.progress=false", *SHORT)
@@ -58,7 +66,7 @@ def test_four_stacked_trials_write_the_runs_of_four_single_runs(tmp_path: Path) 
         for key in SHOWN:
             ha, hb = history(stacked, ra.info.run_id, key), history(alone, rb.info.run_id, key)
             assert len(ha) == len(hb) > 1
-            np.testing.assert_allclose(ha, hb, rtol=1e-4, atol=1e-6, err_msg=f"{name} {key}")
+            np.testing.assert_allclose(ha, hb, rtol=1e-9, atol=1e-12, err_msg=f"{name} {key}")
         assert ra.data.tags["tdrg.regime"] == rb.data.tags["tdrg.regime"]
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from tdrg.report import stats
 from tdrg.report.verdicts import tally
+from tdrg.tracking.names import TAG_COMPUTE, column
 
 CSS = "\n".join(
     [
@@ -124,6 +125,25 @@ def run_link(experiment_id: str, run_id: str) -> str:
     return f"#/experiments/{experiment_id}/runs/{run_id}"
 
 
+def compute_kinds(runs) -> list[str]:
+    """The compute kinds (`tdrg.compute`) a group's runs trained on, a resumed run's each."""
+    col = column(TAG_COMPUTE)
+    if col not in runs:
+        return []
+    kinds = {k for v in runs[col].dropna() for k in str(v).split(" → ") if k}
+    return sorted(kinds)
+
+
+def _compute_note(runs, e) -> str:
+    kinds = compute_kinds(runs)
+    if len(kinds) > 1:
+        return (
+            f" · <b>mixes compute kinds</b> ({e('; '.join(kinds))}): its runs are not bitwise "
+            "those one kind would give"
+        )
+    return f" · trained on {e(kinds[0])}" if kinds else ""
+
+
 def _runs_line(runs, e) -> str:
     """The group's runs, each linked to its MLflow page."""
     if runs is None or "run_id" not in runs:
@@ -233,7 +253,8 @@ def _groups(groups, families: dict, summaries: dict, group_figs: dict) -> list[s
         out.append(
             f"<h3 id='g-{e(g.key)}'>{e(g.label)}</h3><p class='meta'>key <code>{e(g.key)}</code>"
             f" · {len(g.runs)} runs · family {m} claims · expected false verdicts ≤ "
-            f"{0.05 * m:.2f} (reproductions) and P(any false contradiction) ≤ 0.05</p>"
+            f"{0.05 * m:.2f} (reproductions) and P(any false contradiction) ≤ 0.05"
+            f"{_compute_note(g.runs, e)}</p>"
         )
         out.append(_runs_line(g.runs, e))
         lines = summaries.get(g.key, [])

@@ -14,10 +14,11 @@ from tdrg.data.transitions import distinct
 from tdrg.envs.gridworld import GridWorld
 from tdrg.training.gradients import method_weights
 from tdrg.training.loop import DivergedError
-from tdrg.training.offline import OfflineProblem
+from tdrg.training.offline import OfflineLearner, OfflineProblem
 from tdrg.training.qnet import build_qnet, fingerprint
 from tdrg.training.stacked import StackedMLP
 from tests.training.helpers import train_ensemble, train_offline
+from tests.training.rounding import loss_and_grad_bound
 
 CPU = torch.device("cpu")
 HIDDEN = [32, 32]
@@ -122,9 +123,66 @@ def test_from_members_rejects_mismatched_shapes() -> None:
         StackedMLP.from_members([nn.Sequential(nn.Linear(15, 4), nn.Tanh(), nn.Linear(4, 4))])
 
 
-@pytest.mark.parametrize("dtype", DTYPES)
+def first_step(
+    members: list[nn.Sequential], problem: OfflineProblem, method: str, stacked: bool
+) -> list[tuple[float, list[torch.Tensor]]]:
+    """Each member's step-0 loss and gradient (in `nn.Linear`'s layout), stacked or alone."""
+    weights, out = method_weights(method), []
+    if not stacked:
+        for net in members:
+            (loss,) = OfflineLearner([net], problem, weights, cfg(), CPU).losses(0)
+            loss.backward()
+            out.append((loss.item(), [p.grad.clone() for p in net.parameters()]))
+        return out
+    learner = OfflineLearner(members, problem, weights, cfg(), CPU)
+    losses = learner.losses(0)
+    losses.sum().backward()
+    stack = learner.model
+    for k in range(len(members)):
+        grads = []
+        for i in range(stack.n_layers):
+            w, b = stack.layer(i)
+            grads += [w.grad[k].T, b.grad[k, 0]]
+        out.append((losses[k].item(), grads))
+    return out
+
+
+@pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("method", ["td", "rg"])
-def test_members_match_training_alone(method: str, dtype: torch.dtype) -> None:
+def test_one_float32_step_matches_alone_within_rounding(method: str, threads: int) -> None:
+    """Stacked and alone compute the same float32 arithmetic in another summation order: the
+    step's loss and every gradient element agree within the a-priori rounding bound
+    (tests/training/rounding.py), whatever kernels the CPU picks; `threads` changes the stacked
+    side's kernel path on purpose."""
+    dtype = torch.float32
+    problem = grid_problem(dtype)
+    singles = first_step(nets(dtype), problem, method, stacked=False)
+    torch.set_num_threads(threads)
+    together_ = first_step(nets(dtype), problem, method, stacked=True)
+    exact = first_step(
+        [n.double() for n in nets(dtype)], grid_problem(torch.float64), method, False
+    )
+    for net, (la, ga), (ls, gs), (le, ge) in zip(
+        nets(dtype), singles, together_, exact, strict=True
+    ):
+        bound = loss_and_grad_bound(net, problem, method_weights(method), dtype)
+        assert bound.branch_margin > 1  # no ReLU or max flips within rounding: the bound applies
+        assert bound.loss < 1e-2 * le  # worst case over every order: loose, still a check
+        assert abs(ls - la) <= bound.loss
+        assert abs(la - le) <= bound.loss / 2  # one evaluation against exact: half the bound
+        for a, b, e, tol in zip(ga, gs, ge, bound.grads, strict=True):
+            assert bool(((a.double() - b.double()).abs() <= tol).all())
+            assert bool(((a.double() - e).abs() <= tol / 2).all())
+            assert float(tol.max()) < 5e-2 * float(e.abs().max())
+
+
+@pytest.mark.parametrize("method", ["td", "rg"])
+def test_members_match_training_alone(method: str) -> None:
+    """300 steps in float64, where rounding stays far below the tolerance. In float32 no
+    tolerance can be promised over many RG steps: its dynamics amplify the first steps'
+    rounding differences (3.9e-4 relative after 300 steps on AVX-512, a few 1e-6 on AVX2), so
+    the float32 equivalence is the one-step test above."""
+    dtype = torch.float64
     problem, c = grid_problem(dtype), cfg()
     singles = [(net, *alone(net, problem, method, c)) for net in nets(dtype)]
     members = nets(dtype)

@@ -22,7 +22,9 @@ from tdrg.training import api
 from tdrg.training.linear import StackedLinear, build_linear_q, is_linear
 
 
-def baird_cfg(method: str, steps: int = 600, trials: int = 1, **method_kw) -> Config:
+def baird_cfg(
+    method: str, steps: int = 600, trials: int = 1, dtype: str = "float32", **method_kw
+) -> Config:
     return validate(
         Config(
             env=EnvConfig(name="baird", gamma=0.99, encoding="features"),
@@ -37,6 +39,7 @@ def baird_cfg(method: str, steps: int = 600, trials: int = 1, **method_kw) -> Co
                 log_every=50,
                 progress=False,
                 max_loss_ratio=0,
+                dtype=dtype,
             ),
             eval=EvalConfig(every=0),
             gamma=0.99,
@@ -85,7 +88,9 @@ def test_td_weights_grow_and_rg_stays_bounded_on_the_star() -> None:
 
 
 def test_stacked_trials_train_as_alone() -> None:
-    nets, _, _ = trained(baird_cfg("td", steps=200, trials=3))
+    """In float64: over 200 diverging TD steps float32 promises no tolerance across kernels
+    (docs/reliability.md, "Determinism")."""
+    nets, _, _ = trained(baird_cfg("td", steps=200, trials=3, dtype="float64"))
     for k in range(3):
-        (alone,), _, _ = trained(replace(baird_cfg("td", steps=200), seed=k))
-        torch.testing.assert_close(alone[0].weight, nets[k][0].weight, rtol=1e-5, atol=0)
+        (alone,), _, _ = trained(replace(baird_cfg("td", steps=200, dtype="float64"), seed=k))
+        torch.testing.assert_close(alone[0].weight, nets[k][0].weight, rtol=1e-9, atol=0)

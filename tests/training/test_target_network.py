@@ -91,10 +91,9 @@ def test_period_one_is_the_plain_method() -> None:
         params(trained_net(grid_cfg("td", 1))), params(trained_net(grid_cfg("td", 0))), strict=True
     ):
         assert torch.equal(got, want)
-    for got, want in zip(
-        params(trained_net(grid_cfg("rg", 1))), params(trained_net(grid_cfg("rg", 0))), strict=True
-    ):
-        torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-7)
+    rg1, rg0 = (trained_net(grid_cfg("rg", c, dtype="float64")) for c in (1, 0))  # float64:
+    for got, want in zip(params(rg1), params(rg0), strict=True):  # RG's steps amplify rounding
+        torch.testing.assert_close(got, want, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("method", ["td", "rg", "residual"])
