@@ -220,8 +220,9 @@ class TrackingConfig:
 
     uri: str = DEFAULT_STORE_URI
     """MLflow tracking URI; a SQLite store inside mlruns/ by default."""
-    artifact_root: str = "mlruns/artifacts"
-    """Artifact root for experiments this store creates (local path or URI)."""
+    artifact_root: str = ""
+    """Artifact root for experiments this store creates (local path or URI). Empty: beside a
+    SQLite store, `<its folder>/artifacts` whatever the working folder; a server keeps its own."""
     experiment: str = "tdrg-${env.name}"
     retry_seconds: float = 30.0
     """On a server (http URI): give up on a call after about this long (MLflow's HTTP retries

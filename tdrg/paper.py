@@ -2,7 +2,7 @@
 
 Runs each `conf/experiment/` preset as a real Hydra sweep (`python -m tdrg.train -m
 +experiment=<name> scale=<scale>`) into one store, in the paper's order. Rerunning skips the
-experiments whose runs are already FINISHED for this commit and scale, so a killed suite
+experiments whose runs are already FINISHED for this code version and scale, so a killed suite
 resumes where it stopped. `--seed-base N` runs every preset on seeds N … N + trials − 1
 (held-out seeds: a base no preset was tuned on). At a scale only some envs have (mid: offline
 Cart Pole) the experiments without a preset there are skipped, and named. `--estimate` prints
@@ -89,12 +89,12 @@ def _first_value(override: str) -> str:
     return str(next(iter(o.sweep_string_iterator())))
 
 
-def finished_runs(uri: str, name: str, scale: str, commit: str, seed_base: int = 0) -> int:
-    """FINISHED runs of experiment `name` at `scale` and seed base from this commit."""
+def finished_runs(uri: str, name: str, scale: str, code: str, seed_base: int = 0) -> int:
+    """FINISHED runs of experiment `name` at `scale` and seed base of this code version."""
     import mlflow
 
-    from tdrg.tracking import TAG_COMMIT, TAG_EXPERIMENT, open_store
-    from tdrg.tracking.names import TAG_SEED_BASE
+    from tdrg.tracking import TAG_EXPERIMENT, open_store
+    from tdrg.tracking.names import TAG_CODE_VERSION, TAG_SEED_BASE
 
     client = open_store(uri)
     exps = [e.experiment_id for e in client.search_experiments()]
@@ -103,7 +103,7 @@ def finished_runs(uri: str, name: str, scale: str, commit: str, seed_base: int =
     mlflow.set_tracking_uri(uri)
     query = (
         f"tags.`{TAG_EXPERIMENT}` = '{name}' and tags.`tdrg.scale` = '{scale}' "
-        f"and tags.`{TAG_COMMIT}` = '{commit}' and attributes.status = 'FINISHED' "
+        f"and tags.`{TAG_CODE_VERSION}` = '{code}' and attributes.status = 'FINISHED' "
         f"and tags.`{TAG_SEED_BASE}` = '{seed_base}'"
     )
     return len(mlflow.search_runs(experiment_ids=exps, filter_string=query))
@@ -255,11 +255,12 @@ def _plans(
 
 
 def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
-    """Each experiment not yet FINISHED for this commit, as one sweep; a line per experiment."""
-    from tdrg.tracking import TrackingError, git_commit
+    """Each experiment not yet FINISHED for this code version, as one sweep; a line each."""
+    from tdrg.identity import code_version
+    from tdrg.tracking import TrackingError
 
     uri = plans[0].cfg.tracking.uri
-    commit = git_commit()
+    code = code_version()
     # the ETA weighs each experiment by the cost model's FLOPs, not by its count of runs
     work = {p.name: p.runs * cost(p)[0] for p in plans}
     total = sum(work.values())
@@ -267,13 +268,13 @@ def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
     t0 = time.time()
     for i, p in enumerate(plans, 1):
         try:
-            have = finished_runs(uri, p.name, args.scale, commit, p.cfg.experiment.seed_base)
+            have = finished_runs(uri, p.name, args.scale, code, p.cfg.experiment.seed_base)
         except TrackingError as e:
             return _error(str(e))
         head = f"[{i}/{len(plans)}] {p.name}: {p.runs} runs ({p.jobs} jobs x {p.trials} trials, "
         head += f"{seed_range(p.cfg, args.scale)})"
         if have >= p.runs:
-            print(f"{head}: already FINISHED for {commit[:12]} at {args.scale} scale, skipped")
+            print(f"{head}: already FINISHED for code {code} at {args.scale} scale, skipped")
             total -= work[p.name]
             continue
         print(f"{head} ...", flush=True)

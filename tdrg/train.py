@@ -17,6 +17,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from tdrg.config import register, to_config
 from tdrg.run.failures import CheckpointError, JobFailed, WorkerDied
+from tdrg.tracking.lease import RunBusy
 from tdrg.tracking.spool import Unsent
 
 CONF_DIR = str(Path(__file__).resolve().parent / "conf")
@@ -113,7 +114,7 @@ class _QuietHydra:
 def cli() -> None:
     """Run Hydra; print known failures as `tdrg: error: <reason>` and exit non-zero: 2 for bad
     input or an unusable store, 3 when the tracking server went away and runs were spooled
-    (docs/server.md), 1 for a run that failed."""
+    (docs/server.md), 4 when another live process trains the run, 1 for a run that failed."""
     from tdrg.run import signals
 
     os.environ.setdefault("HYDRA_FULL_ERROR", "1")  # let errors reach us instead of Hydra's printer
@@ -151,6 +152,9 @@ def _exit_code(e: BaseException, failed: JobFailed) -> int:
     if isinstance(e, (HydraException, OmegaConfBaseException, TrackingError)):
         print(f"tdrg: error: {one_line(e)}", file=sys.stderr)
         return 2
+    if isinstance(e, RunBusy):  # another live process trains it: nothing was started here
+        print(f"tdrg: error: {e}", file=sys.stderr)
+        return 4
     if isinstance(e, WorkerDied | CheckpointError):
         print(f"tdrg: error: {e}", file=sys.stderr)
         return 1

@@ -504,6 +504,24 @@ def truncated_checkpoint(cwd: Path) -> None:
     ck.write_bytes(ck.read_bytes()[: ck.stat().st_size // 2])
 
 
+def foreign_checkpoint(cwd: Path) -> None:
+    """A killed job whose checkpoint file now holds another run's checkpoint (same shapes: a
+    file copied over it, or another config's written under this name)."""
+    import torch
+
+    killed_job(cwd)
+    (ck,) = (cwd / "ck").glob("*.pt")
+    state = torch.load(ck, weights_only=True)
+    state["keys"] = ["0" * 20]
+    torch.save(state, ck)
+
+
+def foreign_checkpoint_kept(cwd: Path) -> None:
+    """The run is still KILLED (resumable) and the file is still there, for the user to judge."""
+    statuses("KILLED")(cwd)
+    assert len(list((cwd / "ck").glob("*.pt"))) == 1
+
+
 def overwrite_store(cwd: Path, proc: subprocess.Popen[str]) -> None:
     """Garbage over the store's database, in place, while the run writes to it; again every
     half second until the run stops: garbage that lands inside a write transaction is healed
@@ -564,6 +582,12 @@ FAULTS = [
         "unknown +key in a sweep",
         ["-m", "+eval.evry=5", "seed=0,1"],
         line=r"Could not add '\+eval\.evry': Key 'evry' not in 'EvalConfig'$",
+        check=no_runs,
+    ),
+    Fault(
+        "a sweep that lists one job twice",
+        ["-m", "method=td,rg", "seed=0,1,0"],
+        line=r"seed=0 is listed twice in the sweep: the same job would run twice$",
         check=no_runs,
     ),
     Fault(
@@ -831,6 +855,18 @@ FAULTS = [
         rc=1,
         line=r"checkpoint \S+\.pt is unreadable \(.*\); delete it to start over$",
         check=statuses("KILLED"),
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "a checkpoint of another run at this run's path",
+        SHORT,
+        setup=foreign_checkpoint,
+        rc=1,
+        line=r"checkpoint \S+\.pt belongs to another run \(key 0{20}, this run's \w{20}\): "
+        r"delete it to train this run from its start, or rerun with resume=false$",
+        check=foreign_checkpoint_kept,
         tiny=False,
         seconds=300,
         slow=True,

@@ -17,8 +17,9 @@ import pandas as pd  # noqa: E402
 
 from tdrg.report import figures  # noqa: E402
 from tdrg.report.beyond import BEYOND_EXPERIMENTS  # noqa: E402
+from tdrg.report.groups import code_of  # noqa: E402
 from tdrg.report.query import Store  # noqa: E402
-from tdrg.tracking.names import TAG_COMMIT, TAG_EXPERIMENT, column  # noqa: E402
+from tdrg.tracking.names import TAG_EXPERIMENT, column  # noqa: E402
 
 
 def _color(method: str) -> str:
@@ -29,14 +30,15 @@ def _color(method: str) -> str:
 def experiment_runs(store: Store, name: str) -> pd.DataFrame:
     """FINISHED runs tagged `tdrg.experiment = name`, of the code version that ran last."""
     r = store.runs
-    tag, commit = column(TAG_EXPERIMENT), column(TAG_COMMIT)
-    if r.empty or tag not in r or commit not in r:
+    tag = column(TAG_EXPERIMENT)
+    if r.empty or tag not in r:
         return r.iloc[0:0]
     mine = r[(r[tag] == name) & (r["status"] == "FINISHED")]
     if mine.empty:
         return mine
-    latest = mine.sort_values("start_time", kind="stable").iloc[-1][commit]
-    return mine[mine[commit] == latest]
+    code = mine.apply(code_of, axis=1)
+    latest = code[mine.sort_values("start_time", kind="stable").index[-1]]
+    return mine[code == latest]
 
 
 def _param(runs: pd.DataFrame, key: str, default: str = "") -> pd.Series:

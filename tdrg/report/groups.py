@@ -2,7 +2,7 @@
 
 A group is every counted run (FINISHED, or FAILED by divergence) that shares env, setting, γ,
 scale, the seed base (`tdrg.seed_base`: held-out seeds stay apart unless pooled), the full code
-version (`tdrg.git_commit`, `+dirty` included), the stage (first, or
+version (`tdrg.code_version`: a content hash of the numbers-defining code), the stage (first, or
 continued from another run) and every other param that changes a run's numbers; TD and RG of one
 seed differ only in the method, so they pair within a group. A group is matched to the paper
 experiments whose composed preset has the same config (by config, not by tag): the claims of
@@ -21,6 +21,7 @@ import pandas as pd
 from tdrg.report.query import Store
 from tdrg.tracking.names import (
     OLD_TAGS,
+    TAG_CODE_VERSION,
     TAG_COMMIT,
     TAG_ENV,
     TAG_EXPERIMENT,
@@ -120,9 +121,14 @@ def counted(store: Store) -> tuple[pd.DataFrame, pd.DataFrame]:
     return c, r.drop(c.index)
 
 
-def _commit(row) -> str:
-    v = row.get(column(TAG_COMMIT))
-    return v if isinstance(v, str) and v else "?"
+def code_of(row) -> str:
+    """The run's code version (`tdrg.code_version`); a run written before it carries only its
+    git commit (`tdrg.git_commit`, `+dirty` included), which then stands in."""
+    for tag in (TAG_CODE_VERSION, TAG_COMMIT):
+        v = row.get(column(tag))
+        if isinstance(v, str) and v:
+            return v
+    return "?"
 
 
 POOLED = "pooled"
@@ -146,7 +152,7 @@ def _key_fields(row: pd.Series, pool_seeds: bool = False) -> dict:
         "setting": p.get("setting.name", "?"),
         "gamma": p.get("gamma", "?"),
         "scale": scale if isinstance(scale, str) else "?",
-        "commit": _commit(row),
+        "code": code_of(row),
         "stage": stage(row),
         "config": hashlib.sha256(json.dumps(p, sort_keys=True).encode()).hexdigest()[:10],
     }
@@ -280,7 +286,7 @@ def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Gr
     ref = _reference(f, matched, row, cands, method)
     over = differences(ours, ref) if ref is not None else {}
     return Group(
-        key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['commit'])}"
+        key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['code'])}"
         f"-{f['stage']}-{f['config']}"
         + ("" if f["seeds"] in ("0", POOLED) else f"-s{f['seeds']}")
         + (f"-{f['preset']}" if f["preset"] else ""),
@@ -329,7 +335,7 @@ def _excluded_like(g: Group, other: pd.DataFrame, pool_seeds: bool = False) -> p
 
 
 def short(commit: str) -> str:
-    """The first 12 hex digits of a commit and whatever follows the sha (`+dirty`)."""
+    """The first 12 hex digits of a code version or commit, and what follows (`+dirty`)."""
     sha, _, rest = commit.partition("+")
     return sha[:12] + (f"+{rest}" if rest else "")
 
@@ -355,7 +361,7 @@ def label(f: dict, matched: list[str], over: dict[str, str], seeds: str = "") ->
     parts = [what, f"{f['env']} {f['setting']} γ={f['gamma']}", f"{f['scale']} scale"]
     if seeds:
         parts.append(seeds + (" (seed bases pooled)" if f.get("seeds") == POOLED else ""))
-    parts.append(short(f["commit"]))
+    parts.append(short(f["code"]))
     if f["stage"] == "second":
         parts.append("continued runs")
     if over:

@@ -422,7 +422,7 @@ def versions(g: groups_mod.Group) -> tuple[str, ...]:
     base = f.get("seeds", "0")
     presets = g.experiments or ([f["preset"]] if f.get("preset") else [])
     default = {groups_mod.preset_seed_base(e) for e in presets} or {"0"}
-    head = f"{f['scale']} scale · {groups_mod.short(f['commit'])}"
+    head = f"{f['scale']} scale · {groups_mod.short(f['code'])}"
     if base == groups_mod.POOLED:
         return (head,)
     if base in default:

@@ -54,6 +54,9 @@ class PreflightCallback(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         self._check(config, str(config.hydra.sweep.dir), "hydra.sweep.dir")
+        params = OmegaConf.select(config, "hydra.sweeper.params") or {}
+        sweeps_ = [f"{k}={v}" for k, v in OmegaConf.to_container(params).items()] if params else []
+        _check_no_repeats([*sweeps_, *(OmegaConf.select(config, "hydra.overrides.task") or [])])
 
 
 class StoreCallback(Callback):
@@ -112,6 +115,32 @@ def _sweep_parent(config: DictConfig, overrides: list[str], params: dict) -> tup
     except Exception as e:  # the sweep goes on; its runs are not nested
         log.warning("no sweep parent run: %s", e)
         return None
+
+
+def repeated(overrides: list[str]) -> tuple[str, str] | None:
+    """The first sweep override that lists one value twice, (key, value): the sweep would run
+    the same job twice, two owners of one run. None if there is none (or Hydra cannot parse
+    them: it then says why itself)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        parsed = OverridesParser.create().parse_overrides([str(o) for o in overrides])
+        for o in parsed:
+            if o.is_sweep_override():
+                values = list(o.sweep_string_iterator())
+                twice = [v for i, v in enumerate(values) if v in values[:i]]
+                if twice:
+                    return o.key_or_group, twice[0]
+    except Exception:  # a syntax Hydra refuses with its own message
+        return None
+    return None
+
+
+def _check_no_repeats(overrides: list[str]) -> None:
+    twice = repeated(overrides)
+    if twice is not None:
+        key, value = twice
+        refuse(f"{key}={value} is listed twice in the sweep: the same job would run twice")
 
 
 def _check_values(config: DictConfig) -> None:

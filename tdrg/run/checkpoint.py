@@ -3,15 +3,14 @@
 A checkpoint holds everything the next step depends on (the learner's networks, optimiser,
 schedule and, online, replay buffer, RNG streams and env episode; the loop's divergence
 guards; the evaluators' accumulated tables) so a resumed run ends bitwise where an
-uninterrupted one would. A run is found again by its key: a hash of its resolved config,
-its place in a stack and the code's commit.
+uninterrupted one would. A checkpoint records the run keys it was written for
+(tdrg/identity.py) and is loaded only by those runs.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
-import json
 import os
 import shutil
 from pathlib import Path
@@ -21,19 +20,8 @@ import torch
 
 from tdrg.run.failures import CheckpointError
 
-VOLATILE = ("tracking.", "checkpoint.", "train.progress", "resume")
-"""Config keys that do not change a run's numbers (where it is logged, how it is resumed)."""
-
-
 MIN_FREE = 1 << 20
 """Below this many free bytes a failed write is taken as a full disk."""
-
-
-def run_key(flat: dict[str, str], commit: str, place: str = "1/1") -> str:
-    """The deterministic key of a run: its numbers-defining config, stack place and commit."""
-    kept = {k: v for k, v in flat.items() if not k.startswith(VOLATILE)}
-    blob = json.dumps({"config": kept, "commit": commit, "place": place}, sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
 def group_path(directory: str | Path, keys: list[str]) -> Path:
@@ -83,6 +71,28 @@ def load(path: Path) -> dict[str, Any] | None:
         raise CheckpointError(
             f"checkpoint {path} is unreadable ({first}); delete it to start over"
         ) from e
+
+
+FORMAT = 2
+"""Format 2 records the run keys a checkpoint was written for (format 1 did not)."""
+
+
+def load_for(path: Path, keys: list[str]) -> dict[str, Any] | None:
+    """The checkpoint at `path` if it was written for exactly the runs `keys` (None if there is
+    none); a checkpoint of any other run, or one that does not say whose it is, is refused in
+    one line and left in place, so the runs it would have resumed stay resumable."""
+    state = load(path)
+    if state is None:
+        return None
+    mine = state.get("keys") if isinstance(state, dict) else None
+    if mine != list(keys):
+        whose = "does not say which run it belongs to" if mine is None else "belongs to another run"
+        raise CheckpointError(
+            f"checkpoint {path} {whose} (key {', '.join(mine or ['?'])[:60]}, this run's "
+            f"{', '.join(keys)[:60]}): delete it to train this run from its start, or rerun "
+            "with resume=false"
+        )
+    return state
 
 
 def remove(path: Path) -> None:

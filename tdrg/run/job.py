@@ -7,6 +7,7 @@ program; online one by one. A member that diverges fails alone; the job then rai
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from contextlib import ExitStack
@@ -16,18 +17,27 @@ from typing import Any
 
 import torch
 
-from tdrg import tracking
-from tdrg.config import Config, ConfigError, InitConfig, ThenConfig, flatten
+from tdrg import identity, tracking
+from tdrg.config import Config, InitConfig, ThenConfig, flatten
 from tdrg.data.cache import content_digest
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
 from tdrg.evaluation.evaluator import Evaluator
-from tdrg.run import bounds, checkpoint, registry, signals
+from tdrg.run import bounds, checkpoint, compute, registry, signals, torch_setup
 from tdrg.run.failures import CheckpointError, JobFailed
 from tdrg.run.warm_start import Parent, load_parent, start_from
-from tdrg.tracking import replay, spool
+from tdrg.tracking import lease, replay, spool
 from tdrg.tracking.artifacts import log_outputs
-from tdrg.tracking.names import TAG_REGIME, TAG_SEED_BASE, legacy_metric
+from tdrg.tracking.names import (
+    TAG_CODE_VERSION,
+    TAG_COMPUTE,
+    TAG_CONFIG_HASH,
+    TAG_LEASE,
+    TAG_REGIME,
+    TAG_SEED_BASE,
+    TAG_STAGE,
+    legacy_metric,
+)
 from tdrg.tracking.params import applicable
 from tdrg.training import api
 from tdrg.training.loop import DivergedError
@@ -48,7 +58,7 @@ def run(cfg: Config, output_dir: str | None = None, progress: bool = True) -> li
 
 
 def _run(cfg: Config, output_dir: str | None, progress: bool) -> list[dict[str, Any]]:
-    device, dtype = setup_torch(cfg)
+    device, dtype = torch_setup.setup_torch(cfg)
     env = registry.make_env(cfg.env)
     bounds.check_fits(cfg, env.feature_dim, env.n_actions, device, dtype)
     data = registry.dataset(env, cfg.data) if api.stacks(cfg) else None
@@ -133,6 +143,8 @@ class _Group:
     """Per member: the run to reopen (resume), or None for a new run."""
     path: Any
     """Where the group's checkpoint lives."""
+    epochs: list[int] = field(default_factory=list)
+    """Per member: the epoch of the lease this process holds on its run key."""
 
     @property
     def head(self) -> Config:
@@ -157,7 +169,8 @@ def _run_group(
     group, kept = _find_group(job, members, parents)
     if kept is not None:
         return kept
-    state = checkpoint.load(group.path) if group.head.resume and all(group.reopen) else None
+    resumes = group.head.resume and all(group.reopen)
+    state = checkpoint.load_for(group.path, group.keys) if resumes else None
     _take_in_spools(job, group, state)
     nets, inits = _nets(job, group)
     with ExitStack() as stack:
@@ -191,7 +204,7 @@ def _run_group(
             group.head.eval.every,
             desc=group.names[0],
             progress=job.progress,
-            checkpoints=_Checkpoints(group.path, group.head, learner, evaluators, hooks, runs),
+            checkpoints=_Checkpoints(group, learner, evaluators, hooks, runs),
             resume=state["loop"] if state is not None else None,
             stop=signals,
         )
@@ -212,8 +225,12 @@ def _find_group(
     earlier and `resume` keeps them."""
     head, k = members[0], len(members)
     names = [name_of(m, p) for m, p in zip(members, parents, strict=True)]
-    code = tracking.code_version()
-    keys = [checkpoint.run_key(flatten(m), code, f"{i + 1}/{k}") for i, m in enumerate(members)]
+    keys = [
+        identity.run_key(
+            flatten(m), identity.code_version(), f"{i + 1}/{k}", m.experiment.name, stage_of(p)
+        )
+        for i, (m, p) in enumerate(zip(members, parents, strict=True))
+    ]
     found = [job.store.find(key) for key in keys]
     path = checkpoint.group_path(head.checkpoint.dir, keys)
     if head.resume and all(f is not None and f.info.status == "FINISHED" for f in found):
@@ -225,6 +242,12 @@ def _find_group(
         return _Group(members, parents, names, keys, [None] * k, path), [
             _stored_summary(f) for f in found
         ]
+    client = job.store.client
+    epochs = [
+        lease.claim(client, key, functools.partial(job.store.find, key), name)
+        for key, name in zip(keys, names, strict=True)
+    ]  # RunBusy if a live process trains one of them; a gone one's run is KILLED now
+    found = [job.store.find(key) for key in keys]
     # killed while its members were being finished: reopen the FINISHED ones too (their points
     # are kept, not logged twice) so that the group trains on without new runs beside them
     ended = head.resume and all(
@@ -236,7 +259,7 @@ def _find_group(
         else None
         for f in found
     ]
-    return _Group(members, parents, names, keys, reopen, path), None
+    return _Group(members, parents, names, keys, reopen, path, epochs), None
 
 
 def _take_in_spools(job: _Job, group: _Group, state: dict[str, Any] | None) -> None:
@@ -270,13 +293,26 @@ def _nets(job: _Job, group: _Group) -> tuple[list[torch.nn.Module], list[str]]:
 def _open_runs(job: _Job, group: _Group, stack: ExitStack) -> list[tracking.TrackedRun]:
     """Start (or reopen) one run per member; each ends with a status when `stack` closes."""
     runs = []
+    kind = compute.compute_kind(job.device)
     for i, m in enumerate(group.members):
         tags = {
             **_tags(m, group.parents[i], job.output_dir, i, group.k),
             tracking.TAG_RUN_KEY: group.keys[i],
+            TAG_LEASE: str(group.epochs[i]),
+            TAG_COMPUTE: kind,
         }
         run = job.store.start_run(group.names[i], tags, group.reopen[i])
         runs.append(stack.enter_context(run))
+        before = run.run.data.tags.get(TAG_COMPUTE) if run.resumed and run.run else None
+        if compute.changed(before, kind):
+            log.warning(
+                "%s: trained so far on %s, resumes on %s: its numbers are no longer bitwise "
+                "those of one uninterrupted run",
+                group.names[i],
+                before.split(" → ")[-1],
+                kind,
+            )
+            run.set_tags({TAG_COMPUTE: f"{before} → {kind}"})
     job.opened += [tr.run_id for tr in runs]
     return runs
 
@@ -393,14 +429,13 @@ class _Checkpoints:
 
     def __init__(
         self,
-        path: Any,
-        cfg: Config,
+        group: _Group,
         learner: Any,
         evaluators: list[Evaluator],
         hooks: TrackingHooks,
         runs: list[tracking.TrackedRun],
     ) -> None:
-        self.path, self.cfg = path, cfg.checkpoint
+        self.path, self.cfg, self.keys = group.path, group.head.checkpoint, group.keys
         self.learner, self.evaluators, self.hooks, self.runs = learner, evaluators, hooks, runs
         self.last = time.monotonic()
         self.good = 0
@@ -416,7 +451,8 @@ class _Checkpoints:
             tr.flush()
             tr.heartbeat(force=True)
         state = {
-            "format": 1,
+            "format": checkpoint.FORMAT,
+            "keys": list(self.keys),
             "loop": loop,
             "learner": self.learner.state_dict(),
             "evaluators": [ev.state_dict() for ev in self.evaluators],
@@ -514,20 +550,6 @@ def _finish(tr: tracking.TrackedRun, m: _Member) -> dict[str, Any]:
     return {"run_id": tr.run_id, "name": m.name, **summary}
 
 
-def setup_torch(cfg: Config) -> tuple[torch.device, torch.dtype]:
-    """Threads, denormal flushing, device and dtype for this job."""
-    torch.set_num_threads(cfg.threads)
-    torch.set_flush_denormal(cfg.train.flush_denormal)  # global state: set it either way
-    if cfg.device == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("device=cuda but no CUDA device is available (use device=auto or cpu)")
-    use_cuda = cfg.device == "cuda" or (cfg.device == "auto" and torch.cuda.is_available())
-    device = torch.device("cuda" if use_cuda else "cpu")
-    if device.type == "cuda":
-        torch.backends.cuda.matmul.allow_tf32 = cfg.train.tf32
-        torch.backends.cudnn.allow_tf32 = cfg.train.tf32
-    return device, getattr(torch, cfg.train.dtype)
-
-
 def name_of(cfg: Config, parent: Parent | None = None) -> str:
     """The MLflow run name of this config (docs/mlflow.md); a run started from another's model
     ends in `-from-{its method}`."""
@@ -539,6 +561,11 @@ def name_of(cfg: Config, parent: Parent | None = None) -> str:
     return name
 
 
+def stage_of(parent: Parent | None) -> str:
+    """The run's stage: "first", or "continuation" when it starts from another run's model."""
+    return "first" if parent is None else "continuation"
+
+
 def _tags(
     cfg: Config, parent: Parent | None, output_dir: str | None, i: int, k: int
 ) -> dict[str, str]:
@@ -546,6 +573,9 @@ def _tags(
     tags = {
         tracking.TAG_SWEEP: tracking.sweep_id(),
         tracking.TAG_COMMIT: commit,
+        TAG_CODE_VERSION: identity.code_version(),
+        TAG_CONFIG_HASH: identity.config_hash(flatten(cfg)),
+        TAG_STAGE: stage_of(parent),
         "mlflow.source.git.commit": commit.removesuffix("+dirty"),
         "mlflow.source.name": "tdrg.train",
         "mlflow.source.type": "LOCAL",

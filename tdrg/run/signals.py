@@ -42,15 +42,23 @@ class Interrupted(KeyboardInterrupt):
         return 128 + self.signum
 
 
+_parent: int | None = None
+"""A worker's parent pid at install: when it changes, the parent died (SIGKILL, OOM)."""
+
+
 def requested() -> int | None:
-    """The signal received while the loop deferred it, if any."""
+    """The signal received while the loop deferred it, if any; in a worker whose sweep parent
+    has died, SIGTERM: an orphan stops at its next step, checkpointed, its runs KILLED."""
+    global _requested
+    if _requested is None and _parent is not None and os.getppid() != _parent:
+        _requested = signal.SIGTERM
     return _requested
 
 
 def check() -> None:
     """Raise `Interrupted` if a deferred signal is pending (call at a safe point)."""
-    if _requested is not None:
-        raise Interrupted(_requested)
+    if requested() is not None:
+        raise Interrupted(_requested)  # type: ignore[arg-type]
 
 
 @contextlib.contextmanager
@@ -120,9 +128,10 @@ def _handler(signum: int, frame: FrameType | None) -> None:
 
 def install() -> None:
     """Handle SIGTERM and SIGINT in this process (main thread only; elsewhere a no-op)."""
-    global _requested
+    global _requested, _parent
     _requested = None
     os.environ.setdefault(PID_ENV, str(os.getpid()))
+    _parent = os.getppid() if in_worker() else None
     for s in HANDLED:
         with contextlib.suppress(ValueError):  # not the main thread
             signal.signal(s, _handler)

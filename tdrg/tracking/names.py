@@ -17,6 +17,14 @@ PARENT_ENV = "TDRG_SWEEP_PARENT_RUN"
 
 TAG_SWEEP = "tdrg.sweep"
 TAG_COMMIT = "tdrg.git_commit"
+"""The git commit the run was trained from ('+dirty' with changes, 'unknown' without git):
+information only; what a run is rests on the next three (tdrg/identity.py)."""
+TAG_CODE_VERSION = "tdrg.code_version"
+"""A content hash of the modules that compute the numbers (docstrings and comments left out)."""
+TAG_CONFIG_HASH = "tdrg.config_hash"
+"""A hash of the numbers-defining config (no tracking, checkpoint or preset bookkeeping)."""
+TAG_STAGE = "tdrg.stage"
+"""first, or continuation (the run starts from another run's final model: `tdrg.init_run`)."""
 TAG_REASON = "tdrg.status_reason"
 TAG_OUTPUT_DIR = "tdrg.output_dir"
 TAG_STACK = "tdrg.stacked"
@@ -35,11 +43,20 @@ TAG_SEED_BASE = "tdrg.seed_base"
 """On a preset's runs: the sweep's first seed (`experiment.seed_base`); the report keeps two
 seed ranges of one config apart unless told to pool them (`--pool-seeds`)."""
 TAG_REGIME = "tdrg.regime"
+TAG_COMPUTE = "tdrg.compute"
+"""The compute kind a run trained on (tdrg/run/compute.py): "cpu AVX512 mkl"; a run resumed on
+another kind holds both, "cpu AVX2 mkl → cpu AVX512 mkl"."""
 TAG_SPOOLED = "tdrg.spooled"
 TAG_HOST = PROCESS + "host"
 TAG_PID = PROCESS + "pid"
 TAG_PID_STARTED = PROCESS + "pid_started"
 TAG_HEARTBEAT = PROCESS + "heartbeat"
+"""A count the owning process raises at every heartbeat (others watch it move, by their own
+clock: tdrg/tracking/liveness.py)."""
+TAG_MACHINE = PROCESS + "machine"
+"""Boot id and PID namespace of the owning process: where its pid can be looked up."""
+TAG_LEASE = PROCESS + "lease"
+"""The epoch of the lease its owner holds on the run key (tdrg/tracking/lease.py)."""
 OLD_TAGS = {
     TAG_RUN_KEY: "tdrg.run_key",
     TAG_HOST: "tdrg.host",

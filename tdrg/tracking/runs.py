@@ -20,7 +20,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from tdrg.tracking import spool
+from tdrg.tracking import spool, store_setup
 from tdrg.tracking.names import (
     DATASET_RETRIES,
     EXPERIMENT_KIND,
@@ -48,7 +48,7 @@ from tdrg.tracking.store_setup import store_cause
 log = logging.getLogger(__name__)
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
-"""tdrg/: where the commit and the code's diff are read (`git_commit`, `code_version`)."""
+"""tdrg/: where the commit is read (`git_commit`)."""
 
 
 def run_name(
@@ -80,8 +80,6 @@ def open_store(uri: str, retry_seconds: float = 30.0, write: bool = True) -> Any
     summary) skips the checks that the store can be written.
     """
     from mlflow.tracking import MlflowClient
-
-    from tdrg.tracking import store_setup  # checks and atomic schema set-up, in one line each
 
     store_setup.check_scheme(uri)
     db = sqlite_path(uri)
@@ -126,6 +124,9 @@ def experiment_id(client: Any, name: str, artifact_root: str | None) -> str:
             client.set_experiment_tag(exp.experiment_id, TAG_EXPERIMENT_KIND, EXPERIMENT_KIND)
         return exp.experiment_id
     remote = str(client.tracking_uri).startswith(("http://", "https://"))
+    db = sqlite_path(str(client.tracking_uri))
+    if not artifact_root and db is not None:
+        artifact_root = str(db.parent / store_setup.ARTIFACTS)  # beside the store, not the cwd
     location = None if remote or not artifact_root else f"{_artifact_uri(artifact_root)}/{name}"
     try:
         return client.create_experiment(
@@ -151,8 +152,10 @@ def experiment_tags(name: str, env: str | None = None) -> dict[str, str]:
     }
 
 
+@functools.cache
 def git_commit() -> str:
-    """The commit of the tdrg checkout ('+dirty' when it has changes), or 'unknown'."""
+    """The commit of the tdrg checkout ('+dirty' when it has changes), or 'unknown': recorded
+    as information (a run's identity is tdrg/identity.py's, which needs no git)."""
     here = PACKAGE_DIR
     try:
         sha = subprocess.run(
@@ -170,25 +173,6 @@ def git_commit() -> str:
         return sha.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
-
-
-@functools.cache
-def code_version() -> str:
-    """The commit, and for a dirty checkout a hash of the package's diff (code and configs,
-    not docs or tests): what a run key ties runs to."""
-    import hashlib
-
-    commit = git_commit()
-    if not commit.endswith("+dirty"):
-        return commit
-    here = PACKAGE_DIR
-    try:
-        diff = subprocess.run(
-            ["git", "diff", "HEAD", "--", "."], cwd=here, capture_output=True, timeout=10
-        ).stdout
-    except (OSError, subprocess.SubprocessError):
-        diff = str(time.time()).encode()  # unknown changes: never resume across them
-    return f"{commit}:{hashlib.sha256(diff).hexdigest()[:12]}"
 
 
 def sweep_id() -> str:
@@ -224,6 +208,7 @@ class TrackedRun:
         self._metrics: list[Any] = []
         self._error: BaseException | None = None
         self._beat = time.monotonic()
+        self._beats = 0
         self._artifacts: list[str] = []
         self.seconds = 0.0
         """Wall time spent in calls to the store (for the overhead benchmark)."""
@@ -348,12 +333,13 @@ class TrackedRun:
             )
 
     def heartbeat(self, force: bool = False) -> None:
-        """Refresh the run's heartbeat tag (at most every liveness.HEARTBEAT_SECONDS)."""
+        """Count the run's heartbeat up (at most every liveness.heartbeat_seconds())."""
         from tdrg.tracking import liveness
 
-        if force or time.monotonic() - self._beat >= liveness.HEARTBEAT_SECONDS:
+        if force or time.monotonic() - self._beat >= liveness.heartbeat_seconds():
             self._beat = time.monotonic()
-            self.set_tags({TAG_HEARTBEAT: f"{time.time():.0f}"})
+            self._beats += 1
+            self.set_tags({TAG_HEARTBEAT: str(self._beats)})
 
     def missing_artifacts(self) -> list[str]:
         """Artifacts this run logged that its store no longer lists (a removed folder)."""

@@ -296,11 +296,24 @@ def _local(location: str) -> Path | None:
     return Path(location) if location.startswith("/") else None
 
 
+def _foreign(db: Path, old: Path) -> Path | None:
+    """Where an experiment's artifacts belong in this store, if its location is another
+    store's (`<other folder>/artifacts/<name>`: the store was copied or moved); None when the
+    location is this store's own or one the user chose elsewhere."""
+    own = (db.parent / ARTIFACTS / old.name).resolve()
+    if old.resolve() == own:
+        return None
+    if old.exists() and old.parent.name != ARTIFACTS:
+        return None  # an artifact root of the user's choice that still exists: theirs
+    return own
+
+
 def rehome(db: Path) -> list[tuple[str, str]]:
     """A store that was moved or copied (its folder with mlflow.db and artifacts/): point each
-    experiment whose artifact folder is gone at `<db folder>/artifacts/<its folder name>` if
-    that exists, and its runs' artifact URIs with it. MLflow keeps absolute locations, so this
-    is what makes a copied `mlruns/` open every artifact. Returns (old, new) per experiment."""
+    experiment whose location is another store's folder at `<db folder>/artifacts/<its
+    name>`, so new runs write into this store's own folder; where the artifacts were copied
+    along, the runs' artifact URIs move too (MLflow keeps absolute locations: this is what
+    makes a copied `mlruns/` open every artifact). Returns (old, new) per experiment."""
     if not db.exists():
         return []
     moved = []
@@ -309,10 +322,8 @@ def rehome(db: Path) -> list[tuple[str, str]]:
         rows = con.execute("SELECT experiment_id, artifact_location FROM experiments").fetchall()
         for exp_id, location in rows:
             old = _local(location or "")
-            if old is None or old.exists():
-                continue
-            new = (db.parent / ARTIFACTS / old.name).resolve()
-            if not new.is_dir():
+            new = _foreign(db, old) if old is not None else None
+            if new is None:
                 continue
             old_uri, new_uri = location.rstrip("/"), new.as_uri()
             with con:
@@ -320,11 +331,12 @@ def rehome(db: Path) -> list[tuple[str, str]]:
                     "UPDATE experiments SET artifact_location = ? WHERE experiment_id = ?",
                     (new_uri, exp_id),
                 )
-                con.execute(
-                    "UPDATE runs SET artifact_uri = ? || substr(artifact_uri, ?) "
-                    "WHERE experiment_id = ? AND substr(artifact_uri, 1, ?) = ?",
-                    (new_uri, len(old_uri) + 1, exp_id, len(old_uri), old_uri),
-                )
+                if new.is_dir() or not old.exists():  # copied along (or nowhere else to read)
+                    con.execute(
+                        "UPDATE runs SET artifact_uri = ? || substr(artifact_uri, ?) "
+                        "WHERE experiment_id = ? AND substr(artifact_uri, 1, ?) = ?",
+                        (new_uri, len(old_uri) + 1, exp_id, len(old_uri), old_uri),
+                    )
             moved.append((old_uri, new_uri))
             log.info("store moved: experiment %s artifacts now at %s", exp_id, new_uri)
     except sqlite3.Error as e:  # a read-only copy: artifacts stay where the store says

@@ -107,7 +107,7 @@ def test_two_seed_bases_are_two_groups_unless_pooled(tmp_path) -> None:
 
 
 def _group(preset: str, seeds: str) -> groups.Group:
-    f = {"scale": "quick", "commit": "5ad4066ac989aa", "seeds": seeds, "preset": preset}
+    f = {"scale": "quick", "code": "5ad4066ac989aa", "seeds": seeds, "preset": preset}
     return groups.Group(key=preset + seeds, label="", runs=None, fields=f, experiments=[preset])
 
 

@@ -1,4 +1,4 @@
-"""Checkpoint files and run keys: atomic writes, safe reads, keys that change with the numbers."""
+"""Checkpoint files: atomic writes, safe reads, bound to the runs they were written for."""
 
 from __future__ import annotations
 
@@ -12,16 +12,7 @@ import torch
 from tdrg.data.replay import ReplayBuffer
 from tdrg.evaluation.measurements import frame_load, frame_state
 from tdrg.run import checkpoint
-
-
-def test_run_key_changes_with_what_defines_the_numbers_only() -> None:
-    flat = {"train.lr": "0.001", "seed": "0", "tracking.uri": "sqlite:///a.db"}
-    key = checkpoint.run_key(flat, "abc")
-    assert key == checkpoint.run_key({**flat, "tracking.uri": "http://x"}, "abc")
-    assert key == checkpoint.run_key({**flat, "train.progress": "False"}, "abc")
-    assert key != checkpoint.run_key({**flat, "seed": "1"}, "abc")
-    assert key != checkpoint.run_key(flat, "abd")
-    assert key != checkpoint.run_key(flat, "abc", place="2/4")
+from tdrg.run.failures import CheckpointError
 
 
 def test_save_replaces_atomically_and_reads_back_tensors_and_plain_data(tmp_path: Path) -> None:
@@ -76,3 +67,18 @@ def test_replay_buffer_state_round_trip_keeps_content_position_and_sampling() ->
     a.add(np.zeros(2), 0, 0.0, np.zeros(2), False, False)
     b.add(np.zeros(2), 0, 0.0, np.zeros(2), False, False)
     assert (a.transitions().rewards == b.transitions().rewards).all()
+
+
+def test_a_checkpoint_is_loaded_only_by_the_runs_it_was_written_for(tmp_path: Path) -> None:
+    path = tmp_path / "g.pt"
+    checkpoint.save(path, {"format": checkpoint.FORMAT, "keys": ["a", "b"], "step": 3})
+    assert checkpoint.load_for(path, ["a", "b"])["step"] == 3
+    assert checkpoint.load_for(tmp_path / "none.pt", ["a"]) is None
+    with pytest.raises(
+        CheckpointError, match=r"belongs to another run \(key a, b, this run's b, a\)"
+    ):
+        checkpoint.load_for(path, ["b", "a"])  # a stack's places are part of whose it is
+    checkpoint.save(path, {"format": 1, "step": 3})  # written before checkpoints named their runs
+    with pytest.raises(CheckpointError, match="does not say which run it belongs to"):
+        checkpoint.load_for(path, ["a", "b"])
+    assert path.exists()  # refused, not removed

@@ -38,13 +38,30 @@ def test_a_reused_pid_is_gone() -> None:
     assert "belongs to another" in liveness.gone_reason(tags)
 
 
-def test_another_host_is_gone_only_after_its_heartbeat_is_stale() -> None:
-    now = time.time()
-    tags = {liveness.TAG_HOST: HERE + "-elsewhere", liveness.TAG_PID: "1"}
-    fresh = {**tags, liveness.TAG_HEARTBEAT: f"{now - liveness.STALE_SECONDS + 60:.0f}"}
-    stale = {**tags, liveness.TAG_HEARTBEAT: f"{now - liveness.STALE_SECONDS - 60:.0f}"}
-    assert liveness.gone_reason(fresh, now) is None
-    assert "no heartbeat" in liveness.gone_reason(stale, now)
+def test_another_machine_is_never_judged_by_its_clock_or_pid() -> None:
+    """A run of another host, or of a container on this host (same name, another PID
+    namespace), is not judged from its tags: its pid means nothing here, its clock may lag."""
+    other_host = {**liveness.owner_tags(), liveness.TAG_HOST: HERE + "-elsewhere"}
+    container = {
+        **liveness.owner_tags(),
+        liveness.TAG_MACHINE: "b00t1d/pid:[1]",
+        "tdrg.process.pid": "1",
+    }
+    for tags in (other_host, container):
+        tags = {**tags, liveness.TAG_PID: str(dead_pid())}
+        assert not liveness.local(tags) and liveness.gone_reason(tags) is None
+
+
+def test_watch_takes_a_still_heartbeat_as_gone_and_a_moving_one_as_alive(tmp_path: Path) -> None:
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.create_experiment("x", artifact_location=str(tmp_path / "artifacts"))
+    tags = {**liveness.owner_tags(), liveness.TAG_HOST: HERE + "-elsewhere"}
+    run = client.create_run(exp, tags=tags)
+    t0 = time.monotonic()
+    why = liveness.watch(client, run, 0.6)
+    assert "no heartbeat from" in why and time.monotonic() - t0 >= 0.6
+    client.set_tag(run.info.run_id, liveness.TAG_HEARTBEAT, "1")  # it beat after we looked
+    assert liveness.watch(client, run, 5.0) is None
 
 
 def test_runs_not_written_by_tdrg_are_left_alone() -> None:
@@ -72,23 +89,21 @@ def test_members_waiting_to_be_finished_keep_a_fresh_heartbeat(
 ) -> None:
     """A stacked group finishes its members one by one; the heartbeat of those still waiting
     must not stay at the end of training (another host would take them as gone)."""
-    monkeypatch.setattr(liveness, "HEARTBEAT_SECONDS", 0.0)
+    monkeypatch.setenv(liveness.HEARTBEAT_ENV, "0.000001")
     client = MlflowClient(f"sqlite:///{tmp_path}/mlruns/mlflow.db")
-    beats: list[list[float]] = []  # at each member's turn: the stored heartbeat of every member
-    started: list[float] = []
+    beats: list[list[int]] = []  # at each member's turn: the stored heartbeat of every member
     finish = job._finish
 
     def slow_finish(tr, *args):  # noqa: ANN001, ANN202 - the real _finish, after a look
         runs = client.search_runs([tr.run.info.experiment_id], order_by=["attributes.run_name"])
-        beats.append([float(r.data.tags[liveness.TAG_HEARTBEAT]) for r in runs])
-        started.append(time.time())
-        time.sleep(1.2)  # the tag has one-second resolution
+        beats.append([int(r.data.tags[liveness.TAG_HEARTBEAT]) for r in runs])
         return finish(tr, *args)
 
     monkeypatch.setattr(job, "_finish", slow_finish)
     monkeypatch.chdir(tmp_path)
     summaries = job.run(config(tmp_path, "env=gridworld", "trials=3"), None, progress=False)
     assert [s["name"][-2:] for s in summaries] == ["s0", "s1", "s2"]  # finished in name order
-    for turn in (1, 2):
-        waiting = beats[turn][turn:]  # members turn … 2, not finished yet
-        assert min(waiting) >= int(started[turn - 1]) + 1, (turn, beats, started)
+    for turn in (1, 2):  # members turn … 2, not finished yet, beat again at every turn
+        assert all(
+            b > a for a, b in zip(beats[turn - 1][turn:], beats[turn][turn:], strict=True)
+        ), beats
