@@ -20,21 +20,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-EXPERIMENTS = (
-    "td_vs_rg_gridworld",
-    "td_vs_rg_cartpole",
-    "td_vs_rg_mountaincar",
-    "td_vs_rg_acrobot",
-    "gridworld_gamma085",
-    "gridworld_online",
-    "rg_then_td",
-    "cartpole_gamma08",
-    "cartpole_online",
-    "bsg_gridworld",
-)
-"""Paper order: Fig. 2-4 (four envs), 5, 6, 7, 8-9 (Cart Pole), 10, 11."""
-STUDIES = ("gridworld_sensitivity",)
-"""Presets that are no paper experiment (run on their own: `make gridworld-sensitivity`)."""
+from tdrg.catalog import EXPERIMENTS
 
 
 @dataclass(frozen=True)
@@ -175,6 +161,11 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--only", default="", help="a comma-separated subset (run in paper order)")
     ap.add_argument("--estimate", action="store_true", help="print the cost estimate and stop")
     ap.add_argument(
+        "--manifest",
+        action="store_true",
+        help="write conf/presets.json, every preset composed (what the report matches), and stop",
+    )
+    ap.add_argument(
         "--stack",
         action="store_true",
         help="train all trials of a config as one stacked job (trials=N; for a GPU)",
@@ -197,6 +188,11 @@ def _error(message: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.manifest:
+        from tdrg.run import manifest
+
+        print(f"tdrg.paper: wrote {manifest.write()}")
+        return 0
     if args.seed_base is not None:
         if args.seed_base < 0:
             return _error(f"--seed-base must be non-negative, got {args.seed_base}")

@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1] / "tdrg"
 
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("config", ("tdrg.config", "tdrg.identity")),
+    ("config", ("tdrg.config", "tdrg.identity", "tdrg.catalog")),
     ("envs", ("tdrg.envs",)),
     ("data", ("tdrg.data",)),
     ("training", ("tdrg.training",)),
@@ -112,6 +112,21 @@ def problems(root: Path) -> list[str]:
 
 def test_tdrg_keeps_its_layers() -> None:
     assert problems(ROOT) == []
+
+
+READERS = ("tdrg.report", "tdrg.summary")
+"""What reads a store: it reads the store alone, never the training side's code."""
+NOT_FOR_READERS = ("tdrg.run", "tdrg.training", "tdrg.train", "tdrg.paper")
+
+
+def test_the_report_reads_the_store_alone() -> None:
+    """`tdrg.report` and `tdrg.summary` reach nothing of run/ or training/, statically (lazy
+    imports included): runs are matched to presets from their tags and conf/presets.json."""
+    known = modules(ROOT)
+    edges = {m: imports(m, f, known) for m, f in known.items()}
+    for start in (m for m in known if m.startswith(READERS)):
+        reached = sorted(t for t in reachable(edges, start) if t.startswith(NOT_FOR_READERS))
+        assert reached == [], f"{start} reaches {reached}"
 
 
 def test_every_layer_has_modules() -> None:

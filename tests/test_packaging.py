@@ -56,3 +56,8 @@ def test_installed_package_finds_its_configs_and_trains(tmp_path: Path) -> None:
     trained = py("-m", "tdrg.train", *TINY)
     assert trained.returncode == 0, trained.stderr[-2000:]
     assert [r.info.status for r in runs_in(work)] == ["FINISHED"]
+    assert (site / "tdrg" / "conf" / "presets.json").is_file()  # what the report matches by
+    (run,) = runs_in(work)
+    from tdrg import identity
+
+    assert run.data.tags["tdrg.code_version"] == identity.code_version()  # a wheel: no git

@@ -263,9 +263,7 @@ def report_figures(store: Store, grs: list, claim_list: list, out: Path) -> list
     if g is not None:
         cur = curve(store, g.runs)
         if not cur.empty:
-            title = (
-                f"Grid World: bad policies over training ({groups_mod.short(g.fields['code'])})"
-            )
+            title = f"Grid World: bad policies over training ({groups_mod.short(g.fields['code'])})"
             cap = figure(cur, marks, title, out / "bad_share.png")
             figs.append(("Bad share", "bad_share.png", cap))
     rows = settings(store, grs, rg_mark.k / rg_mark.n if rg_mark else math.nan)

@@ -18,6 +18,7 @@ from functools import lru_cache
 
 import pandas as pd
 
+from tdrg import catalog
 from tdrg.report.query import Store
 from tdrg.tracking.names import (
     OLD_TAGS,
@@ -158,70 +159,40 @@ def _key_fields(row: pd.Series, pool_seeds: bool = False) -> dict:
     }
 
 
-@lru_cache(maxsize=64)
-def _composed(overrides: tuple[str, ...]) -> tuple[tuple[str, str], ...] | None:
-    """The numbers-defining params a config composed with these overrides would log."""
-    try:
-        from hydra import compose, initialize_config_dir
-        from omegaconf import open_dict
-
-        from tdrg.config import flatten, register, to_config
-        from tdrg.train import CONF_DIR
-
-        register()
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            d = compose(config_name="config", overrides=list(overrides))
-        with open_dict(d):
-            d.pop("hydra", None)
-        flat = flatten(to_config(d))
-    except Exception:  # a preset the current code cannot compose matches nothing
+def _numbers(params: dict[str, str] | None) -> dict[str, str] | None:
+    if params is None:
         return None
-    row = pd.Series({f"params.{k}": v for k, v in flat.items()})
-    return tuple(sorted(number_params(row).items()))
-
-
-@lru_cache(maxsize=32)
-def _preset(experiment: str):
-    """The preset's composed config, hydra section included (None where it cannot compose)."""
-    try:
-        from hydra import compose, initialize_config_dir
-
-        from tdrg.train import CONF_DIR
-
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            return compose(
-                config_name="config",
-                overrides=[f"+experiment={experiment}"],
-                return_hydra_config=True,
-            )
-    except Exception:
-        return None
+    return number_params(pd.Series({f"params.{k}": v for k, v in params.items()}))
 
 
 def preset_methods(experiment: str) -> tuple[str, ...]:
-    """The methods a preset's sweep trains (`hydra.sweeper.params.method`, else its method)."""
-    d = _preset(experiment)
-    if d is None:
-        return ()
-    swept = d.hydra.sweeper.params.get("method") if d.hydra.sweeper.get("params") else None
-    return tuple(str(swept).split(",")) if swept else (str(d.method.name),)
+    """The methods a preset's sweep trains (conf/presets.json; () for an unknown preset)."""
+    p = catalog.preset(experiment)
+    return tuple(p["methods"]) if p else ()
 
 
 def preset_seed_base(experiment: str) -> str:
-    """The seed base a preset sweeps from when none is given ("0" where it cannot compose):
+    """The seed base a preset sweeps from when none is given ("0" for an unknown preset):
     Mountain Car's and Cart Pole's lie past the seeds they were tuned on."""
-    d = _preset(experiment)
-    return str(d.experiment.seed_base) if d is not None else "0"
+    p = catalog.preset(experiment)
+    return str(p["seed_base"]) if p else "0"
+
+
+@lru_cache(maxsize=256)
+def _preset_numbers(experiment: str, scale: str, method: str) -> tuple | None:
+    got = _numbers(catalog.preset_params(experiment, scale, method))
+    return tuple(sorted(got.items())) if got is not None else None
 
 
 def preset_params(experiment: str, scale: str, method: str) -> dict[str, str] | None:
-    got = _composed((f"+experiment={experiment}", f"scale={scale}", f"method={method}"))
+    """The numbers-defining params of a preset's runs at `scale` with `method`, read from the
+    composed presets (conf/presets.json), never composed here."""
+    got = _preset_numbers(experiment, scale, method)
     return dict(got) if got is not None else None
 
 
 def base_params(env: str, setting: str, scale: str) -> dict[str, str] | None:
-    got = _composed((f"env={env}", f"setting={setting}", f"scale={scale}"))
-    return dict(got) if got is not None else None
+    return _numbers(catalog.base_params(env, setting, scale))
 
 
 def differences(ours: dict[str, str], ref: dict[str, str]) -> dict[str, str]:
@@ -236,10 +207,7 @@ def groups(
 
     `experiments`: the candidates to match (default: every preset of tdrg.paper);
     `pool_seeds`: one group across seed bases (held-out seeds judged with the others)."""
-    from tdrg.paper import EXPERIMENTS
-    from tdrg.report.beyond import BEYOND_EXPERIMENTS
-
-    cands = list(experiments or (*EXPERIMENTS, *BEYOND_EXPERIMENTS))
+    cands = list(experiments or (*catalog.EXPERIMENTS, *catalog.BEYOND_EXPERIMENTS))
     runs, other = counted(store)
     if runs.empty:
         return []

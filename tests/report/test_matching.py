@@ -6,11 +6,12 @@ from __future__ import annotations
 import pytest
 
 from tdrg.report import claims, groups, power, stats, verdicts
+from tdrg.run import manifest
 
 
 def hand(*overrides: str) -> dict[str, str]:
     """The numbers-defining params a hand-run `python -m tdrg.train` with these overrides logs."""
-    return dict(groups._composed(tuple(overrides)))
+    return groups._numbers(manifest._params(list(overrides)))
 
 
 @pytest.mark.parametrize(

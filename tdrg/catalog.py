@@ -1,0 +1,72 @@
+"""The presets tdrg knows, by name, and their composed configs as data (`conf/presets.json`).
+
+The manifest holds, for every preset at every scale and method, the params its runs log, and
+for every env × setting × scale the base config's: what the report matches runs against,
+read as data so that reading a store needs neither Hydra nor the training code.
+`python -m tdrg.paper --manifest` writes it anew; tests/test_catalog.py fails while it is stale.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+from typing import Any
+
+from tdrg.config import SCALES
+
+EXPERIMENTS = (
+    "td_vs_rg_gridworld",
+    "td_vs_rg_cartpole",
+    "td_vs_rg_mountaincar",
+    "td_vs_rg_acrobot",
+    "gridworld_gamma085",
+    "gridworld_online",
+    "rg_then_td",
+    "cartpole_gamma08",
+    "cartpole_online",
+    "bsg_gridworld",
+)
+"""The paper's experiments, in its order: Fig. 2-4 (four envs), 5, 6, 7, 8-9 (Cart Pole), 10, 11."""
+STUDIES = ("gridworld_sensitivity",)
+"""Presets that are no paper experiment (run on their own: `make gridworld-sensitivity`)."""
+BEYOND_EXPERIMENTS = (
+    "baird",
+    "baird_residual",
+    "baird_mlp",
+    "target_network",
+    "gridworld_slip",
+    "gridworld_slip_p02",
+    "gridworld_slip_p03",
+)
+"""Presets beyond the paper, in the order the report draws them."""
+__all__ = ["SCALES", "EXPERIMENTS", "STUDIES", "BEYOND_EXPERIMENTS", "manifest", "preset"]
+ENVS = ("gridworld", "cartpole", "mountaincar", "acrobot", "baird")
+SETTINGS = ("offline", "online")
+
+MANIFEST = Path(__file__).resolve().parent / "conf" / "presets.json"
+
+
+@functools.cache
+def manifest() -> dict[str, Any]:
+    """The composed presets as data ({} where the file is missing: nothing then matches)."""
+    try:
+        return json.loads(MANIFEST.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def preset(name: str) -> dict[str, Any] | None:
+    """A preset's methods, default seed base and params per scale and method (None: unknown)."""
+    return manifest().get("presets", {}).get(name)
+
+
+def preset_params(name: str, scale: str, method: str) -> dict[str, str] | None:
+    """The params a run of preset `name` at `scale` with `method` logs (None: it has none)."""
+    p = preset(name)
+    return (p or {}).get("params", {}).get(scale, {}).get(method)
+
+
+def base_params(env: str, setting: str, scale: str) -> dict[str, str] | None:
+    """The params of the env's base config in this setting and scale (no preset)."""
+    return manifest().get("base", {}).get(f"{env} {setting} {scale}")
