@@ -257,6 +257,9 @@ class ExperimentConfig:
     seed_base: int = 0
     """The first seed of the sweep (`python -m tdrg.paper --seed-base N` sets it for every
     preset): held-out seeds are a base no one tuned on."""
+    study: str = ""
+    """The confirmatory study these runs belong to (`python -m tdrg.paper --study NAME`, the
+    `tdrg.study` tag); "" for exploratory runs."""
     tuned_seeds: str = ""
     """Seeds the quick preset's settings were chosen on (e.g. "0-9"; "" for none): its default
     `seed_base` lies past them."""

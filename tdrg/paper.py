@@ -177,6 +177,12 @@ def _parser() -> argparse.ArgumentParser:
         metavar="N",
         help="run every preset on seeds N ... N+trials-1 (default: each preset's own base)",
     )
+    ap.add_argument(
+        "--study",
+        metavar="NAME",
+        help="run the confirmatory study NAME exactly as declared (python -m tdrg.report "
+        "--declare NAME ...): its scale, experiments and seeds, its runs tagged tdrg.study",
+    )
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for every experiment")
     return ap
 
@@ -197,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.seed_base < 0:
             return _error(f"--seed-base must be non-negative, got {args.seed_base}")
         args.overrides = [f"experiment.seed_base={args.seed_base}", *args.overrides]
+    why = _from_study(args) if args.study else ""
+    if why:
+        return _error(why)
     import torch
 
     only = [n for n in args.only.split(",") if n]
@@ -219,6 +228,47 @@ def main(argv: list[str] | None = None) -> int:
         if args.estimate:
             return 0
     return _run_all(plans, args)
+
+
+STUDY_OVERRIDES = ("tracking.", "checkpoint.", "hydra", "device=", "threads=", "train.progress=")
+"""What a study's command may add: where it runs and logs, never what defines its numbers."""
+
+
+def _from_study(args: argparse.Namespace) -> str:
+    """Set scale, experiments and seeds from the declared plan; the reason it cannot run, or ""."""
+    from tdrg.config import DEFAULT_STORE_URI
+    from tdrg.identity import code_version
+    from tdrg.tracking import TrackingError, open_store, studies
+
+    bad = [o for o in args.overrides if not o.startswith(STUDY_OVERRIDES)]
+    if bad or args.only or args.seed_base is not None:
+        return (
+            f"--study runs its plan as declared: drop {' '.join(bad) or '--only/--seed-base'} "
+            f"(allowed: {', '.join(STUDY_OVERRIDES)})"
+        )
+    uris = [o.split("=", 1)[1] for o in args.overrides if o.startswith("tracking.uri=")]
+    try:
+        plan = studies.load(open_store(uris[-1] if uris else DEFAULT_STORE_URI), args.study)
+    except TrackingError as e:
+        return str(e)
+    if plan is None:
+        return (
+            f"no study {args.study!r} is declared in this store: declare it first "
+            f"(python -m tdrg.report --declare {args.study} --scale S --only E --seed-base B)"
+        )
+    if plan["code_version"] != code_version():
+        return (
+            f"study {args.study!r} was declared for code {plan['code_version']}; this is "
+            f"{code_version()}: declare a new study for this code"
+        )
+    args.scale = plan["scale"]
+    args.only = ",".join(e["experiment"] for e in plan["experiments"])
+    args.overrides = [
+        f"experiment.seed_base={plan['seed_base']}",
+        f"experiment.study={args.study}",
+        *args.overrides,
+    ]
+    return ""
 
 
 def _plans(

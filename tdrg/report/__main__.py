@@ -37,7 +37,38 @@ def parse(argv=None):
     p.add_argument(
         "--plan", action="store_true", help="print the runs each claim needs (no store needed)"
     )
+    p.add_argument(
+        "--declare",
+        metavar="STUDY",
+        help="declare a confirmatory study before its runs: write its plan into the store "
+        "(with --scale, --only and --seed-base), then run it with python -m tdrg.paper --study",
+    )
+    p.add_argument("--only", default="", help="with --declare: the study's experiments (a,b)")
+    p.add_argument("--seed-base", type=int, help="with --declare: the study's first seed")
     return p.parse_args(argv)
+
+
+def declare_text(args) -> str:
+    """Declare the study of `args` in its store; what the plan says, in a few lines."""
+    from tdrg.report import study
+    from tdrg.tracking import TrackingError, open_store
+
+    exps = [e for e in args.only.split(",") if e]
+    if not (args.scale and exps and args.seed_base is not None and args.seed_base >= 0):
+        raise ReportError("--declare needs --scale, --only and a --seed-base ≥ 0")
+    plan = study.build_plan(args.declare, args.scale, exps, args.seed_base)
+    try:
+        rid = study.declare(open_store(args.uri), plan)
+    except TrackingError as e:
+        raise ReportError(str(e)) from e
+    runs = sum(len(e["methods"]) * e["trials"] for e in plan["experiments"])
+    return (
+        f"study {args.declare} declared (run {rid} of experiment tdrg-studies): "
+        f"{plan['scale']} scale, {runs} runs on seeds from {plan['seed_base']}, "
+        f"{plan['family']} claims in one family (≤ {plan['expected_false_verdicts']} false "
+        f"verdicts expected at α = {plan['alpha']}), claims {plan['claims_sha256'][:12]}, "
+        f"code {plan['code_version']}.\nRun it: python -m tdrg.paper --study {args.declare}"
+    )
 
 
 LEFT_OUT = {
@@ -293,6 +324,9 @@ def main(argv=None) -> int:
             from tdrg.report import claims as claims_mod
 
             print(plan_text(claims_mod.load()))
+            return 0
+        if args.declare:
+            print(declare_text(args))
             return 0
         s = build(args)
     except (ReportError, ClaimsError) as e:

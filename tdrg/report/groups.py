@@ -31,6 +31,7 @@ from tdrg.tracking.names import (
     TAG_RUN_KEY,
     TAG_SCALE,
     TAG_SEED_BASE,
+    TAG_STUDY,
     column,
 )
 from tdrg.tracking.params import applicable
@@ -146,8 +147,10 @@ def _key_fields(row: pd.Series, pool_seeds: bool = False) -> dict:
     p = number_params(row)
     scale = row.get(column(TAG_SCALE)) or p.get("scale.name", "?")
     tagged = row.get(column(TAG_EXPERIMENT))
+    study = row.get(column(TAG_STUDY))
     return {
         "preset": tagged if isinstance(tagged, str) else "",
+        "study": study if isinstance(study, str) else "",
         "seeds": POOLED if pool_seeds else seed_base(row),
         "env": p.get("env.name", row.get(column(TAG_ENV), "?")),
         "setting": p.get("setting.name", "?"),
@@ -257,7 +260,8 @@ def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Gr
         key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['code'])}"
         f"-{f['stage']}-{f['config']}"
         + ("" if f["seeds"] in ("0", POOLED) else f"-s{f['seeds']}")
-        + (f"-{f['preset']}" if f["preset"] else ""),
+        + (f"-{f['preset']}" if f["preset"] else "")
+        + (f"-study-{f['study']}" if f.get("study") else ""),
         label=label(f, matched, over, seeds_of(g_runs)),
         runs=g_runs,
         fields=f,
@@ -332,6 +336,8 @@ def label(f: dict, matched: list[str], over: dict[str, str], seeds: str = "") ->
     parts.append(short(f["code"]))
     if f["stage"] == "second":
         parts.append("continued runs")
+    if f.get("study"):
+        parts.append(f"confirmatory study {f['study']}")
     if over:
         shown = [f"{k}={v}" for k, v in list(over.items())[:6]]
         more = f" (+{len(over) - 6} more)" if len(over) > 6 else ""

@@ -36,6 +36,7 @@ from tdrg.tracking.names import (
     TAG_REGIME,
     TAG_SEED_BASE,
     TAG_STAGE,
+    TAG_STUDY,
     legacy_metric,
 )
 from tdrg.tracking.params import applicable
@@ -586,6 +587,8 @@ def _tags(
     if cfg.experiment.name:
         tags[tracking.TAG_EXPERIMENT] = cfg.experiment.name
         tags[TAG_SEED_BASE] = str(cfg.experiment.seed_base)
+        if cfg.experiment.study:
+            tags[TAG_STUDY] = cfg.experiment.study
     if parent is not None and parent.run_id:
         tags[tracking.TAG_INIT_RUN] = parent.run_id
     return tags

@@ -60,6 +60,8 @@ def build() -> dict[str, Any]:
         presets[name] = {
             "methods": methods,
             "seed_base": str(d.experiment.seed_base),
+            "trials": {k: int(v) for k, v in d.experiment.trials.items()},
+            "stack": int(d.trials),
             "params": params,
         }
     base: dict[str, dict[str, str]] = {}

@@ -42,6 +42,8 @@ TAG_SCALE = "tdrg.scale"
 TAG_SEED_BASE = "tdrg.seed_base"
 """On a preset's runs: the sweep's first seed (`experiment.seed_base`); the report keeps two
 seed ranges of one config apart unless told to pool them (`--pool-seeds`)."""
+TAG_STUDY = "tdrg.study"
+"""On the runs of a declared confirmatory study (and on its plan's run): the study's name."""
 TAG_REGIME = "tdrg.regime"
 TAG_COMPUTE = "tdrg.compute"
 """The compute kind a run trained on (tdrg/run/compute.py): "cpu AVX512 mkl"; a run resumed on
