@@ -45,6 +45,11 @@ def parse(argv=None):
     )
     p.add_argument("--only", default="", help="with --declare: the study's experiments (a,b)")
     p.add_argument("--seed-base", type=int, help="with --declare: the study's first seed")
+    p.add_argument(
+        "--if-new",
+        action="store_true",
+        help="with --declare: a study already declared with this very plan is kept (exit 0)",
+    )
     return p.parse_args(argv)
 
 
@@ -58,7 +63,10 @@ def declare_text(args) -> str:
         raise ReportError("--declare needs --scale, --only and a --seed-base ≥ 0")
     plan = study.build_plan(args.declare, args.scale, exps, args.seed_base)
     try:
-        rid = study.declare(open_store(args.uri), plan)
+        client = open_store(args.uri)
+        if args.if_new and (old := study.same_as_declared(client, plan)):
+            return old
+        rid = study.declare(client, plan)
     except TrackingError as e:
         raise ReportError(str(e)) from e
     runs = sum(len(e["methods"]) * e["trials"] for e in plan["experiments"])

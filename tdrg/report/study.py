@@ -102,3 +102,21 @@ def declare(client: Any, plan: dict[str, Any]) -> str:
             f"{', '.join(map(str, sorted(used)))}): a plan comes before its data"
         )
     return studies.write(client, plan)
+
+
+SAME = ("scale", "seed_base", "code_version", "claims_sha256", "experiments")
+
+
+def same_as_declared(client: Any, plan: dict[str, Any]) -> str:
+    """ "" if the study is not declared yet; its line if it is, with this very plan (what a
+    rerun of `make paper-gridworld` meets); ReportError if it was declared otherwise."""
+    old = studies.load(client, plan["study"])
+    if old is None:
+        return ""
+    differ = [k for k in SAME if old.get(k) != plan[k]]
+    if differ:
+        raise ReportError(
+            f"study {plan['study']!r} was declared with another {', '.join(differ)} "
+            f"({old['declared']}): name a new study"
+        )
+    return f"study {plan['study']} already declared on {old['declared']}, with this plan"
