@@ -9,6 +9,15 @@
 #     `tol` (or `log_tol` decades with `scale: log10`); the tolerance's reason beside it.
 # - paired: `metric` of `a` vs `b` on runs sharing seed and init fingerprint, `direction`
 #     greater | less | greater_equal (non-inferiority, with `margin`); `scale: log10` optional.
+#     The median difference, by the exact sign test. Every greater / less claim declares
+#     `sesoi: {value, reason}`, its smallest effect of interest (in the metric's units): it is
+#     contradicted when the median is significantly below it; a non-inferiority margin is its
+#     own SESOI.
+# - joint: per pair (same seed and init), every one of `events` ({metric, direction, scale}: a's
+#     metric greater / less than b's) at once; the count of pairs showing all of them against
+#     `sesoi.value`, the smallest share of pairs of interest (exact binomial).
+# - association: within a group, every run: Spearman's rho of `metric` and `outcome`,
+#     `direction` greater (rho > 0) | less; permutation test.
 # - mcnemar: `condition` holds more often under `a` than under `b` on the same inits;
 #     `paper: {a: [k, n], b: [k, n]}` (used for --plan).
 # - rate: k of n runs of `method` meet `condition` against the paper's `paper: {k, n}`.
@@ -28,14 +37,46 @@ claims:
     experiment: td_vs_rg_gridworld
     figure: F4
     text: "RG's loss is around 1e-9 and RG learns a bad policy, TD's loss is around 1e-5 and TD learns a good policy. This means lower loss does not indicate a better policy (same init)"
-    kind: conjunction
-    of: [rg_lower_loss_gridworld, td_more_reward_gridworld]
+    kind: joint
+    a: rg
+    b: td
+    events:
+      - {metric: final_loss, direction: less, scale: log10}
+      - {metric: final_reward, direction: less}
+    sesoi:
+      value: 0.2
+      reason: "the paper's 38 of 80 RG bad policies against 0 of 80 TD put RG's policy worse in about 0.475 of pairs (95 % Clopper-Pearson [0.36, 0.59]), its example with the lower loss; a fifth of pairs is the report's exception bound (stats.EXCEPTION_BOUND): below it the thesis would rest on exceptions"
   - id: central_thesis_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
     text: "RG also has a lower loss ... Same as the Grid World problem, RG learns a bad policy with a lower loss (Cart Pole)"
-    kind: conjunction
-    of: [rg_lower_loss_cartpole, td_more_reward_cartpole]
+    kind: joint
+    a: rg
+    b: td
+    events:
+      - {metric: final_loss, direction: less, scale: log10}
+      - {metric: final_reward, direction: less}
+    sesoi:
+      value: 0.5
+      reason: "the paper says RG always learns a bad policy on Cart Pole and has the lower loss (9 of 10 RG runs in the bad regime): the joint event should hold in most pairs, the typical rule's one half"
+  - id: loss_not_policy_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    text: "Lower loss does not indicate a better policy: over every run of the group (TD and RG), a lower final loss ranks with a lower final reward (Spearman rho of log10 final loss and final reward > 0; contradicted if < 0, a loss that indicates the policy as in supervised learning)"
+    kind: association
+    metric: final_loss
+    scale: log10
+    outcome: final_reward
+    direction: greater
+  - id: loss_not_policy_cartpole
+    experiment: td_vs_rg_cartpole
+    figure: F8
+    text: "RG learns a bad policy with a lower loss: over every run of the group (TD and RG), a lower final loss ranks with a lower final reward (Spearman rho of log10 final loss and final reward > 0; contradicted if < 0)"
+    kind: association
+    metric: final_loss
+    scale: log10
+    outcome: final_reward
+    direction: greater
   - id: rg_lower_loss_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
@@ -46,6 +87,9 @@ claims:
     a: rg
     b: td
     direction: less
+    sesoi:
+      value: 0.301
+      reason: "a factor of 2 (0.301 decades), the report's tolerance for a printed loss: a smaller gap is within what the report calls the same loss"
   - id: rg_lower_loss_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
@@ -56,6 +100,9 @@ claims:
     a: rg
     b: td
     direction: less
+    sesoi:
+      value: 0.301
+      reason: "a factor of 2 (0.301 decades), the report's tolerance for a printed loss: a smaller gap is within what the report calls the same loss"
   - id: rg_more_bad_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
@@ -93,6 +140,9 @@ claims:
     a: td
     b: rg
     direction: greater
+    sesoi:
+      value: 0.15
+      reason: "5 % of the env's return range [-1.99, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_more_reward_cartpole
     experiment: td_vs_rg_cartpole
     figure: F2
@@ -102,6 +152,9 @@ claims:
     a: td
     b: rg
     direction: greater
+    sesoi:
+      value: 25
+      reason: "5 % of the env's return range [-5, 500] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_more_reward_mountaincar
     experiment: td_vs_rg_mountaincar
     figure: F2
@@ -111,6 +164,9 @@ claims:
     a: td
     b: rg
     direction: greater
+    sesoi:
+      value: 50
+      reason: "5 % of the env's return range [-1000, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_more_reward_acrobot
     experiment: td_vs_rg_acrobot
     figure: F2
@@ -120,6 +176,9 @@ claims:
     a: td
     b: rg
     direction: greater
+    sesoi:
+      value: 25
+      reason: "5 % of the env's return range [-500, 0] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: rg_reward_falls_gridworld
     experiment: td_vs_rg_gridworld
     figure: F2
@@ -138,6 +197,9 @@ claims:
     a: td
     b: rg
     direction: less
+    sesoi:
+      value: 0.15
+      reason: "5 % of the env's return range [-1.99, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_more_robust_cartpole
     experiment: td_vs_rg_cartpole
     figure: F3
@@ -147,6 +209,9 @@ claims:
     a: td
     b: rg
     direction: less
+    sesoi:
+      value: 25
+      reason: "5 % of the env's return range [-5, 500] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_more_robust_mountaincar
     experiment: td_vs_rg_mountaincar
     figure: F3
@@ -156,6 +221,9 @@ claims:
     a: td
     b: rg
     direction: less
+    sesoi:
+      value: 50
+      reason: "5 % of the env's return range [-1000, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_more_robust_acrobot
     experiment: td_vs_rg_acrobot
     figure: F3
@@ -165,6 +233,9 @@ claims:
     a: td
     b: rg
     direction: less
+    sesoi:
+      value: 25
+      reason: "5 % of the env's return range [-500, 0] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_higher_under_noise_gridworld
     experiment: td_vs_rg_gridworld
     figure: F3
@@ -174,6 +245,9 @@ claims:
     a: td
     b: rg
     direction: greater
+    sesoi:
+      value: 0.15
+      reason: "5 % of the env's return range [-1.99, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_higher_under_noise_cartpole
     experiment: td_vs_rg_cartpole
     figure: F3
@@ -183,6 +257,9 @@ claims:
     a: td
     b: rg
     direction: greater
+    sesoi:
+      value: 25
+      reason: "5 % of the env's return range [-5, 500] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_higher_under_noise_mountaincar
     experiment: td_vs_rg_mountaincar
     figure: F3
@@ -192,6 +269,9 @@ claims:
     a: td
     b: rg
     direction: greater
+    sesoi:
+      value: 50
+      reason: "5 % of the env's return range [-1000, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   - id: td_higher_under_noise_acrobot
     experiment: td_vs_rg_acrobot
     figure: F3
@@ -201,6 +281,9 @@ claims:
     a: td
     b: rg
     direction: greater
+    sesoi:
+      value: 25
+      reason: "5 % of the env's return range [-500, 0] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
   # --- Fig. 4: Grid World from one init ----------------------------------------------------
   - id: rg_loss_gridworld
     experiment: td_vs_rg_gridworld
@@ -291,6 +374,9 @@ claims:
     a: rg
     b: td
     direction: less
+    sesoi:
+      value: 0.301
+      reason: "a factor of 2 (0.301 decades), the report's tolerance for a printed loss: a smaller gap is within what the report calls the same loss"
   - id: online_rg_values_at_threshold_gridworld
     experiment: gridworld_online
     figure: F6
@@ -568,6 +654,9 @@ claims:
     a: rg
     b: td
     direction: greater
+    sesoi:
+      value: 0.05
+      reason: "5 % of the goal reward r_G = 1, the margin of the RG-DS claims beside it"
   - id: slip_rg_ds_near_td_p01
     experiment: gridworld_slip
     figure: B3
@@ -595,6 +684,9 @@ claims:
     a: rg
     b: td
     direction: greater
+    sesoi:
+      value: 0.05
+      reason: "5 % of the goal reward r_G = 1, the margin of the RG-DS claims beside it"
   - id: slip_rg_ds_near_td_p02
     experiment: gridworld_slip_p02
     figure: B3
@@ -622,6 +714,9 @@ claims:
     a: rg
     b: td
     direction: greater
+    sesoi:
+      value: 0.05
+      reason: "5 % of the goal reward r_G = 1, the margin of the RG-DS claims beside it"
   - id: slip_rg_ds_near_td_p03
     experiment: gridworld_slip_p03
     figure: B3

@@ -16,15 +16,31 @@ import yaml
 from tdrg.config import SCALES  # noqa: F401  (re-exported: claims.SCALES orders the budgets)
 
 CLAIMS_FILE = Path(__file__).resolve().parent.parent / "conf" / "claims.yaml"
-KINDS = ("value", "paired", "mcnemar", "rate", "all", "typical", "trend", "conjunction")
-"""value: "about X" (equivalence); paired: A vs B on shared inits; mcnemar: a binary outcome
+KINDS = (
+    "value",
+    "paired",
+    "joint",
+    "association",
+    "mcnemar",
+    "rate",
+    "all",
+    "typical",
+    "trend",
+    "conjunction",
+)
+"""value: "about X" (equivalence); paired: A vs B on shared inits; joint: every one of several
+per-pair events at once (RG's loss lower *and* its policy worse), counted over pairs;
+association: a rank correlation within a group; mcnemar: a binary outcome
 more frequent under A than B on shared inits; rate: k of n against the paper's k of n; all:
 every run meets the condition (the paper's all-or-none counts); typical: the paper's one
 example, as "most runs show it"; trend: a change over training; conjunction: every claim `of`."""
 DIRECTIONS = {
     "paired": ("greater", "greater_equal", "less"),
     "trend": ("decreasing", "increasing"),
+    "association": ("greater", "less"),
 }
+EVENT_DIRECTIONS = ("greater", "less")
+"""A joint claim's event: `a`'s metric greater (less) than `b`'s on the pair."""
 FINAL_METRICS = (
     "final_loss",
     "final_reward",
@@ -114,6 +130,24 @@ class Claim:
     depends on the training budget; runs below it are shown, not judged ("not comparable")."""
     of: tuple[str, ...] = ()
     select: dict[str, str] = field(default_factory=dict)
+    sesoi: dict[str, Any] | None = None
+    """The smallest effect of interest, `{value, reason}`: a paired claim is contradicted when
+    its effect is significantly below `value` (a joint claim: when the share of pairs showing
+    every event is); its reason comes from the paper or the measurement's resolution."""
+    events: tuple[dict[str, str], ...] = ()
+    """A joint claim's per-pair events: `{metric, direction, scale}` each, a against b."""
+    outcome: str = ""
+    """An association claim's second quantity (the first is `metric`)."""
+    quote: str = ""
+    """The paper's words, verbatim (whitespace aside) from td-vs-rg.tex at `line`."""
+    line: int | None = None
+    reading: str = ""
+    """How the claim reads the quote as a test (what `text` said before quotes were split)."""
+
+    @property
+    def sesoi_value(self) -> float:
+        """The SESOI's value (0 where the claim declares none)."""
+        return float((self.sesoi or {}).get("value", 0.0))
 
 
 FIELDS = tuple(f.name for f in dataclasses.fields(Claim))
@@ -163,7 +197,7 @@ def _claim(path: Path, i: int, c: Any) -> Claim:
             f"{path}: claim {cid}: unknown field {unknown[0]!r} (known: {', '.join(FIELDS)})"
         )
     try:
-        return Claim(**{**c, "of": tuple(c.get("of", ()))})
+        return Claim(**{**c, "of": tuple(c.get("of", ())), "events": tuple(c.get("events", ()))})
     except TypeError as e:
         raise ClaimsError(f"{path}: claim {cid}: {e}") from None
 
@@ -179,8 +213,12 @@ def check(c: Claim, ids: set[str] | None = None) -> None:
     _need(c, bool(c.text), "needs the paper's sentence in `text`")
     if c.kind in DIRECTIONS:
         _need(c, c.direction in DIRECTIONS[c.kind], f"direction {c.direction!r}")
-    if c.kind in ("paired", "value", "trend"):
+    if c.kind in ("paired", "value", "trend", "association"):
         _need(c, c.metric in QUANTITIES, f"metric {c.metric!r} is not a known quantity")
+    _check_sesoi(c)
+    _check_joint(c)
+    if c.kind == "association":
+        _need(c, c.outcome in QUANTITIES, f"outcome {c.outcome!r} is not a known quantity")
     _need(c, c.scale in ("", "log10"), f"scale {c.scale!r}")
     _need(c, c.failed in FAILED_RULES, f"failed {c.failed!r} is not one of {FAILED_RULES}")
     _need(c, c.budget in BUDGETS, f"budget {c.budget!r} is not one of {BUDGETS}")
@@ -199,10 +237,44 @@ def check(c: Claim, ids: set[str] | None = None) -> None:
     )
 
 
+def _check_sesoi(c: Claim) -> None:
+    """Paired (greater, less) and joint claims declare a SESOI with its reason; a
+    non-inferiority claim's margin is its SESOI."""
+    need = c.kind == "joint" or (c.kind == "paired" and c.direction != "greater_equal")
+    if need:
+        _need(c, isinstance(c.sesoi, dict), "needs `sesoi: {value, reason}`")
+    if c.sesoi is None:
+        return
+    _need(c, c.kind in ("paired", "joint", "trend"), f"a {c.kind} claim takes no sesoi")
+    _need(c, c.direction != "greater_equal", "a non-inferiority claim's margin is its sesoi")
+    v, why = c.sesoi.get("value"), c.sesoi.get("reason")
+    _need(c, set(c.sesoi) == {"value", "reason"}, "sesoi is `{value, reason}`")
+    _need(c, isinstance(v, int | float) and v > 0, "sesoi value must be a positive number")
+    _need(c, isinstance(why, str) and bool(why.strip()), "sesoi needs its reason")
+    if c.kind == "joint":
+        _need(c, v < 1, "a joint claim's sesoi is a share of pairs, below 1")
+
+
+def _check_joint(c: Claim) -> None:
+    """A joint claim: two or more events, each a known metric, a direction and a scale."""
+    if c.kind != "joint":
+        _need(c, not c.events, f"a {c.kind} claim takes no events")
+        return
+    _need(c, len(c.events) >= 2, "a joint claim needs two or more `events`")
+    for e in c.events:
+        ok = isinstance(e, dict) and set(e) <= {"metric", "direction", "scale"}
+        _need(c, ok, f"event {e!r}: keys metric, direction, scale")
+        _need(c, e.get("metric") in QUANTITIES, f"event metric {e.get('metric')!r}")
+        _need(c, e.get("direction") in EVENT_DIRECTIONS, f"event direction {e.get('direction')!r}")
+        _need(c, e.get("scale", "") in ("", "log10"), f"event scale {e.get('scale')!r}")
+
+
 def _check_methods(c: Claim) -> None:
     """Paired kinds name methods a and b (greater_equal a margin); the others one method."""
-    if c.kind in ("paired", "mcnemar"):
+    if c.kind in ("paired", "mcnemar", "joint"):
         _need(c, bool(c.a and c.b), "needs methods a and b")
+    elif c.kind == "association":
+        pass  # every run of the group, whatever its method
     elif c.kind != "conjunction":
         _need(c, bool(c.method), "needs a method")
     if c.kind == "paired" and c.direction == "greater_equal":

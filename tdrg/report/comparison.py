@@ -52,7 +52,7 @@ def _method_line(
 
 
 def _paired_lines(q: pd.DataFrame, ta: list[str], rb: list[str]) -> list[tuple[str, str]]:
-    """TD − RG on shared inits: late reward and log10 final loss, with the sign-flip test."""
+    """TD − RG on shared inits: late reward and log10 final loss, with the exact sign test."""
     out = []
     for col, what, log in (
         ("reward_late", "late-half reward TD − RG", False),
@@ -68,11 +68,17 @@ def _paired_lines(q: pd.DataFrame, ta: list[str], rb: list[str]) -> list[tuple[s
         d = stats.paired(a[ok], b[ok], "greater")
         n = d.numbers
         p = (
-            f"sign-flip p(TD>RG)={fmt(d.p_reproduce)}, p(TD<RG)={fmt(d.p_contradict)}"
+            f"sign test p(TD>RG)={fmt(d.p_reproduce)}, p(TD<RG)={fmt(d.p_contradict)}"
             if n["n"] >= stats.MIN_PAIRS
             else "too few pairs for a test"
         )
-        out.append((what, f"mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, n={n['n']} pairs; {p}"))
+        out.append(
+            (
+                what,
+                f"median {fmt(n['median'])}, mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, "
+                f"n={n['n']} pairs; {p}",
+            )
+        )
     return out
 
 

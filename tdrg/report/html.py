@@ -91,7 +91,7 @@ def _row(v, e, runs=None) -> str:
     if v.error:
         notes.append(f"<div class='err'>error: {e(v.error)}</div>")
     holm = (
-        f"<br><span class='ex'>p against, Holm {v.p_holm:.3g}</span>"
+        f"<br><span class='ex'>Holm p for {v.p_holm_rep:.3g}, against {v.p_holm:.3g}</span>"
         if math.isfinite(v.p_holm)
         else ""
     )
@@ -173,7 +173,7 @@ def page(
     e = html.escape
     judged = [v for v in verdicts if v.verdict != stats.NOT_RUN]
     not_run = [v for v in verdicts if v.verdict == stats.NOT_RUN]
-    out = _head(meta, tally(verdicts), left_out, groups)
+    out = _head(meta, tally(verdicts), left_out, groups, sum((families or {}).values()))
     runs_of = {g.key: g.runs for g in groups}
     out += [_row(v, e, runs_of.get(getattr(v, "group_key", ""))) for v in judged]
     out.append("</tbody></table>")
@@ -190,7 +190,18 @@ def page(
     return "\n".join(out)
 
 
-def _head(meta: dict, counts: dict[str, int], left_out, groups) -> list[str]:
+def family_line(m: int) -> str:
+    """The page's sentence on the report's one Holm family of m tests."""
+    return (
+        f"One family: Holm's correction over all {m} tests of this report (each judged row's "
+        "test for the claim and its test against it, every group), so P(any false verdict, "
+        "reproduced or contradicted) ≤ 0.05 whatever the dependence between tests; expected "
+        "false verdicts if no claim held: about 0.05 for independent tests (uncorrected, up to "
+        f"{0.05 * m:.2f})."
+    )
+
+
+def _head(meta: dict, counts: dict[str, int], left_out, groups, m: int = 0) -> list[str]:
     """From the doctype to the verdict table's header: store, filters, counts, the rules."""
     e = html.escape
     return [
@@ -208,11 +219,12 @@ def _head(meta: dict, counts: dict[str, int], left_out, groups) -> list[str]:
         "<h2 id='verdicts'>Verdicts</h2>",
         "<p class='meta'>One row per claim of <code>tdrg/conf/claims.yaml</code> and group of runs "
         "whose config is the claim's experiment (one code version, one config; no statistic "
-        "mixes groups). Reproduced and contradicted each need a test at 5 %; contradictions are "
-        "Holm-corrected within a group. Quick-scale rows judge quick-scale runs against the "
+        "mixes groups). Reproduced and contradicted each need a test at 5 % after Holm. "
+        "Quick-scale rows judge quick-scale runs against the "
         "paper's numbers, except a number the training budget sets: below its scale (mid or "
         "paper) it is shown, not judged. Rules: docs/report.md. Value strips: runs (red), "
         "band (green), the paper's value (black).</p>",
+        f"<p class='meta family'>{e(family_line(m))}</p>",
         HEAD.format(id="id='verdict-table'"),
     ]
 
@@ -223,17 +235,14 @@ def _groups(groups, families: dict, summaries: dict, group_figs: dict) -> list[s
     out = [
         "<h2 id='groups'>Groups</h2>",
         "<p class='meta'>A group: env, setting, γ, scale, the full code version (+dirty "
-        "included), the stage, and every numbers-defining param (docs/report.md). Family: the "
-        "claims judged in the group; Holm keeps P(any false contradiction) ≤ 5 %; each "
-        "reproduced verdict is its own 5 % test, so at most 0.05 × family false reproductions "
-        "are expected if no claim held.</p>",
+        "included), the stage, and every numbers-defining param (docs/report.md). Tests: how "
+        "many of the report's one Holm family are this group's.</p>",
     ]
     for g in groups:
         m = families.get(g.key, 0)
         out.append(
             f"<h3 id='g-{e(g.key)}'>{e(g.label)}</h3><p class='meta'>key <code>{e(g.key)}</code>"
-            f" · {len(g.runs)} runs · family {m} claims · expected false verdicts ≤ "
-            f"{0.05 * m:.2f} (reproductions) and P(any false contradiction) ≤ 0.05</p>"
+            f" · {len(g.runs)} runs · {m} tests in the report's Holm family</p>"
         )
         out.append(_runs_line(g.runs, e))
         lines = summaries.get(g.key, [])

@@ -1,9 +1,9 @@
 """How many runs would decide a claim: the smallest n at which its rule has 80 % power.
 
 The effect is ours where our runs give one (the row says "our effect"), else the paper's own
-(its value, its count; for a paired claim, where the paper prints no spread, d_z = 1 assumed).
-Counts are exact (binomial sums); a value claim is simulated (fixed seed); a paired claim or a
-trend uses the one-sided t-test's noncentral t (the sign-flip test's power is close to it).
+(its value, its count; for a paired claim, where the paper prints no spread, P(A > B) = 0.84
+assumed, Φ(1): d_z = 1 on normal differences). Counts, sign tests and joint claims are exact
+binomial sums; a value claim is simulated (fixed seed); an association uses Fisher's z.
 """
 
 from __future__ import annotations
@@ -62,22 +62,6 @@ def value_need(target: float, tol: float, mu: float, sd: float, basis: str) -> N
     return Need(_first(pw, stats.MIN_VALUE_N), stats.CODE[code], basis)
 
 
-def t_need(dz: float, basis: str) -> Need:
-    """One-sided t-test power at effect size dz (|dz|; the sign says which verdict)."""
-    code = stats.REP if dz > 0 else stats.CON
-    a = abs(dz)
-    if not math.isfinite(a) or a == 0:
-        return Need(None, stats.INCONCLUSIVE, basis + " (no effect)")
-    if math.isinf(a):
-        return Need(stats.MIN_PAIRS, stats.CODE[code], basis)
-
-    def pw(n: int) -> float:
-        crit = sps.t.ppf(1 - stats.ALPHA, n - 1)
-        return float(sps.nct.sf(crit, n - 1, a * math.sqrt(n)))
-
-    return Need(_first(pw, stats.MIN_PAIRS), stats.CODE[code], basis)
-
-
 def _exact(codes_of, p: float, code: int, lo: int) -> int | None:
     def pw(n: int) -> float:
         k = np.arange(n + 1)
@@ -99,13 +83,53 @@ def all_need(rate: float, basis: str) -> Need:
     )
 
 
-def typical_need(share: float, basis: str) -> Need:
-    code = stats.REP if share > stats.TYPICAL_SHARE else stats.CON
+def typical_need(share: float, basis: str, null: float = stats.TYPICAL_SHARE) -> Need:
+    """Runs at which k ~ Bin(n, share) decides against the `null` share (typical claims at
+    1/2; a sign test's count at 1/2; a joint claim's count at its SESOI share)."""
+    if share == null:
+        return Need(None, stats.INCONCLUSIVE, basis + " (no effect)")
+    code = stats.REP if share > null else stats.CON
     return Need(
-        _exact(lambda k, n: stats.typical_codes(k, n)["code"], share, code, 1),
+        _exact(lambda k, n: stats.typical_codes(k, n, null)["code"], share, code, 1),
         stats.CODE[code],
         basis,
     )
+
+
+ASSUMED_P_IMPROVE = float(sps.norm.cdf(ASSUMED_DZ))
+"""P(A > B) where the paper gives no spread: Φ(1) = 0.84, d_z = 1 on normal differences."""
+
+
+def _sign_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    """A paired claim or trend, the exact sign tests: contradiction where P(effect > SESOI) is
+    below 1/2 (it wins when both tests would decide), else reproduction from P(effect > 0)."""
+    pr, pc = nums.get("pi_rep", math.nan), nums.get("pi_con", math.nan)
+    if n_ours >= 3 and math.isfinite(pc) and pc < 0.5:
+        return typical_need(pc, "our pairs, P(effect > SESOI)", 0.5)
+    if n_ours >= 3 and math.isfinite(pr):
+        return typical_need(pr, "our pairs, P(effect > 0)", 0.5)
+    return typical_need(
+        ASSUMED_P_IMPROVE, f"an assumed P(A > B) = {ASSUMED_P_IMPROVE:.2f} (no spread printed)"
+    )
+
+
+def _joint_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    """A joint claim: its count of pairs against the SESOI share."""
+    if n_ours and "k" in nums:
+        return typical_need(nums["k"] / n_ours, "our share of pairs", c.sesoi_value)
+    return Need(None, stats.INCONCLUSIVE, "the paper gives no share of pairs")
+
+
+def _assoc_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    """An association: Fisher's z, n = ((z_0.95 + z_0.80) / atanh(rho))^2 + 3 at our rho."""
+    rho = nums.get("rho", math.nan)
+    if not math.isfinite(rho) or rho == 0:
+        return Need(None, stats.INCONCLUSIVE, "no correlation yet")
+    z = (sps.norm.ppf(1 - stats.ALPHA) + sps.norm.ppf(POWER)) / abs(
+        math.atanh(min(abs(rho), 0.999))
+    )
+    want = (rho > 0) == (c.direction == "greater")
+    return Need(int(math.ceil(z**2 + 3)), stats.CODE[stats.REP if want else stats.CON], "our rho")
 
 
 def mcnemar_need(p10: float, p01: float, basis: str) -> Need:
@@ -142,17 +166,6 @@ def _value_need(c: Claim, nums: dict, n_ours: int) -> Need:
     return value_need(target, tol, target, tol, "the paper's value, spread = tol assumed")
 
 
-def _t_need(c: Claim, nums: dict, n_ours: int) -> Need:
-    sd, mean = nums.get("sd", math.nan), nums.get("mean", math.nan)
-    sign = -1.0 if c.direction in ("less", "decreasing") else 1.0
-    shift = (c.margin or 0.0) if c.direction == "greater_equal" else 0.0
-    if n_ours >= 3 and math.isfinite(sd) and sd > 0:
-        return t_need(sign * (mean + shift) / sd, "our effect")
-    if n_ours >= 3 and sd == 0 and mean + shift != 0:
-        return t_need(math.copysign(math.inf, sign * (mean + shift)), "our effect (no spread)")
-    return t_need(ASSUMED_DZ, f"an assumed d_z = {ASSUMED_DZ} (the paper gives no spread)")
-
-
 def _mcnemar_need(c: Claim, nums: dict, n_ours: int) -> Need:
     if n_ours >= 1 and nums.get("a_only", 0) + nums.get("b_only", 0) > 0:
         return mcnemar_need(nums["a_only"] / n_ours, nums["b_only"] / n_ours, "our pairs")
@@ -181,8 +194,10 @@ def _typical_need(c: Claim, nums: dict, n_ours: int) -> Need:
 
 NEEDS = {
     "value": _value_need,
-    "paired": _t_need,
-    "trend": _t_need,
+    "paired": _sign_need,
+    "trend": _sign_need,
+    "joint": _joint_need,
+    "association": _assoc_need,
     "mcnemar": _mcnemar_need,
     "rate": _rate_need,
     "all": _all_need,
@@ -218,8 +233,8 @@ def needs_line(v) -> str:
         return ""
     if nd.n is None:
         return f"not decidable within {limit(c)} runs at {nd.basis}"
-    unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
-    holm = " at 5 % alone; Holm over the group's claims needs more" if "Holm" in v.reason else ""
+    unit = "pairs" if c.kind in ("paired", "mcnemar", "joint") else "runs"
+    holm = " at 5 % alone; Holm over the report's tests needs more" if "Holm" in v.reason else ""
     head = f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm})"
     if not (c.condition and c.kind == "value"):
         return f"{head}: `{command(c.experiment, nd.n, v.scale)}`"
@@ -245,11 +260,13 @@ def plan(claims: list[Claim]) -> list[tuple[str, str, str]]:
     by = {c.id: c for c in claims}
     for c in claims:
         nd = need(c)
-        if nd is None:
+        if nd is None and c.kind == "conjunction":
             parts = [need(by[i]) for i in c.of if i in by]
             ns = [p.n for p in parts if p is not None]
             most = "never" if None in ns or not ns else f"at least {max(ns)} runs/pairs"
             rows.append((c.id, c.kind, f"{most}: the largest of its parts ({', '.join(c.of)})"))
+        elif nd.n is None and nd.decision == stats.INCONCLUSIVE:
+            rows.append((c.id, c.kind, f"judged on our runs only ({nd.basis})"))
         elif nd.n is None:
             why = (
                 "; the paper's own n leaves its rate wider than ±0.15: only a contradiction "
@@ -259,6 +276,6 @@ def plan(claims: list[Claim]) -> list[tuple[str, str, str]]:
             )
             rows.append((c.id, c.kind, f"not within {limit(c)} runs ({nd.basis}{why})"))
         else:
-            unit = "pairs" if c.kind in ("paired", "mcnemar") else "runs"
+            unit = "pairs" if c.kind in ("paired", "mcnemar", "joint") else "runs"
             rows.append((c.id, c.kind, f"{nd.n} {unit} ({nd.basis}; {nd.decision})"))
     return rows

@@ -27,14 +27,13 @@ REP, INC, CON = 1, 0, -1
 """Verdict codes of the vectorised rules."""
 CODE = {REP: REPRODUCED, INC: INCONCLUSIVE, CON: CONTRADICTED}
 ALPHA = 0.05
-"""Every test's level: reproduced and contradicted each need p < ALPHA (contradictions after
-Holm's correction within a group)."""
+"""Every test's level: reproduced and contradicted each need a p below ALPHA after Holm's
+correction over every test of the report (both directions of every claim)."""
 LEVEL = 0.95
 SEED = 20220101
-"""Seed of every Monte Carlo draw (sign flips beyond MAX_EXACT pairs, bootstraps)."""
-MAX_EXACT = 16
-"""Up to this many pairs the sign-flip test enumerates all 2^n flips; beyond, N_FLIPS draws."""
-N_FLIPS = 20000
+"""Seed of every Monte Carlo draw (permutations of the association test, bootstraps)."""
+N_PERMUTATIONS = 20000
+"""Permutations of the association test (Monte Carlo, p = (1 + count) / (1 + draws))."""
 MIN_PAIRS = 5
 """Below 5 pairs no exact one-sided test reaches 5 % (the smallest p is 2^-n = 1/16 at n = 4)."""
 MIN_VALUE_N = 3
@@ -123,90 +122,109 @@ def equivalence(x, target: float, tol: float) -> Decision:
     return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
 
 
-# --- paired: exact sign-flip permutation test ------------------------------------------------
+# --- paired: the exact sign test of the median difference, against a SESOI ----------------
 
 
-def _flips(n: int, seed: int = SEED, draws: int = N_FLIPS) -> np.ndarray:
-    """Sign matrix (flips, n): every one of the 2^n flips, or N_FLIPS seeded draws beyond."""
-    if n <= MAX_EXACT:
-        ints = np.arange(2**n, dtype=np.int64)[:, None]
-        return 1.0 - 2.0 * ((ints >> np.arange(n)) & 1)
-    rng = np.random.default_rng(seed)
-    return rng.choice([-1.0, 1.0], size=(draws, n))
-
-
-def signflip_p(d: np.ndarray, seed: int = SEED, draws: int = N_FLIPS) -> np.ndarray:
-    """One-sided p of mean(d) > 0 over the last axis: the share of sign flips of |d| whose sum
-    is at least the observed sum (exact up to MAX_EXACT values; Monte Carlo with +1 beyond)."""
+def sign_p(d: np.ndarray) -> np.ndarray:
+    """One-sided exact sign-test p of P(d > 0) > 1/2 over the last axis: P(Bin(m, 1/2) >= k)
+    with k the positive and m the non-zero values (ties dropped); 1 where every value is 0.
+    Exact for every distribution whose median is 0, whatever its skew or tails."""
     d = np.asarray(d, float)
-    n = d.shape[-1]
-    s = _flips(n, seed, draws)
-    a = np.abs(d)
-    obs = np.sum(d, axis=-1)
-    cut = obs - 1e-9 * np.maximum(np.sum(a, axis=-1), 1e-300)
-    flat_a, flat_cut = a.reshape(-1, n), np.reshape(cut, -1)
-    ge = np.empty(flat_a.shape[0])
-    step = max(1, 2_000_000 // s.shape[0])  # bounded memory over many replicates
-    for i in range(0, flat_a.shape[0], step):
-        sums = flat_a[i : i + step] @ s.T  # (replicates, flips)
-        ge[i : i + step] = np.sum(sums >= flat_cut[i : i + step, None], axis=-1)
-    ge = ge.reshape(np.shape(obs))
-    if n <= MAX_EXACT:
-        return ge / s.shape[0]
-    return (ge + 1) / (s.shape[0] + 1)
+    k = np.sum(d > 0, axis=-1)
+    m = k + np.sum(d < 0, axis=-1)
+    return np.where(m > 0, stats.binom.sf(k - 1, np.maximum(m, 1), 0.5), 1.0)
 
 
-def sign_test_codes(d: np.ndarray, seed: int = SEED, draws: int = N_FLIPS) -> dict[str, np.ndarray]:
-    """Reproduced iff mean(d) > 0 at 5 % (one-sided sign-flip), contradicted iff mean(d) < 0."""
+def sign_test_codes(d: np.ndarray, sesoi: float = 0.0) -> dict[str, np.ndarray]:
+    """The paired rule over the last axis of d (oriented: the claim says d > 0). Reproduced iff
+    median(d) > 0 (exact sign test at 5 %); contradicted iff median(d) < sesoi (the same test
+    on sesoi - d): an effect significantly below the smallest of interest, or reversed.
+    Where both reject (0 < median < sesoi, a real but trivial effect) it is contradicted."""
     d = np.asarray(d, float)
-    p_rep = signflip_p(d, seed, draws)
-    p_con = signflip_p(-d, seed, draws)
-    code = np.where(p_rep < ALPHA, REP, np.where(p_con < ALPHA, CON, INC))
+    p_rep = sign_p(d)
+    p_con = sign_p(sesoi - d)
+    code = np.where(p_con < ALPHA, CON, np.where(p_rep < ALPHA, REP, INC))
     if d.shape[-1] < MIN_PAIRS:
         code = np.zeros_like(code)
     return {"code": code, "p_rep": p_rep, "p_con": p_con}
 
 
-def paired(a, b, direction: str = "greater", margin: float = 0.0, seed: int = SEED) -> Decision:
-    """A vs B on pairs sharing an init. greater: mean(a - b) > 0; less: < 0; greater_equal:
-    non-inferiority, mean(a - b) > -margin (contradicted when < -margin)."""
+def shares(e: np.ndarray, sesoi: float) -> dict[str, float]:
+    """What the two sign tests count: the share of untied values above 0 (pi_rep) and above
+    the SESOI (pi_con); `--plan` and "needs N" compute power from them."""
+    e = np.asarray(e, float)
+
+    def above(t: float) -> float:
+        m = int(np.sum(e != t))
+        return float(np.sum(e > t) / m) if m else math.nan
+
+    return {"pi_rep": above(0.0), "pi_con": above(sesoi)}
+
+
+def oriented(d: np.ndarray, direction: str, margin: float = 0.0) -> np.ndarray:
+    """The paired differences a - b turned so the claim reads `> 0`: less flips them,
+    greater_equal (non-inferiority) adds the margin."""
+    d = np.asarray(d, float)
+    if direction == "less":
+        return -d
+    if direction == "greater_equal":
+        return d + margin
+    return d
+
+
+def paired(a, b, direction: str = "greater", margin: float = 0.0, sesoi: float = 0.0) -> Decision:
+    """A vs B on pairs sharing an init: the median of a - b (greater: > 0; less: < 0;
+    greater_equal: > -margin), contradicted when it lies significantly below the claim's
+    smallest effect of interest `sesoi` (for greater_equal: below -margin)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     d = a - b
     n = int(d.size)
     nums = describe_differences(d)
-    nums.update({"iqm_a": iqm(a), "iqm_b": iqm(b), "margin": margin, "seed": seed})
-    if direction == "less":
-        e = -d
-    elif direction == "greater_equal":
-        e = d + margin
-    else:
-        e = d
+    nums.update({"iqm_a": iqm(a), "iqm_b": iqm(b), "margin": margin, "sesoi": sesoi})
+    e = oriented(d, direction, margin)
+    sesoi = 0.0 if direction == "greater_equal" else sesoi
+    nums.update(shares(e, sesoi))
     if n < MIN_PAIRS:
         return Decision(INCONCLUSIVE, f"too few pairs (n = {n} < {MIN_PAIRS})", numbers=nums)
-    r = sign_test_codes(e, seed)
-    return _decide(int(r["code"]), r["p_rep"], r["p_con"], "neither one-sided p < 0.05", nums)
+    r = sign_test_codes(e, sesoi)
+    reason = "neither one-sided sign test p < 0.05"
+    if int(r["code"]) == CON and r["p_rep"] < ALPHA:
+        nums["trivial"] = True
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
 
 
 def describe_differences(d: np.ndarray) -> dict:
-    """Mean difference, its 95 % t-interval, the effect size d_z = mean / sd, P(a > b) (ties ½)."""
+    """Mean difference with its 95 % t-interval and d_z = mean / sd (shown, not tested), the
+    median (tested) and P(a > b) with ties ½."""
     d = np.asarray(d, float)
     n = int(d.size)
     t = mean_t(d)
     sd = float(d.std(ddof=1)) if n > 1 else math.nan
     dz = t["mean"] / sd if n > 1 and sd > 0 else math.nan
     p_imp = float(np.mean((d > 0) + 0.5 * (d == 0))) if n else math.nan
-    return {"n": n, "mean": t["mean"], "ci": t["ci"], "sd": sd, "d_z": dz, "p_improve": p_imp}
+    med = float(np.median(d)) if n else math.nan
+    return {
+        "n": n,
+        "mean": t["mean"],
+        "ci": t["ci"],
+        "sd": sd,
+        "d_z": dz,
+        "p_improve": p_imp,
+        "median": med,
+    }
 
 
-def trend(x, direction: str, seed: int = SEED) -> Decision:
-    """Per-run changes x (late minus early half): decreasing iff mean(x) < 0 at 5 %, one-sided
-    sign-flip test of the runs' changes (increasing mirrored)."""
+def trend(x, direction: str, sesoi: float = 0.0) -> Decision:
+    """Per-run changes x (late minus early half): decreasing iff median(x) < 0 at 5 %, the exact
+    sign test of the runs' changes (increasing mirrored); contradicted below `sesoi`."""
     x = np.asarray(x, float)
     n = int(x.size)
     nums = describe_differences(x)
+    e = -x if direction == "decreasing" else x
+    nums.update(shares(e, sesoi))
     if n < MIN_PAIRS:
         return Decision(INCONCLUSIVE, f"too few runs (n = {n} < {MIN_PAIRS})", numbers=nums)
-    r = sign_test_codes(-x if direction == "decreasing" else x, seed)
+    r = sign_test_codes(e, sesoi)
     return _decide(int(r["code"]), r["p_rep"], r["p_con"], "neither one-sided p < 0.05", nums)
 
 
@@ -263,8 +281,9 @@ def newcombe(k1, n1, k2, n2, z: float) -> tuple[np.ndarray, np.ndarray]:
 
 def rate_codes(k, n: int, pk: int, pn: int, band: float = RATE_BAND) -> dict[str, np.ndarray]:
     """Ours k/n against the paper's pk/pn: reproduced iff the 90 % Newcombe interval of the
-    difference lies inside ±band, contradicted iff the 95 % interval misses it. p_con is the
-    level at which the interval first touches the band (found by bisection on z)."""
+    difference lies inside ±band, contradicted iff the 95 % interval misses it. p_rep (the
+    TOST p) and p_con are the levels at which the interval touches the band (bisection on z),
+    so Holm can adjust them."""
     k = np.asarray(k, float)
     z90, z95 = stats.norm.ppf(0.95), stats.norm.ppf(0.975)
     lo90, hi90 = newcombe(k, n, pk, pn, z90)
@@ -277,7 +296,14 @@ def rate_codes(k, n: int, pk: int, pn: int, band: float = RATE_BAND) -> dict[str
         misses = np.where(d > 0, lo > band, hi < -band)
         zl, zh = np.where(misses, zm, zl), np.where(misses, zh, zm)
     p_con = np.where(np.abs(d) > band, 2 * stats.norm.sf(zl), 1.0)
-    p_rep = np.where((lo90 >= -band) & (hi90 <= band), ALPHA / 2, 1.0)  # a level-5 % TOST
+    zl, zh = np.zeros_like(k), np.full_like(k, 12.0)
+    for _ in range(50):  # the z at which the interval's far end leaves the band
+        zm = (zl + zh) / 2
+        lo, hi = newcombe(k, n, pk, pn, zm)
+        inside = (lo >= -band) & (hi <= band)
+        zl, zh = np.where(inside, zm, zl), np.where(inside, zh, zm)
+    # the TOST p: the (1 - 2p) interval just touches the band (0.5 where even z = 0 is outside)
+    p_rep = np.where(np.abs(d) <= band, stats.norm.sf(zl), 1.0)
     code = np.where((lo90 >= -band) & (hi90 <= band), REP, np.where(p_con < ALPHA, CON, INC))
     code = np.where((lo95 > band) | (hi95 < -band), CON, code)
     return {
@@ -361,6 +387,94 @@ def typical(k: int, n: int, share: float = TYPICAL_SHARE) -> Decision:
         f"contain {share} (5 of 5 would decide)"
     )
     return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
+
+
+# --- the thesis as a joint event over pairs -------------------------------------------------
+
+
+def joint(events: np.ndarray, share: float) -> Decision:
+    """Every event of a pair at once (events: (pairs, events) booleans, e.g. RG's loss lower and
+    its policy worse): reproduced iff the share of pairs showing all of them is above `share`
+    (one-sided exact binomial at 5 %), contradicted iff it is below."""
+    ev = np.asarray(events, bool).reshape(len(events), -1)
+    n = int(ev.shape[0])
+    both = np.all(ev, axis=1) if n else np.zeros(0, bool)
+    k = int(both.sum())
+    nums = {
+        "n": n,
+        "k": k,
+        "each": [int(c) for c in ev.sum(axis=0)] if n else [],
+        "share": share,
+        "lower": lower_bound(k, n) if n else math.nan,
+        "upper": upper_bound(k, n) if n else math.nan,
+    }
+    if n < MIN_PAIRS:
+        return Decision(INCONCLUSIVE, f"too few pairs (n = {n} < {MIN_PAIRS})", numbers=nums)
+    r = typical_codes(np.array(k), n, share)
+    reason = (
+        f"{k} of {n} pairs show every part: the share's one-sided 95 % bounds "
+        f"[{nums['lower']:.2f}, {nums['upper']:.2f}] hold {share}"
+    )
+    return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
+
+
+# --- association: rank correlation within a group -------------------------------------------
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    """Average ranks over the last axis (ties share their mean rank)."""
+    return stats.rankdata(x, axis=-1)
+
+
+def _pearson_rows(rx: np.ndarray, ry: np.ndarray) -> np.ndarray:
+    """Pearson correlation of rx with every row of ry (0 where either is constant)."""
+    cx = rx - rx.mean()
+    cy = ry - ry.mean(axis=-1, keepdims=True)
+    den = np.sqrt(np.sum(cx**2) * np.sum(cy**2, axis=-1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, (cy @ cx) / np.where(den > 0, den, 1.0), 0.0)
+
+
+def spearman_p(x, y, seed: int = SEED, draws: int = N_PERMUTATIONS) -> tuple[float, float, float]:
+    """Spearman's rho of x and y and the one-sided permutation p-values of rho > 0 and of
+    rho < 0 (y's ranks permuted, seeded; p = (1 + count) / (1 + draws); exact for
+    independence whatever the ties)."""
+    rx, ry = _ranks(np.asarray(x, float)), _ranks(np.asarray(y, float))
+    rho = float(_pearson_rows(rx, ry[None, :])[0])
+    rng = np.random.default_rng(seed)
+    perm = rng.permuted(np.broadcast_to(ry, (draws, ry.size)), axis=1)
+    null = _pearson_rows(rx, perm)
+    eps = 1e-12
+    p_pos = (1 + np.sum(null >= rho - eps)) / (1 + draws)
+    p_neg = (1 + np.sum(null <= rho + eps)) / (1 + draws)
+    return rho, float(p_pos), float(p_neg)
+
+
+def fisher_interval(rho: float, n: int, level: float = LEVEL) -> tuple[float, float]:
+    """Spearman's rho with a Fisher-z interval, Bonett & Wright's (2000) variance
+    (1 + rho^2 / 2) / (n - 3); none below 4 runs."""
+    if n < 4 or not math.isfinite(rho):
+        return (math.nan, math.nan)
+    r = min(max(rho, -0.999999), 0.999999)
+    se = math.sqrt((1 + r**2 / 2) / (n - 3))
+    z = stats.norm.ppf((1 + level) / 2)
+    return (math.tanh(math.atanh(r) - z * se), math.tanh(math.atanh(r) + z * se))
+
+
+def association(x, y, direction: str = "greater", seed: int = SEED) -> Decision:
+    """Within one group: does x rank with y? greater: reproduced iff Spearman's rho > 0
+    (one-sided permutation test at 5 %), contradicted iff rho < 0; less mirrored."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n = int(x.size)
+    if n < MIN_PAIRS:
+        return Decision(
+            INCONCLUSIVE, f"too few runs (n = {n} < {MIN_PAIRS})", numbers={"n": n, "rho": math.nan}
+        )
+    rho, p_pos, p_neg = spearman_p(x, y, seed)
+    p_rep, p_con = (p_pos, p_neg) if direction == "greater" else (p_neg, p_pos)
+    nums = {"n": n, "rho": rho, "ci": fisher_interval(rho, n)}
+    code = CON if p_con < ALPHA else REP if p_rep < ALPHA else INC
+    return _decide(code, p_rep, p_con, "neither one-sided permutation p < 0.05", nums)
 
 
 # --- several tests at once ------------------------------------------------------------------

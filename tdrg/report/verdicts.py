@@ -1,8 +1,9 @@
 """A verdict per claim of conf/claims.yaml and group of runs (docs/report.md states the rules).
 
 A claim applies to every group whose config is its experiment's (groups.py); the rule of its
-kind (stats.py) decides it; Holm's correction over the contradiction p-values of one group's
-claims guards the family; conjunctions combine their parts' verdicts at one code version.
+kind (stats.py) decides it; Holm's correction over every test of the report (each claim's
+test for it and its test against it, every group) guards the family; conjunctions combine
+their parts' verdicts at one code version.
 """
 
 from __future__ import annotations
@@ -57,6 +58,9 @@ class Verdict:
     band: tuple[float, float] | None = None
     target: float | None = None
     p_holm: float = math.nan
+    """Holm-adjusted p of the test against the claim (over the report's family)."""
+    p_holm_rep: float = math.nan
+    """Holm-adjusted p of the test for the claim."""
     error: str = ""
     """Pairing errors (a duplicate seed, an init fingerprint mismatch): shown on the row."""
     met: tuple[int, int] | None = None
@@ -128,8 +132,15 @@ def _paper(c: claims_mod.Claim) -> str:
         )
     if c.kind == "paired":
         d = c.direction.replace("_", " ")
-        extra = f" (margin {fmt(c.margin)})" if c.margin else ""
-        return f"{c.a} {d} {c.b}{extra}" + (" on log10" if c.scale == "log10" else "")
+        extra = f" (margin {fmt(c.margin)})" if c.margin else f" (SESOI {fmt(c.sesoi_value)})"
+        return f"median {c.a} − {c.b}: {d}{extra}" + (" on log10" if c.scale == "log10" else "")
+    if c.kind == "joint":
+        parts = " and ".join(f"{e['metric']} {e['direction']}" for e in c.events)
+        return f"{c.a} vs {c.b}, pair by pair: {parts}; in more than {fmt(c.sesoi_value)} of pairs"
+    if c.kind == "association":
+        return (
+            f"Spearman rho({c.metric}, {c.outcome}) {'> 0' if c.direction == 'greater' else '< 0'}"
+        )
     if c.kind == "mcnemar":
         return f"{c.a} more often than {c.b}: {c.condition}"
     if c.kind == "trend":
@@ -166,12 +177,13 @@ class _Row:
     excl: list[str]
 
 
-def _paired(r: _Row) -> stats.Decision:
-    """A vs B on shared inits: the sign-flip test on the paired differences."""
-    c, q, v = r.c, r.q, r.v
+def _pair_values(r: _Row, metric: str, scale: str) -> tuple[np.ndarray, np.ndarray]:
+    """The finite values of `metric` (log10 |x| on the log scale) of a and of b, pair by pair;
+    the pairs without one go on the row."""
     ra, rb = _paired_runs(r)
-    xa, xb = q.loc[ra, c.metric].to_numpy(float), q.loc[rb, c.metric].to_numpy(float)
-    if c.scale == "log10":
+    q = r.q
+    xa, xb = q.loc[ra, metric].to_numpy(float), q.loc[rb, metric].to_numpy(float)
+    if scale == "log10":
         with np.errstate(divide="ignore", invalid="ignore"):
             xa, xb = np.log10(np.abs(xa)), np.log10(np.abs(xb))
     ok = np.isfinite(xa) & np.isfinite(xb)
@@ -179,16 +191,81 @@ def _paired(r: _Row) -> stats.Decision:
     if bad:
         nd = sum(1 for a, b in bad if a in r.div or b in r.div)
         r.excl.append(
-            f"{len(bad)} pairs without a finite {c.metric}"
+            f"{len(bad)} pairs without a finite {metric}"
             + (f" ({nd} with a diverged run)" if nd else "")
         )
-    d = stats.paired(xa[ok], xb[ok], c.direction, c.margin or 0.0)
+    return xa[ok], xb[ok]
+
+
+def _paired(r: _Row) -> stats.Decision:
+    """A vs B on shared inits: the exact sign test of the median difference, against the
+    claim's SESOI."""
+    c, v = r.c, r.v
+    xa, xb = _pair_values(r, c.metric, c.scale)
+    d = stats.paired(xa, xb, c.direction, c.margin or 0.0, c.sesoi_value)
     n = d.numbers
     unit = "log10 " if c.scale == "log10" else ""
     v.ours = (
-        f"{unit}{c.a}−{c.b} mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, d_z "
-        f"{fmt(n['d_z'])}, P({c.a}>{c.b}) {fmt(n['p_improve'])}, n={n['n']} pairs; "
-        f"sign-flip p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
+        f"{unit}{c.a}−{c.b} median {fmt(n['median'])}, mean {fmt(n['mean'])} (t 95% "
+        f"{fmt_ci(n['ci'])}), P({c.a}>{c.b}) {fmt(n['p_improve'])}, n={n['n']} pairs; "
+        f"sign test p={fmt(d.p_reproduce)}, below SESOI p={fmt(d.p_contradict)}"
+    )
+    if n.get("trivial"):
+        d.reason = ""
+        v.reason = (
+            f"the effect is real (p={fmt(d.p_reproduce)}) but significantly below the SESOI "
+            f"{fmt(c.sesoi_value)} (p={fmt(d.p_contradict)})"
+        )
+    return d
+
+
+def _joint(r: _Row) -> stats.Decision:
+    """Every event on the same pair: the count of pairs showing all of them against the
+    claim's share."""
+    c = r.c
+    ra, rb = _paired_runs(r)
+    cols = []
+    fin = np.ones(len(ra), bool)
+    for e in c.events:
+        xa, xb = r.q.loc[ra, e["metric"]].to_numpy(float), r.q.loc[rb, e["metric"]].to_numpy(float)
+        if e.get("scale") == "log10":
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xa, xb = np.log10(np.abs(xa)), np.log10(np.abs(xb))
+        fin &= np.isfinite(xa) & np.isfinite(xb)
+        cols.append(xa < xb if e["direction"] == "less" else xa > xb)
+    if (~fin).sum():
+        r.excl.append(f"{int((~fin).sum())} pairs without every value finite")
+    ev = np.stack(cols, axis=1)[fin] if cols else np.zeros((0, 0), bool)
+    d = stats.joint(ev, c.sesoi_value)
+    n = d.numbers
+    each = ", ".join(
+        f"{e['metric']} {e['direction']} {k}/{n['n']}"
+        for e, k in zip(c.events, n["each"], strict=False)
+    )
+    r.v.ours = (
+        f"{n['k']}/{n['n']} pairs show every event ({each}); one-sided 95% bounds on the "
+        f"share [{fmt(n['lower'])}, {fmt(n['upper'])}] (rule: vs {fmt(c.sesoi_value)})"
+    )
+    return d
+
+
+def _association(r: _Row) -> stats.Decision:
+    """Within the group, every run: Spearman's rho of metric and outcome, permutation test."""
+    c, q = r.c, r.q.loc[list(r.runs["run_id"])]
+    x, y = q[c.metric].to_numpy(float), q[c.outcome].to_numpy(float)
+    if c.scale == "log10":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.log10(np.abs(x))
+    ok = np.isfinite(x) & np.isfinite(y)
+    if (~ok).sum():
+        r.excl.append(f"{int((~ok).sum())} runs without a finite {c.metric} and {c.outcome}")
+    d = stats.association(x[ok], y[ok], c.direction)
+    n = d.numbers
+    unit = "log10 " if c.scale == "log10" else ""
+    r.v.ours = (
+        f"Spearman rho({unit}{c.metric}, {c.outcome}) {fmt(n['rho'])}, Fisher-z 95% "
+        f"{fmt_ci(n.get('ci', (math.nan, math.nan)))}, n={n['n']} runs (every method); "
+        f"permutation p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
     )
     return d
 
@@ -274,15 +351,15 @@ def _value(r: _Row) -> stats.Decision:
 
 
 def _trend(r: _Row) -> stats.Decision:
-    """A change over training: late minus early half, sign-flip test."""
+    """A change over training: late minus early half, the exact sign test of the median."""
     c = r.c
     x, _, _ = _measured(r)
-    d = stats.trend(x, c.direction)
+    d = stats.trend(x, c.direction, c.sesoi_value)
     n = d.numbers
     what = "log10 loss" if c.metric == "loss" else c.metric
     r.v.ours = (
         f"late−early half of {what}: mean {fmt(n['mean'])}, t 95% {fmt_ci(n['ci'])}, "
-        f"n={n['n']}; sign-flip p={fmt(d.p_reproduce)}"
+        f"median {fmt(n['median'])}, n={n['n']}; sign test p={fmt(d.p_reproduce)}"
     )
     return d
 
@@ -356,6 +433,8 @@ def _typical(r: _Row) -> stats.Decision:
 
 RULES = {
     "paired": _paired,
+    "joint": _joint,
+    "association": _association,
     "mcnemar": _mcnemar,
     "value": _value,
     "trend": _trend,
@@ -431,26 +510,39 @@ def versions(g: groups_mod.Group) -> tuple[str, ...]:
 
 
 def apply_holm(vs: list[Verdict]) -> dict[str, int]:
-    """Holm over the contradiction p-values of each group's rows; family size per group."""
+    """Holm over one family: every test of the report, the test for and the test against each
+    judged row of every group (conjunctions combine their parts and add none). A verdict stands
+    only when its adjusted p is below 5 %. Returns the family's tests per group."""
+    rows = [
+        v
+        for v in vs
+        if v.decision is not None and v.claim.kind != "conjunction" and v.verdict != NOT_COMPARABLE
+    ]
+    p = [x for r in rows for x in (r.decision.p_reproduce, r.decision.p_contradict)]
+    adj = stats.holm(p)
+    size = int(np.isfinite(np.asarray(p, float)).sum())
     fam: dict[str, int] = {}
-    by: dict[str, list[Verdict]] = {}
-    for v in vs:
-        judged = v.verdict != NOT_COMPARABLE
-        if v.decision is not None and v.claim.kind != "conjunction" and judged:
-            by.setdefault(v.group_key, []).append(v)
-    for key, rows in by.items():
-        p = [r.decision.p_contradict for r in rows]
-        adj = stats.holm(p)
-        fam[key] = int(np.isfinite(np.asarray(p, float)).sum())
-        for r, a in zip(rows, adj, strict=True):
-            r.p_holm = float(a)
-            if r.verdict == CONTRADICTED and not a < stats.ALPHA:
-                r.verdict = INCONCLUSIVE
-                r.reason = (
-                    f"contradicted alone (p={fmt(r.decision.p_contradict)}) but not after Holm "
-                    f"over {fam[key]} claims (adjusted p={fmt(a)})"
-                )
+    for i, r in enumerate(rows):
+        r.p_holm_rep, r.p_holm = float(adj[2 * i]), float(adj[2 * i + 1])
+        fam[r.group_key] = fam.get(r.group_key, 0) + int(
+            np.isfinite(np.asarray(p[2 * i : 2 * i + 2], float)).sum()
+        )
+        raw, a = {
+            REPRODUCED: (r.decision.p_reproduce, r.p_holm_rep),
+            CONTRADICTED: (r.decision.p_contradict, r.p_holm),
+        }.get(r.verdict, (math.nan, math.nan))
+        if math.isfinite(raw) and not a < stats.ALPHA:
+            r.reason = (
+                f"{r.verdict} alone (p={fmt(raw)}) but not after Holm over the report's "
+                f"{size} tests (adjusted p={fmt(a)})"
+            )
+            r.verdict = INCONCLUSIVE
     return fam
+
+
+def family_size(fam: dict[str, int]) -> int:
+    """The number of tests in the report's one Holm family."""
+    return sum(fam.values())
 
 
 def conjunctions(c: claims_mod.Claim, vs: list[Verdict]) -> list[Verdict]:
@@ -472,11 +564,8 @@ def conjunctions(c: claims_mod.Claim, vs: list[Verdict]) -> list[Verdict]:
             ds = []
             for i in c.of:
                 r = rows[i][0]
-                ds.append(
-                    stats.Decision(
-                        r.verdict, p_reproduce=r.decision.p_reproduce, p_contradict=r.p_holm
-                    )
-                )
+                p_rep = r.p_holm_rep if math.isfinite(r.p_holm_rep) else r.decision.p_reproduce
+                ds.append(stats.Decision(r.verdict, p_reproduce=p_rep, p_contradict=r.p_holm))
             d = stats.conjunction(ds)
             v.decision, v.verdict, v.reason = d, d.verdict, d.reason
             v.ours = "; ".join(f"{i}: {rows[i][0].verdict}" for i in c.of)
@@ -492,7 +581,8 @@ def all_verdicts(
     store: Store, claim_list=None, grs: list[groups_mod.Group] | None = None
 ) -> tuple[list[Verdict], dict[str, pd.DataFrame], list[groups_mod.Group], dict[str, int]]:
     """Every claim's verdict per group that it applies to (and a "not run" row where none),
-    the per-run quantities of each group, the groups, and Holm's family size per group."""
+    the per-run quantities of each group, the groups, and the tests each group adds to the
+    report's one Holm family."""
     claim_list = claim_list if claim_list is not None else claims_mod.load()
     grs = grs if grs is not None else groups_mod.groups(store)
     qs = {g.key: quantities.per_run(store, g.runs).set_index("run_id") for g in grs}

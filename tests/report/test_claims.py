@@ -26,7 +26,7 @@ GOOD = """claims:
 
 def test_every_claim_loads_with_its_sentence_and_the_thesis_comes_first():
     cs = claims.load()
-    assert cs[0].id == "central_thesis_gridworld" and cs[0].kind == "conjunction"
+    assert cs[0].id == "central_thesis_gridworld" and cs[0].kind == "joint"  # per pair
     ids = {c.id for c in cs}
     for need in (
         "rg_more_bad_gridworld",

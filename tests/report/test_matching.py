@@ -39,17 +39,27 @@ def test_a_preset_that_fixes_its_method_matches_only_that_method():
     assert set(groups.preset_methods("td_vs_rg_gridworld")) == {"td", "rg"}
 
 
-def test_holm_turns_a_lone_contradiction_into_inconclusive_and_says_so():
+def test_holm_is_one_family_over_both_directions_of_every_group():
+    """Two groups, three rows: all six p-values (for and against) are one Holm family, so a lone
+    reproduction at p = 0.02 and a lone contradiction at p = 0.04 both fall; 0.001 stands."""
     c = claims.load()[2]
     rows = []
-    for p in (0.04, 0.5, 0.6):
-        d = stats.Decision(stats.CONTRADICTED if p < 0.05 else stats.INCONCLUSIVE, p_contradict=p)
-        rows.append(verdicts.Verdict(c, "g", d.verdict, "", "", group_key="g", decision=d))
+    for key, verdict, p_rep, p_con in (
+        ("g1", stats.REPRODUCED, 0.001, 0.9),
+        ("g1", stats.REPRODUCED, 0.02, 0.7),
+        ("g2", stats.CONTRADICTED, 0.8, 0.04),
+    ):
+        d = stats.Decision(verdict, p_reproduce=p_rep, p_contradict=p_con)
+        rows.append(verdicts.Verdict(c, key, verdict, "", "", group_key=key, decision=d))
     fam = verdicts.apply_holm(rows)
-    assert fam == {"g": 3} and rows[0].verdict == stats.INCONCLUSIVE
-    assert "not after Holm over 3 claims" in rows[0].reason and rows[0].p_holm == pytest.approx(
-        0.12
+    assert fam == {"g1": 4, "g2": 2} and verdicts.family_size(fam) == 6
+    assert rows[0].verdict == stats.REPRODUCED and rows[0].p_holm_rep == pytest.approx(0.006)
+    assert rows[1].verdict == stats.INCONCLUSIVE and rows[1].p_holm_rep == pytest.approx(0.1)
+    assert "reproduced alone (p=0.02) but not after Holm over the report's 6 tests" in (
+        rows[1].reason
     )
+    assert rows[2].verdict == stats.INCONCLUSIVE and rows[2].p_holm == pytest.approx(0.16)
+    assert "contradicted alone (p=0.04)" in rows[2].reason
 
 
 def test_power_at_the_papers_effect_hand_values():

@@ -76,20 +76,20 @@ def test_value_converges_and_never_flips():
         assert flip_share(codes) <= 0.01  # reproduced, then contradicted by more data
 
 
-# --- paired and trend: the sign-flip test ---------------------------------------------------
+# --- paired and trend: the exact sign test of the median ------------------------------------
 
 
 def flip_codes(d: np.ndarray) -> np.ndarray:
-    """The sign-flip rule; beyond MAX_EXACT pairs with 2000 draws (valid at any count, +1)."""
-    return stats.sign_test_codes(d, draws=2000)["code"]
+    """The paired rule with no SESOI (contradicted only by a reversed median)."""
+    return stats.sign_test_codes(d)["code"]
 
 
-def test_signflip_is_exact_on_hand_cases():
-    assert stats.signflip_p(np.ones(5)) == 1 / 32
-    assert stats.signflip_p(np.array([3.0, 2, 1, -0.5, 4])) == 2 / 32  # {+all, flip 0.5}
-    assert stats.signflip_p(np.zeros(6)) == 1.0
-    p = stats.signflip_p(np.ones(20))  # Monte Carlo beyond MAX_EXACT, seeded: same twice
-    assert p == stats.signflip_p(np.ones(20)) and p < 1e-3
+def test_sign_test_is_exact_on_hand_cases():
+    assert stats.sign_p(np.ones(5)) == 1 / 32
+    assert stats.sign_p(np.array([3.0, 2, 1, -0.5, 4])) == pytest.approx(6 / 32)  # k >= 4 of 5
+    assert stats.sign_p(np.zeros(6)) == 1.0  # every pair tied: no untied pair
+    assert stats.sign_p(np.array([1.0, 1, 1, 1, 1, 0, 0])) == 1 / 32  # ties dropped
+    assert stats.sign_p(np.ones(20)) == 0.5**20  # exact at any n, no Monte Carlo
 
 
 @pytest.mark.parametrize("n", SMALL_N)
@@ -114,13 +114,13 @@ def test_paired_below_five_pairs_is_too_few():
 
 def test_paired_converges_and_never_flips():
     g = rng(20)
-    ns = (5, 10, 20, 30)
+    ns = (5, 10, 20, 30, 50)
     for delta, right, wrong in ((0.7, REP, CON), (-0.7, CON, REP)):
         d = g.normal(delta, 1, size=(R // 2, ns[-1]))
         codes = np.stack([flip_codes(d[:, :n]) for n in ns])
         rights = [share(c, right) for c in codes]
         assert all(share(c, wrong) <= 0.05 + MC for c in codes)
-        assert rights == sorted(rights) and rights[-1] >= 0.9, rights
+        assert rights[-1] >= 0.9 and rights[-1] >= rights[0] + 0.5, rights
         assert flip_share(codes) <= 0.01  # reproduced, then contradicted by more data
 
 

@@ -1,0 +1,275 @@
+"""The confirmatory protocol's rules on simulated runs whose truth is known (issue 32).
+
+The thesis as a joint event over pairs (finding 2), contradiction reachable through each paired
+claim's SESOI (finding 3), one Holm family over every test of a report in both directions
+(finding 4), the paired estimand exact under skewed and heavy-tailed nulls (finding 8), and
+the association form of "a low loss does not indicate a good policy". Seeded, vectorised.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from tdrg.report import claims, stats, verdicts
+from tdrg.report.stats import CON, INC, INCONCLUSIVE, REP
+
+R = 2000
+MC = 3 * math.sqrt(0.05 * 0.95 / R)
+"""Three Monte Carlo standard errors of a 5 % rate over R replicates."""
+
+
+def rng(tag: int) -> np.random.Generator:
+    return np.random.default_rng(3200 + tag)
+
+
+def share(codes: np.ndarray, code: int) -> float:
+    return float(np.mean(codes == code))
+
+
+# --- finding 2: the thesis as a joint event over pairs --------------------------------------
+
+
+def test_disjoint_effects_never_reproduce_the_joint_thesis_though_each_part_holds():
+    """The issue's constructed case: RG's loss far lower in pairs 1-5, its policy far worse in
+    pairs 6-10. Each part alone has a positive mean difference in every replicate; no pair
+    shows both, so the joint claim is contradicted, never reproduced."""
+    g = rng(1)
+    n = 10
+    loss_gap = np.where(np.arange(n) < 5, 10.0, -0.1) + g.normal(0, 0.01, (R, n))  # TD - RG
+    reward_gap = np.where(np.arange(n) < 5, -0.1, 10.0) + g.normal(0, 0.01, (R, n))  # TD - RG
+    assert np.all(loss_gap.mean(axis=1) > 0) and np.all(reward_gap.mean(axis=1) > 0)
+    events = np.stack([loss_gap > 0, reward_gap > 0], axis=2)  # RG lower loss, RG worse
+    k = np.all(events, axis=2).sum(axis=1)
+    assert np.all(k == 0)
+    codes = stats.typical_codes(k, n, 0.2)["code"]
+    assert share(codes, REP) == 0.0
+    d = stats.joint(events[0], 0.2)
+    assert d.verdict == stats.INCONCLUSIVE and d.numbers["k"] == 0 and d.numbers["each"] == [5, 5]
+    twice = stats.joint(np.concatenate([events[0], events[1]]), 0.2)  # 0 of 20: 0.8^20 < 5 %
+    assert twice.verdict == stats.CONTRADICTED
+
+
+def _joint_codes(p_each: float, rho_dis: float, n: int, sesoi: float, g) -> np.ndarray:
+    """Two per-pair events, each with probability p_each; with probability rho_dis a pair's
+    second event is drawn to avoid the first (disjointness), else independently."""
+    a = g.random((R, n)) < p_each
+    b_ind = g.random((R, n)) < p_each
+    b = np.where(g.random((R, n)) < rho_dis, ~a & (g.random((R, n)) < p_each / (1 - p_each)), b_ind)
+    k = (a & b).sum(axis=1)
+    return stats.typical_codes(k, n, sesoi)["code"]
+
+
+@pytest.mark.parametrize("n", (5, 10, 20, 40, 80))
+def test_joint_error_rates_at_the_boundary_share(n):
+    """True joint share exactly the SESOI share (0.2): neither verdict above 5 % (+ MC)."""
+    g = rng(2 + n)
+    codes = _joint_codes(math.sqrt(0.2), 0.0, n, 0.2, g)
+    assert share(codes, REP) <= 0.05 + MC and share(codes, CON) <= 0.05 + MC
+
+
+def test_joint_converges_to_the_truth():
+    g = rng(3)
+    ns = (10, 20, 40, 80, 160)
+    up = [share(_joint_codes(math.sqrt(0.5), 0.0, n, 0.2, g), REP) for n in ns]  # share 0.5
+    down = [share(_joint_codes(0.5, 1.0, n, 0.2, g), CON) for n in ns]  # disjoint: share 0
+    assert up[-1] >= 0.99 and up[-1] >= up[0] + 0.3, up
+    assert down[-1] >= 0.99, down
+
+
+def test_the_central_thesis_claims_are_joint_over_loss_and_policy():
+    by = {c.id: c for c in claims.load()}
+    for cid in ("central_thesis_gridworld", "central_thesis_cartpole"):
+        c = by[cid]
+        assert c.kind == "joint" and (c.a, c.b) == ("rg", "td")
+        assert [e["metric"] for e in c.events] == ["final_loss", "final_reward"]
+        assert all(e["direction"] == "less" for e in c.events)
+        assert 0 < c.sesoi_value < 1 and c.sesoi["reason"]
+
+
+# --- finding 3: contradiction reachable through the SESOI -----------------------------------
+
+
+def test_a_true_zero_effect_is_contradicted_with_probability_to_one():
+    """Median 0, SESOI 0.5 sd: P(contradicted) grows to 1 with n; with no SESOI (the old rule)
+    it stays near 5 % at every n, however many runs."""
+    g = rng(4)
+    ns = (8, 20, 50, 100, 200)
+    d = g.normal(0, 1, (R, ns[-1]))
+    con = [share(stats.sign_test_codes(d[:, :n], 0.5)["code"], CON) for n in ns]
+    old = [share(stats.sign_test_codes(d[:, :n], 0.0)["code"], CON) for n in ns]
+    assert con[-1] >= 0.95 and con == sorted(con), con
+    assert max(old) <= 0.05 + MC, old
+
+
+@pytest.mark.parametrize("n", (5, 10, 20, 50))
+def test_sesoi_rule_error_rates(n):
+    """At the SESOI (median = 0.5): contradicted at most 5 %; clearly above it (median 1.5):
+    contradicted at most 5 %; at 0 reproduced at most 5 %."""
+    g = rng(5 + n)
+    at = stats.sign_test_codes(g.normal(0.5, 1, (R, n)), 0.5)["code"]
+    above = stats.sign_test_codes(g.normal(1.5, 1, (R, n)), 0.5)["code"]
+    zero = stats.sign_test_codes(g.normal(0.0, 1, (R, n)), 0.5)["code"]
+    assert share(at, CON) <= 0.05 + MC
+    assert share(above, CON) <= 0.05 + MC
+    assert share(zero, REP) <= 0.05 + MC
+
+
+def test_a_real_but_trivial_effect_is_contradicted_and_says_so():
+    d = stats.paired(np.full(30, 0.1) + np.linspace(-0.01, 0.01, 30), np.zeros(30), sesoi=0.5)
+    assert d.verdict == stats.CONTRADICTED and d.p_reproduce < 0.05 and d.numbers["trivial"]
+
+
+def test_every_paired_claim_declares_a_sesoi_with_its_reason():
+    for c in claims.load():
+        if c.kind == "paired" and c.direction != "greater_equal":
+            assert c.sesoi_value > 0 and len(c.sesoi["reason"]) > 20, c.id
+        if c.kind == "paired" and c.direction == "greater_equal":
+            assert c.margin and c.margin > 0, c.id  # the margin is its SESOI
+
+
+# --- finding 8: the paired estimand, exact under skewed and heavy-tailed nulls --------------
+
+MEDIAN_ZERO_NULLS = {
+    "right-skewed exponential": lambda g, s: g.exponential(1, s) - math.log(2),
+    "left-skewed exponential": lambda g, s: math.log(2) - g.exponential(1, s),
+    "lognormal sigma 1": lambda g, s: g.lognormal(0, 1, s) - 1.0,
+    "Cauchy": lambda g, s: g.standard_cauchy(s),
+    "t with 1.5 df": lambda g, s: g.standard_t(1.5, s),
+    "bimodal 50/50": lambda g, s: np.where(g.random(s) < 0.5, -1.0, 4.0) * g.uniform(0.5, 1, s),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MEDIAN_ZERO_NULLS))
+@pytest.mark.parametrize("n", (5, 8, 10, 16, 30))
+def test_paired_rule_holds_its_level_under_skewed_and_heavy_tailed_nulls(name, n):
+    """The median difference is 0: false reproductions and false contradictions each at most
+    5 % (+ MC), whatever the skew or tails (the sign test is exact for its estimand)."""
+    g = rng(100 + n)
+    d = MEDIAN_ZERO_NULLS[name](g, (R, n))
+    codes = stats.sign_test_codes(d)["code"]
+    assert share(codes, REP) <= 0.05 + MC and share(codes, CON) <= 0.05 + MC, name
+
+
+def test_the_mean_cannot_be_tested_at_these_n_and_the_rule_tests_the_median():
+    """A mean-zero right-skewed difference (TD worse in most pairs, far better in a few): a
+    studentized test of the mean (one-sided t) gives false 'TD worse' in over 10 % at n = 8, so
+    the rule's estimand is the median, stated on the page; it reads this truth as TD worse in
+    most pairs (median -0.31), more often as n grows."""
+    g = rng(7)
+    d = g.exponential(1, (R, 30)) - 1.0
+    n = 8
+    t = d[:, :n].mean(axis=1) / (d[:, :n].std(axis=1, ddof=1) / math.sqrt(n))
+    assert np.mean(sps.t.cdf(t, n - 1) < 0.05) > 0.10
+    con8 = share(stats.sign_test_codes(d[:, :8])["code"], CON)
+    con30 = share(stats.sign_test_codes(d)["code"], CON)
+    assert con30 > con8 + 0.1
+
+
+# --- finding 4: one Holm family over every test of the report -------------------------------
+
+
+def _null_report(g) -> list[stats.Decision]:
+    """One report's decisions where no claim holds: each rule at its boundary, where both the
+    claim and its negation are false or untestable (any verdict is a false one)."""
+    out = []
+    for n in (5, 8, 10, 14, 20, 30):  # paired / trend: median 0, no SESOI
+        r = stats.sign_test_codes(g.normal(0, 1, n))
+        out.append((r["p_rep"], r["p_con"]))
+    for n in (5, 10, 20, 40):  # typical: share 1/2
+        r = stats.typical_codes(g.binomial(n, 0.5), n)
+        out.append((r["p_rep"], r["p_con"]))
+    for n in (10, 14, 20, 40, 80):  # all: exception rate 0.2
+        r = stats.all_codes(g.binomial(n, 0.2), n)
+        out.append((r["p_rep"], r["p_con"]))
+    for n in (5, 10, 20):  # value on the band's edge
+        r = stats.equivalence_codes(g.normal(-0.18, 0.02, n), -0.2, 0.02)
+        out.append((r["p_rep"], r["p_con"]))
+    for n in (10, 20):  # McNemar, no difference
+        x, y = g.random(n) < 0.4, g.random(n) < 0.4
+        r = stats.mcnemar_codes(np.sum(x & ~y), np.sum(~x & y))
+        out.append((r["p_rep"], r["p_con"]))
+    for n in (5, 10, 20, 40):  # joint at its share
+        r = stats.typical_codes(g.binomial(n, 0.2), n, 0.2)
+        out.append((r["p_rep"], r["p_con"]))
+    return [
+        stats.Decision(
+            stats.REPRODUCED if pr < 0.05 else stats.CONTRADICTED if pc < 0.05 else INCONCLUSIVE,
+            p_reproduce=float(pr),
+            p_contradict=float(pc),
+        )
+        for pr, pc in out
+    ]
+
+
+def _false_verdicts(ds: list[stats.Decision], c: claims.Claim) -> tuple[int, int]:
+    """(false verdicts after the report's Holm, uncorrected) over one null report."""
+    rows = [
+        verdicts.Verdict(c, f"g{i % 4}", d.verdict, "", "", group_key=f"g{i % 4}", decision=d)
+        for i, d in enumerate(ds)
+    ]
+    raw = sum(1 for r in rows if r.verdict != INCONCLUSIVE)
+    verdicts.apply_holm(rows)
+    return sum(1 for r in rows if r.verdict != INCONCLUSIVE), raw
+
+
+def test_the_reports_familywise_error_rate_holds_when_no_claim_holds():
+    """Over 1000 simulated null reports of 24 claims (48 tests), P(any false verdict) is at most
+    5 % (+ MC) after one Holm family; uncorrected it is far above (the old policy left every
+    reproduction uncorrected)."""
+    g = rng(8)
+    c = claims.load()[2]
+    reps = 1000
+    got = [_false_verdicts(_null_report(g), c) for _ in range(reps)]
+    holm = np.array([h for h, _ in got])
+    raw = np.array([r for _, r in got])
+    mc = 3 * math.sqrt(0.05 * 0.95 / reps)
+    assert np.mean(holm > 0) <= 0.05 + mc, np.mean(holm > 0)
+    assert np.mean(holm) <= 0.06 + mc  # the expected number of false verdicts, about 0.05
+    assert np.mean(raw > 0) >= 0.3 and np.mean(raw) >= 0.3, (np.mean(raw > 0), np.mean(raw))
+
+
+def test_rate_rules_p_values_agree_with_their_verdicts():
+    """Holm needs real p-values: the rate rule's TOST p is below 5 % exactly where its 90 %
+    interval lies inside the band (and its p against where it is contradicted)."""
+    for n in (10, 40, 200):
+        k = np.arange(n + 1)
+        r = stats.rate_codes(k, n, 38, 80)
+        assert np.array_equal(r["p_rep"] < 0.05, r["code"] == REP), n
+        assert np.all((r["p_con"] < 0.05) == (r["code"] == CON)), n
+
+
+# --- the association form ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n", (8, 20, 40))
+def test_association_holds_its_level_under_independence_with_ties(n):
+    """Log loss continuous, reward bimodal (many ties: good / bad policies), independent:
+    neither verdict above 5 % (+ MC over 500 replicates)."""
+    g = rng(9 + n)
+    reps = 500
+    mc = 3 * math.sqrt(0.05 * 0.95 / reps)
+    codes = []
+    for i in range(reps):
+        x = g.normal(-5, 2, n)
+        y = np.where(g.random(n) < 0.5, 0.95, -1.0)
+        d = stats.spearman_p(x, y, seed=i, draws=1000)
+        codes.append(CON if d[2] < 0.05 else REP if d[1] < 0.05 else INC)
+    codes = np.array(codes)
+    assert share(codes, REP) <= 0.05 + mc and share(codes, CON) <= 0.05 + mc
+
+
+def test_association_finds_a_lower_loss_with_a_worse_policy():
+    """Half the runs (RG) at loss 1e-9 with a bad policy in 60 %, half (TD) at 1e-5, good:
+    rho(log loss, reward) > 0 is reproduced; mirrored data contradict it."""
+    g = rng(10)
+    n = 20
+    x = np.r_[g.normal(-9, 0.3, n), g.normal(-5, 0.3, n)]
+    y = np.r_[np.where(g.random(n) < 0.6, -1.0, 0.95), np.full(n, 0.95)]
+    assert stats.association(x, y).verdict == stats.REPRODUCED
+    assert stats.association(x, -y).verdict == stats.CONTRADICTED
+    lo, hi = stats.association(x, y).numbers["ci"]
+    assert 0 < lo < hi < 1
