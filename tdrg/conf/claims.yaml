@@ -187,103 +187,82 @@ claims:
     metric: reward
     method: rg
     direction: decreasing
-  # --- Fig. 3: robustness = the decrement R(0) - R(alpha), and the reward under noise ------
+  # --- Fig. 3: robustness, the reward under parameter noise at each alpha > 0 ----------------
+  # The paper defines robustness as the decrement of the reward after perturbation, but what it
+  # compares is the reward at each noise scale: "TD have higher accumulated rewards than RG at
+  # almost all the noise scales ... that is, TD is more robust". A decrement R(0) - R(alpha) is
+  # never compared (with RG at the reward floor TD's decrement is bound to be larger), and
+  # alpha = 0 is no perturbation: each pair is compared at every alpha > 0 (stats.ALMOST).
   - id: td_more_robust_gridworld
     experiment: td_vs_rg_gridworld
     figure: F3
-    text: "The robustness is defined as the decrement of the accumulated reward after parameter perturbation: TD's is smaller (Grid World)"
-    kind: paired
-    metric: robust_decrement
+    text: "At almost all alpha's, models learned by TD have higher accumulated rewards, that is, TD is more robust (Grid World: in most pairs, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    kind: per_alpha
     a: td
     b: rg
-    direction: less
-    sesoi:
-      value: 0.15
-      reason: "5 % of the env's return range [-1.99, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
-  - id: td_more_robust_cartpole
-    experiment: td_vs_rg_cartpole
-    figure: F3
-    text: "The robustness is defined as the decrement of the accumulated reward after parameter perturbation: TD's is smaller (Cart Pole)"
-    kind: paired
-    metric: robust_decrement
-    a: td
-    b: rg
-    direction: less
-    sesoi:
-      value: 25
-      reason: "5 % of the env's return range [-5, 500] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
-  - id: td_more_robust_mountaincar
-    experiment: td_vs_rg_mountaincar
-    figure: F3
-    text: "The robustness is defined as the decrement of the accumulated reward after parameter perturbation: TD's is smaller (Mountain Car)"
-    kind: paired
-    metric: robust_decrement
-    a: td
-    b: rg
-    direction: less
-    sesoi:
-      value: 50
-      reason: "5 % of the env's return range [-1000, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
-  - id: td_more_robust_acrobot
-    experiment: td_vs_rg_acrobot
-    figure: F3
-    text: "The robustness is defined as the decrement of the accumulated reward after parameter perturbation: TD's is smaller (Acrobot)"
-    kind: paired
-    metric: robust_decrement
-    a: td
-    b: rg
-    direction: less
-    sesoi:
-      value: 25
-      reason: "5 % of the env's return range [-500, 0] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
+    rule: typical
   - id: td_higher_under_noise_gridworld
     experiment: td_vs_rg_gridworld
     figure: F3
-    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Grid World; mean over alphas)"
-    kind: paired
-    metric: robust_mean
+    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Grid World: in every pair, exceptions below 0.2, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    kind: per_alpha
     a: td
     b: rg
-    direction: greater
-    sesoi:
-      value: 0.15
-      reason: "5 % of the env's return range [-1.99, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
+    rule: all
+  - id: td_more_robust_cartpole
+    experiment: td_vs_rg_cartpole
+    figure: F3
+    text: "At almost all alpha's, models learned by TD have higher accumulated rewards, that is, TD is more robust (Cart Pole: in most pairs, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    kind: per_alpha
+    a: td
+    b: rg
+    rule: typical
   - id: td_higher_under_noise_cartpole
     experiment: td_vs_rg_cartpole
     figure: F3
-    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Cart Pole; mean over alphas)"
-    kind: paired
-    metric: robust_mean
+    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Cart Pole: in every pair, exceptions below 0.2, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    kind: per_alpha
     a: td
     b: rg
-    direction: greater
-    sesoi:
-      value: 25
-      reason: "5 % of the env's return range [-5, 500] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
+    rule: all
+  - id: td_more_robust_mountaincar
+    experiment: td_vs_rg_mountaincar
+    figure: F3
+    text: "At almost all alpha's, models learned by TD have higher accumulated rewards, that is, TD is more robust (Mountain Car: in most pairs, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    kind: per_alpha
+    a: td
+    b: rg
+    rule: typical
   - id: td_higher_under_noise_mountaincar
     experiment: td_vs_rg_mountaincar
     figure: F3
-    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Mountain Car; mean over alphas)"
-    kind: paired
-    metric: robust_mean
+    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Mountain Car: in every pair, exceptions below 0.2, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    kind: per_alpha
     a: td
     b: rg
-    direction: greater
-    sesoi:
-      value: 50
-      reason: "5 % of the env's return range [-1000, 1] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
+    rule: all
+  - id: td_more_robust_acrobot
+    experiment: td_vs_rg_acrobot
+    figure: F3
+    text: "At almost all alpha's, models learned by TD have higher accumulated rewards, that is, TD is more robust (Acrobot: in most pairs, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    kind: per_alpha
+    a: td
+    b: rg
+    rule: typical
   - id: td_higher_under_noise_acrobot
     experiment: td_vs_rg_acrobot
     figure: F3
-    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Acrobot; mean over alphas)"
-    kind: paired
-    metric: robust_mean
+    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Acrobot: in every pair, exceptions below 0.2, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    kind: per_alpha
     a: td
     b: rg
-    direction: greater
-    sesoi:
-      value: 25
-      reason: "5 % of the env's return range [-500, 0] (aggregate.return_range, docs/report.md A1): a 'clearly' better policy scores more than a twentieth of what a policy can score"
+    rule: all
+  - id: td_more_robust_all_four
+    experiment: td_vs_rg_gridworld
+    figure: F3
+    text: "Then we introduce noise to parameters to show that models learned by TD are more robust (all four environments)"
+    kind: conjunction
+    of: [td_more_robust_gridworld, td_more_robust_cartpole, td_more_robust_mountaincar, td_more_robust_acrobot]
   # --- Fig. 4: Grid World from one init ----------------------------------------------------
   - id: rg_loss_gridworld
     experiment: td_vs_rg_gridworld

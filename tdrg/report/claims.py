@@ -20,6 +20,7 @@ KINDS = (
     "value",
     "paired",
     "joint",
+    "per_alpha",
     "association",
     "mcnemar",
     "rate",
@@ -30,7 +31,8 @@ KINDS = (
 )
 """value: "about X" (equivalence); paired: A vs B on shared inits; joint: every one of several
 per-pair events at once (RG's loss lower *and* its policy worse), counted over pairs;
-association: a rank correlation within a group; mcnemar: a binary outcome
+per_alpha: A above B at almost all noise scales alpha > 0, pair by pair, counted over pairs by
+the `rule` all or typical; association: a rank correlation within a group; mcnemar: a binary outcome
 more frequent under A than B on shared inits; rate: k of n against the paper's k of n; all:
 every run meets the condition (the paper's all-or-none counts); typical: the paper's one
 example, as "most runs show it"; trend: a change over training; conjunction: every claim `of`."""
@@ -138,6 +140,8 @@ class Claim:
     """A joint claim's per-pair events: `{metric, direction, scale}` each, a against b."""
     outcome: str = ""
     """An association claim's second quantity (the first is `metric`)."""
+    rule: str = ""
+    """A per_alpha claim's count rule over pairs: `all` (every pair) or `typical` (most)."""
     quote: str = ""
     """The paper's words, verbatim (whitespace aside) from td-vs-rg.tex at `line`."""
     line: int | None = None
@@ -219,6 +223,11 @@ def check(c: Claim, ids: set[str] | None = None) -> None:
     _check_joint(c)
     if c.kind == "association":
         _need(c, c.outcome in QUANTITIES, f"outcome {c.outcome!r} is not a known quantity")
+    _need(
+        c,
+        (c.rule in ("all", "typical")) == (c.kind == "per_alpha"),
+        "a per_alpha claim (and only it) has `rule: all | typical`",
+    )
     _need(c, c.scale in ("", "log10"), f"scale {c.scale!r}")
     _need(c, c.failed in FAILED_RULES, f"failed {c.failed!r} is not one of {FAILED_RULES}")
     _need(c, c.budget in BUDGETS, f"budget {c.budget!r} is not one of {BUDGETS}")
@@ -271,7 +280,7 @@ def _check_joint(c: Claim) -> None:
 
 def _check_methods(c: Claim) -> None:
     """Paired kinds name methods a and b (greater_equal a margin); the others one method."""
-    if c.kind in ("paired", "mcnemar", "joint"):
+    if c.kind in ("paired", "mcnemar", "joint", "per_alpha"):
         _need(c, bool(c.a and c.b), "needs methods a and b")
     elif c.kind == "association":
         pass  # every run of the group, whatever its method

@@ -120,6 +120,13 @@ def _joint_need(c: Claim, nums: dict, n_ours: int) -> Need:
     return Need(None, stats.INCONCLUSIVE, "the paper gives no share of pairs")
 
 
+def _per_alpha_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    """A per_alpha claim: its count of pairs under the all or typical rule."""
+    if c.rule == "all":
+        return _all_need(c, nums, n_ours)
+    return _typical_need(c, nums, n_ours)
+
+
 def _assoc_need(c: Claim, nums: dict, n_ours: int) -> Need:
     """An association: Fisher's z, n = ((z_0.95 + z_0.80) / atanh(rho))^2 + 3 at our rho."""
     rho = nums.get("rho", math.nan)
@@ -197,6 +204,7 @@ NEEDS = {
     "paired": _sign_need,
     "trend": _sign_need,
     "joint": _joint_need,
+    "per_alpha": _per_alpha_need,
     "association": _assoc_need,
     "mcnemar": _mcnemar_need,
     "rate": _rate_need,
@@ -233,7 +241,7 @@ def needs_line(v) -> str:
         return ""
     if nd.n is None:
         return f"not decidable within {limit(c)} runs at {nd.basis}"
-    unit = "pairs" if c.kind in ("paired", "mcnemar", "joint") else "runs"
+    unit = "pairs" if c.kind in ("paired", "mcnemar", "joint", "per_alpha") else "runs"
     holm = " at 5 % alone; Holm over the report's tests needs more" if "Holm" in v.reason else ""
     head = f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm})"
     if not (c.condition and c.kind == "value"):

@@ -114,16 +114,30 @@ def _continuation_quantities(q: dict, r: pd.Series, final_loss: dict) -> dict[st
 
 
 def _robust_quantities(store: Store, r: pd.Series) -> dict[str, float]:
-    """The robustness curve's mean over alphas and its decrement R(0) - R(alpha > 0)."""
+    """The robustness curve's mean over alphas, its decrement R(0) - R(alpha > 0) (kept for
+    the figures; no claim reads it) and its reward at each alpha > 0."""
     al = alphas(r)
     curve = robust(store, r["run_id"], al) if al else np.zeros(0)
     dec = math.nan
     if curve.size > 1 and al[0] == 0:
         dec = float(np.mean(curve[0] - curve[1:]))
-    return {
+    out = {
         "robust_mean": float(np.mean(curve)) if curve.size else math.nan,
         "robust_decrement": dec,
     }
+    out.update({f"{NOISY}{j}": float(curve[j]) for j, a in enumerate(al) if a > 0})
+    return out
+
+
+NOISY = "robust_at_"
+"""Prefix of the per-alpha rewards under noise, `robust_at_<index into eval.alphas>`, alpha > 0
+only (the per_alpha claims compare TD and RG at each noise scale)."""
+
+
+def noisy_columns(q: pd.DataFrame) -> list[str]:
+    """The per-alpha reward columns of a quantities frame, in alpha order."""
+    cols = [c for c in q.columns if isinstance(c, str) and c.startswith(NOISY)]
+    return sorted(cols, key=lambda c: int(c[len(NOISY) :]))
 
 
 def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:

@@ -418,6 +418,23 @@ def joint(events: np.ndarray, share: float) -> Decision:
     return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
 
 
+# --- at almost all noise scales ---------------------------------------------------------------
+
+ALMOST = 0.8
+""""At almost all the noise scales": a pair counts when A is above B at 4 in 5 of its alphas > 0
+or more (the report's exception bound, 1 - EXCEPTION_BOUND, applied to the alphas)."""
+
+
+def almost_all(xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
+    """Per pair (rows: pairs, columns: alphas > 0): is A strictly above B at a share of at
+    least ALMOST of the alphas where both are finite? NaN rows (no such alpha) are False."""
+    xa, xb = np.asarray(xa, float), np.asarray(xb, float)
+    ok = np.isfinite(xa) & np.isfinite(xb)
+    above = np.sum((xa > xb) & ok, axis=-1)
+    m = ok.sum(axis=-1)
+    return (m > 0) & (above >= ALMOST * np.maximum(m, 1) - 1e-12)
+
+
 # --- association: rank correlation within a group -------------------------------------------
 
 

@@ -249,6 +249,33 @@ def _joint(r: _Row) -> stats.Decision:
     return d
 
 
+def _per_alpha(r: _Row) -> stats.Decision:
+    """A above B at almost all alphas > 0, pair by pair; the pairs counted by the claim's rule
+    (all: exceptions below 0.2; typical: most pairs)."""
+    c = r.c
+    ra, rb = _paired_runs(r)
+    cols = quantities.noisy_columns(r.q)
+    xa, xb = r.q.loc[ra, cols].to_numpy(float), r.q.loc[rb, cols].to_numpy(float)
+    has = (np.isfinite(xa) & np.isfinite(xb)).any(axis=1) if cols else np.zeros(len(ra), bool)
+    if (~has).sum():
+        r.excl.append(f"{int((~has).sum())} pairs without a finite reward at any alpha > 0")
+    hit = stats.almost_all(xa[has], xb[has]) if cols else np.zeros(0, bool)
+    k, n = int(hit.sum()), int(hit.size)
+    d = stats.all_or_none(n - k, n) if c.rule == "all" else stats.typical(k, n)
+    bounds = (
+        f"exceptions {n - k}, one-sided 95% bounds on their rate [{fmt(d.numbers.get('lower'))},"
+        f" {fmt(d.numbers.get('upper'))}] (rule: < {stats.EXCEPTION_BOUND})"
+        if c.rule == "all"
+        else f"bounds on the share [{fmt(d.numbers.get('lower'))}, "
+        f"{fmt(d.numbers.get('upper'))}] (rule: vs 0.5)"
+    )
+    r.v.ours = (
+        f"{k}/{n} pairs with {c.a} above {c.b} at ≥ {stats.ALMOST:.0%} of the {len(cols)} "
+        f"alphas > 0; {bounds}"
+    )
+    return d
+
+
 def _association(r: _Row) -> stats.Decision:
     """Within the group, every run: Spearman's rho of metric and outcome, permutation test."""
     c, q = r.c, r.q.loc[list(r.runs["run_id"])]
@@ -434,6 +461,7 @@ def _typical(r: _Row) -> stats.Decision:
 RULES = {
     "paired": _paired,
     "joint": _joint,
+    "per_alpha": _per_alpha,
     "association": _association,
     "mcnemar": _mcnemar,
     "value": _value,

@@ -273,3 +273,61 @@ def test_association_finds_a_lower_loss_with_a_worse_policy():
     assert stats.association(x, -y).verdict == stats.CONTRADICTED
     lo, hi = stats.association(x, y).numbers["ci"]
     assert 0 < lo < hi < 1
+
+
+# --- finding 5: robustness at each noise scale alpha > 0 ------------------------------------
+
+
+def test_almost_all_counts_each_alpha_above_zero():
+    b = np.zeros((1, 5))
+    assert stats.almost_all(np.array([[1.0, 1, 1, 1, -1]]), b)[0]  # 4 of 5 alphas
+    assert not stats.almost_all(np.array([[1.0, 1, 1, -1, -1]]), b)[0]  # 3 of 5
+    assert not stats.almost_all(np.array([[1.0, 1, 1, 1, 0]]) * 0, b)[0]  # ties are not above
+    assert stats.almost_all(np.array([[1.0, 1, 1, 1, np.nan]]), b)[0]  # 4 of 4 finite
+    assert not stats.almost_all(np.full((1, 5), np.nan), b)[0]
+
+
+def _noise_pairs(g, n: int, gap: np.ndarray, sd: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """n pairs of reward curves over 12 alphas > 0: TD = RG + gap (per alpha) + noise."""
+    rg = g.normal(0, 1, (n, 1)) + g.normal(0, sd, (n, gap.size))
+    return rg + gap + g.normal(0, sd, (n, gap.size)), rg
+
+
+def test_per_alpha_rule_reads_each_noise_scale_not_their_mean():
+    """TD far above RG at the 4 smallest alphas, a little below at the 8 others: the mean over
+    alphas favours TD in every pair (the old robust_mean reading), but at almost all noise
+    scales RG is above, so the `all` rule contradicts and `typical` never reproduces."""
+    g = rng(11)
+    gap = np.r_[np.full(4, 3.0), np.full(8, -0.3)]
+    td, rg = _noise_pairs(g, 20, gap)
+    assert np.all((td - rg).mean(axis=1) > 0)
+    hit = stats.almost_all(td, rg)
+    assert hit.sum() == 0
+    assert stats.all_or_none(int((~hit).sum()), hit.size).verdict == stats.CONTRADICTED
+    assert stats.typical(int(hit.sum()), hit.size).verdict == stats.CONTRADICTED
+
+
+def test_per_alpha_rule_converges_to_the_truth():
+    """No difference at any alpha: a pair is above at 80 % of 12 alphas with P(Bin(12, ½) ≥ 10)
+    = 0.019, so the `all` reading is contradicted with probability → 1; TD above RG by 3 noise
+    sd at every alpha: reproduced once there are 14 pairs or more."""
+    g = rng(12)
+    reps = 300
+    none = [stats.almost_all(*_noise_pairs(g, 20, np.zeros(12))) for _ in range(reps)]
+    con = np.mean(
+        [stats.all_or_none(int((~h).sum()), h.size).verdict == stats.CONTRADICTED for h in none]
+    )
+    assert con >= 0.99
+    clear = [stats.almost_all(*_noise_pairs(g, 14, np.full(12, 0.45))) for _ in range(reps)]
+    rep = np.mean(
+        [stats.all_or_none(int((~h).sum()), h.size).verdict == stats.REPRODUCED for h in clear]
+    )
+    assert rep >= 0.9, rep
+
+
+def test_robustness_claims_compare_rewards_per_alpha_not_decrements():
+    for c in claims.load():
+        assert c.metric not in ("robust_decrement", "robust_mean"), c.id
+        robust = c.id.startswith(("td_more_robust_", "td_higher_under_noise_"))
+        if robust and c.kind != "conjunction":
+            assert c.kind == "per_alpha" and (c.a, c.b) == ("td", "rg"), c.id
