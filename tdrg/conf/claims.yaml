@@ -289,13 +289,12 @@ claims:
   - id: rg_values_at_threshold_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "For all states except terminal states, the value is around -0.2 in the bad regime (RG runs with a bad policy)"
-    kind: value
-    metric: V_nonterminal_mean
+    text: "For all states except terminal states, the value is around -0.2 in the bad regime (every non-terminal state of every RG run with a bad policy within ±0.02 of -0.2)"
+    kind: all
     method: rg
-    condition: "goal_reached == 0"  # the policy outcome, not the value regime (that is circular)
-    paper: -0.2
-    tol: 0.02  # the regime rule's own margin, 0.1 |c| (docs/regimes.md)
+    given: "goal_reached == 0"  # the policy outcome, not the value regime (that is circular)
+    condition: "V_nonterminal_min > -0.22 and V_nonterminal_max < -0.18"  # the regime rule's own margin, 0.1 |c| (docs/regimes.md), on every state
+    paper: {k: 1, n: 1}  # the paper's one example (Fig. 4 c), stated of the bad regime
   - id: rg_goal_value_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
@@ -327,13 +326,12 @@ claims:
   - id: rg_at_threshold_gamma085
     experiment: gridworld_gamma085
     figure: F5
-    text: "In (c), all the states other than the terminal state reach a value around r_t / (1 - gamma) = -0.066, which is a bad policy regime"
-    kind: value
-    metric: V_nonterminal_mean
+    text: "In (c), all the states other than the terminal state reach a value around r_t / (1 - gamma) = -0.066, which is a bad policy regime (every non-terminal state of every RG run with a bad policy within ±0.0067 of -0.0667)"
+    kind: all
     method: rg
-    condition: "goal_reached == 0"
-    paper: -0.0667
-    tol: 0.0067  # the regime rule's margin, 0.1 |c|
+    given: "goal_reached == 0"
+    condition: "V_nonterminal_min > -0.0734 and V_nonterminal_max < -0.0600"  # the regime rule's margin, 0.1 |c|, on every state
+    paper: {k: 1, n: 1}  # the paper's one example (Fig. 5 c)
   - id: td_above_threshold_gamma085
     experiment: gridworld_gamma085
     figure: F5
@@ -359,13 +357,12 @@ claims:
   - id: online_rg_values_at_threshold_gridworld
     experiment: gridworld_online
     figure: F6
-    text: "Online Grid World: the result is similar to Figure 4. The argument for a policy regime still holds (RG's bad policies sit at -0.2)"
-    kind: value
-    metric: V_nonterminal_mean
+    text: "Online Grid World: the result is similar to Figure 4. The argument for a policy regime still holds (every non-terminal state of every RG run with a bad policy within ±0.02 of -0.2)"
+    kind: all
     method: rg
-    condition: "goal_reached == 0"
-    paper: -0.2
-    tol: 0.02  # the regime rule's margin, 0.1 |c|
+    given: "goal_reached == 0"
+    condition: "V_nonterminal_min > -0.22 and V_nonterminal_max < -0.18"  # the regime rule's margin, 0.1 |c|, on every state
+    paper: {k: 1, n: 1}  # "similar to Figure 4": its one example
   - id: online_td_good_policy_gridworld
     experiment: gridworld_online
     figure: F6
@@ -425,13 +422,12 @@ claims:
   - id: td_vpt_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "For all the models learned by TD, V_pT are around -30"
-    kind: value
+    text: "For all the models learned by TD, V_pT are around -30 (every TD model's V_pT within ±5 of -30)"
+    kind: all
     budget: mid  # set by the training budget: -28 at quick (loss 1.5), -62 at mid (loss 0.19), seeds 10-23
-    metric: V_pT
     method: td
-    paper: -30.0
-    tol: 5.0  # "around -30" printed to the nearest ten; ±5 rounds to it
+    condition: "V_pT > -35 and V_pT < -25"  # "around -30" printed to the nearest ten; ±5 rounds to it
+    paper: {k: 10, n: 10}
   - id: td_vt_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
@@ -443,13 +439,12 @@ claims:
   - id: td_vo_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "and V_O are around 7"
-    kind: value
+    text: "and V_O are around 7 (every TD model's V_O within ±1 of 7)"
+    kind: all
     budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
-    metric: V_O
     method: td
-    paper: 7.0
-    tol: 1.0  # Fig. 10 calls 6 to 7 "around 6 and 7": one unit
+    condition: "V_O > 6 and V_O < 8"  # Fig. 10 calls 6 to 7 "around 6 and 7": one unit
+    paper: {k: 10, n: 10}
   - id: td_loss_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8

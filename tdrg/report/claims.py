@@ -70,6 +70,7 @@ FINAL_METRICS = (
 GRID_QUANTITIES = (
     "V_nonterminal_mean",
     "V_nonterminal_min",
+    "V_nonterminal_max",
     "V_goal",
     "V_all_fall",
     "traps_highest",
@@ -142,6 +143,9 @@ class Claim:
     """An association claim's second quantity (the first is `metric`)."""
     rule: str = ""
     """A per_alpha claim's count rule over pairs: `all` (every pair) or `typical` (most)."""
+    given: str = ""
+    """A count claim over only the runs meeting `given` (RG's runs that miss the goal): the
+    others, and diverged runs (whose values are unknown), are left out and counted on the row."""
     quote: str = ""
     """The paper's words, verbatim (whitespace aside) from td-vs-rg.tex at `line`."""
     line: int | None = None
@@ -294,6 +298,7 @@ def _check_counts(c: Claim) -> None:
     """Count kinds: a condition, the paper's {k, n}; `all` is k = n, `typical` is 1 of 1."""
     if c.kind in ("mcnemar", "rate", "all", "typical"):
         _need(c, bool(c.condition), f"a {c.kind} claim needs a condition")
+    _need(c, not c.given or c.kind in ("rate", "all", "typical"), "only count claims take given")
     if c.kind in ("rate", "all", "typical"):
         _need(
             c,

@@ -244,14 +244,15 @@ def needs_line(v) -> str:
     unit = "pairs" if c.kind in ("paired", "mcnemar", "joint", "per_alpha") else "runs"
     holm = " at 5 % alone; Holm over the report's tests needs more" if "Holm" in v.reason else ""
     head = f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm})"
-    if not (c.condition and c.kind == "value"):
+    subset = c.given or (c.condition if c.kind == "value" else "")
+    if not subset:
         return f"{head}: `{command(c.experiment, nd.n, v.scale)}`"
     met, total = v.met or (0, 0)
     if met == 0:
-        return f"{head} meeting {c.condition!r}, and none of this group's runs does"
+        return f"{head} meeting {subset!r}, and none of this group's runs does"
     trials = conditioned_trials(nd.n, met, total)
     return (
-        f"{head} meeting {c.condition!r}; {met} of {total} runs here do, so about {trials} "
+        f"{head} meeting {subset!r}; {met} of {total} runs here do, so about {trials} "
         f"trials: `{command(c.experiment, trials, v.scale)}`"
     )
 

@@ -150,6 +150,7 @@ def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:
     q = {
         "V_nonterminal_mean": float(np.mean(v[nonterminal])),
         "V_nonterminal_min": float(np.min(v[nonterminal])),
+        "V_nonterminal_max": float(np.max(v[nonterminal])),
     }
     if len(vals) >= 2:
         h = len(vals) // 2

@@ -395,7 +395,7 @@ def _count(r: _Row) -> tuple[int, int]:
     """(k runs that meet the condition, n runs counted) of a rate, all or typical claim; the
     diverged runs' rule goes on the row."""
     c = r.c
-    rids = _method_runs(r)
+    rids = _given(r, _method_runs(r))
     hold = _holds(r.q.loc[rids], c.condition)
     got = [_fails(c, x, r.div, hold) for x in rids]
     k = sum(1 for t in got if t)
@@ -411,9 +411,28 @@ def _count(r: _Row) -> tuple[int, int]:
     return k, n_all
 
 
+def _given(r: _Row, rids: list[str]) -> list[str]:
+    """The runs a count claim counts: all of the method's, or those meeting `given` (diverged
+    runs left out there: their values are unknown); the rest go on the row."""
+    c = r.c
+    if not c.given:
+        return rids
+    hold = _holds(r.q.loc[rids], c.given)
+    keep = [x for x in rids if x not in r.div and bool(hold.get(x, False))]
+    nd = sum(1 for x in rids if x in r.div)
+    r.excl.append(
+        f"{len(rids) - len(keep)} {c.method} runs where not ({c.given})"
+        + (f", {nd} of them diverged" if nd else "")
+    )
+    r.v.met = (len(keep), len(rids))
+    return keep
+
+
 def _condition_note(r: _Row) -> None:
     if r.c.condition:
         r.v.ours += f" — condition: {r.c.condition}"
+    if r.c.given:
+        r.v.ours += f", over the runs where {r.c.given}"
 
 
 def _rate(r: _Row) -> stats.Decision:

@@ -41,8 +41,12 @@ def test_every_claim_loads_with_its_sentence_and_the_thesis_comes_first():
         assert need in ids
     by = {c.id: c for c in cs}
     assert by["td_vo_gamma08"].paper == 5.0
-    assert by["rg_values_at_threshold_gridworld"].condition == "goal_reached == 0"
-    assert by["rg_at_threshold_gamma085"].condition == "goal_reached == 0"
+    assert by["rg_values_at_threshold_gridworld"].given == "goal_reached == 0"
+    assert by["rg_at_threshold_gamma085"].given == "goal_reached == 0"
+    for cid in ("rg_values_at_threshold_gridworld", "rg_at_threshold_gamma085"):  # every state
+        assert "V_nonterminal_min" in by[cid].condition and "V_nonterminal_max" in by[cid].condition
+    for cid in ("td_vpt_cartpole", "td_vo_cartpole"):  # "all the models ... around X": each one
+        assert by[cid].kind == "all", cid
     assert "V_O" in by["rg_online_cartpole"].condition
     for c in cs:
         if c.kind == "value":

@@ -72,7 +72,7 @@ def test_power_at_the_papers_effect_hand_values():
 
 def test_a_conditioned_value_row_asks_for_trials_that_yield_enough_conditioned_runs():
     by = {c.id: c for c in claims.load()}
-    c = by["rg_at_threshold_gamma085"]  # RG's values, over runs that miss the goal
+    c = by["rg_goal_value_gridworld"]  # RG's goal value, over runs that miss the goal
     assert c.condition and c.kind == "value"
     d = stats.Decision(stats.INCONCLUSIVE, numbers={"n": 1})
     v = verdicts.Verdict(c, "g", stats.INCONCLUSIVE, "", "", decision=d, met=(1, 5))

@@ -331,3 +331,18 @@ def test_robustness_claims_compare_rewards_per_alpha_not_decrements():
         robust = c.id.startswith(("td_more_robust_", "td_higher_under_noise_"))
         if robust and c.kind != "conjunction":
             assert c.kind == "per_alpha" and (c.a, c.b) == ("td", "rg"), c.id
+
+
+# --- finding 8: "all the models / all the states around X" on every one ------------------------
+
+
+def test_all_models_around_x_is_checked_on_every_model_not_their_mean():
+    """The issue's case: half the TD models at V_pT = -20, half at -40 (n = 14). Their mean is
+    -30, so the old equivalence on the mean reproduced "around -30"; no model is within ±5, so
+    the claim on every model is contradicted."""
+    v = np.r_[np.full(7, -20.0), np.full(7, -40.0)] + np.linspace(-0.5, 0.5, 14)
+    assert stats.equivalence(v, -30.0, 5.0).verdict == stats.REPRODUCED  # the mean's reading
+    inside = (v > -35) & (v < -25)
+    assert stats.all_or_none(int((~inside).sum()), v.size).verdict == stats.CONTRADICTED
+    by = {c.id: c for c in claims.load()}
+    assert by["td_vpt_cartpole"].condition == "V_pT > -35 and V_pT < -25"
