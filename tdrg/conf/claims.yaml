@@ -3,8 +3,11 @@
 # run). Nothing else in tdrg may hard-code a paper number. Loaded and checked by
 # tdrg/report/claims.py; the rules are stated in docs/report.md.
 #
-# Every claim: id, experiment (the preset whose config the runs must have), figure, text (the
-# paper's sentence), kind, and what the kind needs:
+# Every claim: id, experiment (the preset whose config the runs must have), figure, kind, and
+# what the kind needs. A claim of the paper (figure F1-F11) has `quote` (the paper's words,
+# verbatim from td-vs-rg.tex, whitespace aside), `line` (its line there) and `reading` (how
+# the claim tests it: the quote is never paraphrased); a claim beyond the paper (B1-B3) has
+# `text` (its source and statement).
 # - value: "about X": `metric` of `method` (where `condition`) is equivalent to `paper` within
 #     `tol` (or `log_tol` decades with `scale: log10`); the tolerance's reason beside it.
 # - paired: `metric` of `a` vs `b` on runs sharing seed and init fingerprint, `direction`
@@ -36,7 +39,9 @@ claims:
   - id: central_thesis_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "RG's loss is around 1e-9 and RG learns a bad policy, TD's loss is around 1e-5 and TD learns a good policy. This means lower loss does not indicate a better policy (same init)"
+    quote: "RG's loss is around $10^{-9}$ and RG learns a bad policy, TD's loss is around $10^{-5}$ and TD learns a good policy. This means lower loss does not indicate a better policy."
+    line: 288
+    reading: "per pair (same init), RG's final loss below TD's and RG's final reward below TD's at once, in more than a fifth of the pairs"
     kind: joint
     a: rg
     b: td
@@ -49,7 +54,9 @@ claims:
   - id: central_thesis_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "RG also has a lower loss ... Same as the Grid World problem, RG learns a bad policy with a lower loss (Cart Pole)"
+    quote: "Same as the Grid World problem, RG learns a bad policy with a lower loss."
+    line: 491
+    reading: "per pair (same init), RG's final loss below TD's and RG's final reward below TD's at once, in most pairs"
     kind: joint
     a: rg
     b: td
@@ -62,7 +69,9 @@ claims:
   - id: loss_not_policy_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "Lower loss does not indicate a better policy: over every run of the group (TD and RG), a lower final loss ranks with a lower final reward (Spearman rho of log10 final loss and final reward > 0; contradicted if < 0, a loss that indicates the policy as in supervised learning)"
+    quote: "it is easy to notice that lower Bellman residual error does not indicate a better policy."
+    line: 217
+    reading: "over every run of the Grid World group (TD and RG), a lower log10 final loss ranks with a lower final reward: Spearman rho > 0; contradicted if rho < 0 (the loss indicates the policy, as in supervised learning)"
     kind: association
     metric: final_loss
     scale: log10
@@ -71,7 +80,9 @@ claims:
   - id: loss_not_policy_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "RG learns a bad policy with a lower loss: over every run of the group (TD and RG), a lower final loss ranks with a lower final reward (Spearman rho of log10 final loss and final reward > 0; contradicted if < 0)"
+    quote: "Same as the Grid World problem, RG learns a bad policy with a lower loss."
+    line: 491
+    reading: "over every run of the Cart Pole group (TD and RG), a lower log10 final loss ranks with a lower final reward: Spearman rho > 0; contradicted if rho < 0"
     kind: association
     metric: final_loss
     scale: log10
@@ -80,7 +91,9 @@ claims:
   - id: rg_lower_loss_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "RG's loss is around 1e-9 ... TD's loss is around 1e-5: RG's final loss is lower, pair by pair (Grid World)"
+    quote: "RG's loss is around $10^{-9}$ and RG learns a bad policy, TD's loss is around $10^{-5}$"
+    line: 288
+    reading: "RG's log10 final loss below TD's, pair by pair (median difference < 0; SESOI a factor of 2)"
     kind: paired
     metric: final_loss
     scale: log10
@@ -93,7 +106,9 @@ claims:
   - id: rg_lower_loss_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "Besides, RG also has a lower loss shown in Figure 8 (c) (Cart Pole)"
+    quote: "Besides, RG also has a lower loss shown in Figure \\ref{fig:Cart Pole Learning Dynamics} (c)."
+    line: 469
+    reading: "RG's log10 final loss below TD's, pair by pair (median difference < 0; SESOI a factor of 2)"
     kind: paired
     metric: final_loss
     scale: log10
@@ -106,7 +121,9 @@ claims:
   - id: rg_more_bad_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "We empirically find that the RG method is more likely to learn a policy in a bad regime (Grid World: 38 of 80 RG, 0 of 80 TD)"
+    quote: "we empirically find that the RG method is more likely to learn a policy in a bad regime."
+    line: 64
+    reading: "Grid World: RG misses the goal more often than TD on the same inits (exact McNemar); the paper's counts 38 of 80 RG, 0 of 80 TD (line 236)"
     kind: mcnemar
     a: rg
     b: td
@@ -116,25 +133,31 @@ claims:
   - id: rg_more_bad_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "RG is more likely to learn a policy in a bad regime (Cart Pole: RG 9 of 10 above 7.69, TD's models in the good regime)"
+    quote: "nine of ten times $V_{pT}$ and $V_T$ obtained by RG is larger than 7.6923."
+    line: 469
+    reading: "Cart Pole: RG has V_pT and V_T above r_s / (1 - gamma) = 7.69 (the paper's bad-regime reading) more often than TD on the same inits (exact McNemar)"
     kind: mcnemar
     budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     a: rg
     b: td
-    condition: "regime_bad == 1"
+    condition: "V_pT > threshold and V_T > threshold"  # the paper's reading of the bad regime, not docs/regimes.md's stricter rule
     failed: meet
     paper: {a: [9, 10], b: [0, 10]}
   - id: td_outperforms_all_four
     experiment: td_vs_rg_gridworld
     figure: F2
-    text: "We show their performance in four different environments, TD outperforms RG in all environments"
+    quote: "We show their performance in four different environments, TD outperforms RG in all environments."
+    line: 596
+    reading: "td_more_reward_* reproduced in all four environments at one code version"
     kind: conjunction
     of: [td_more_reward_gridworld, td_more_reward_cartpole, td_more_reward_mountaincar, td_more_reward_acrobot]
   # --- Fig. 2: accumulated reward during training, four envs -------------------------------
   - id: td_more_reward_gridworld
     experiment: td_vs_rg_gridworld
     figure: F2
-    text: "The TD method clearly learns a better policy during training in all four environments (Grid World)"
+    quote: "the TD method clearly learns a better policy during training in all four environments."
+    line: 130
+    reading: "Grid World: TD's late-half reward above RG's, pair by pair (median difference > 0; SESOI 5 % of the return range)"
     kind: paired
     metric: reward_late
     a: td
@@ -146,7 +169,9 @@ claims:
   - id: td_more_reward_cartpole
     experiment: td_vs_rg_cartpole
     figure: F2
-    text: "The TD method clearly learns a better policy during training in all four environments (Cart Pole)"
+    quote: "the TD method clearly learns a better policy during training in all four environments."
+    line: 130
+    reading: "Cart Pole: TD's late-half reward above RG's, pair by pair (median difference > 0; SESOI 5 % of the return range)"
     kind: paired
     metric: reward_late
     a: td
@@ -158,7 +183,9 @@ claims:
   - id: td_more_reward_mountaincar
     experiment: td_vs_rg_mountaincar
     figure: F2
-    text: "The TD method clearly learns a better policy during training in all four environments (Mountain Car)"
+    quote: "the TD method clearly learns a better policy during training in all four environments."
+    line: 130
+    reading: "Mountain Car: TD's late-half reward above RG's, pair by pair (median difference > 0; SESOI 5 % of the return range)"
     kind: paired
     metric: reward_late
     a: td
@@ -170,7 +197,9 @@ claims:
   - id: td_more_reward_acrobot
     experiment: td_vs_rg_acrobot
     figure: F2
-    text: "The TD method clearly learns a better policy during training in all four environments (Acrobot)"
+    quote: "the TD method clearly learns a better policy during training in all four environments."
+    line: 130
+    reading: "Acrobot: TD's late-half reward above RG's, pair by pair (median difference > 0; SESOI 5 % of the return range)"
     kind: paired
     metric: reward_late
     a: td
@@ -182,7 +211,9 @@ claims:
   - id: rg_reward_falls_gridworld
     experiment: td_vs_rg_gridworld
     figure: F2
-    text: "The accumulated reward of RG in Figure 2 (a) decreases along with training"
+    quote: "the accumulated reward of RG in Figure \\ref{fig:discrete state MDP accumulate reward comparsion} (a) decreases along with training"
+    line: 130
+    reading: "RG's Grid World reward: late-half mean below early-half mean, run by run (median change < 0)"
     kind: trend
     metric: reward
     method: rg
@@ -196,7 +227,9 @@ claims:
   - id: td_more_robust_gridworld
     experiment: td_vs_rg_gridworld
     figure: F3
-    text: "At almost all alpha's, models learned by TD have higher accumulated rewards, that is, TD is more robust (Grid World: in most pairs, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    quote: "At almost all $\\alpha$'s, models learned by TD have higher accumulated rewards, that is, TD is more robust."
+    line: 199
+    reading: "Grid World: in most pairs, TD's reward under noise above RG's at 80 % or more of the alphas > 0"
     kind: per_alpha
     a: td
     b: rg
@@ -204,7 +237,9 @@ claims:
   - id: td_higher_under_noise_gridworld
     experiment: td_vs_rg_gridworld
     figure: F3
-    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Grid World: in every pair, exceptions below 0.2, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    quote: "all the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales."
+    line: 172
+    reading: "Grid World: in every pair (exceptions below 0.2), TD's reward under noise above RG's at 80 % or more of the alphas > 0"
     kind: per_alpha
     a: td
     b: rg
@@ -212,7 +247,9 @@ claims:
   - id: td_more_robust_cartpole
     experiment: td_vs_rg_cartpole
     figure: F3
-    text: "At almost all alpha's, models learned by TD have higher accumulated rewards, that is, TD is more robust (Cart Pole: in most pairs, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    quote: "At almost all $\\alpha$'s, models learned by TD have higher accumulated rewards, that is, TD is more robust."
+    line: 199
+    reading: "Cart Pole: in most pairs, TD's reward under noise above RG's at 80 % or more of the alphas > 0"
     kind: per_alpha
     a: td
     b: rg
@@ -220,7 +257,9 @@ claims:
   - id: td_higher_under_noise_cartpole
     experiment: td_vs_rg_cartpole
     figure: F3
-    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Cart Pole: in every pair, exceptions below 0.2, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    quote: "all the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales."
+    line: 172
+    reading: "Cart Pole: in every pair (exceptions below 0.2), TD's reward under noise above RG's at 80 % or more of the alphas > 0"
     kind: per_alpha
     a: td
     b: rg
@@ -228,7 +267,9 @@ claims:
   - id: td_more_robust_mountaincar
     experiment: td_vs_rg_mountaincar
     figure: F3
-    text: "At almost all alpha's, models learned by TD have higher accumulated rewards, that is, TD is more robust (Mountain Car: in most pairs, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    quote: "At almost all $\\alpha$'s, models learned by TD have higher accumulated rewards, that is, TD is more robust."
+    line: 199
+    reading: "Mountain Car: in most pairs, TD's reward under noise above RG's at 80 % or more of the alphas > 0"
     kind: per_alpha
     a: td
     b: rg
@@ -236,7 +277,9 @@ claims:
   - id: td_higher_under_noise_mountaincar
     experiment: td_vs_rg_mountaincar
     figure: F3
-    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Mountain Car: in every pair, exceptions below 0.2, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    quote: "all the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales."
+    line: 172
+    reading: "Mountain Car: in every pair (exceptions below 0.2), TD's reward under noise above RG's at 80 % or more of the alphas > 0"
     kind: per_alpha
     a: td
     b: rg
@@ -244,7 +287,9 @@ claims:
   - id: td_more_robust_acrobot
     experiment: td_vs_rg_acrobot
     figure: F3
-    text: "At almost all alpha's, models learned by TD have higher accumulated rewards, that is, TD is more robust (Acrobot: in most pairs, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    quote: "At almost all $\\alpha$'s, models learned by TD have higher accumulated rewards, that is, TD is more robust."
+    line: 199
+    reading: "Acrobot: in most pairs, TD's reward under noise above RG's at 80 % or more of the alphas > 0"
     kind: per_alpha
     a: td
     b: rg
@@ -252,7 +297,9 @@ claims:
   - id: td_higher_under_noise_acrobot
     experiment: td_vs_rg_acrobot
     figure: F3
-    text: "All the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales (Acrobot: in every pair, exceptions below 0.2, TD's reward under noise is above RG's at 80 % or more of the alphas > 0)"
+    quote: "all the policies obtained by TD have higher accumulated rewards than RG at almost all the noise scales."
+    line: 172
+    reading: "Acrobot: in every pair (exceptions below 0.2), TD's reward under noise above RG's at 80 % or more of the alphas > 0"
     kind: per_alpha
     a: td
     b: rg
@@ -260,14 +307,18 @@ claims:
   - id: td_more_robust_all_four
     experiment: td_vs_rg_gridworld
     figure: F3
-    text: "Then we introduce noise to parameters to show that models learned by TD are more robust (all four environments)"
+    quote: "Then we introduce noise to parameters to show that models learned by TD are more robust."
+    line: 596
+    reading: "td_more_robust_* reproduced in all four environments at one code version"
     kind: conjunction
     of: [td_more_robust_gridworld, td_more_robust_cartpole, td_more_robust_mountaincar, td_more_robust_acrobot]
   # --- Fig. 4: Grid World from one init ----------------------------------------------------
   - id: rg_loss_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "The loss in Figure 4 (e) is around 1e-9"
+    quote: "the loss in Figure \\ref{fig:grid world learned policy} (e) is around $10^{-9}$"
+    line: 217
+    reading: "RG's final loss within one decade of 1e-9 (equivalence on log10)"
     kind: value
     budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
@@ -278,7 +329,9 @@ claims:
   - id: td_loss_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "The good policy learned by TD in Figure 4 (b) and the loss around 1e-5 in (f)"
+    quote: "the loss around $10^{-5}$ in (f)"
+    line: 217
+    reading: "TD's final loss within one decade of 1e-5 (equivalence on log10)"
     kind: value
     budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
@@ -289,7 +342,9 @@ claims:
   - id: rg_values_at_threshold_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "For all states except terminal states, the value is around -0.2 in the bad regime (every non-terminal state of every RG run with a bad policy within ±0.02 of -0.2)"
+    quote: "For all  states except terminal states, the value is around $-0.2$ in the bad regime"
+    line: 233
+    reading: "every non-terminal state of every RG run with a bad policy (goal not reached) within ±0.02 of -0.2"
     kind: all
     method: rg
     given: "goal_reached == 0"  # the policy outcome, not the value regime (that is circular)
@@ -298,7 +353,9 @@ claims:
   - id: rg_goal_value_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "In the bad regime the goal's value falls to (c - r_T) / gamma = -1.263 (RG runs with a bad policy)"
+    quote: "the goal state almost monotonically decreases with the training step and achieves -1.26, the lowest value among all state values."
+    line: 235
+    reading: "RG runs with a bad policy: the goal's final value within ±0.13 (10 %) of (c - r_T) / gamma = -1.263 (mean, equivalence)"
     kind: value
     metric: V_goal
     method: rg
@@ -308,7 +365,9 @@ claims:
   - id: rg_bad_count_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "38 of 80 RG trials learn a bad policy"
+    quote: "38 out of 80 times the RG method learns a bad policy"
+    line: 236
+    reading: "the share of RG runs that miss the goal within ±0.15 of 38/80 (Newcombe interval)"
     kind: rate
     method: rg
     condition: "goal_reached == 0"
@@ -317,7 +376,9 @@ claims:
   - id: td_bad_count_gridworld
     experiment: td_vs_rg_gridworld
     figure: F4
-    text: "0 of 80 TD trials learn a bad policy (every TD run reaches the goal)"
+    quote: "TD learns all good policies."
+    line: 236
+    reading: "every TD run reaches the goal (exceptions below 0.2)"
     kind: all
     method: td
     condition: "goal_reached == 1"
@@ -326,7 +387,9 @@ claims:
   - id: rg_at_threshold_gamma085
     experiment: gridworld_gamma085
     figure: F5
-    text: "In (c), all the states other than the terminal state reach a value around r_t / (1 - gamma) = -0.066, which is a bad policy regime (every non-terminal state of every RG run with a bad policy within ±0.0067 of -0.0667)"
+    quote: "In (c), all the states other than the terminal state reach a value around $r_t / (1-\\gamma)=-0.066$, which is a bad policy regime."
+    line: 344
+    reading: "every non-terminal state of every RG run with a bad policy within ±0.0067 of -0.0667"
     kind: all
     method: rg
     given: "goal_reached == 0"
@@ -335,16 +398,20 @@ claims:
   - id: td_above_threshold_gamma085
     experiment: gridworld_gamma085
     figure: F5
-    text: "In (h), all the states are larger than -0.066, which is a good policy regime"
+    quote: "In (h), all the states are larger than 0.066, which is a good policy regime."
+    line: 344
+    reading: "most TD runs have every non-terminal state above 0.066, as printed (positive; the regime's threshold is -0.066)"
     kind: typical
     method: td
-    condition: "V_nonterminal_min > threshold"
+    condition: "V_nonterminal_min > 0.066"  # as printed: "larger than 0.066"
     paper: {k: 1, n: 1}
   # --- Fig. 6: Grid World online, "similar to Figure 4" -----------------------------------
   - id: online_rg_lower_loss_gridworld
     experiment: gridworld_online
     figure: F6
-    text: "Online Grid World: the result is similar to Figure 4 (RG's final loss lower than TD's on the same init)"
+    quote: "The result is similar to Figure \\ref{fig:grid world learned policy}."
+    line: 398
+    reading: "online Grid World, as Fig. 4: RG's log10 final loss below TD's, pair by pair (SESOI a factor of 2)"
     kind: paired
     metric: final_loss
     scale: log10
@@ -357,7 +424,9 @@ claims:
   - id: online_rg_values_at_threshold_gridworld
     experiment: gridworld_online
     figure: F6
-    text: "Online Grid World: the result is similar to Figure 4. The argument for a policy regime still holds (every non-terminal state of every RG run with a bad policy within ±0.02 of -0.2)"
+    quote: "The argument for a policy regime still holds."
+    line: 398
+    reading: "online Grid World, as Fig. 4: every non-terminal state of every RG run with a bad policy within ±0.02 of -0.2"
     kind: all
     method: rg
     given: "goal_reached == 0"
@@ -366,7 +435,9 @@ claims:
   - id: online_td_good_policy_gridworld
     experiment: gridworld_online
     figure: F6
-    text: "Online Grid World: the result is similar to Figure 4 (TD learns a good policy)"
+    quote: "The result is similar to Figure \\ref{fig:grid world learned policy}."
+    line: 398
+    reading: "online Grid World, as Fig. 4: most TD runs reach the goal"
     kind: typical
     method: td
     condition: "goal_reached == 1"
@@ -375,28 +446,37 @@ claims:
   - id: rg_then_td_leaves_bad_regime
     experiment: rg_then_td
     figure: F7
-    text: "The TD method jumps out of the bad policy regime learned by the RG method and enters the good policy regime"
+    quote: "The TD method jumps out of the bad policy regime learned by the RG method and enters the good policy regime"
+    line: 402
+    reading: "TD continued from an RG run that missed the goal: most such runs end outside the bad regime"
     kind: typical
     method: td
     select: {stage: second}
+    given: "parent_goal_reached == 0"  # continued from an RG run with a bad policy
     condition: "regime_bad == 0"
     paper: {k: 1, n: 1}
   - id: rg_then_td_reaches_goal
     experiment: rg_then_td
     figure: F7
-    text: "TD learns a good policy ... it jumps out of the bad policy and learns a good policy"
+    quote: "TD learns a good policy and state values satisfy the monotonicity in general."
+    line: 402
+    reading: "TD continued from an RG run that missed the goal: most such runs reach the goal"
     kind: typical
     method: td
     select: {stage: second}
+    given: "parent_goal_reached == 0"  # continued from an RG run with a bad policy
     condition: "goal_reached == 1"
     paper: {k: 1, n: 1}
   - id: rg_then_td_loss_spike
     experiment: rg_then_td
     figure: F7
-    text: "At the beginning of these two figures, the loss and state value increase dramatically"
+    quote: "At the beginning of these two figures, the loss and state value increase dramatically"
+    line: 402
+    reading: "TD continued from an RG run that missed the goal: in most, the largest loss of the first 10 % of steps is over 10 times the higher of RG's and TD's final loss"
     kind: typical
     method: td
     select: {stage: second}
+    given: "parent_goal_reached == 0"  # continued from an RG run with a bad policy
     # the early maximum over the higher of RG's final loss and TD's own final level: above
     # TD's settled level, so a TD run that merely sits above RG's 1e-9 does not pass
     condition: "loss_spike_ratio > 10"
@@ -405,7 +485,9 @@ claims:
   - id: rg_above_threshold_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "Nine of ten times V_pT and V_T obtained by RG is larger than 7.6923"
+    quote: "nine of ten times $V_{pT}$ and $V_T$ obtained by RG is larger than 7.6923."
+    line: 469
+    reading: "the share of RG runs with V_pT and V_T above 7.69 within ±0.15 of 9/10 (Newcombe interval)"
     kind: rate
     method: rg
     condition: "V_pT > threshold and V_T > threshold"
@@ -413,7 +495,9 @@ claims:
   - id: td_good_regime_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "Models learned by TD are in the good policy regime"
+    quote: "Models learned by TD are in the good policy regime."
+    line: 469
+    reading: "every TD run in the good regime by the report's regime rule (docs/regimes.md; exceptions below 0.2)"
     kind: all
     budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     method: td
@@ -422,7 +506,9 @@ claims:
   - id: td_vpt_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "For all the models learned by TD, V_pT are around -30 (every TD model's V_pT within ±5 of -30)"
+    quote: "for all the models learned by TD shown in \\ref{fig:discrete state MDP accumulate reward comparsion} (b), $V_{pT}$ are around -30"
+    line: 469
+    reading: "every TD model's V_pT within ±5 of -30 (exceptions below 0.2)"
     kind: all
     budget: mid  # set by the training budget: -28 at quick (loss 1.5), -62 at mid (loss 0.19), seeds 10-23
     method: td
@@ -431,7 +517,9 @@ claims:
   - id: td_vt_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "V_T are less than -30"
+    quote: "$V_T$ are less than -30"
+    line: 469
+    reading: "every TD model's V_T below -30 (exceptions below 0.2)"
     kind: all
     method: td
     condition: "V_T < -30"
@@ -439,7 +527,9 @@ claims:
   - id: td_vo_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "and V_O are around 7 (every TD model's V_O within ±1 of 7)"
+    quote: "and $V_{O}$ are around 7."
+    line: 469
+    reading: "every TD model's V_O within ±1 of 7 (exceptions below 0.2)"
     kind: all
     budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     method: td
@@ -448,7 +538,9 @@ claims:
   - id: td_loss_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "The mean loss for TD is 0.138"
+    quote: "The mean loss for TD is $0.138$"
+    line: 491
+    reading: "TD's final loss: the runs' mean of log10 within a factor of 2 of 0.138 (equivalence)"
     kind: value
     budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     metric: final_loss
@@ -459,7 +551,9 @@ claims:
   - id: rg_loss_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "The mean loss for TD is 0.138 and 0.017 for RG"
+    quote: "and $0.017$ for RG."
+    line: 491
+    reading: "RG's final loss: the runs' mean of log10 within a factor of 2 of 0.017 (equivalence)"
     kind: value
     budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
@@ -467,31 +561,24 @@ claims:
     paper: 0.017
     scale: log10
     log_tol: 0.301  # a printed mean: within a factor of 2
-  - id: probe_pre_terminal_cartpole
-    experiment: td_vs_rg_cartpole
-    figure: F8
-    text: "The remaining one has V_pT < 7.6923 ... 24 ... times the pre-terminal state values ... are larger than 7.6923 in 100 random play sequence data"
-    kind: value
-    metric: probe_pre_terminal_above
-    method: rg
-    condition: "V_pT < threshold"
-    paper: 24.0
-    tol: 10.0  # a count of 100: about two binomial sd (sqrt(100 * 0.24 * 0.76) = 4.3)
   - id: probe_terminal_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
-    text: "The remaining one has V_pT < 7.6923 ... 66 times ... the terminal state values are larger than 7.6923 in 100 random play sequence data"
-    kind: value
-    metric: probe_terminal_above
+    quote: "Although the remaining one has $V_{pT} < 7.6923$, we find that most state values are in a bad regime."
+    line: 469
+    reading: "RG runs with V_pT below 7.69: in most of them, more than half of the 100 random-play episodes (probe.episodes) have a terminal value above 7.69 (the paper's one example: 66 of 100)"
+    kind: typical
     method: rg
-    condition: "V_pT < threshold"
-    paper: 66.0
-    tol: 10.0  # a count of 100: about two binomial sd (4.7)
+    given: "V_pT < threshold"  # the paper's exception: the RG run(s) whose V_pT is below 7.69
+    condition: "probe_terminal_above > 50"  # "most state values are in a bad regime": more than half of the 100 episodes
+    paper: {k: 1, n: 1}  # the paper's one such run
   # --- Fig. 9: Cart Pole, gamma 0.8 ----------------------------------------------------------
   - id: rg_above_threshold_gamma08
     experiment: cartpole_gamma08
     figure: F9
-    text: "In (b), however, nine of ten V_pT larger than 5"
+    quote: "In (b), however, nine of ten $V_{pT}$ larger than 5"
+    line: 523
+    reading: "the share of RG runs with V_pT above 5 within ±0.15 of 9/10 (Newcombe interval)"
     kind: rate
     method: rg
     condition: "V_pT > threshold"
@@ -499,17 +586,21 @@ claims:
   - id: td_vo_gamma08
     experiment: cartpole_gamma08
     figure: F9
-    text: "When gamma = 0.8, the good policy regime is defined as: V_O around r_t / (1 - gamma) = 5 (the paper's 4 is under-training: 'the loss is not small enough')"
+    quote: "In (c), $V_O$ is actually around 4, this happens because the loss is not small enough"
+    line: 523
+    reading: "TD's V_O (mean over runs) within ±1 of 4, what the paper observed at its budget (the regime's definition says 5)"
     kind: value
     budget: paper  # set by the training budget: judged at paper scale only
     metric: V_O
     method: td
-    paper: 5.0
-    tol: 1.0  # one unit, as "around 7" above; the paper's own 4 sits on the edge
+    paper: 4.0
+    tol: 1.0  # one unit, as "around 7" above
   - id: td_vpt_gamma08
     experiment: cartpole_gamma08
     figure: F9
-    text: "But V_pT in (c) is small enough (V_pT far smaller than 5)"
+    quote: "but $V_{pT}$ in (c) is small enough."
+    line: 523
+    reading: "every TD run's V_pT far below 5, i.e. below c - |c| = 0 (docs/regimes.md; exceptions below 0.2)"
     kind: all
     method: td
     condition: "regime_VpT_below == 1"  # V_pT < c - |c| = 0: "far smaller" (docs/regimes.md)
@@ -518,7 +609,9 @@ claims:
   - id: td_online_cartpole
     experiment: cartpole_online
     figure: F10
-    text: "In (c), ... V_pT all smaller than r_t / (1 - gamma) = 7.6923, which is in good policy regime"
+    quote: "$V_{pT}$ all smaller than $r_t/(1-\\gamma) \\approx 7.6923$, which is in good policy regime."
+    line: 553
+    reading: "every online TD run's V_pT below 7.69 (exceptions below 0.2)"
     kind: all
     method: td
     condition: "V_pT < threshold"
@@ -526,7 +619,9 @@ claims:
   - id: td_vo_online_cartpole
     experiment: cartpole_online
     figure: F10
-    text: "In (c), all the V_O is around 6 and 7"
+    quote: "In (c), all the $V_O$ is around 6 and 7"
+    line: 553
+    reading: "every online TD run's V_O in (5.5, 7.5) (exceptions below 0.2)"
     kind: all
     budget: paper  # set by the training budget: judged at paper scale only
     method: td
@@ -535,7 +630,9 @@ claims:
   - id: rg_online_cartpole
     experiment: cartpole_online
     figure: F10
-    text: "In (b), there are three times V_O around 7 and V_pT < 7.6923"
+    quote: "In (b), there are three times $V_O$ around 7 and $V_{pT} < 7.6923$"
+    line: 553
+    reading: "the share of online RG runs with V_pT below 7.69 and V_O in (6, 8) within ±0.15 of 3/20 (Newcombe interval)"
     kind: rate
     method: rg
     condition: "V_pT < threshold and V_O > 6 and V_O < 8"  # "around 7": one unit, as above
@@ -544,7 +641,9 @@ claims:
   - id: bsg_values_fall
     experiment: bsg_gridworld
     figure: F11
-    text: "(a) shows all the state values decreasing along with training"
+    quote: "(a) shows all the state values decreasing along with training."
+    line: 590
+    reading: "most BSG runs: every cell's late-half mean below its early-half mean"
     kind: typical
     method: bsg
     condition: "V_all_fall == 1"  # every cell's late-half mean below its early-half mean
@@ -552,7 +651,9 @@ claims:
   - id: bsg_loss_rises_late
     experiment: bsg_gridworld
     figure: F11
-    text: "(b) shows the training loss and it is increasing in the latter stage"
+    quote: "(b) shows the training loss and it is increasing in the latter stage"
+    line: 590
+    reading: "most BSG runs: final loss above twice its minimum, the minimum before 80 % of the steps"
     kind: typical
     method: bsg
     condition: "loss_rises_late == 1"  # final loss > 2 x its minimum, the minimum before 80 %
@@ -560,7 +661,9 @@ claims:
   - id: bsg_traps_highest
     experiment: bsg_gridworld
     figure: F11
-    text: "The three penalty states ... have the top three values among all the states"
+    quote: "the three penalty states, which have a negative reward, have the top three values among all the states"
+    line: 590
+    reading: "most BSG runs: the traps hold the top values"
     kind: typical
     method: bsg
     condition: "traps_highest == 1"
@@ -568,7 +671,9 @@ claims:
   - id: bsg_goal_lowest
     experiment: bsg_gridworld
     figure: F11
-    text: "And the goal state, which has a positive reward, has the lowest value"
+    quote: "the goal state, which has a positive reward, has the lowest value."
+    line: 590
+    reading: "most BSG runs: the goal holds the lowest value"
     kind: typical
     method: bsg
     condition: "goal_lowest == 1"

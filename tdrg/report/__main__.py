@@ -220,6 +220,9 @@ def verdict_row(v) -> dict:
     return {
         "claim": v.claim.id,
         "figure": v.claim.figure,
+        "quote": v.claim.quote,
+        "line": v.claim.line,
+        "reading": v.claim.reading or v.claim.text,
         "group": v.group,
         "verdict": v.verdict,
         "ours": v.ours,

@@ -91,6 +91,7 @@ QUANTITIES = (
     # continuation runs: the largest early loss over the higher of the parent's and own level
     "loss_max_early",
     "parent_final_loss",
+    "parent_goal_reached",
     "loss_spike_ratio",
 )
 """Per-run quantities a claim may name (computed by the report from the store)."""
@@ -114,8 +115,8 @@ class Claim:
     id: str
     experiment: str
     figure: str
-    text: str
     kind: str
+    text: str = ""
     metric: str = ""
     method: str = ""
     a: str = ""
@@ -218,7 +219,7 @@ def _need(c: Claim, ok: bool, what: str) -> None:
 def check(c: Claim, ids: set[str] | None = None) -> None:
     """Raise ValueError if the claim lacks what its kind needs."""
     _need(c, c.kind in KINDS, f"kind {c.kind!r} is not one of {', '.join(KINDS)}")
-    _need(c, bool(c.text), "needs the paper's sentence in `text`")
+    _check_words(c)
     if c.kind in DIRECTIONS:
         _need(c, c.direction in DIRECTIONS[c.kind], f"direction {c.direction!r}")
     if c.kind in ("paired", "value", "trend", "association"):
@@ -248,6 +249,24 @@ def check(c: Claim, ids: set[str] | None = None) -> None:
         set(c.select) <= {"stage"} and c.select.get("stage", "first") in ("first", "second"),
         f"select {c.select!r}",
     )
+
+
+def _check_words(c: Claim) -> None:
+    """A claim of the paper (figure F...) quotes it (`quote`, `line`) and says how it reads the
+    quote (`reading`); a claim beyond it (B...) states its source in `text`."""
+    if c.figure.startswith("F"):
+        _need(c, bool(c.quote), "a claim of the paper needs its verbatim `quote`")
+        _need(c, isinstance(c.line, int) and c.line > 0, "needs the quote's `line` in the paper")
+        _need(c, bool(c.reading), "needs its `reading` (how the claim tests the quote)")
+    else:
+        _need(c, bool(c.text), "needs its source and statement in `text`")
+
+
+def shown(c: Claim) -> str:
+    """The claim's words on the page: the quote with its line and the reading, or the text."""
+    if c.quote:
+        return f"“{c.quote}” (td-vs-rg.tex l. {c.line}) — reading: {c.reading}"
+    return c.text
 
 
 def _check_sesoi(c: Claim) -> None:

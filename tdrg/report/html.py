@@ -10,6 +10,7 @@ import math
 import re
 from pathlib import Path
 
+from tdrg.report import claims as claims_mod
 from tdrg.report import stats
 from tdrg.report.verdicts import tally
 
@@ -97,7 +98,7 @@ def _row(v, e, runs=None) -> str:
     )
     return (
         f"<tr class='{_cls(v.verdict)}'><td>{e(c.figure)}</td><td><b>{e(c.id)}</b> "
-        f"<span class='ex'>({e(c.kind)})</span><br>{e(c.text)}</td>"
+        f"<span class='ex'>({e(c.kind)})</span><br>{e(claims_mod.shown(c))}</td>"
         f"<td>{_group_link(v, e)}{_verdict_runs(runs, e)}</td>"
         f"<td class='v'>{e(v.verdict)}{holm}</td><td>{ours}{''.join(notes)}</td>"
         f"<td>{e(v.paper)}</td></tr>"

@@ -59,9 +59,8 @@ def value_history(store: Store, rid: str, lay: Layout) -> tuple[np.ndarray, np.n
 
 def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
     """One row per run: every quantity of claims.QUANTITIES that the run defines (else NaN)."""
-    final_loss = dict(
-        zip(store.runs["run_id"], store.runs.get("metrics.final_loss", np.nan), strict=False)
-    )
+    final_loss = _by_run(store, "final_loss")
+    goal = _by_run(store, "goal_reached")
     rows = []
     for _, r in runs.iterrows():
         rid = r["run_id"]
@@ -70,6 +69,7 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
             q[k] = float(finite([r.get(f"metrics.{k}", np.nan)])[0])
         q.update(_history_quantities(store, rid))
         q.update(_continuation_quantities(q, r, final_loss))
+        q["parent_goal_reached"] = _parent(r, goal)
         q.update(_robust_quantities(store, r))
         q.update(dict.fromkeys(GRID_QUANTITIES, math.nan))
         lay = layout(r)
@@ -77,6 +77,18 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
             q.update(_grid_quantities(store, rid, lay))
         rows.append(q)
     return pd.DataFrame(rows)
+
+
+def _by_run(store: Store, metric: str) -> dict:
+    """{run_id: the run's final `metric`} over the whole store (a parent may be in no group)."""
+    vals = store.runs.get(f"metrics.{metric}", pd.Series(np.nan, index=store.runs.index))
+    return dict(zip(store.runs["run_id"], vals, strict=False))
+
+
+def _parent(r: pd.Series, by: dict) -> float:
+    """The value of the run named by tdrg.init_run in `by` (NaN without a parent)."""
+    parent = r.get(column(TAG_INIT_RUN))
+    return float(by.get(parent, np.nan)) if isinstance(parent, str) and parent else math.nan
 
 
 def _history_quantities(store: Store, rid: str) -> dict[str, float]:
