@@ -218,6 +218,9 @@ claims:
     metric: reward
     method: rg
     direction: decreasing
+    sesoi:
+      value: 0.15
+      reason: "5 % of Grid World's return range [-1.99, 1], as for its reward claims: a smaller fall would not show in Fig. 2 (a)"
   # --- Fig. 3: robustness, the reward under parameter noise at each alpha > 0 ----------------
   # The paper defines robustness as the decrement of the reward after perturbation, but what it
   # compares is the reward at each noise scale: "TD have higher accumulated rewards than RG at

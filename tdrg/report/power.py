@@ -21,6 +21,8 @@ POWER = 0.8
 GRID = (*range(2, 101), *range(110, 501, 10), *range(600, 2001, 100), 3000, 5000)
 REPLICATES = 1000
 ASSUMED_DZ = 1.0
+PAIR_KINDS = ("paired", "mcnemar", "joint", "per_alpha")
+"""Kinds whose n counts TD/RG pairs, not runs."""
 MCNEMAR_MAX = 1000
 """The exact McNemar power sum is searched up to this many pairs."""
 
@@ -241,7 +243,7 @@ def needs_line(v) -> str:
         return ""
     if nd.n is None:
         return f"not decidable within {limit(c)} runs at {nd.basis}"
-    unit = "pairs" if c.kind in ("paired", "mcnemar", "joint", "per_alpha") else "runs"
+    unit = "pairs" if c.kind in PAIR_KINDS else "runs"
     holm = " at 5 % alone; Holm over the report's tests needs more" if "Holm" in v.reason else ""
     head = f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm})"
     subset = c.given or (c.condition if c.kind == "value" else "")
@@ -285,6 +287,7 @@ def plan(claims: list[Claim]) -> list[tuple[str, str, str]]:
             )
             rows.append((c.id, c.kind, f"not within {limit(c)} runs ({nd.basis}{why})"))
         else:
-            unit = "pairs" if c.kind in ("paired", "mcnemar", "joint") else "runs"
+            unit = "pairs" if c.kind in PAIR_KINDS else "runs"
+            unit += f" meeting {c.given!r}" if c.given else ""
             rows.append((c.id, c.kind, f"{nd.n} {unit} ({nd.basis}; {nd.decision})"))
     return rows
