@@ -129,6 +129,9 @@ claims:
     b: td
     condition: "goal_reached == 0"
     failed: meet  # a diverged run learnt no good policy
+    sesoi:
+      value: 0.15
+      reason: "the difference of the two bad shares, RG's minus TD's: 0.15 is the report's equivalence band for a rate (stats.RATE_BAND), within which it calls two shares the same"
     paper: {a: [38, 80], b: [0, 80]}
   - id: rg_more_bad_cartpole
     experiment: td_vs_rg_cartpole
@@ -142,6 +145,9 @@ claims:
     b: td
     condition: "V_pT > threshold and V_T > threshold"  # the paper's reading of the bad regime, not docs/regimes.md's stricter rule
     failed: meet
+    sesoi:
+      value: 0.15
+      reason: "the difference of the two bad shares, RG's minus TD's: 0.15 is the report's equivalence band for a rate (stats.RATE_BAND), within which it calls two shares the same"
     paper: {a: [9, 10], b: [0, 10]}
   - id: td_outperforms_all_four
     experiment: td_vs_rg_gridworld

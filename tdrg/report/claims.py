@@ -270,14 +270,14 @@ def shown(c: Claim) -> str:
 
 
 def _check_sesoi(c: Claim) -> None:
-    """Paired (greater, less) and joint claims declare a SESOI with its reason; a
+    """Paired (greater, less), McNemar and joint claims declare a SESOI with its reason; a
     non-inferiority claim's margin is its SESOI."""
-    need = c.kind == "joint" or (c.kind == "paired" and c.direction != "greater_equal")
+    need = c.kind in ("joint", "mcnemar") or (c.kind == "paired" and c.direction != "greater_equal")
     if need:
         _need(c, isinstance(c.sesoi, dict), "needs `sesoi: {value, reason}`")
     if c.sesoi is None:
         return
-    _need(c, c.kind in ("paired", "joint", "trend"), f"a {c.kind} claim takes no sesoi")
+    _need(c, c.kind in ("paired", "joint", "trend", "mcnemar"), f"a {c.kind} claim takes no sesoi")
     _need(c, c.direction != "greater_equal", "a non-inferiority claim's margin is its sesoi")
     v, why = c.sesoi.get("value"), c.sesoi.get("reason")
     _need(c, set(c.sesoi) == {"value", "reason"}, "sesoi is `{value, reason}`")

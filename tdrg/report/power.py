@@ -175,9 +175,25 @@ def _value_need(c: Claim, nums: dict, n_ours: int) -> Need:
     return value_need(target, tol, target, tol, "the paper's value, spread = tol assumed")
 
 
+def mcnemar_sesoi_need(p10: float, p01: float, sesoi: float, basis: str) -> Need:
+    """Pairs at which the McNemar rule's contradiction (the upper bound on p10 - p01 below the
+    SESOI) reaches 80 % power: simulated, REPLICATES multinomial draws per n, fixed seed."""
+    rng = np.random.default_rng(stats.SEED)
+
+    def pw(n: int) -> float:
+        draws = rng.multinomial(n, [p10, p01, max(0.0, 1 - p10 - p01)], size=REPLICATES)
+        codes = stats.mcnemar_codes(draws[:, 0], draws[:, 1], n, sesoi)["code"]
+        return float(np.mean(codes == stats.CON))
+
+    return Need(_first(pw, stats.MIN_PAIRS, MCNEMAR_MAX), stats.CONTRADICTED, basis)
+
+
 def _mcnemar_need(c: Claim, nums: dict, n_ours: int) -> Need:
     if n_ours >= 1 and nums.get("a_only", 0) + nums.get("b_only", 0) > 0:
-        return mcnemar_need(nums["a_only"] / n_ours, nums["b_only"] / n_ours, "our pairs")
+        p10, p01 = nums["a_only"] / n_ours, nums["b_only"] / n_ours
+        if c.sesoi_value and p10 - p01 < c.sesoi_value:
+            return mcnemar_sesoi_need(p10, p01, c.sesoi_value, "our pairs, below the SESOI")
+        return mcnemar_need(p10, p01, "our pairs")
     pa, pb = _paper_rates(c)
     return mcnemar_need(pa * (1 - pb), pb * (1 - pa), "the paper's counts, independent")
 

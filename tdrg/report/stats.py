@@ -231,26 +231,70 @@ def trend(x, direction: str, sesoi: float = 0.0) -> Decision:
 # --- binary outcomes on pairs: exact McNemar -------------------------------------------------
 
 
-def mcnemar_codes(b: np.ndarray, c: np.ndarray) -> dict[str, np.ndarray]:
+def _cp_upper(k, n, a) -> np.ndarray:
+    """One-sided Clopper-Pearson upper bound of k of n at confidence 1 - a (1 where k = n)."""
+    k, n = np.asarray(k, float), np.asarray(n, float)
+    return np.where(k >= n, 1.0, stats.beta.ppf(1 - a, k + 1, np.maximum(n - k, 1e-12)))
+
+
+def _cp_lower(k, n, a) -> np.ndarray:
+    """One-sided Clopper-Pearson lower bound of k of n at confidence 1 - a (0 where k = 0)."""
+    k, n = np.asarray(k, float), np.asarray(n, float)
+    return np.where(k <= 0, 0.0, stats.beta.ppf(a, np.maximum(k, 1e-12), n - k + 1))
+
+
+def difference_upper(b, c, n, a) -> np.ndarray:
+    """A (1 - a) upper bound on p10 - p01 = (2 pi - 1) P(discordant), pi = p10 / (p10 + p01):
+    Clopper-Pearson bounds on pi (b of b + c) and on P(discordant) (b + c of n), each at
+    1 - a/2 (Bonferroni): exact, a little conservative."""
+    b, c = np.asarray(b, float), np.asarray(c, float)
+    disc = b + c
+    f = 2 * _cp_upper(b, disc, a / 2) - 1
+    pd_hi, pd_lo = _cp_upper(disc, n, a / 2), _cp_lower(disc, n, a / 2)
+    return np.where(f >= 0, f * pd_hi, f * pd_lo)
+
+
+def _below_sesoi_p(b, c, n, sesoi: float) -> np.ndarray:
+    """The smallest a at which the (1 - a) upper bound on p10 - p01 falls below `sesoi`
+    (bisection; 1 where even a = 1 leaves it above)."""
+    b = np.asarray(b, float)
+    lo, hi = np.zeros_like(b), np.ones_like(b)
+    ok = difference_upper(b, c, n, 1.0) < sesoi
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        below = difference_upper(b, c, n, mid) < sesoi
+        lo, hi = np.where(below, lo, mid), np.where(below, mid, hi)
+    return np.where(ok, hi, 1.0)
+
+
+def mcnemar_codes(b: np.ndarray, c: np.ndarray, n=None, sesoi: float = 0.0) -> dict:
     """b pairs where only A shows the outcome, c where only B: reproduced iff A shows it more
-    often (one-sided exact binomial on the b + c discordant pairs), contradicted iff B does."""
+    often (one-sided exact binomial on the b + c discordant pairs). Contradicted iff B does
+    (sesoi 0), or, with a SESOI and the n pairs, iff the upper bound on the difference of the
+    two shares, p10 - p01, is below it (`difference_upper`); contradiction wins where both."""
     b, c = np.asarray(b), np.asarray(c)
     disc = b + c
     p_rep = np.where(disc > 0, stats.binom.sf(b - 1, disc, 0.5), 1.0)
-    p_con = np.where(disc > 0, stats.binom.cdf(b, disc, 0.5), 1.0)
-    code = np.where(p_rep < ALPHA, REP, np.where(p_con < ALPHA, CON, INC))
+    if sesoi > 0:
+        p_con = _below_sesoi_p(b, c, n, sesoi)
+    else:
+        p_con = np.where(disc > 0, stats.binom.cdf(b, disc, 0.5), 1.0)
+    code = np.where(p_con < ALPHA, CON, np.where(p_rep < ALPHA, REP, INC))
     return {"code": code, "p_rep": p_rep, "p_con": p_con}
 
 
-def mcnemar(x, y) -> Decision:
-    """Outcome x (of A) more frequent than y (of B) on the same pairs: exact one-sided McNemar."""
+def mcnemar(x, y, sesoi: float = 0.0) -> Decision:
+    """Outcome x (of A) more frequent than y (of B) on the same pairs: exact one-sided McNemar;
+    contradicted when the difference of the shares is significantly below `sesoi`."""
     x, y = np.asarray(x, bool), np.asarray(y, bool)
     n = int(x.size)
     b, c = int(np.sum(x & ~y)), int(np.sum(~x & y))
     nums = {"n": n, "a_only": b, "b_only": c, "a_k": int(x.sum()), "b_k": int(y.sum())}
+    nums["sesoi"] = sesoi
     if n < MIN_PAIRS:
         return Decision(INCONCLUSIVE, f"too few pairs (n = {n} < {MIN_PAIRS})", numbers=nums)
-    r = mcnemar_codes(np.array(b), np.array(c))
+    r = mcnemar_codes(np.array(b), np.array(c), n, sesoi)
+    nums["upper"] = float(difference_upper(b, c, n, ALPHA)) if sesoi > 0 else math.nan
     reason = f"{b + c} discordant pairs: one-sided exact p ≥ 0.05 (5 all one way would decide)"
     return _decide(int(r["code"]), r["p_rep"], r["p_con"], reason, nums)
 

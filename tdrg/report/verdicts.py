@@ -316,12 +316,13 @@ def _mcnemar(r: _Row) -> stats.Decision:
         r.excl.append(f"{ok.count(False)} pairs with an excluded diverged run")
     x = np.array([a for a, k in zip(fx, ok, strict=True) if k], bool)
     y = np.array([b for b, k in zip(fy, ok, strict=True) if k], bool)
-    d = stats.mcnemar(x, y)
+    d = stats.mcnemar(x, y, c.sesoi_value)
     n = d.numbers
     v.ours = (
         f"{c.a} {n['a_k']}/{n['n']}, {c.b} {n['b_k']}/{n['n']} on the same inits; "
         f"only {c.a} {n['a_only']}, only {c.b} {n['b_only']}; exact McNemar one-sided "
-        f"p={fmt(d.p_reproduce)} (reverse {fmt(d.p_contradict)})"
+        f"p={fmt(d.p_reproduce)}; 95% upper bound on the difference of shares "
+        f"{fmt(n.get('upper'))} (SESOI {fmt(c.sesoi_value)}, p={fmt(d.p_contradict)})"
     )
     return d
 

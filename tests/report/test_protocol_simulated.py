@@ -346,3 +346,33 @@ def test_all_models_around_x_is_checked_on_every_model_not_their_mean():
     assert stats.all_or_none(int((~inside).sum()), v.size).verdict == stats.CONTRADICTED
     by = {c.id: c for c in claims.load()}
     assert by["td_vpt_cartpole"].condition == "V_pT > -35 and V_pT < -25"
+
+
+# --- finding 3 for binary outcomes on pairs: McNemar with a SESOI -----------------------------
+
+
+def _mcnemar_sesoi_codes(p10: float, p01: float, n: int, g, reps: int = R) -> np.ndarray:
+    draws = g.multinomial(n, [p10, p01, 1 - p10 - p01], size=reps)
+    return stats.mcnemar_codes(draws[:, 0], draws[:, 1], n, 0.15)["code"]
+
+
+@pytest.mark.parametrize("n", (10, 20, 80, 200))
+def test_mcnemar_sesoi_holds_its_level_at_the_sesoi(n):
+    """RG bad-only in 20 % of pairs, TD bad-only in 5 %: the difference is exactly the SESOI
+    0.15, so a contradiction is false; so is a reproduction when there is no difference."""
+    g = rng(13 + n)
+    assert share(_mcnemar_sesoi_codes(0.20, 0.05, n, g), CON) <= 0.05 + MC
+    assert share(_mcnemar_sesoi_codes(0.24, 0.24, n, g), REP) <= 0.05 + MC
+
+
+def test_mcnemar_with_a_sesoi_contradicts_a_null_effect_with_probability_to_one():
+    """Each method bad in 40 % of runs independently (no difference): P(contradicted) grows to
+    1 with n, where the old McNemar (contradicted only by a reverse effect) stays near 0."""
+    g = rng(14)
+    ns = (20, 80, 200, 400)
+    con = [share(_mcnemar_sesoi_codes(0.24, 0.24, n, g, 500), CON) for n in ns]
+    assert con[-1] >= 0.95 and con[0] < con[-1], con
+    draws = g.multinomial(400, [0.24, 0.24, 0.52], size=500)
+    old = stats.mcnemar_codes(draws[:, 0], draws[:, 1])["code"]
+    assert share(old, CON) <= 0.05 + 3 * math.sqrt(0.05 * 0.95 / 500)
+    assert stats.mcnemar([True] * 38 + [False] * 42, [False] * 80, 0.15).verdict == stats.REPRODUCED
