@@ -210,9 +210,8 @@ def _paired(r: _Row) -> stats.Decision:
         f"{fmt_ci(n['ci'])}), P({c.a}>{c.b}) {fmt(n['p_improve'])}, n={n['n']} pairs; "
         f"sign test p={fmt(d.p_reproduce)}, below SESOI p={fmt(d.p_contradict)}"
     )
-    if n.get("trivial"):
-        d.reason = ""
-        v.reason = (
+    if n.get("trivial"):  # judge() copies the decision's reason onto the row
+        d.reason = (
             f"the effect is real (p={fmt(d.p_reproduce)}) but significantly below the SESOI "
             f"{fmt(c.sesoi_value)} (p={fmt(d.p_contradict)})"
         )
@@ -575,17 +574,32 @@ def apply_holm(vs: list[Verdict]) -> dict[str, int]:
         fam[r.group_key] = fam.get(r.group_key, 0) + int(
             np.isfinite(np.asarray(p[2 * i : 2 * i + 2], float)).sum()
         )
-        raw, a = {
-            REPRODUCED: (r.decision.p_reproduce, r.p_holm_rep),
-            CONTRADICTED: (r.decision.p_contradict, r.p_holm),
-        }.get(r.verdict, (math.nan, math.nan))
-        if math.isfinite(raw) and not a < stats.ALPHA:
-            r.reason = (
-                f"{r.verdict} alone (p={fmt(raw)}) but not after Holm over the report's "
-                f"{size} tests (adjusted p={fmt(a)})"
-            )
-            r.verdict = INCONCLUSIVE
+        _after_holm(r, size)
     return fam
+
+
+def _after_holm(r: Verdict, size: int) -> None:
+    """A decided row's verdict from its adjusted p-values, with the rules' precedence (the test
+    against wins where both reject); a verdict that falls says so with both p-values."""
+    if r.verdict not in (REPRODUCED, CONTRADICTED):
+        return
+    raw, a = {
+        REPRODUCED: (r.decision.p_reproduce, r.p_holm_rep),
+        CONTRADICTED: (r.decision.p_contradict, r.p_holm),
+    }[r.verdict]
+    if r.p_holm < stats.ALPHA:
+        new = CONTRADICTED
+    elif r.p_holm_rep < stats.ALPHA:
+        new = REPRODUCED
+    else:
+        new = INCONCLUSIVE
+    if new != r.verdict:
+        r.reason = (
+            f"{r.verdict} alone (p={fmt(raw)}) but not after Holm over the report's "
+            f"{size} tests (adjusted p={fmt(a)})"
+            + (": the test for it stands" if new == REPRODUCED else "")
+        )
+        r.verdict = new
 
 
 def family_size(fam: dict[str, int]) -> int:

@@ -84,3 +84,27 @@ def test_a_conditioned_value_row_asks_for_trials_that_yield_enough_conditioned_r
     assert "none of this group's runs does" in power.needs_line(v)
     assert "trials.quick" not in power.needs_line(v)
     assert power.conditioned_trials(11, 2, 2) == 11 and power.conditioned_trials(3, 2, 7) == 11
+
+
+def test_a_trivial_effect_whose_contradiction_falls_under_holm_is_reproduced():
+    """A real effect below its SESOI: contradicted alone (p = 0.03, the test for it p = 1e-4).
+    In a family of 10 tests the contradiction falls (0.03 x 9 > 0.05) and the test for the
+    claim stands (1e-4 x 10), so the row reads reproduced and says why."""
+    c = claims.load()[2]
+    rows = [
+        verdicts.Verdict(
+            c,
+            "g",
+            stats.CONTRADICTED,
+            "",
+            "",
+            group_key="g",
+            decision=stats.Decision(stats.CONTRADICTED, p_reproduce=1e-4, p_contradict=0.03),
+        )
+    ]
+    for _ in range(4):
+        d = stats.Decision(stats.INCONCLUSIVE, p_reproduce=0.5, p_contradict=0.6)
+        rows.append(verdicts.Verdict(c, "g", d.verdict, "", "", group_key="g", decision=d))
+    assert verdicts.family_size(verdicts.apply_holm(rows)) == 10
+    assert rows[0].verdict == stats.REPRODUCED and "the test for it stands" in rows[0].reason
+    assert all(r.verdict == stats.INCONCLUSIVE for r in rows[1:])
