@@ -107,9 +107,9 @@ def _sign_need(c: Claim, nums: dict, n_ours: int) -> Need:
     below 1/2 (it wins when both tests would decide), else reproduction from P(effect > 0)."""
     pr, pc = nums.get("pi_rep", math.nan), nums.get("pi_con", math.nan)
     if n_ours >= 3 and math.isfinite(pc) and pc < 0.5:
-        return typical_need(pc, "our pairs, P(effect > SESOI)", 0.5)
+        return typical_need(pc, "our values, P(effect > SESOI)", 0.5)
     if n_ours >= 3 and math.isfinite(pr):
-        return typical_need(pr, "our pairs, P(effect > 0)", 0.5)
+        return typical_need(pr, "our values, P(effect > 0)", 0.5)
     return typical_need(
         ASSUMED_P_IMPROVE, f"an assumed P(A > B) = {ASSUMED_P_IMPROVE:.2f} (no spread printed)"
     )

@@ -440,7 +440,8 @@ def joint(events: np.ndarray, share: float) -> Decision:
     """Every event of a pair at once (events: (pairs, events) booleans, e.g. RG's loss lower and
     its policy worse): reproduced iff the share of pairs showing all of them is above `share`
     (one-sided exact binomial at 5 %), contradicted iff it is below."""
-    ev = np.asarray(events, bool).reshape(len(events), -1)
+    ev = np.asarray(events, bool)
+    ev = ev[:, None] if ev.ndim == 1 else ev
     n = int(ev.shape[0])
     both = np.all(ev, axis=1) if n else np.zeros(0, bool)
     k = int(both.sum())

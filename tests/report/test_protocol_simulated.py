@@ -51,6 +51,8 @@ def test_disjoint_effects_never_reproduce_the_joint_thesis_though_each_part_hold
     assert d.verdict == stats.INCONCLUSIVE and d.numbers["k"] == 0 and d.numbers["each"] == [5, 5]
     twice = stats.joint(np.concatenate([events[0], events[1]]), 0.2)  # 0 of 20: 0.8^20 < 5 %
     assert twice.verdict == stats.CONTRADICTED
+    none = stats.joint(np.zeros((0, 2), bool), 0.2)  # a group without pairs
+    assert none.verdict == stats.INCONCLUSIVE and none.numbers["n"] == 0
 
 
 def _joint_codes(p_each: float, rho_dis: float, n: int, sesoi: float, g) -> np.ndarray:
