@@ -197,8 +197,8 @@ def family_line(m: int) -> str:
         f"One family: Holm's correction over all {m} tests of this report (each judged row's "
         "test for the claim and its test against it, every group), so P(any false verdict, "
         "reproduced or contradicted) ≤ 0.05 whatever the dependence between tests; expected "
-        "false verdicts if no claim held: about 0.05 for independent tests (uncorrected, up to "
-        f"{0.05 * m:.2f})."
+        "false verdicts if no claim held: at most about 0.05 for independent tests "
+        f"(uncorrected, up to {0.05 * m:.2f})."
     )
 
 
