@@ -21,12 +21,16 @@
 #     `sesoi.value`, the smallest share of pairs of interest (exact binomial).
 # - association: within a group, every run: Spearman's rho of `metric` and `outcome`,
 #     `direction` greater (rho > 0) | less; permutation test.
+# - per_alpha: per pair, `a`'s reward under noise above `b`'s at 80 % or more of the alphas > 0;
+#     the pairs counted by `rule: all` (exceptions below 0.2) or `rule: typical` (most pairs).
 # - mcnemar: `condition` holds more often under `a` than under `b` on the same inits;
-#     `paper: {a: [k, n], b: [k, n]}` (used for --plan).
+#     `paper: {a: [k, n], b: [k, n]}` (used for --plan); `sesoi` on the difference of the
+#     shares: contradicted when it is significantly below it.
 # - rate: k of n runs of `method` meet `condition` against the paper's `paper: {k, n}`.
 # - all: every run meets `condition` (the paper's k = n, or its "0 of n" stated positively).
 # - typical: the paper's one example (`paper: {k: 1, n: 1}`): most runs show `condition`.
-# - trend: `metric`'s late-minus-early change over training, `direction`.
+# - trend: `metric`'s late-minus-early change over training, `direction` (median, sign test;
+#     `sesoi` optional).
 # - conjunction: every claim `of` holds (same code version).
 # `failed`: a diverged (FAILED) run is a run that does not meet the condition (fail, the
 # default), one that does (meet: a diverged run learnt no good policy), or left out (exclude).
@@ -34,6 +38,10 @@
 # TD's V_O and the regimes read from it): runs below paper (mid) scale are shown beside the
 # paper's number as "not comparable", never judged (docs/report.md).
 # `select: {stage: second}` keeps continuation runs (tdrg.init_run set), `first` the others.
+# `given:` (rate, all, typical) counts only the method's runs that meet it (diverged runs left
+# out there); `condition` is then what each counted run must show.
+# Every SESOI, tolerance, share and margin was fixed from the paper's words or the quantity's
+# resolution (its reason beside it), never from a verdict it would give.
 claims:
   # --- the central thesis: a lower loss and a worse policy, from the same init ----------------
   - id: central_thesis_gridworld
