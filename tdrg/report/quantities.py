@@ -59,9 +59,8 @@ def value_history(store: Store, rid: str, lay: Layout) -> tuple[np.ndarray, np.n
 
 def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
     """One row per run: every quantity of claims.QUANTITIES that the run defines (else NaN)."""
-    final_loss = dict(
-        zip(store.runs["run_id"], store.runs.get("metrics.final_loss", np.nan), strict=False)
-    )
+    final_loss = _by_run(store, "final_loss")
+    goal = _by_run(store, "goal_reached")
     rows = []
     for _, r in runs.iterrows():
         rid = r["run_id"]
@@ -70,6 +69,7 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
             q[k] = float(finite([r.get(f"metrics.{k}", np.nan)])[0])
         q.update(_history_quantities(store, rid))
         q.update(_continuation_quantities(q, r, final_loss))
+        q["parent_goal_reached"] = _parent(r, goal)
         q.update(_robust_quantities(store, r))
         q.update(dict.fromkeys(GRID_QUANTITIES, math.nan))
         lay = layout(r)
@@ -77,6 +77,18 @@ def per_run(store: Store, runs: pd.DataFrame) -> pd.DataFrame:
             q.update(_grid_quantities(store, rid, lay))
         rows.append(q)
     return pd.DataFrame(rows)
+
+
+def _by_run(store: Store, metric: str) -> dict:
+    """{run_id: the run's final `metric`} over the whole store (a parent may be in no group)."""
+    vals = store.runs.get(f"metrics.{metric}", pd.Series(np.nan, index=store.runs.index))
+    return dict(zip(store.runs["run_id"], vals, strict=False))
+
+
+def _parent(r: pd.Series, by: dict) -> float:
+    """The value of the run named by tdrg.init_run in `by` (NaN without a parent)."""
+    parent = r.get(column(TAG_INIT_RUN))
+    return float(by.get(parent, np.nan)) if isinstance(parent, str) and parent else math.nan
 
 
 def _history_quantities(store: Store, rid: str) -> dict[str, float]:
@@ -114,16 +126,30 @@ def _continuation_quantities(q: dict, r: pd.Series, final_loss: dict) -> dict[st
 
 
 def _robust_quantities(store: Store, r: pd.Series) -> dict[str, float]:
-    """The robustness curve's mean over alphas and its decrement R(0) - R(alpha > 0)."""
+    """The robustness curve's mean over alphas, its decrement R(0) - R(alpha > 0) (kept for
+    the figures; no claim reads it) and its reward at each alpha > 0."""
     al = alphas(r)
     curve = robust(store, r["run_id"], al) if al else np.zeros(0)
     dec = math.nan
     if curve.size > 1 and al[0] == 0:
         dec = float(np.mean(curve[0] - curve[1:]))
-    return {
+    out = {
         "robust_mean": float(np.mean(curve)) if curve.size else math.nan,
         "robust_decrement": dec,
     }
+    out.update({f"{NOISY}{j}": float(curve[j]) for j, a in enumerate(al) if a > 0})
+    return out
+
+
+NOISY = "robust_at_"
+"""Prefix of the per-alpha rewards under noise, `robust_at_<index into eval.alphas>`, alpha > 0
+only (the per_alpha claims compare TD and RG at each noise scale)."""
+
+
+def noisy_columns(q: pd.DataFrame) -> list[str]:
+    """The per-alpha reward columns of a quantities frame, in alpha order."""
+    cols = [c for c in q.columns if isinstance(c, str) and c.startswith(NOISY)]
+    return sorted(cols, key=lambda c: int(c[len(NOISY) :]))
 
 
 def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:
@@ -136,6 +162,7 @@ def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:
     q = {
         "V_nonterminal_mean": float(np.mean(v[nonterminal])),
         "V_nonterminal_min": float(np.min(v[nonterminal])),
+        "V_nonterminal_max": float(np.max(v[nonterminal])),
     }
     if len(vals) >= 2:
         h = len(vals) // 2
