@@ -20,7 +20,7 @@ SERVER_ARTIFACTS ?= mlruns/server-artifacts
 SERVER_HOST      ?= 127.0.0.1
 SERVER_ARGS      ?=
 
-.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper gridworld-sensitivity beyond-quick clean
+.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper paper-gridworld gridworld-sensitivity beyond-quick clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -55,6 +55,20 @@ paper-mid: $(STAMP)  ## offline Cart Pole at mid scale, where TD's loss is the p
 
 gridworld-sensitivity: $(STAMP)  ## RG's Grid World bad share under 7 settings, 20 trials each (resumable; ~2.5 h)
 	$(BIN)/python -m tdrg.train -m +experiment=gridworld_sensitivity $(SENSITIVITY_ARGS)
+
+# `make paper-gridworld`: the paper's Grid World at its own scale (30000 steps, 80 trials x TD/RG)
+# as the confirmatory study $(GW_STUDY) on seeds from $(GW_SEEDS), declared before its runs; the
+# store lives outside the work tree so that a later command (or session) resumes it there.
+GW_STUDY   ?= gw-paper-1
+GW_SEEDS   ?= 5000
+STUDY_DIR  ?= $(HOME)/.local/share/tdrg/studies
+STUDY_URI  := sqlite:///$(STUDY_DIR)/mlflow.db
+paper-gridworld: $(STAMP)  ## paper-scale td_vs_rg_gridworld as a declared confirmatory study (160 runs, resumable; ~3.2 h on 2 cores)
+	mkdir -p $(STUDY_DIR)
+	$(BIN)/python -m tdrg.report --uri $(STUDY_URI) --declare $(GW_STUDY) --scale paper \
+	  --only td_vs_rg_gridworld --seed-base $(GW_SEEDS) --if-new
+	$(BIN)/python -m tdrg.paper --study $(GW_STUDY) tracking.uri=$(STUDY_URI) \
+	  checkpoint.dir=$(STUDY_DIR)/checkpoints $(PAPER_ARGS)
 
 BEYOND := baird baird_residual baird_mlp target_network gridworld_slip
 beyond-quick: $(STAMP)  ## the experiments beyond the paper at quick scale into mlruns/ (docs/experiments.md)

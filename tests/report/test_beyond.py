@@ -92,10 +92,12 @@ def test_target_table_counts_per_env_method_and_period() -> None:
 
 @pytest.mark.slow
 def test_baird_preset_is_judged_and_drawn(tmp_path: Path) -> None:
-    """The real preset (5 trials each: trials are not part of a group's config) trains, and the
-    report judges its trend claims with the paper's rules and draws B1."""
+    """The real preset (10 trials each: trials are not part of a group's config) trains, and
+    the report judges its trend claims with the paper's rules and draws B1. 10, not 5: the
+    sign test's smallest p at n = 5 is 1/32, which Holm over the report's family of tests
+    leaves above 0.05."""
     r = cli(
-        tmp_path, "-m", "+experiment=baird", "experiment.trials.quick=5", "train.progress=false"
+        tmp_path, "-m", "+experiment=baird", "experiment.trials.quick=10", "train.progress=false"
     )
     assert r.returncode == 0, r.stderr[-3000:]
     uri = f"sqlite:///{tmp_path}/mlruns/mlflow.db"
@@ -103,7 +105,7 @@ def test_baird_preset_is_judged_and_drawn(tmp_path: Path) -> None:
     rows = {v["claim"]: v for v in json.loads((tmp_path / "rep" / "verdicts.json").read_text())}
     assert rows["baird_td_loss_grows"]["verdict"] == "reproduced"
     assert rows["baird_rg_loss_falls"]["verdict"] == "reproduced"
-    # an all-or-none claim needs 14 runs to reproduce: at 5 it is undecided, never contradicted
+    # an all-or-none claim needs 14 runs to reproduce: at 10 it is undecided, never contradicted
     assert rows["baird_td_weights_grow"]["verdict"] == "inconclusive"
     assert rows["baird_rg_weights_bounded"]["verdict"] == "inconclusive"
     page = (tmp_path / "rep" / "index.html").read_text()

@@ -1,6 +1,6 @@
 """Groups, pairing and exclusions on a real store: the real CLI at toy sizes (TD vs RG, Grid
 World, 2 trials), plus runs written through MlflowClient as training would have written them
-(a diverged run, a run from uncommitted code, a pair with different init fingerprints)."""
+(a diverged run, a run of other code, a pair with different init fingerprints)."""
 
 from __future__ import annotations
 
@@ -58,21 +58,19 @@ def store(tmp_path_factory):
     td = s.runs[(s.runs["tags.tdrg.method"] == "td") & (s.runs["params.seed"] == "0")]
     rg = s.runs[(s.runs["tags.tdrg.method"] == "rg") & (s.runs["params.seed"] == "0")]
     td, rg = td["run_id"].iloc[0], rg["run_id"].iloc[0]
-    commit = s.runs["tags.tdrg.git_commit"].iloc[0]
     ids = {
         "diverged": copy_run(
             c, s, rg, "FAILED", seed=2, **{"tag_tdrg.status_reason": "DivergedError: loss is nan"}
         ),
-        "dirty": copy_run(c, s, td, **{"tag_tdrg.git_commit": other_version(commit)}),
+        "other_code": copy_run(c, s, td, **{"tag_tdrg.code_version": OTHER_CODE}),
         "td7": copy_run(c, s, td, seed=7),
         "rg7": copy_run(c, s, rg, seed=7, init_fingerprint="0000000000000000"),
     }
     return uri, ids
 
 
-def other_version(commit: str) -> str:
-    """The same commit with uncommitted changes, or without them if the test's tree is dirty."""
-    return commit[: -len("+dirty")] if commit.endswith("+dirty") else commit + "+dirty"
+OTHER_CODE = "0badc0de0badc0de"
+"""A code version no checkout has: a run of other numbers-defining code."""
 
 
 def as_preset(gs):
@@ -80,14 +78,14 @@ def as_preset(gs):
     return [dataclasses.replace(g, experiments=["td_vs_rg_gridworld"]) for g in gs]
 
 
-def test_a_dirty_run_is_its_own_group_and_a_diverged_run_counts(store):
+def test_a_run_of_other_code_is_its_own_group_and_a_diverged_run_counts(store):
     uri, ids = store
     gs = groups.groups(query.load(uri))
-    dirty = [g for g in gs if ids["dirty"] in set(g.runs["run_id"])]
-    assert len(dirty) == 1 and len(dirty[0].runs) == 1
+    other = [g for g in gs if ids["other_code"] in set(g.runs["run_id"])]
+    assert len(other) == 1 and len(other[0].runs) == 1
     main_g = [g for g in gs if ids["diverged"] in set(g.runs["run_id"])]
-    assert len(main_g) == 1 and main_g[0] is not dirty[0]
-    assert ("+dirty" in dirty[0].label) != ("+dirty" in main_g[0].label)
+    assert len(main_g) == 1 and main_g[0] is not other[0]
+    assert OTHER_CODE[:12] in other[0].label and OTHER_CODE[:12] not in main_g[0].label
     assert "train.steps=40" in main_g[0].label  # the toy overrides name the group
     assert len(main_g[0].runs) == 7  # 4 from the CLI, the diverged one, the seed-7 pair
 
@@ -132,6 +130,6 @@ def test_the_report_of_any_sweep_groups_it(store, tmp_path):
     out = tmp_path / "r"
     assert main(["--uri", uri, "--out", str(out), "--no-mlflow"]) == 0
     page = (out / "index.html").read_text()
-    assert page.count("no preset · gridworld offline γ=0.95") >= 2 and "+dirty" in page
+    assert page.count("no preset · gridworld offline γ=0.95") >= 2 and OTHER_CODE[:12] in page
     assert "pairing error" in page and "0000000000000000" in page
     assert page.index("id='verdict-table'") < page.index("id='not-run'")
