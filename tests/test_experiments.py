@@ -9,11 +9,10 @@ from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf, open_dict
 
-from tdrg.catalog import EXPERIMENTS, STUDIES
+from tdrg.catalog import BEYOND_EXPERIMENTS, EXPERIMENTS, STUDIES
 from tdrg.config import register, to_config
 from tdrg.paper import plan
 from tdrg.report import claims
-from tdrg.report.beyond import BEYOND_EXPERIMENTS
 from tdrg.run.job import run
 from tdrg.train import CONF_DIR
 from tests.test_train_cli import cli, runs_in

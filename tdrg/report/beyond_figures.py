@@ -15,8 +15,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from tdrg.catalog import BEYOND_EXPERIMENTS  # noqa: E402
 from tdrg.report import figures  # noqa: E402
-from tdrg.report.beyond import BEYOND_EXPERIMENTS  # noqa: E402
 from tdrg.report.groups import code_of  # noqa: E402
 from tdrg.report.query import Store  # noqa: E402
 from tdrg.tracking.names import TAG_EXPERIMENT, column  # noqa: E402

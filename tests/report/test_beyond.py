@@ -9,10 +9,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from tdrg.catalog import BEYOND_EXPERIMENTS
 from tdrg.config import register
 from tdrg.report import beyond_figures
 from tdrg.report.__main__ import main as report_main
-from tdrg.report.beyond import BEYOND_EXPERIMENTS
 from tdrg.report.query import Store
 from tdrg.tracking.names import TAG_COMMIT, TAG_EXPERIMENT, column
 from tests.test_experiments import composed
