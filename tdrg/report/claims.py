@@ -57,7 +57,7 @@ FINAL_METRICS = (
     "threshold",
     "probe_pre_terminal_above",
     "probe_terminal_above",
-    # beyond the paper (tdrg/catalog.py, BEYOND_EXPERIMENTS): Baird's weights, the stochastic Grid World
+    # beyond the paper (tdrg/catalog.py): Baird's weights, the stochastic Grid World
     "weight_growth",
     "final_weight_norm",
     "value_error",

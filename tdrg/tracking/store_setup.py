@@ -319,7 +319,10 @@ def rehome(db: Path) -> list[tuple[str, str]]:
     moved = []
     con = sqlite3.connect(db, timeout=30)
     try:
-        rows = con.execute("SELECT experiment_id, artifact_location FROM experiments").fetchall()
+        rows = con.execute(  # deleted ones (the run-key leases among them) hold no artifacts
+            "SELECT experiment_id, artifact_location FROM experiments "
+            "WHERE lifecycle_stage != 'deleted'"
+        ).fetchall()
         for exp_id, location in rows:
             old = _local(location or "")
             new = _foreign(db, old) if old is not None else None

@@ -10,6 +10,7 @@ from mlflow.tracking import MlflowClient
 
 from tdrg.report.__main__ import main as report
 from tdrg.run.job import run
+from tdrg.tracking import store_setup
 from tests.test_mlflow_contract import config, walk
 
 
@@ -51,6 +52,7 @@ def test_artifacts_go_beside_the_store_whatever_the_working_folder(
     assert r.info.artifact_uri.startswith((store / "artifacts").as_uri())
     assert walk(client, r.info.run_id)
     assert not (cwd / "mlruns").exists()
+    assert store_setup.rehome(store / "h.db") == []  # nothing moved: the run-key lease neither
 
 
 def test_a_copy_writes_new_runs_into_its_own_folder(tmp_path: Path) -> None:
