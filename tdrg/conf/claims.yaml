@@ -34,14 +34,21 @@
 # - conjunction: every claim `of` holds (same code version).
 # `failed`: a diverged (FAILED) run is a run that does not meet the condition (fail, the
 # default), one that does (meet: a diverged run learnt no good policy), or left out (exclude).
-# `budget: paper` (or `mid`): the claim's number is set by the training budget (a final loss,
-# TD's V_O and the regimes read from it): runs below paper (mid) scale are shown beside the
-# paper's number as "not comparable", never judged (docs/report.md).
+# Every claim is judged in every group (scale) it applies to; the scale is on the row. A claim
+# has no budget flag: whether a group's scale is the paper's budget is the group's (its scale),
+# and a scale tuned on a claim's quantity lists it under `calibrated:` below (its rows read
+# "calibrated", never reproduced or contradicted: docs/report.md).
+# `all`: the exception bound is the tightest of 0.2 / 0.1 / 0.05 the paper's own count rules out
+# (stats.all_bound: 0.05 for its 80 of 80, 0.2 for 10 of 10 or one example).
 # `select: {stage: second}` keeps continuation runs (tdrg.init_run set), `first` the others.
 # `given:` (rate, all, typical) counts only the method's runs that meet it (diverged runs left
 # out there); `condition` is then what each counted run must show.
 # Every SESOI, tolerance, share and margin was fixed from the paper's words or the quantity's
 # resolution (its reason beside it), never from a verdict it would give.
+calibrated:
+  mid:
+    claims: [td_loss_cartpole, td_vo_cartpole]
+    reason: "conf/preset/offline_cartpole_mid.yaml was chosen on seeds 0-9 by training until TD's final loss and V_O were the paper's kind of number (docs/presets.md): at mid these two rows restate the tuning"
 claims:
   # --- the central thesis: a lower loss and a worse policy, from the same init ----------------
   - id: central_thesis_gridworld
@@ -59,6 +66,7 @@ claims:
     sesoi:
       value: 0.2
       reason: "the paper's 38 of 80 RG bad policies against 0 of 80 TD put RG's policy worse in about 0.475 of pairs (95 % Clopper-Pearson [0.36, 0.59]), its example with the lower loss; a fifth of pairs is the report's exception bound (stats.EXCEPTION_BOUND): below it the thesis would rest on exceptions"
+    paper: {k: 38, n: 80}  # pairs with RG worse (its 38 bad of 80, TD's 0), its loss lower in each (1e-9 vs 1e-5): for --plan
   - id: central_thesis_cartpole
     experiment: td_vs_rg_cartpole
     figure: F8
@@ -148,7 +156,6 @@ claims:
     line: 469
     reading: "Cart Pole: RG has V_pT and V_T above r_s / (1 - gamma) = 7.69 (the paper's bad-regime reading) more often than TD on the same inits (exact McNemar)"
     kind: mcnemar
-    budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     a: rg
     b: td
     condition: "V_pT > threshold and V_T > threshold"  # the paper's reading of the bad regime, not docs/regimes.md's stricter rule
@@ -261,6 +268,17 @@ claims:
     a: td
     b: rg
     rule: all
+  - id: td_unchanged_by_small_noise_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F3
+    quote: "Specifically, in (a), the model learned by TD almost does not change when the perturbation is small, which indicates that the TD method is much more robust in the Grid World environment."
+    line: 172
+    reading: "TD's Grid World reward without noise minus its mean reward at the small alphas (0 < alpha <= 1e-3, below a tenth of the initial weights' sd at the paper's width: quantities.SMALL_ALPHA): mean within ±0.15 of 0 (equivalence)"
+    kind: value
+    metric: robust_small_drop
+    method: td
+    paper: 0.0
+    tol: 0.15  # 5 % of Grid World's return range [-1.99, 1], as for its reward claims
   - id: td_more_robust_cartpole
     experiment: td_vs_rg_cartpole
     figure: F3
@@ -337,7 +355,6 @@ claims:
     line: 217
     reading: "RG's final loss within one decade of 1e-9 (equivalence on log10)"
     kind: value
-    budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
     method: rg
     paper: 1.0e-9
@@ -350,7 +367,6 @@ claims:
     line: 217
     reading: "TD's final loss within one decade of 1e-5 (equivalence on log10)"
     kind: value
-    budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
     method: td
     paper: 1.0e-5
@@ -395,11 +411,86 @@ claims:
     figure: F4
     quote: "TD learns all good policies."
     line: 236
-    reading: "every TD run reaches the goal (exceptions below 0.2)"
+    reading: "every TD run reaches the goal: the exception rate's 95 % upper bound below 0.05, the tightest bound the paper's own 0 misses in 80 rules out (stats.all_bound)"
     kind: all
     method: td
     condition: "goal_reached == 1"
     paper: {k: 80, n: 80}
+  - id: td_values_above_threshold_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    quote: "However, for the TD case in (d), all the non-terminal state values are greatly larger than $-0.2$, which indicates this value function is in a good policy regime."
+    line: 233
+    reading: "most TD runs have every non-terminal state above -0.18, the bad regime's -0.2 plus the regime rule's margin 0.1 |c| (docs/regimes.md)"
+    kind: typical
+    method: td
+    condition: "V_nonterminal_min > -0.18"
+    paper: {k: 1, n: 1}  # the paper's one example (Fig. 4 d)
+  - id: rg_goal_falls_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    quote: "For the RG method, as shown in Figure \\ref{fig:grid world learned policy} (g), the goal state almost monotonically decreases with the training step"
+    line: 235
+    reading: "RG runs with a bad policy: the goal's value over the late half of training below its early-half mean, run by run (median change < 0; SESOI 0.1)"
+    kind: trend
+    metric: V_goal_trend
+    method: rg
+    condition: "goal_reached == 0"
+    direction: decreasing
+    sesoi:
+      value: 0.1
+      reason: "the paper's goal value falls from its initial value (about 0) to -1.26; a fall of less than 0.1, under a tenth of that, would not read as 'decreases' in Fig. 4 (g)"
+  - id: rg_goal_lowest_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    quote: "the goal state almost monotonically decreases with the training step and achieves -1.26, the lowest value among all state values."
+    line: 235
+    reading: "most RG runs with a bad policy end with the goal the lowest-valued state"
+    kind: typical
+    method: rg
+    given: "goal_reached == 0"
+    condition: "goal_lowest == 1"
+    paper: {k: 1, n: 1}  # the paper's one example (Fig. 4 g)
+  - id: td_values_rise_early_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    quote: "On the contrary, for the TD method, as shown in Figure \\ref{fig:grid world learned policy} (h), all state value functions increase with the training step initially."
+    line: 235
+    reading: "most TD runs: every state's value at the first logged point past a tenth of training above its first logged value"
+    kind: typical
+    method: td
+    condition: "V_all_rise_early == 1"
+    paper: {k: 1, n: 1}  # the paper's one example (Fig. 4 h)
+  - id: td_small_loss_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    quote: "Both TD and RG can achieve small losses, however, we empirically find that the RG method is more likely to learn a policy in a bad regime."
+    line: 64
+    reading: "the thesis's precondition, TD's half: every TD run's final loss below 1e-4, one decade above the paper's TD loss of about 1e-5 (the report's 'around' tolerance)"
+    kind: all
+    method: td
+    condition: "final_loss < 1e-4"
+    failed: fail  # a diverged run reached no small loss
+    paper: {k: 1, n: 1}  # stated in general: the exception bound 0.2
+  - id: rg_small_loss_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    quote: "Both TD and RG can achieve small losses, however, we empirically find that the RG method is more likely to learn a policy in a bad regime."
+    line: 64
+    reading: "the thesis's precondition, RG's half: every RG run's final loss below 1e-4, as for TD"
+    kind: all
+    method: rg
+    condition: "final_loss < 1e-4"
+    failed: fail
+    paper: {k: 1, n: 1}
+  - id: thesis_precondition_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F4
+    quote: "Both TD and RG can achieve small losses"
+    line: 64
+    reading: "td_small_loss_gridworld and rg_small_loss_gridworld both reproduced at one code version"
+    kind: conjunction
+    of: [td_small_loss_gridworld, rg_small_loss_gridworld]
   # --- Fig. 5: gamma 0.85 ------------------------------------------------------------------
   - id: rg_at_threshold_gamma085
     experiment: gridworld_gamma085
@@ -516,7 +607,6 @@ claims:
     line: 469
     reading: "every TD run in the good regime by the report's regime rule (docs/regimes.md; exceptions below 0.2)"
     kind: all
-    budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     method: td
     condition: "regime_bad == 0"
     paper: {k: 10, n: 10}
@@ -527,7 +617,6 @@ claims:
     line: 469
     reading: "every TD model's V_pT within ±5 of -30 (exceptions below 0.2)"
     kind: all
-    budget: mid  # set by the training budget: -28 at quick (loss 1.5), -62 at mid (loss 0.19), seeds 10-23
     method: td
     condition: "V_pT > -35 and V_pT < -25"  # "around -30" printed to the nearest ten; ±5 rounds to it
     paper: {k: 10, n: 10}
@@ -548,7 +637,6 @@ claims:
     line: 469
     reading: "every TD model's V_O within ±1 of 7 (exceptions below 0.2)"
     kind: all
-    budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     method: td
     condition: "V_O > 6 and V_O < 8"  # Fig. 10 calls 6 to 7 "around 6 and 7": one unit
     paper: {k: 10, n: 10}
@@ -559,7 +647,6 @@ claims:
     line: 491
     reading: "TD's final loss: the runs' mean of log10 within a factor of 2 of 0.138 (equivalence)"
     kind: value
-    budget: mid  # set by the training budget: judged at mid or paper scale (mid Cart Pole trains TD to the paper's loss)
     metric: final_loss
     method: td
     paper: 0.138
@@ -572,7 +659,6 @@ claims:
     line: 491
     reading: "RG's final loss: the runs' mean of log10 within a factor of 2 of 0.017 (equivalence)"
     kind: value
-    budget: paper  # set by the training budget: judged at paper scale only
     metric: final_loss
     method: rg
     paper: 0.017
@@ -607,7 +693,6 @@ claims:
     line: 523
     reading: "TD's V_O (mean over runs) within ±1 of 4, what the paper observed at its budget (the regime's definition says 5)"
     kind: value
-    budget: paper  # set by the training budget: judged at paper scale only
     metric: V_O
     method: td
     paper: 4.0
@@ -640,7 +725,6 @@ claims:
     line: 553
     reading: "every online TD run's V_O in (5.5, 7.5) (exceptions below 0.2)"
     kind: all
-    budget: paper  # set by the training budget: judged at paper scale only
     method: td
     condition: "V_O > 5.5 and V_O < 7.5"  # "around 6 and 7": within half a unit of [6, 7]
     paper: {k: 20, n: 20}

@@ -75,7 +75,14 @@ def declare_text(args) -> str:
         f"{plan['scale']} scale, {runs} runs on seeds from {plan['seed_base']}, "
         f"{plan['family']} claims in one family (≤ {plan['expected_false_verdicts']} false "
         f"verdicts expected at α = {plan['alpha']}), claims {plan['claims_sha256'][:12]}, "
-        f"code {plan['code_version']}.\nRun it: python -m tdrg.paper --study {args.declare}"
+        f"code {plan['code_version']}."
+        + (
+            f"\nOut of reach at the planned trials (judged, but 80 % power needs more runs): "
+            f"{', '.join(plan['out_of_reach'])}."
+            if plan["out_of_reach"]
+            else ""
+        )
+        + f"\nRun it: python -m tdrg.paper --study {args.declare}"
     )
 
 

@@ -7,13 +7,14 @@ kind or field, a field its kind lacks) is a `ClaimsError` with one line naming t
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from tdrg.config import SCALES  # noqa: F401  (re-exported: claims.SCALES orders the budgets)
+from tdrg.config import SCALES
 
 CLAIMS_FILE = Path(__file__).resolve().parent.parent / "conf" / "claims.yaml"
 KINDS = (
@@ -75,8 +76,11 @@ GRID_QUANTITIES = (
     "V_all_fall",
     "traps_highest",
     "goal_lowest",
+    "V_goal_trend",
+    "V_all_rise_early",
 )
-"""Grid World cell values at the end, from V_s{i} and env.layout (NaN without a map)."""
+"""Grid World cell values at the end, from V_s{i} and env.layout (NaN without a map); the goal's
+late-minus-early change and whether every cell rose over the first tenth of training."""
 QUANTITIES = (
     *FINAL_METRICS,
     # histories: trend (late minus early half; loss on log10), late mean, shape
@@ -87,6 +91,7 @@ QUANTITIES = (
     # robustness curve (step = alpha index): mean over alphas, decrement R(0) - R(alpha>0)
     "robust_mean",
     "robust_decrement",
+    "robust_small_drop",
     *GRID_QUANTITIES,
     # continuation runs: the largest early loss over the higher of the parent's and own level
     "loss_max_early",
@@ -95,9 +100,6 @@ QUANTITIES = (
     "loss_spike_ratio",
 )
 """Per-run quantities a claim may name (computed by the report from the store)."""
-BUDGETS = ("", "mid", "paper")
-"""A claim's `budget`: "" (judged at any scale), "mid" (at mid or paper scale) or "paper" (at
-paper scale only)."""
 FAILED_RULES = ("fail", "meet", "exclude")
 """What a diverged (FAILED) run is to a count claim: a run that fails its condition, one that
 meets it (a bad outcome: it learnt no good policy), or one left
@@ -129,9 +131,6 @@ class Claim:
     log_tol: float | None = None
     margin: float | None = None
     failed: str = "fail"
-    budget: str = ""
-    """The smallest scale whose runs can judge the claim ("" any, "mid", "paper"): the number
-    depends on the training budget; runs below it are shown, not judged ("not comparable")."""
     of: tuple[str, ...] = ()
     select: dict[str, str] = field(default_factory=dict)
     sesoi: dict[str, Any] | None = None
@@ -179,7 +178,39 @@ def load(path: Path | None = None) -> list[Claim]:
             check(c, set(ids))
         except ValueError as e:
             raise ClaimsError(f"{path}: {e}") from None
+    for scale, cal in calibrated(path).items():
+        if missing := sorted(set(cal) - set(ids)):
+            raise ClaimsError(f"{path}: calibrated.{scale}: unknown claim {missing[0]}")
     return claims
+
+
+def file_hash(path: Path | None = None) -> str:
+    """The sha256 of the claims file's bytes: a plan records the claims it was judged by."""
+    return hashlib.sha256((path or CLAIMS_FILE).read_bytes()).hexdigest()
+
+
+def calibrated(path: Path | None = None) -> dict[str, tuple[str, ...]]:
+    """{scale: the claims whose quantity that scale was tuned on} (the file's `calibrated:`):
+    a row of those claims at that scale is labelled "calibrated", never "reproduced"."""
+    path = path or CLAIMS_FILE
+    raw = _read(path) or {}
+    out: dict[str, tuple[str, ...]] = {}
+    for scale, entry in (raw.get("calibrated") or {}).items():
+        ok = isinstance(entry, dict) and set(entry) == {"claims", "reason"}
+        if scale not in SCALES or not ok or not str(entry["reason"]).strip():
+            raise ClaimsError(f"{path}: calibrated.{scale}: a scale with `claims` and `reason`")
+        out[scale] = tuple(entry["claims"])
+    return out
+
+
+def from_plan(row: dict[str, Any]) -> Claim:
+    """A claim as a study's plan stored it (tdrg/report/study.py), checked like the file's."""
+    known = {k: v for k, v in row.items() if k in FIELDS}
+    c = Claim(
+        **{**known, "of": tuple(known.get("of", ())), "events": tuple(known.get("events", ()))}
+    )
+    check(c)
+    return c
 
 
 def _read(path: Path) -> Any:
@@ -235,7 +266,6 @@ def check(c: Claim, ids: set[str] | None = None) -> None:
     )
     _need(c, c.scale in ("", "log10"), f"scale {c.scale!r}")
     _need(c, c.failed in FAILED_RULES, f"failed {c.failed!r} is not one of {FAILED_RULES}")
-    _need(c, c.budget in BUDGETS, f"budget {c.budget!r} is not one of {BUDGETS}")
     _check_methods(c)
     _check_counts(c)
     _check_value(c)
@@ -318,6 +348,9 @@ def _check_counts(c: Claim) -> None:
     if c.kind in ("mcnemar", "rate", "all", "typical"):
         _need(c, bool(c.condition), f"a {c.kind} claim needs a condition")
     _need(c, not c.given or c.kind in ("rate", "all", "typical"), "only count claims take given")
+    if c.kind == "joint" and c.paper is not None:
+        ok = isinstance(c.paper, dict) and 0 <= c.paper.get("k", -1) <= c.paper.get("n", -1)
+        _need(c, ok, "a joint claim's paper share of pairs is {k, n}")
     if c.kind in ("rate", "all", "typical"):
         _need(
             c,

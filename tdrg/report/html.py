@@ -27,7 +27,8 @@ CSS = "\n".join(
         ".reproduced{background:#d8f3dc}",
         ".contradicted{background:#ffd6d6}",
         ".inconclusive{background:#fff3c4}",
-        ".notcomparable{background:#e6e6e6}",
+        ".calibrated{background:#e6e6e6}",
+        ".headline{font-size:1.1em}",
         ".notrun{background:#eee;color:#666}",
         ".v{font-weight:600;white-space:nowrap}",
         ".why{color:#6a4b00}",
@@ -195,8 +196,13 @@ def page(
     judged = [v for v in verdicts if v.verdict != stats.NOT_RUN]
     not_run = [v for v in verdicts if v.verdict == stats.NOT_RUN]
     out = _head(meta, tally(verdicts), left_out, groups, sum((families or {}).values()))
+    out[-1:-1] = headline(judged)
     runs_of = {g.key: g.runs for g in groups}
-    out += [_row(v, e, runs_of.get(getattr(v, "group_key", ""))) for v in judged]
+    for name in sections(judged):
+        rows = [v for v in judged if v.study == name]
+        title = f"confirmatory study {name}" if name else "exploratory groups"
+        out.append(f"<tr class='section'><th colspan='6'>{e(title)}: {len(rows)} rows</th></tr>")
+        out += [_row(v, e, runs_of.get(getattr(v, "group_key", ""))) for v in rows]
     out.append("</tbody></table>")
     out += _groups(groups, families or {}, summaries or {}, group_figs or {})
     out.append("<h2 id='figures'>Figures</h2>")
@@ -211,14 +217,40 @@ def page(
     return "\n".join(out)
 
 
+def sections(judged) -> list[str]:
+    """The verdict table's sections: each confirmatory study (by name), then "" (exploratory)."""
+    studies = sorted({v.study for v in judged if v.study})
+    return [*studies, ""] if any(not v.study for v in judged) else studies
+
+
+def headline(judged) -> list[str]:
+    """The page's answer first: each confirmatory study's tally, judged as its plan said, then
+    the exploratory groups' tally apart (never added to a study's)."""
+    e = html.escape
+    out = []
+    for name in sections(judged):
+        rows = [v for v in judged if v.study == name]
+        what = (
+            f"Confirmatory study <b>{e(name)}</b> (declared before its runs, judged by its plan's "
+            "claims, its own Holm family)"
+            if name
+            else "Exploratory groups (any other runs: not a study; their own Holm family)"
+        )
+        counts = "".join(
+            f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in tally(rows).items()
+        )
+        out.append(f"<p class='headline'>{what}: {counts}</p>")
+    return out
+
+
 def family_line(m: int) -> str:
-    """The page's sentence on the report's one Holm family of m tests."""
+    """The page's sentence on the report's Holm families, m tests in all."""
     return (
-        f"One family: Holm's correction over all {m} tests of this report (each judged row's "
-        "test for the claim and its test against it, every group), so P(any false verdict, "
-        "reproduced or contradicted) ≤ 0.05 whatever the dependence between tests; expected "
-        "false verdicts if no claim held: at most about 0.05 for independent tests "
-        f"(uncorrected, up to {0.05 * m:.2f})."
+        f"Families: Holm's correction within each confirmatory study and within the exploratory "
+        f"groups, {m} tests in all (each judged row's test for the claim and its test against "
+        "it), so in each family P(any false verdict, reproduced or contradicted) ≤ 0.05 "
+        "whatever the dependence between tests; expected false verdicts if no claim held: at "
+        f"most about 0.05 per family (uncorrected, up to {0.05 * m:.2f})."
     )
 
 
@@ -241,10 +273,10 @@ def _head(meta: dict, counts: dict[str, int], left_out, groups, m: int = 0) -> l
         "<p class='meta'>One row per claim of <code>tdrg/conf/claims.yaml</code> and group of runs "
         "whose config is the claim's experiment (one code version, one config; no statistic "
         "mixes groups). Reproduced and contradicted each need a test at 5 % after Holm. "
-        "Quick-scale rows judge quick-scale runs against the "
-        "paper's numbers, except a number the training budget sets: below its scale (mid or "
-        "paper) it is shown, not judged. Rules: docs/report.md. Value strips: runs (red), "
-        "band (green), the paper's value (black).</p>",
+        "Every claim is judged at every scale it has runs of; the row's group names its scale "
+        "(only paper scale trains at the paper's budget). A claim the group's scale was tuned "
+        "on reads calibrated, with what its test would say. Rules: docs/report.md. Value "
+        "strips: runs (red), band (green), the paper's value (black).</p>",
         f"<p class='meta family'>{e(family_line(m))}</p>",
         HEAD.format(id="id='verdict-table'"),
     ]

@@ -78,10 +78,12 @@ def rate_need(pk: int, pn: int, p: float, basis: str) -> Need:
     return Need(n, stats.CODE[code], basis)
 
 
-def all_need(rate: float, basis: str) -> Need:
-    code = stats.REP if rate < stats.EXCEPTION_BOUND else stats.CON
+def all_need(rate: float, basis: str, bound: float = stats.EXCEPTION_BOUND) -> Need:
+    code = stats.REP if rate < bound else stats.CON
     return Need(
-        _exact(lambda e, n: stats.all_codes(e, n)["code"], rate, code, 1), stats.CODE[code], basis
+        _exact(lambda e, n: stats.all_codes(e, n, bound)["code"], rate, code, 1),
+        stats.CODE[code],
+        basis,
     )
 
 
@@ -119,6 +121,9 @@ def _joint_need(c: Claim, nums: dict, n_ours: int) -> Need:
     """A joint claim: its count of pairs against the SESOI share."""
     if n_ours and "k" in nums:
         return typical_need(nums["k"] / n_ours, "our share of pairs", c.sesoi_value)
+    if isinstance(c.paper, dict) and c.paper.get("n"):
+        share = c.paper["k"] / c.paper["n"]
+        return typical_need(share, f"the paper's share of pairs, {share:.3f}", c.sesoi_value)
     return Need(None, stats.INCONCLUSIVE, "the paper gives no share of pairs")
 
 
@@ -206,9 +211,10 @@ def _rate_need(c: Claim, nums: dict, n_ours: int) -> Need:
 
 
 def _all_need(c: Claim, nums: dict, n_ours: int) -> Need:
+    bound = stats.all_bound(c.paper["n"]) if isinstance(c.paper, dict) else stats.EXCEPTION_BOUND
     if n_ours:
-        return all_need(nums["e"] / n_ours, "our exception rate")
-    return all_need(0.0, "the paper's (no exception)")
+        return all_need(nums["e"] / n_ours, "our exception rate", bound)
+    return all_need(0.0, "the paper's (no exception)", bound)
 
 
 def _typical_need(c: Claim, nums: dict, n_ours: int) -> Need:

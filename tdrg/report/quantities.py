@@ -133,13 +133,23 @@ def _robust_quantities(store: Store, r: pd.Series) -> dict[str, float]:
     dec = math.nan
     if curve.size > 1 and al[0] == 0:
         dec = float(np.mean(curve[0] - curve[1:]))
+    small = [j for j, a in enumerate(al) if 0 < a <= SMALL_ALPHA]
+    drop = math.nan
+    if small and al and al[0] == 0 and curve.size:
+        drop = float(curve[0] - np.mean(curve[small]))
     out = {
         "robust_mean": float(np.mean(curve)) if curve.size else math.nan,
         "robust_decrement": dec,
+        "robust_small_drop": drop,
     }
     out.update({f"{NOISY}{j}": float(curve[j]) for j, a in enumerate(al) if a > 0})
     return out
 
+
+SMALL_ALPHA = 1e-3
+"""A "small" perturbation: alpha at most 1e-3, below a tenth of the initial weights' standard
+deviation at the paper's width (uniform ±1/sqrt(1024): sd 0.018); `robust_small_drop` is
+R(0) minus the mean reward under noise at those alphas."""
 
 NOISY = "robust_at_"
 """Prefix of the per-alpha rewards under noise, `robust_at_<index into eval.alphas>`, alpha > 0
@@ -154,7 +164,7 @@ def noisy_columns(q: pd.DataFrame) -> list[str]:
 
 def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:
     """The Grid World quantities from the final cell values (and their history)."""
-    _, vals = value_history(store, rid, lay)
+    steps, vals = value_history(store, rid, lay)
     if not len(vals):
         return {}
     nonterminal, traps, goals = list(lay.nonterminal), list(lay.traps), list(lay.goals)
@@ -174,7 +184,22 @@ def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:
     q["goal_lowest"] = float(np.argmin(v) in goals)
     e, late = halves(vals[:, nonterminal].mean(axis=1))
     q["V_nonterminal_mean_trend"] = late - e
+    e, late = halves(vals[:, goals].mean(axis=1))
+    q["V_goal_trend"] = late - e
+    q["V_all_rise_early"] = rise_early(steps, vals)
     return q
+
+
+def rise_early(steps: np.ndarray, vals: np.ndarray) -> float:
+    """1 if every cell's value at the first point past a tenth of training is above its first
+    value (the paper's "all state value functions increase with the training step initially"),
+    0 if not, NaN with fewer than two points before the end."""
+    if len(steps) < 3:
+        return math.nan
+    cut = steps[0] + 0.1 * (steps[-1] - steps[0])
+    j = int(np.searchsorted(steps, cut))
+    j = min(max(j, 1), len(steps) - 1)
+    return float(np.all(vals[j] > vals[0]))
 
 
 def rises_late(steps: np.ndarray, loss: np.ndarray) -> float:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from tdrg.tracking import studies
 from tdrg.tracking.names import (
     OLD_TAGS,
     TAG_COMMIT,
@@ -20,6 +21,7 @@ from tdrg.tracking.names import (
     TAG_METHOD,
     TAG_SCALE,
     TAG_SETTING,
+    TAG_STUDY,
     TAG_SWEEP,
     column,
     legacy_metric,
@@ -47,6 +49,8 @@ class Store:
     """One row per run: run_id, status, params.*, tags.*, metrics.* (final values)."""
     histories: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = field(default_factory=dict)
     """run_id -> metric key -> (steps, values), finished runs only."""
+    plans: dict[str, dict] = field(default_factory=dict)
+    """study name -> its declared plan (tdrg/report/study.py), for every study the runs name."""
 
     def history(self, run_id: str, key: str) -> tuple[np.ndarray, np.ndarray]:
         empty = (np.zeros(0, dtype=np.int64), np.zeros(0))
@@ -147,6 +151,7 @@ def load(
         keys = {r: list(client.get_run(r).data.metrics) for r in done}
         store.histories = histories_api(client, done, lambda r: keys[r])
     _robustness_tables(client, store, done)
+    store.plans = _plans(client, runs)
     return store
 
 
@@ -169,6 +174,18 @@ def legacy_columns(runs: pd.DataFrame) -> pd.DataFrame:
         if p is not None:
             runs[column(tag)] = runs[column(tag)].fillna(p) if column(tag) in runs else p
     return runs
+
+
+def _plans(client, runs: pd.DataFrame) -> dict[str, dict]:
+    """The declared plan of every study the runs are tagged with (a study tag without a plan
+    in this store is left out: its runs are then judged as exploratory)."""
+    names = runs.get(column(TAG_STUDY), pd.Series(dtype=object)).dropna()
+    out = {}
+    for name in sorted({n for n in names if isinstance(n, str) and n}):
+        plan = studies.load(client, name)
+        if plan is not None:
+            out[name] = plan
+    return out
 
 
 def _robustness_tables(client, store: Store, done: list[str]) -> None:

@@ -14,15 +14,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-REPRODUCED, CONTRADICTED, INCONCLUSIVE, NOT_RUN, NOT_COMPARABLE = (
+REPRODUCED, CONTRADICTED, INCONCLUSIVE, NOT_RUN, CALIBRATED = (
     "reproduced",
     "contradicted",
     "inconclusive",
     "not run",
-    "not comparable",
+    "calibrated",
 )
-"""NOT_COMPARABLE: a claim on a number the training budget sets (`budget: paper`), on runs
-trained below the paper's budget: shown beside the paper's number, never judged."""
+"""CALIBRATED: a claim whose quantity the group's scale was tuned on (claims.yaml `calibrated:`):
+its test is shown on the row (what it would read) but it is neither reproduced nor
+contradicted, and it is no test of the report's family (the tuning chose its outcome)."""
 REP, INC, CON = 1, 0, -1
 """Verdict codes of the vectorised rules."""
 CODE = {REP: REPRODUCED, INC: INCONCLUSIVE, CON: CONTRADICTED}
@@ -385,6 +386,19 @@ def all_codes(e, n: int, bound: float = EXCEPTION_BOUND) -> dict[str, np.ndarray
     p_con = stats.binom.sf(e - 1, n, bound)
     code = np.where(p_rep < ALPHA, REP, np.where(p_con < ALPHA, CON, INC))
     return {"code": code, "p_rep": p_rep, "p_con": p_con}
+
+
+ALL_BOUNDS = (0.2, 0.1, 0.05)
+"""The exception bounds an `all` claim may carry, loosest first (EXCEPTION_BOUND the default)."""
+
+
+def all_bound(paper_n: int) -> float:
+    """An `all` claim's exception bound: the tightest of ALL_BOUNDS that the paper's own count
+    (0 exceptions of paper_n) rules out at 5 % (P(0 of n | bound) < ALPHA); EXCEPTION_BOUND
+    where it rules out none of them (its one example, or 10 of 10). The paper's 80 of 80 gives
+    0.05 (0.95^80 = 0.017): a method failing one run in ten would have shown there."""
+    ruled_out = [b for b in ALL_BOUNDS if (1 - b) ** paper_n < ALPHA]
+    return min(ruled_out) if ruled_out else EXCEPTION_BOUND
 
 
 def upper_bound(k: int, n: int, level: float = LEVEL) -> float:

@@ -12,7 +12,6 @@ exist on its seeds (no plan after the data), and when the study's name is taken.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import time
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ ALPHA = 0.05
 
 def claims_hash(path: Path | None = None) -> str:
     """The sha256 of the claims file's bytes: a plan records the claims it was judged by."""
-    return hashlib.sha256((path or claims_mod.CLAIMS_FILE).read_bytes()).hexdigest()
+    return claims_mod.file_hash(path)
 
 
 def build_plan(name: str, scale: str, experiments: list[str], seed_base: int) -> dict[str, Any]:
@@ -54,13 +53,19 @@ def build_plan(name: str, scale: str, experiments: list[str], seed_base: int) ->
             }
         )
     judged = [c for c in claims_mod.load() if c.experiment in experiments]
+    trials = {r["experiment"]: r["trials"] for r in runs}
     rows = []
     for c in judged:
         need = power.need(c)
+        n = None if need is None else need.n
+        no_effect = need is None or (n is None and "no " in need.basis)
+        reachable = None if no_effect else (n is not None and n <= trials[c.experiment])
         rows.append(
             {
                 **{k: v for k, v in dataclasses.asdict(c).items() if v not in ("", None, (), {})},
-                "runs_needed": None if need is None else need.n,
+                "runs_needed": n,
+                "power_basis": "" if need is None else need.basis,
+                "reachable": reachable,
             }
         )
     return {
@@ -72,9 +77,12 @@ def build_plan(name: str, scale: str, experiments: list[str], seed_base: int) ->
         "seed_base": seed_base,
         "experiments": runs,
         "claims": rows,
-        "family": len(rows),
+        "family": sum(1 for r in rows if r["kind"] != "conjunction"),
+        "out_of_reach": [r["id"] for r in rows if r["reachable"] is False],
         "alpha": ALPHA,
-        "expected_false_verdicts": round(ALPHA * len(rows), 3),
+        "expected_false_verdicts": round(
+            ALPHA * sum(1 for r in rows if r["kind"] != "conjunction"), 3
+        ),
     }
 
 

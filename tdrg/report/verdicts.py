@@ -19,7 +19,7 @@ from tdrg.report import groups as groups_mod
 from tdrg.report import power, quantities, stats
 from tdrg.report.power import command
 from tdrg.report.query import Store
-from tdrg.report.stats import CONTRADICTED, INCONCLUSIVE, NOT_COMPARABLE, NOT_RUN, REPRODUCED
+from tdrg.report.stats import CALIBRATED, CONTRADICTED, INCONCLUSIVE, NOT_RUN, REPRODUCED
 from tdrg.tracking.names import TAG_METHOD, column
 
 __all__ = [
@@ -27,7 +27,7 @@ __all__ = [
     "CONTRADICTED",
     "INCONCLUSIVE",
     "NOT_RUN",
-    "NOT_COMPARABLE",
+    "CALIBRATED",
     "Verdict",
     "all_verdicts",
     "tally",
@@ -67,6 +67,10 @@ class Verdict:
     """A conditioned value claim: (runs that meet the condition, the method's runs)."""
     scale: str = "quick"
     """The group's training scale (the scale a "needs N trials" command runs at)."""
+    study: str = ""
+    """The confirmatory study whose planned runs the group holds ("" for exploratory rows)."""
+    would: str = ""
+    """A calibrated row: the verdict its test would give (shown, never tallied)."""
 
 
 def fmt(x) -> str:
@@ -453,12 +457,18 @@ def _rate(r: _Row) -> stats.Decision:
 def _all(r: _Row) -> stats.Decision:
     """Every run meets the condition: bounds on the exception rate."""
     k, n_all = _count(r)
-    d = stats.all_or_none(n_all - k, n_all)
+    bound = stats.all_bound(r.c.paper["n"])
+    d = stats.all_or_none(n_all - k, n_all, bound)
     n = d.numbers
     r.v.ours = (
         f"{k}/{n_all} meet it; {n_all - k} exceptions, one-sided 95% bounds on the "
         f"exception rate [{fmt(n.get('lower'))}, {fmt(n.get('upper'))}] "
-        f"(rule: < {stats.EXCEPTION_BOUND})"
+        f"(rule: < {bound}, the tightest the paper's {r.c.paper['n']} of {r.c.paper['n']} "
+        "rules out)"
+        if bound != stats.EXCEPTION_BOUND
+        else f"{k}/{n_all} meet it; {n_all - k} exceptions, one-sided 95% bounds on the "
+        f"exception rate [{fmt(n.get('lower'))}, {fmt(n.get('upper'))}] "
+        f"(rule: < {bound})"
     )
     _condition_note(r)
     return d
@@ -492,37 +502,35 @@ RULES = {
 """The rule of each judged claim kind (a conjunction combines its parts: `conjunctions`)."""
 
 
-def judge(c: claims_mod.Claim, g: groups_mod.Group, q: pd.DataFrame, store: Store) -> Verdict:
-    """The claim's rule over the group's runs (q: the per-run quantities, indexed by run_id)."""
+def judge(
+    c: claims_mod.Claim,
+    g: groups_mod.Group,
+    q: pd.DataFrame,
+    store: Store,
+    calibrated: dict[str, tuple[str, ...]] | None = None,
+) -> Verdict:
+    """The claim's rule over the group's runs (q: the per-run quantities, indexed by run_id).
+    Every claim is judged at every scale; a claim the group's scale was tuned on reads
+    "calibrated", with what its test would say."""
     runs = select(g.runs, c)
     div = set(runs.loc[groups_mod.diverged(runs), "run_id"])
     ver, *aliases = versions(g)
     v = Verdict(c, g.label, INCONCLUSIVE, "", _paper(c), group_key=g.key, version=ver)
     v.aliases = tuple(aliases)
     v.scale = g.fields.get("scale", "quick")
+    v.study = g.fields.get("study", "")
     row = _Row(c, runs, q, div, v, _not_counted(g))
     d = RULES[c.kind](row)
     v.decision = d
     v.verdict, v.reason = d.verdict, d.reason
-    if not comparable(c, g):
-        v.verdict = NOT_COMPARABLE
-        at = "paper scale only" if c.budget == "paper" else f"{c.budget} or paper scale"
+    if c.id in (calibrated or {}).get(v.scale, ()):
+        v.would, v.verdict = d.verdict, CALIBRATED
         v.reason = (
-            f"at {g.fields['scale']} scale: the number depends on the training budget, and "
-            f"{g.fields['scale']} scale trains less than the paper (judged at {at})"
+            f"{v.scale} scale was tuned on this quantity (claims.yaml `calibrated:`): its test "
+            f"would read {d.verdict}, which the tuning chose; not a test of the paper"
         )
     v.excluded = "; ".join(e for e in row.excl if not e.startswith("0 ")) or "none"
     return v
-
-
-def comparable(c: claims_mod.Claim, g: groups_mod.Group) -> bool:
-    """Can this group's runs judge the claim? Not when the claim's number is set by the
-    training budget (`budget: mid` or `paper`) and the group trained below that scale."""
-    if not c.budget:
-        return True
-    order = claims_mod.SCALES
-    scale = g.fields.get("scale")
-    return scale in order and order.index(scale) >= order.index(c.budget)
 
 
 def _fails(c, rid: str, div: set[str], hold: pd.Series) -> bool | None:
@@ -556,14 +564,31 @@ def versions(g: groups_mod.Group) -> tuple[str, ...]:
     return (f"{head} · seed base {base}",)
 
 
+EXPLORATORY = "exploratory"
+"""The family of every row outside a confirmatory study."""
+
+
+def family_of(v: Verdict) -> str:
+    """A row's Holm family: its confirmatory study's name, else EXPLORATORY."""
+    return v.study or EXPLORATORY
+
+
 def apply_holm(vs: list[Verdict]) -> dict[str, int]:
-    """Holm over one family: every test of the report, the test for and the test against each
-    judged row of every group (conjunctions combine their parts and add none). A verdict stands
-    only when its adjusted p is below 5 %. Returns the family's tests per group."""
+    """Holm over each family (a confirmatory study's rows; every other row): the test for
+    and the test against each judged row of every group in it (conjunctions combine their
+    parts and add none; calibrated rows test nothing). A verdict stands only when its adjusted
+    p is below 5 %. Returns the family's tests per group."""
+    fam: dict[str, int] = {}
+    for name in sorted({family_of(v) for v in vs}):
+        fam.update(_holm_family([v for v in vs if family_of(v) == name]))
+    return fam
+
+
+def _holm_family(vs: list[Verdict]) -> dict[str, int]:
     rows = [
         v
         for v in vs
-        if v.decision is not None and v.claim.kind != "conjunction" and v.verdict != NOT_COMPARABLE
+        if v.decision is not None and v.claim.kind != "conjunction" and v.verdict != CALIBRATED
     ]
     p = [x for r in rows for x in (r.decision.p_reproduce, r.decision.p_contradict)]
     adj = stats.holm(p)
@@ -595,7 +620,7 @@ def _after_holm(r: Verdict, size: int) -> None:
         new = INCONCLUSIVE
     if new != r.verdict:
         r.reason = (
-            f"{r.verdict} alone (p={fmt(raw)}) but not after Holm over the report's "
+            f"{r.verdict} alone (p={fmt(raw)}) but not after Holm over its family's "
             f"{size} tests (adjusted p={fmt(a)})"
             + (": the test for it stands" if new == REPRODUCED else "")
         )
@@ -615,13 +640,14 @@ def conjunctions(c: claims_mod.Claim, vs: list[Verdict]) -> list[Verdict]:
         rows = {i: [v for v in r if ver == v.version or ver in v.aliases] for i, r in parts.items()}
         missing = [i for i, r in rows.items() if len(r) != 1]
         v = Verdict(c, ver, INCONCLUSIVE, "", _paper(c), version=ver, group_key=f"conj:{ver}")
+        v.study = next((r[0].study for r in rows.values() if len(r) == 1), "")
         if missing:
             v.ours = "; ".join(f"{i}: {len(rows[i])} judged groups" for i in missing)
             v.reason = f"each part needs exactly one judged group at this version ({missing[0]})"
-        elif off := [i for i in c.of if rows[i][0].verdict == NOT_COMPARABLE]:
-            v.verdict = NOT_COMPARABLE
+        elif off := [i for i in c.of if rows[i][0].verdict == CALIBRATED]:
+            v.verdict = CALIBRATED
             v.ours = "; ".join(f"{i}: {rows[i][0].verdict}" for i in c.of)
-            v.reason = f"a part is not comparable at this scale ({', '.join(off)})"
+            v.reason = f"a part is calibrated at this scale ({', '.join(off)})"
         else:
             ds = []
             for i in c.of:
@@ -643,12 +669,17 @@ def all_verdicts(
     store: Store, claim_list=None, grs: list[groups_mod.Group] | None = None
 ) -> tuple[list[Verdict], dict[str, pd.DataFrame], list[groups_mod.Group], dict[str, int]]:
     """Every claim's verdict per group that it applies to (and a "not run" row where none),
-    the per-run quantities of each group, the groups, and the tests each group adds to the
-    report's one Holm family."""
+    the per-run quantities of each group, the groups, and the tests each group adds to its
+    Holm family. A confirmatory study's groups are judged by the claims its plan stored."""
     claim_list = claim_list if claim_list is not None else claims_mod.load()
+    cal = claims_mod.calibrated()
     grs = grs if grs is not None else groups_mod.groups(store)
     qs = {g.key: quantities.per_run(store, g.runs).set_index("run_id") for g in grs}
-    out = [v for c in claim_list if c.kind != "conjunction" for v in _judged(c, grs, qs, store)]
+    free = [g for g in grs if not _plan(store, g)]
+    out = [v for c in claim_list if c.kind != "conjunction" for v in _judged(c, free, qs, store)]
+    for g in grs:
+        if plan := _plan(store, g):
+            out += _study_rows(plan, g, qs[g.key], store, cal)
     fam = apply_holm(out)
     for v in out:
         if v.verdict == INCONCLUSIVE:
@@ -658,8 +689,37 @@ def all_verdicts(
             rows = conjunctions(c, out)
             out.extend(rows if rows else [not_run(c)])
     order = {c.id: i for i, c in enumerate(claim_list)}
-    out.sort(key=lambda v: order[v.claim.id])
+    out.sort(key=lambda v: (v.study == "", order.get(v.claim.id, len(order))))
     return out, qs, grs, fam
+
+
+def _plan(store: Store, g: groups_mod.Group) -> dict | None:
+    """The declared plan of the study whose runs the group holds (None: exploratory)."""
+    return store.plans.get(g.fields.get("study", "")) if g.fields.get("study") else None
+
+
+def _study_rows(
+    plan: dict, g: groups_mod.Group, q: pd.DataFrame, store: Store, cal: dict
+) -> list[Verdict]:
+    """The study group's rows, one per claim its plan stored for the group's experiments,
+    judged by the claim as planned; every row says so when the claims file has changed since."""
+    now = {c.id: c for c in claims_mod.load()}
+    changed = plan.get("claims_sha256") != claims_mod.file_hash()
+    rows = []
+    for stored in plan["claims"]:
+        c = claims_mod.from_plan(stored)
+        if c.kind == "conjunction" or c.experiment not in g.experiments:
+            continue
+        if select(g.runs, c).empty:
+            continue
+        v = judge(c, g, q, store, cal)
+        if changed:
+            edited = now.get(c.id) != c
+            v.excluded += "; claims.yaml changed after the plan" + (
+                " (this claim too: judged as planned)" if edited else ""
+            )
+        rows.append(v)
+    return rows
 
 
 def _judged(
@@ -667,8 +727,9 @@ def _judged(
 ) -> list[Verdict]:
     """The claim's row in every group of its experiment that has runs it selects; else one
     "not run" row."""
+    cal = claims_mod.calibrated()
     rows = [
-        judge(c, g, qs[g.key], store)
+        judge(c, g, qs[g.key], store, cal)
         for g in grs
         if c.experiment in g.experiments and not select(g.runs, c).empty
     ]

@@ -115,10 +115,6 @@ def test_a_two_trial_store_decides_nothing_and_says_why(store, tmp_path):
     judged = [v for v in vs if v.verdict != verdicts.NOT_RUN]
     assert judged, "no claim was judged"
     for v in judged:
-        if v.claim.budget:  # quick-scale runs: shown beside the paper, not judged
-            assert v.verdict == verdicts.NOT_COMPARABLE and v.ours, (v.claim.id, v.verdict)
-            assert v.reason.startswith("at quick scale"), v.reason
-            continue
         assert v.verdict == verdicts.INCONCLUSIVE, (v.claim.id, v.verdict, v.ours)
         assert v.reason, v.claim.id
         if v.claim.kind != "conjunction":

@@ -56,16 +56,44 @@ def test_holm_is_one_family_over_both_directions_of_every_group():
     assert fam == {"g1": 4, "g2": 2} and verdicts.family_size(fam) == 6
     assert rows[0].verdict == stats.REPRODUCED and rows[0].p_holm_rep == pytest.approx(0.006)
     assert rows[1].verdict == stats.INCONCLUSIVE and rows[1].p_holm_rep == pytest.approx(0.1)
-    assert "reproduced alone (p=0.02) but not after Holm over the report's 6 tests" in (
+    assert "reproduced alone (p=0.02) but not after Holm over its family's 6 tests" in (
         rows[1].reason
     )
     assert rows[2].verdict == stats.INCONCLUSIVE and rows[2].p_holm == pytest.approx(0.16)
     assert "contradicted alone (p=0.04)" in rows[2].reason
 
 
+def test_a_study_is_its_own_holm_family():
+    """A confirmatory study's rows and the exploratory rows are two families: the same p-values
+    judged in one family of 4 and one of 2 (not one of 6)."""
+    c = claims.load()[2]
+    rows = []
+    for key, study, p_rep in (("g1", "s1", 0.001), ("g1", "s1", 0.02), ("g2", "", 0.02)):
+        d = stats.Decision(stats.REPRODUCED, p_reproduce=p_rep, p_contradict=0.9)
+        v = verdicts.Verdict(c, key, stats.REPRODUCED, "", "", group_key=key, decision=d)
+        v.study = study
+        rows.append(v)
+    fam = verdicts.apply_holm(rows)
+    assert fam == {"g1": 4, "g2": 2}
+    assert rows[1].p_holm_rep == pytest.approx(0.06)  # 3 x 0.02 in the study's 4 tests
+    assert rows[2].p_holm_rep == pytest.approx(0.04) and rows[2].verdict == stats.REPRODUCED
+
+
+def test_an_all_claims_bound_is_the_tightest_the_papers_count_rules_out():
+    """Issue 32 finding 6: "TD learns all good policies" (0 of 80) was reproduced with 12
+    failures in 100 at the bound 0.2; the paper's own 80 of 80 rules out 0.05, which 88 of
+    100 does not reach (and 0 of 80 does)."""
+    assert [stats.all_bound(n) for n in (1, 10, 20, 29, 58, 59, 80)] == [
+        0.2, 0.2, 0.2, 0.1, 0.1, 0.05, 0.05,
+    ]  # fmt: skip
+    assert stats.all_or_none(12, 100, 0.2).verdict == stats.REPRODUCED  # the old rule
+    assert stats.all_or_none(12, 100, stats.all_bound(80)).verdict != stats.REPRODUCED
+    assert stats.all_or_none(0, 80, stats.all_bound(80)).verdict == stats.REPRODUCED
+
+
 def test_power_at_the_papers_effect_hand_values():
     by = {c.id: c for c in claims.load()}
-    assert power.need(by["td_bad_count_gridworld"]).n == 14  # 0.8^14 < 0.05 < 0.8^13
+    assert power.need(by["td_bad_count_gridworld"]).n == 59  # bound 0.05: 0.95^59 < 0.05 < 0.95^58
     assert power.need(by["bsg_traps_highest"]).n == 5  # 0.5^5 < 0.05 < 0.5^4
     assert power.mcnemar_need(1.0, 0.0, "x").n == 5
     assert power.need(by["rg_above_threshold_cartpole"]).n is None  # the paper's n = 10

@@ -1,16 +1,17 @@
-"""Held-out seeds and budget-bound claims: a preset swept from `experiment.seed_base`, runs of two
-seed bases kept apart (pooled only when asked), and budget-bound claims (`budget: mid|paper`) not
-judged below their scale. The real CLI at toy sizes."""
+"""Held-out seeds and scales: a preset swept from `experiment.seed_base`, runs of two seed bases
+kept apart (pooled only when asked), every claim judged at every scale (no per-claim budget
+flag), and a scale's own tuning read as "calibrated". The real CLI at toy sizes."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 
 from tdrg import paper
 from tdrg.report import claims, groups, query, stats, verdicts
-from tdrg.report.stats import NOT_COMPARABLE
+from tdrg.report.stats import CALIBRATED
 
 from . import tiny_store
 
@@ -43,34 +44,25 @@ def test_a_negative_seed_base_is_refused(capsys) -> None:
     assert "--seed-base must be non-negative" in capsys.readouterr().err
 
 
-def test_budget_claims_are_judged_at_their_scale_and_above() -> None:
-    by_id = {c.id: c for c in claims.load()}
-    mid = {i for i, c in by_id.items() if c.budget == "mid"}
-    paper_only = {i for i, c in by_id.items() if c.budget == "paper"}
-    assert {
-        "td_loss_cartpole",
-        "td_vo_cartpole",
-        "td_vpt_cartpole",
-        "td_good_regime_cartpole",
-    } <= mid
-    assert {"rg_loss_cartpole", "rg_loss_gridworld", "td_vo_gamma08"} <= paper_only
-    at = {s: groups.Group("k", "l", None, fields={"scale": s}) for s in claims.SCALES}
-    judged = {
-        i: [s for s, g in at.items() if verdicts.comparable(by_id[i], g)]
-        for i in ("td_loss_cartpole", "rg_loss_cartpole", "td_more_reward_gridworld")
-    }
-    assert judged == {
-        "td_loss_cartpole": ["mid", "paper"],
-        "rg_loss_cartpole": ["paper"],
-        "td_more_reward_gridworld": ["quick", "mid", "paper"],
-    }
-
-
-def test_an_unknown_budget_is_a_one_line_error(tmp_path) -> None:
-    text = claims.CLAIMS_FILE.read_text().replace("    budget: paper", "    budget: laptop", 1)
+def test_no_claim_carries_a_budget_flag(tmp_path) -> None:
+    """Issue 32 finding 1: whether a scale compares with the paper is the group's, never the
+    claim's; a `budget:` field is refused as unknown (c68ca8a had 12 of them)."""
+    assert "budget" not in claims.FIELDS
+    text = claims.CLAIMS_FILE.read_text().replace(
+        "    kind: value\n", "    kind: value\n    budget: paper\n", 1
+    )
     bad = tmp_path / "claims.yaml"
     bad.write_text(text)
-    with pytest.raises(claims.ClaimsError, match="budget 'laptop' is not one of"):
+    with pytest.raises(claims.ClaimsError, match="unknown field 'budget'"):
+        claims.load(bad)
+
+
+def test_the_calibrated_claims_are_the_mid_tuning_targets(tmp_path) -> None:
+    cal = claims.calibrated()
+    assert cal == {"mid": ("td_loss_cartpole", "td_vo_cartpole")}
+    bad = tmp_path / "claims.yaml"
+    bad.write_text(claims.CLAIMS_FILE.read_text().replace("td_vo_cartpole]", "td_vo_nowhere]", 1))
+    with pytest.raises(claims.ClaimsError, match="calibrated.mid: unknown claim td_vo_nowhere"):
         claims.load(bad)
 
 
@@ -102,8 +94,8 @@ def test_two_seed_bases_are_two_groups_unless_pooled(tmp_path) -> None:
     vs, *_ = verdicts.all_verdicts(
         s, [c for c in claims.load() if c.id == "rg_loss_gridworld"], [g]
     )
-    assert vs[0].verdict == NOT_COMPARABLE
-    assert vs[0].ours.startswith("log10 mean")  # the quick number is shown beside the paper's
+    assert vs[0].verdict != CALIBRATED and vs[0].scale == "quick"  # judged at quick scale
+    assert vs[0].ours.startswith("log10 mean")
 
 
 def _group(preset: str, seeds: str) -> groups.Group:
@@ -153,7 +145,7 @@ def test_a_seed_base_equal_to_one_presets_default_still_combines_its_parts() -> 
 
 
 @pytest.mark.slow
-def test_mid_cart_pole_judges_the_claims_its_budget_makes_comparable(tmp_path) -> None:
+def test_mid_cart_pole_judges_every_claim_and_calls_its_tuning_calibrated(tmp_path) -> None:
     uri = tiny_store.build(
         tmp_path / "store", {"td_vs_rg_cartpole": ["scale=mid", "experiment.trials.mid=2"]}
     )
@@ -164,8 +156,12 @@ def test_mid_cart_pole_judges_the_claims_its_budget_makes_comparable(tmp_path) -
     ids = ("td_loss_cartpole", "td_vo_cartpole", "rg_loss_cartpole")
     vs, *_ = verdicts.all_verdicts(s, [c for c in claims.load() if c.id in ids], [g])
     by_id = {v.claim.id: v for v in vs}
-    assert by_id["rg_loss_cartpole"].verdict == NOT_COMPARABLE
-    assert "judged at paper scale only" in by_id["rg_loss_cartpole"].reason
-    for i in ("td_loss_cartpole", "td_vo_cartpole"):  # judged: 2 runs decide nothing
-        assert by_id[i].verdict == verdicts.INCONCLUSIVE, (i, by_id[i].reason)
-        assert "scale=mid experiment.trials.mid=" in by_id[i].needs, by_id[i].needs
+    v = by_id["rg_loss_cartpole"]  # judged at mid like any claim: 2 runs decide nothing
+    assert v.verdict == verdicts.INCONCLUSIVE and v.scale == "mid", v.reason
+    assert "scale=mid experiment.trials.mid=" in v.needs, v.needs
+    for i in ("td_loss_cartpole", "td_vo_cartpole"):  # mid was tuned on these
+        assert by_id[i].verdict == CALIBRATED, (i, by_id[i].reason)
+        would = by_id[i].would  # its test alone, before any family (shown, never tallied)
+        assert would in (verdicts.REPRODUCED, verdicts.CONTRADICTED, verdicts.INCONCLUSIVE)
+        assert f"would read {would}" in by_id[i].reason
+        assert not math.isfinite(by_id[i].p_holm)  # no test of the family

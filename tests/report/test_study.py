@@ -3,6 +3,7 @@ data, run only as declared and only by the code it was declared for."""
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -44,9 +45,18 @@ def test_the_plan_fixes_claims_code_seeds_and_family(tmp_path: Path, capsys) -> 
             "seeds": [5000, 5079],
         }
     ]
-    mine = [c.id for c in claims.load() if c.experiment == "td_vs_rg_gridworld"]
-    assert [c["id"] for c in plan["claims"]] == mine and plan["family"] == len(mine)
-    assert plan["expected_false_verdicts"] == pytest.approx(0.05 * len(mine))
+    mine = [c for c in claims.load() if c.experiment == "td_vs_rg_gridworld"]
+    tested = [c for c in mine if c.kind != "conjunction"]
+    assert [c["id"] for c in plan["claims"]] == [c.id for c in mine]
+    assert plan["family"] == len(tested)
+    assert plan["expected_false_verdicts"] == pytest.approx(0.05 * len(tested))
+    assert [claims.from_plan(r) for r in plan["claims"]] == mine  # each claim whole, as it stood
+    # 38/80 within ±0.15 needs 210 RG runs (docs/experiments.md): out of reach at 80, and said
+    assert plan["out_of_reach"] == ["rg_bad_count_gridworld"]
+    by = {r["id"]: r for r in plan["claims"]}
+    assert by["rg_bad_count_gridworld"]["runs_needed"] == 210
+    assert by["central_thesis_gridworld"]["runs_needed"] == 20  # the paper's 38/80 vs 0.2
+    assert by["loss_not_policy_gridworld"]["reachable"] is None  # the paper gives no rho
     assert declare(uri, "gw1", 6000) == 1  # a name is declared once
     assert "already declared" in capsys.readouterr().err
 
@@ -87,3 +97,38 @@ def test_a_studys_runs_carry_its_tag(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr[-2000:]
     (run,) = runs_in(tmp_path)
     assert run.data.tags["tdrg.study"] == "gw1"
+
+
+@pytest.mark.slow
+def test_a_study_is_judged_by_its_plans_claims_and_leads_the_page(tmp_path: Path) -> None:
+    """The plan's stored claims judge the study's group, not claims.yaml as it is now; a claims
+    file edited since the plan marks every row; the page's headline is the study's tally."""
+    from tdrg.report import groups, html, query, verdicts
+
+    args = ["+experiment=td_vs_rg_gridworld", "method=td", "experiment.study=gw1", *TINY]
+    out = cli(tmp_path, *args, "eval.every=0")
+    assert out.returncode == 0, out.stderr[-2000:]
+    uri = f"sqlite:///{tmp_path}/mlruns/mlflow.db"
+    plan = study.build_plan("gw1", "paper", ["td_vs_rg_gridworld"], 0)
+    for row in plan["claims"]:
+        if row["id"] == "td_loss_gridworld":
+            row["paper"] = 1.0e-3  # the plan's claim, not the file's 1e-5
+    plan["claims_sha256"] = "0" * 64  # the file has changed since
+    studies.write(MlflowClient(uri), plan)
+    s = query.load(uri)
+    assert set(s.plans) == {"gw1"}
+    (g,) = groups.groups(s)
+    assert g.fields["study"] == "gw1"
+    g = dataclasses.replace(g, experiments=["td_vs_rg_gridworld"])  # toy sizes
+    vs, *_ = verdicts.all_verdicts(s, claims.load(), [g])
+    mine = [v for v in vs if v.study == "gw1"]
+    td_only = {r["id"] for r in plan["claims"] if r.get("method") == "td"}
+    assert td_only and td_only <= {v.claim.id for v in mine}  # a TD run: TD's claims judged
+    loss = next(v for v in mine if v.claim.id == "td_loss_gridworld")
+    assert loss.claim.paper == 1.0e-3 and "0.001" in loss.paper, loss.paper
+    assert "claims.yaml changed after the plan (this claim too" in loss.excluded
+    other = next(v for v in mine if v.claim.id != "td_loss_gridworld")
+    assert "claims.yaml changed after the plan" in other.excluded
+    assert "this claim too" not in other.excluded
+    page = "".join(html.headline([v for v in vs if v.verdict != verdicts.NOT_RUN]))
+    assert page.startswith("<p class='headline'>Confirmatory study <b>gw1</b>")
