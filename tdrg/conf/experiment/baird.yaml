@@ -13,5 +13,5 @@ trials: ${experiment.trials.${scale.name}}
 hydra:
   sweeper:
     params:
-      method: td,rg
       seed: range(0,${experiment.trials.${scale.name}},${trials})
+      method: td,rg

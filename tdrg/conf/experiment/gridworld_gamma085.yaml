@@ -14,5 +14,5 @@ train:
 hydra:
   sweeper:
     params:
-      method: td,rg
       seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})
+      method: td,rg

@@ -27,6 +27,6 @@ eval:
 hydra:
   sweeper:
     params:
+      seed: range(0,${experiment.trials.${scale.name}},${trials})
       env.slip: 0.1,0.2,0.3
       method: td,rg,rg_ds
-      seed: range(0,${experiment.trials.${scale.name}},${trials})

@@ -18,7 +18,7 @@ eval:
 hydra:
   sweeper:
     params:
+      seed: range(0,${experiment.trials.${scale.name}},${trials})
       env: gridworld,cartpole
       method: td,rg
       method.target_period: 0,100,1000
-      seed: range(0,${experiment.trials.${scale.name}},${trials})

@@ -13,5 +13,5 @@ experiment:
 hydra:
   sweeper:
     params:
-      method: td,rg
       seed: range(${experiment.seed_base},${tdrg.add:${experiment.seed_base},${experiment.trials.${scale.name}}},${trials})
+      method: td,rg
