@@ -9,7 +9,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from tdrg.tracking.names import TAG_STUDY
+from tdrg.tracking import store_setup
+from tdrg.tracking.names import TAG_STUDY, sqlite_path
 
 STUDIES_EXPERIMENT = "tdrg-studies"
 PLAN = "plan.json"
@@ -36,11 +37,23 @@ def load(client: Any, name: str) -> dict[str, Any] | None:
         return json.loads(Path(path).read_text())
 
 
+def location(client: Any) -> str | None:
+    """Where the plans' artifacts go: beside a local sqlite store (its `artifacts/` folder), as
+    for every tdrg experiment, never MLflow's default `./mlruns` under the current folder (a
+    plan declared from another checkout would be lost with it); a server keeps its own."""
+    db = sqlite_path(str(client.tracking_uri))
+    if db is None:
+        return None
+    return (db.parent / store_setup.ARTIFACTS / STUDIES_EXPERIMENT).resolve().as_uri()
+
+
 def write(client: Any, plan: dict[str, Any]) -> str:
     """Log `plan` as a FINISHED run of `tdrg-studies` named after its study; the run id."""
     name = plan["study"]
     exp = client.get_experiment_by_name(STUDIES_EXPERIMENT)
-    exp_id = exp.experiment_id if exp else client.create_experiment(STUDIES_EXPERIMENT)
+    exp_id = (
+        exp.experiment_id if exp else client.create_experiment(STUDIES_EXPERIMENT, location(client))
+    )
     rid = client.create_run(exp_id, run_name=name, tags={TAG_STUDY: name}).info.run_id
     for k in PLAN_PARAMS:
         client.log_param(rid, k, plan[k])

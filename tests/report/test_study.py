@@ -132,3 +132,23 @@ def test_a_study_is_judged_by_its_plans_claims_and_leads_the_page(tmp_path: Path
     assert "this claim too" not in other.excluded
     page = "".join(html.headline([v for v in vs if v.verdict != verdicts.NOT_RUN]))
     assert page.startswith("<p class='headline'>Confirmatory study <b>gw1</b>")
+
+
+def test_a_plan_lives_beside_its_store_whatever_the_folder_it_was_declared_from(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """Declared from a checkout that is later removed (gw-paper-1 was), the plan stays
+    readable: its artifact is in the store's own `artifacts/`, not in `./mlruns` of the cwd."""
+    import shutil
+
+    store = tmp_path / "store"
+    store.mkdir()
+    elsewhere = tmp_path / "checkout"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    uri = f"sqlite:///{store}/mlflow.db"
+    assert declare(uri, "gw1", 5000) == 0
+    monkeypatch.chdir(tmp_path)
+    shutil.rmtree(elsewhere)
+    assert studies.load(open_store(uri), "gw1")["seed_base"] == 5000
+    assert (store / "artifacts" / "tdrg-studies").is_dir()
