@@ -263,9 +263,11 @@ def _from_study(args: argparse.Namespace) -> str:
         )
     args.scale = plan["scale"]
     args.only = ",".join(e["experiment"] for e in plan["experiments"])
+    trials = {e["trials"] for e in plan["experiments"]}
     args.overrides = [
         f"experiment.seed_base={plan['seed_base']}",
         f"experiment.study={args.study}",
+        *([f"experiment.trials.{plan['scale']}={trials.pop()}"] if len(trials) == 1 else []),
         *args.overrides,
     ]
     return ""

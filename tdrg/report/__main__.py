@@ -46,6 +46,12 @@ def parse(argv=None):
     p.add_argument("--only", default="", help="with --declare: the study's experiments (a,b)")
     p.add_argument("--seed-base", type=int, help="with --declare: the study's first seed")
     p.add_argument(
+        "--trials",
+        type=int,
+        help="with --declare: trials per method of every experiment (default: each preset's "
+        "count at the scale); what an inconclusive row's 'needs N' asks for",
+    )
+    p.add_argument(
         "--if-new",
         action="store_true",
         help="with --declare: a study already declared with this very plan is kept (exit 0)",
@@ -61,7 +67,9 @@ def declare_text(args) -> str:
     exps = [e for e in args.only.split(",") if e]
     if not (args.scale and exps and args.seed_base is not None and args.seed_base >= 0):
         raise ReportError("--declare needs --scale, --only and a --seed-base ≥ 0")
-    plan = study.build_plan(args.declare, args.scale, exps, args.seed_base)
+    if args.trials is not None and args.trials < 1:
+        raise ReportError(f"--trials must be at least 1, got {args.trials}")
+    plan = study.build_plan(args.declare, args.scale, exps, args.seed_base, args.trials)
     try:
         client = open_store(args.uri)
         if args.if_new and (old := study.same_as_declared(client, plan)):
@@ -107,7 +115,13 @@ def plan_text(claim_list) -> str:
         "",
     ]
     lines += [f"  {cid:<{w}}  {kind:<11}  {what}" for cid, kind, what in rows]
-    lines += ["", "Run more: python -m tdrg.train -m +experiment=NAME experiment.trials.quick=N"]
+    lines += [
+        "",
+        "Run more as a new confirmatory study on fresh seeds (never more trials in one group):",
+        "  python -m tdrg.report --declare NAME --scale quick --only EXPERIMENT --seed-base B "
+        "--trials N",
+        "  python -m tdrg.paper --study NAME",
+    ]
     return "\n".join(lines)
 
 

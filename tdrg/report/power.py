@@ -255,8 +255,27 @@ def command(experiment: str, trials: int | None = None, scale: str = "quick") ->
     return f"python -m tdrg.train -m +experiment={experiment} scale={scale}{extra}"
 
 
+def study_command(experiment: str, trials: int, scale: str = "quick") -> str:
+    """The commands that run `trials` more of an experiment the confirmatory way: a new study
+    declared on seeds no run has used (B: docs/experiments.md lists the bases taken), judged
+    alone. Never `experiment.trials.S=N` on the same group: re-judging a group as it grows is
+    optional stopping (tests/report/test_protocol_simulated.py measures both loops)."""
+    return (
+        f"python -m tdrg.report --declare NAME --scale {scale} --only {experiment} "
+        f"--seed-base B --trials {trials} && python -m tdrg.paper --study NAME"
+    )
+
+
 def needs_line(v) -> str:
-    """'needs 14 runs for 80 % power (...): `<command>`' for an inconclusive row."""
+    """'needs 14 runs for 80 % power (...): `<command>`' for an inconclusive row; a study's
+    row says its verdict stands and a new study would be a replication beside it."""
+    line = _needs(v)
+    if line and getattr(v, "study", ""):
+        line += f" (study {v.study}'s verdict stands: a new study would be its replication)"
+    return line
+
+
+def _needs(v) -> str:
     c = v.claim
     if c.kind == "conjunction":
         return ""
@@ -270,14 +289,14 @@ def needs_line(v) -> str:
     head = f"needs {nd.n} {unit} for 80 % power ({nd.basis}; would be {nd.decision}{holm})"
     subset = c.given or (c.condition if c.kind == "value" else "")
     if not subset:
-        return f"{head}: `{command(c.experiment, nd.n, v.scale)}`"
+        return f"{head}: a new study on fresh seeds, `{study_command(c.experiment, nd.n, v.scale)}`"
     met, total = v.met or (0, 0)
     if met == 0:
         return f"{head} meeting {subset!r}, and none of this group's runs does"
     trials = conditioned_trials(nd.n, met, total)
     return (
         f"{head} meeting {subset!r}; {met} of {total} runs here do, so about {trials} "
-        f"trials: `{command(c.experiment, trials, v.scale)}`"
+        f"trials: a new study on fresh seeds, `{study_command(c.experiment, trials, v.scale)}`"
     )
 
 

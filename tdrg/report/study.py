@@ -31,8 +31,11 @@ def claims_hash(path: Path | None = None) -> str:
     return claims_mod.file_hash(path)
 
 
-def build_plan(name: str, scale: str, experiments: list[str], seed_base: int) -> dict[str, Any]:
-    """The plan: what will run and how every claim on it will be judged."""
+def build_plan(
+    name: str, scale: str, experiments: list[str], seed_base: int, trials: int | None = None
+) -> dict[str, Any]:
+    """The plan: what will run (each preset's trials at the scale, or `trials` for every one)
+    and how every claim on it will be judged."""
     unknown = [e for e in experiments if catalog.preset(e) is None]
     if unknown:
         raise ReportError(
@@ -41,25 +44,26 @@ def build_plan(name: str, scale: str, experiments: list[str], seed_base: int) ->
     runs = []
     for e in experiments:
         p = catalog.preset(e)
-        trials = p["trials"].get(scale)
-        if trials is None or scale not in p["params"]:
+        preset_trials = p["trials"].get(scale)
+        if preset_trials is None or scale not in p["params"]:
             raise ReportError(f"{e} has no {scale} scale")
+        t = trials or preset_trials
         runs.append(
             {
                 "experiment": e,
                 "methods": p["methods"],
-                "trials": trials,
-                "seeds": [seed_base, seed_base + trials - 1],
+                "trials": t,
+                "seeds": [seed_base, seed_base + t - 1],
             }
         )
     judged = [c for c in claims_mod.load() if c.experiment in experiments]
-    trials = {r["experiment"]: r["trials"] for r in runs}
+    planned = {r["experiment"]: r["trials"] for r in runs}
     rows = []
     for c in judged:
         need = power.need(c)
         n = None if need is None else need.n
         no_effect = need is None or (n is None and "no " in need.basis)
-        reachable = None if no_effect else (n is not None and n <= trials[c.experiment])
+        reachable = None if no_effect else (n is not None and n <= planned[c.experiment])
         rows.append(
             {
                 **{k: v for k, v in dataclasses.asdict(c).items() if v not in ("", None, (), {})},

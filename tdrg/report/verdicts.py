@@ -71,6 +71,10 @@ class Verdict:
     """The confirmatory study whose planned runs the group holds ("" for exploratory rows)."""
     would: str = ""
     """A calibrated row: the verdict its test would give (shown, never tallied)."""
+    replicates: str = ""
+    """A study row whose claim an earlier declared study already judged: that study's name (its
+    verdict decides the claim; this one is a replication beside it, so no loop of studies can
+    stop at the first reproduction)."""
 
 
 def fmt(x) -> str:
@@ -681,6 +685,7 @@ def all_verdicts(
         if plan := _plan(store, g):
             out += _study_rows(plan, g, qs[g.key], store, cal)
     fam = apply_holm(out)
+    _mark_replications(out, store.plans)
     for v in out:
         if v.verdict == INCONCLUSIVE:
             v.needs = power.needs_line(v)
@@ -691,6 +696,21 @@ def all_verdicts(
     order = {c.id: i for i, c in enumerate(claim_list)}
     out.sort(key=lambda v: (v.study == "", order.get(v.claim.id, len(order))))
     return out, qs, grs, fam
+
+
+def _mark_replications(vs: list[Verdict], plans: dict[str, dict]) -> None:
+    """Per claim, the first declared study (by its plan's declaration time) decides; a later
+    study's row of the same claim, at the same scale, is marked a replication of it."""
+    when = {name: (p.get("declared", ""), name) for name, p in plans.items()}
+    first: dict[tuple[str, str], str] = {}
+    for v in sorted((v for v in vs if v.study in when), key=lambda v: when[v.study]):
+        key = (v.claim.id, v.scale)
+        if key in first and first[key] != v.study:
+            v.replicates = first[key]
+            v.reason = (v.reason + "; " if v.reason else "") + (
+                f"a replication of study {first[key]}, whose verdict on this claim decides"
+            )
+        first.setdefault(key, v.study)
 
 
 def _plan(store: Store, g: groups_mod.Group) -> dict | None:

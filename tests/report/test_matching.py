@@ -108,10 +108,11 @@ def test_a_conditioned_value_row_asks_for_trials_that_yield_enough_conditioned_r
     need = power.need(c, d.numbers).n
     line = power.needs_line(v)
     assert f"1 of 5 runs here do, so about {5 * need} trials" in line
-    assert line.endswith(f"experiment.trials.quick={5 * need}`")
+    assert line.endswith(f"--trials {5 * need} && python -m tdrg.paper --study NAME`")
+    assert "a new study on fresh seeds" in line and "experiment.trials" not in line
     v.met = (0, 5)
     assert "none of this group's runs does" in power.needs_line(v)
-    assert "trials.quick" not in power.needs_line(v)
+    assert "--trials" not in power.needs_line(v)
     assert power.conditioned_trials(11, 2, 2) == 11 and power.conditioned_trials(3, 2, 7) == 11
 
 

@@ -378,3 +378,60 @@ def test_mcnemar_with_a_sesoi_contradicts_a_null_effect_with_probability_to_one(
     old = stats.mcnemar_codes(draws[:, 0], draws[:, 1])["code"]
     assert share(old, CON) <= 0.05 + 3 * math.sqrt(0.05 * 0.95 / 500)
     assert stats.mcnemar([True] * 38 + [False] * 42, [False] * 80, 0.15).verdict == stats.REPRODUCED
+
+
+# --- finding 9: optional stopping -------------------------------------------------------------
+
+LOOKS = (8, 14, 30)
+"""The issue's loop: judge at 8, inconclusive → "needs N" → judge again at 14, then 30."""
+
+
+def _growing_group_loop(d: np.ndarray) -> np.ndarray:
+    """The old advice (`experiment.trials.quick=N`): the same group grows and is judged again
+    at each look; reproduced if any look reproduces."""
+    hit = np.zeros(d.shape[0], bool)
+    for n in LOOKS:
+        hit |= stats.sign_test_codes(d[:, :n])["code"] == REP
+    return hit
+
+
+def _fresh_study_loop(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The report's advice now: each look is a new study on fresh seeds (disjoint columns of
+    d), judged alone; the first declared study decides the claim, the later ones are shown as
+    its replications. Returns (the deciding study reproduced, some study reproduced)."""
+    start, any_hit, studies = 0, np.zeros(d.shape[0], bool), []
+    for n in LOOKS:
+        studies.append(stats.sign_test_codes(d[:, start : start + n])["code"] == REP)
+        start += n
+    for s in studies:
+        any_hit |= s
+    return studies[0], any_hit
+
+
+def test_the_recommended_loop_keeps_the_deciding_verdict_at_its_level():
+    """At a true null (median difference 0), the old loop over one growing group reproduces
+    far more often than 5 % (the issue measured 10.8 % at looks 8, 14, 30); with the report's
+    rule, a new study per look and the first declared one deciding, the deciding verdict's
+    false reproductions stay at most 5 %. Reading "any study reproduced" as the answer would
+    not (so the report marks later studies as replications and never lets them decide)."""
+    g = rng(90)
+    d = g.normal(0.0, 1.0, (R, sum(LOOKS)))
+    old = float(_growing_group_loop(d).mean())
+    deciding, any_study = (float(x.mean()) for x in _fresh_study_loop(d))
+    assert old > 0.05 + MC, old
+    assert deciding <= 0.05 + MC, deciding
+    assert any_study > deciding  # the forking that the replication label rules out
+
+
+def test_a_later_study_of_the_same_claim_is_marked_a_replication():
+    c = claims.load()[2]
+    rows = []
+    for study in ("late", "early", ""):
+        d = stats.Decision(stats.REPRODUCED, p_reproduce=0.001, p_contradict=0.9)
+        v = verdicts.Verdict(c, study, stats.REPRODUCED, "", "", group_key=study, decision=d)
+        v.study = study
+        rows.append(v)
+    plans = {"early": {"declared": "2026-01-01T00:00:00Z"}, "late": {"declared": "2026-02-01"}}
+    verdicts._mark_replications(rows, plans)
+    assert rows[0].replicates == "early" and "replication of study early" in rows[0].reason
+    assert rows[1].replicates == "" and rows[2].replicates == ""

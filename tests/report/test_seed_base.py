@@ -158,7 +158,7 @@ def test_mid_cart_pole_judges_every_claim_and_calls_its_tuning_calibrated(tmp_pa
     by_id = {v.claim.id: v for v in vs}
     v = by_id["rg_loss_cartpole"]  # judged at mid like any claim: 2 runs decide nothing
     assert v.verdict == verdicts.INCONCLUSIVE and v.scale == "mid", v.reason
-    assert "scale=mid experiment.trials.mid=" in v.needs, v.needs
+    assert "--declare NAME --scale mid --only td_vs_rg_cartpole --seed-base B --trials" in v.needs
     for i in ("td_loss_cartpole", "td_vo_cartpole"):  # mid was tuned on these
         assert by_id[i].verdict == CALIBRATED, (i, by_id[i].reason)
         would = by_id[i].would  # its test alone, before any family (shown, never tallied)

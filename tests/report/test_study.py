@@ -152,3 +152,15 @@ def test_a_plan_lives_beside_its_store_whatever_the_folder_it_was_declared_from(
     shutil.rmtree(elsewhere)
     assert studies.load(open_store(uri), "gw1")["seed_base"] == 5000
     assert (store / "artifacts" / "tdrg-studies").is_dir()
+
+
+def test_a_follow_up_study_declares_its_own_trials(tmp_path: Path, capsys) -> None:
+    """What a "needs N" row asks for: a new study with --trials N on a fresh seed base."""
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    args = ["--uri", uri, "--declare", "more", "--scale", "quick", "--only"]
+    assert report([*args, "td_vs_rg_gridworld", "--seed-base", "7000", "--trials", "30"]) == 0
+    plan = studies.load(open_store(uri), "more")
+    (e,) = plan["experiments"]
+    assert e["trials"] == 30 and e["seeds"] == [7000, 7029]
+    assert report([*args, "td_vs_rg_gridworld", "--seed-base", "8000", "--trials", "0"]) == 1
+    assert "--trials must be at least 1" in capsys.readouterr().err
