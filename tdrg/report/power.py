@@ -210,17 +210,27 @@ def _rate_need(c: Claim, nums: dict, n_ours: int) -> Need:
     return rate_need(pk, pn, pk / pn, "the paper's rate")
 
 
+PLANNED_EXCEPTIONS = 0.25
+"""Without runs, an `all` claim is planned at an exception rate of a quarter of its bound (5 %
+at 0.2), not at none: a perfect record is what the paper reports, not what a replication can
+count on (issue 32 finding 7: 37 runs at 0.2, not 14)."""
+PLANNED_SHARE = 0.9
+"""Without runs, a `typical` claim is planned at 9 in 10 runs showing the paper's example, not
+all of them (11 runs, not 5)."""
+
+
 def _all_need(c: Claim, nums: dict, n_ours: int) -> Need:
     bound = stats.all_bound(c.paper["n"]) if isinstance(c.paper, dict) else stats.EXCEPTION_BOUND
     if n_ours:
         return all_need(nums["e"] / n_ours, "our exception rate", bound)
-    return all_need(0.0, "the paper's (no exception)", bound)
+    rate = PLANNED_EXCEPTIONS * bound
+    return all_need(rate, f"a planned exception rate {rate:g} (a quarter of the bound)", bound)
 
 
 def _typical_need(c: Claim, nums: dict, n_ours: int) -> Need:
     if n_ours:
         return typical_need(nums["k"] / n_ours, "our share")
-    return typical_need(1.0, "the paper's (every run shows it)")
+    return typical_need(PLANNED_SHARE, f"a planned share {PLANNED_SHARE} of runs showing it")
 
 
 NEEDS = {

@@ -91,7 +91,7 @@ def test_plan_needs_no_store(capsys):
     out = capsys.readouterr().out
     for c in claims.load():
         assert c.id in out
-    assert "14 runs" in out  # an all-or-none claim with no exception decides at 14
+    assert "37 runs" in out  # an all-or-none claim planned at 5 % exceptions (bound 0.2)
 
 
 PAPER = [

@@ -93,8 +93,14 @@ def test_an_all_claims_bound_is_the_tightest_the_papers_count_rules_out():
 
 def test_power_at_the_papers_effect_hand_values():
     by = {c.id: c for c in claims.load()}
-    assert power.need(by["td_bad_count_gridworld"]).n == 59  # bound 0.05: 0.95^59 < 0.05 < 0.95^58
-    assert power.need(by["bsg_traps_highest"]).n == 5  # 0.5^5 < 0.05 < 0.5^4
+    assert power.all_need(0.0, "x", 0.05).n == 59  # 0.95^59 < 0.05 < 0.95^58
+    assert power.all_need(0.0, "x").n == 14  # 0.8^14 < 0.05 < 0.8^13
+    # planned at realistic records (issue 32 finding 7): 5 % exceptions at the bound 0.2, a
+    # quarter of 0.05 for the paper's 80 of 80, 9 in 10 runs for a typical claim
+    assert power.need(by["td_bad_count_gridworld"]).n == 160
+    assert power.need(by["td_small_loss_gridworld"]).n == 37
+    assert power.need(by["bsg_traps_highest"]).n == 11  # at a share of 0.9
+    assert power.typical_need(1.0, "x").n == 5  # 0.5^5 < 0.05 < 0.5^4
     assert power.mcnemar_need(1.0, 0.0, "x").n == 5
     assert power.need(by["rg_above_threshold_cartpole"]).n is None  # the paper's n = 10
 

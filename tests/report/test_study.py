@@ -51,8 +51,9 @@ def test_the_plan_fixes_claims_code_seeds_and_family(tmp_path: Path, capsys) -> 
     assert plan["family"] == len(tested)
     assert plan["expected_false_verdicts"] == pytest.approx(0.05 * len(tested))
     assert [claims.from_plan(r) for r in plan["claims"]] == mine  # each claim whole, as it stood
-    # 38/80 within ±0.15 needs 210 RG runs (docs/experiments.md): out of reach at 80, and said
-    assert plan["out_of_reach"] == ["rg_bad_count_gridworld"]
+    # 38/80 within ±0.15 needs 210 RG runs (docs/experiments.md), "all" at the bound 0.05 with
+    # 1.25 % exceptions 160: out of reach at 80, and said
+    assert plan["out_of_reach"] == ["rg_bad_count_gridworld", "td_bad_count_gridworld"]
     by = {r["id"]: r for r in plan["claims"]}
     assert by["rg_bad_count_gridworld"]["runs_needed"] == 210
     assert by["central_thesis_gridworld"]["runs_needed"] == 20  # the paper's 38/80 vs 0.2
