@@ -77,7 +77,8 @@ class MethodConfig:
 
     name: str = "td"
     """td | rg | bsg (backward-semi) | residual (Baird, weight phi on the bootstrap gradient) |
-    rg_ds (RG with double sampling: the bootstrap gradient on an independent next state)."""
+    rg_ds (RG on the dataset's drawn model: the squared mean residual over the draws of each
+    (s, a); training/gradients.py says why not Baird's j != k pairs)."""
     phi: float = 0.5
     """Residual weight in [0, 1]: 0 is TD, 1 is RG (used by `residual` only)."""
     terminal: str = "bootstrap"
@@ -485,6 +486,11 @@ def _check_training(cfg: Config) -> None:
     _check(
         math.isfinite(cfg.env.slip) and 0.0 <= cfg.env.slip < 1.0,
         f"env.slip must be in [0, 1), got {cfg.env.slip}",
+    )
+    _check(
+        cfg.env.slip == 0.0 or cfg.setting.name == "offline",
+        f"env.slip={cfg.env.slip} is offline only (its sampled dataset): the online Grid World "
+        "is deterministic, so setting=online would train on another world than it is scored on",
     )
     _check(cfg.train.steps > 0, f"train.steps must be positive, got {cfg.train.steps}")
     _check(cfg.train.lr > 0, f"train.lr must be positive, got {cfg.train.lr}")

@@ -102,6 +102,7 @@ def test_gamma_override_and_methods() -> None:
         ("probe.episodes=train", "unknown probe.episodes 'train'"),
         ("eval.probe_episodes=-1", "eval.probe_episodes must be non-negative"),
         ("probe.episodes=fresh eval.probe_episodes=0", "probe.episodes=fresh needs"),
+        ("setting=online env.slip=0.2", "env.slip=0.2 is offline only"),
     ],
 )
 def test_out_of_range_values_fail_with_one_line(override: str, message: str) -> None:

@@ -105,12 +105,16 @@ def double_sample_loss(
     n_groups: int,
     bootstrap_mask: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """RG with double sampling, full batch: `groups` (N,) numbers each row's (s, a); its
-    samples are independent draws of s'. The gradient is the mean over every pair (j, k) of
-    draws of one (s, a), taken independently, of δ_j · dδ_k: the gradient of the squared mean
-    residual per (s, a), weighted by its rows, which is unbiased for the mean squared Bellman
-    error of the dataset's model (single-sample RG's E[δ²] adds the variance of the target).
-    The value is the mean squared sample residual, as every method logs."""
+    """RG on the dataset's empirical model, full batch: `groups` (N,) numbers each row's
+    (s, a); its rows are draws of s'. The gradient is the mean over every pair (j, k) of draws
+    of one (s, a), j = k included, of δ_j · dδ_k: the gradient of the squared mean residual per
+    (s, a), weighted by its rows, i.e. exact RG on the model the draws define (its expected
+    backup). Baird's independent-sample estimator (pairs j != k only) is unbiased for the true
+    MSBE gradient over fresh draws, but on a fixed dataset its objective, n·m² − n·s²/(n − 1)
+    per (s, a), is unbounded below (spreading V over the drawn next states lowers it without
+    end), so full-batch training on it diverges; this one is biased by Var[δ] / n_g instead
+    (tests/training/test_double_sampling.py shows both). The value is the mean squared sample
+    residual, as every method logs."""
     delta = q_sa - rewards - gamma * _boot(q_next, bootstrap_mask)
     sums = delta.new_zeros((*delta.shape[:-1], n_groups)).index_add(-1, groups, delta)
     counts = torch.bincount(groups, minlength=n_groups).to(delta.dtype)

@@ -89,3 +89,57 @@ def test_under_slip_rg_ds_lands_near_td_and_rg_does_not() -> None:
 
 def test_rg_ds_config_marks_the_dataset() -> None:
     assert slip_cfg("rg_ds").data.second_next and not slip_cfg("rg").data.second_next
+
+
+def _independent_pairs_loss(q_sa, q_next, r, gamma, n):
+    """Baird's estimator for one (s, a) with n draws: the mean over pairs j != k of δ_j δ_k
+    (times n rows), whose gradient is the mean of δ_j dδ_k over those pairs."""
+    delta = q_sa - r - gamma * q_next.max(-1).values
+    return (delta.sum().square() - delta.square().sum()) / (n - 1)
+
+
+def _expected_gradients(n_draws: int, p: float, gamma: float = 0.9) -> tuple:
+    """One (s, a) whose next state is 1 (prob p) or 2, every sequence of n_draws draws exactly
+    weighted: (E[rg_ds gradient], E[Baird's j != k gradient], the true MSBE gradient), over
+    theta = (Q(s, a), V(1), V(2)), each per row."""
+    import itertools
+
+    theta = torch.tensor([0.3, 1.0, -0.5], dtype=torch.float64, requires_grad=True)
+    e_ds, e_jk = torch.zeros(3, dtype=torch.float64), torch.zeros(3, dtype=torch.float64)
+    groups = torch.zeros(n_draws, dtype=torch.long)
+    r = torch.zeros(n_draws, dtype=torch.float64)
+    for seq in itertools.product((1, 2), repeat=n_draws):
+        w = float(np.prod([p if x == 1 else 1 - p for x in seq]))
+        q_next = theta[list(seq)].unsqueeze(-1)
+        (g,) = torch.autograd.grad(
+            double_sample_loss(theta[0].expand(n_draws), q_next, r, gamma, groups, 1), theta
+        )
+        q_next = theta[list(seq)].unsqueeze(-1)
+        loss = _independent_pairs_loss(theta[0].expand(n_draws), q_next, r, gamma, n_draws)
+        (h,) = torch.autograd.grad(loss / n_draws, theta)
+        e_ds, e_jk = e_ds + w * g, e_jk + w * h
+    mean_delta = theta[0] - gamma * (p * theta[1] + (1 - p) * theta[2])
+    (true,) = torch.autograd.grad(mean_delta.square(), theta)
+    return e_ds, e_jk, true
+
+
+def test_rg_ds_is_rg_on_the_drawn_model_and_baird_pairs_are_unbiased_but_unbounded() -> None:
+    """Over fresh draws, Baird's independent pairs (j != k) give the true MSBE gradient exactly
+    and rg_ds (j = k included) does not, by a bias that falls as 1 / n; but on one fixed set
+    of draws Baird's objective has no minimum (spreading V(1) from V(2) lowers it without end),
+    which is why full-batch rg_ds keeps the j = k pairs (training/gradients.py)."""
+    bias = {}
+    for n_draws in (2, 3, 5):
+        e_ds, e_jk, true = _expected_gradients(n_draws, p=0.3)
+        torch.testing.assert_close(e_jk, true, rtol=1e-12, atol=1e-12)
+        bias[n_draws] = float((e_ds - true).abs().max())
+        assert bias[n_draws] > 1e-3, (n_draws, e_ds, true)
+    assert bias[5] < bias[3] < bias[2]
+    draws = torch.tensor([1, 2, 1, 2])  # one fixed dataset: both next states drawn
+    r = torch.zeros(4, dtype=torch.float64)
+    objective = []
+    for spread in (0.0, 10.0, 100.0):
+        theta = torch.tensor([0.0, spread, -spread], dtype=torch.float64)
+        q_next = theta[draws].unsqueeze(-1)
+        objective.append(float(_independent_pairs_loss(theta[0].expand(4), q_next, r, 0.9, 4)))
+    assert objective[0] == 0.0 and objective[2] < objective[1] < -1.0  # no lower bound

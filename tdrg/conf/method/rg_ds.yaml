@@ -1,4 +1,6 @@
-# RG with double sampling: the residual on one next-state sample times the gradient of the
-# residual on an independent one (unbiased for the mean squared Bellman error). Needs a dataset
-# that can draw a second next state (env=gridworld; with env.slip > 0 it differs).
+# RG on the dataset's drawn model: the gradient of the squared mean residual over the draws of
+# each (s, a) (every pair of draws j, k, j = k included). Not Baird's independent-pair double
+# sampling (j != k), which is unbiased over fresh draws but unbounded below on a fixed dataset
+# (tdrg/training/gradients.py, tests/training/test_double_sampling.py). Needs a dataset that
+# can draw several next states (env=gridworld; with env.slip > 0 they differ).
 name: rg_ds
