@@ -40,7 +40,18 @@ BEYOND_EXPERIMENTS = (
     "gridworld_slip_p03",
 )
 """Presets beyond the paper, in the order the report draws them."""
-__all__ = ["SCALES", "EXPERIMENTS", "STUDIES", "BEYOND_EXPERIMENTS", "manifest", "preset"]
+SWEPT_WITHIN = {"gridworld_slip": ("gridworld_slip_p02", "gridworld_slip_p03")}
+"""Presets whose config one setting of another preset's sweep is: `+experiment=gridworld_slip`
+sweeps env.slip over 0.1, 0.2, 0.3, and its runs at 0.2 / 0.3 are those presets' runs."""
+__all__ = [
+    "SCALES",
+    "EXPERIMENTS",
+    "STUDIES",
+    "BEYOND_EXPERIMENTS",
+    "SWEPT_WITHIN",
+    "manifest",
+    "preset",
+]
 ENVS = ("gridworld", "cartpole", "mountaincar", "acrobot", "baird")
 SETTINGS = ("offline", "online")
 

@@ -249,7 +249,8 @@ def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Gr
             if methods <= set(preset_methods(e))
             and (ref := preset_params(e, f["scale"], method)) is not None
             and not differences(ours, ref)
-            and f["preset"] in ("", e)  # a preset's runs are its own, even where configs agree
+            # a preset's runs are its own, even where configs agree (or a preset its sweep covers)
+            and (f["preset"] in ("", e) or e in catalog.SWEPT_WITHIN.get(f["preset"], ()))
         ]
     else:  # continued runs: the experiments of the runs they continue
         parents = g_runs[column(TAG_INIT_RUN)].map(by_run.get)

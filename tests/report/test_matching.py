@@ -144,3 +144,22 @@ def test_a_trivial_effect_whose_contradiction_falls_under_holm_is_reproduced():
     assert verdicts.family_size(verdicts.apply_holm(rows)) == 10
     assert rows[0].verdict == stats.REPRODUCED and "the test for it stands" in rows[0].reason
     assert all(r.verdict == stats.INCONCLUSIVE for r in rows[1:])
+
+
+@pytest.mark.parametrize(
+    "slip, experiment",
+    [("0.1", "gridworld_slip"), ("0.2", "gridworld_slip_p02"), ("0.3", "gridworld_slip_p03")],
+)
+def test_the_slip_sweeps_runs_at_each_p_are_that_ps_preset(slip, experiment):
+    """Issue 36 item 1: `make beyond-quick` runs `+experiment=gridworld_slip`, which sweeps
+    env.slip over 0.1-0.3 and tags every run gridworld_slip; its runs at 0.2 and 0.3 are the
+    p02 / p03 presets' configs and are judged by their claims (they read "not run" before)."""
+    import pandas as pd
+
+    params = manifest._params(["+experiment=gridworld_slip", f"env.slip={slip}", "method=td"])
+    runs = pd.DataFrame([{"run_id": "r", **{f"params.{k}": v for k, v in params.items()}}])
+    f = {"env": "gridworld", "setting": "offline", "gamma": "0.95", "scale": "quick"}
+    f |= {"code": "c", "stage": "first", "config": "x", "seeds": "0", "study": ""}
+    f["preset"] = "gridworld_slip"
+    g = groups._group(f, runs, list(groups.catalog.BEYOND_EXPERIMENTS), {})
+    assert g.experiments == [experiment]
