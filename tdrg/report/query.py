@@ -15,6 +15,7 @@ import pandas as pd
 from tdrg.tracking import studies
 from tdrg.tracking.names import (
     OLD_TAGS,
+    REPORT_EXPERIMENT,
     TAG_COMMIT,
     TAG_ENV,
     TAG_EXPERIMENT,
@@ -28,7 +29,6 @@ from tdrg.tracking.names import (
     sqlite_path,
 )
 
-REPORT_EXPERIMENT = "tdrg-report"
 TAGGED_PARAMS = {TAG_ENV: "env.name", TAG_METHOD: "method.name", TAG_SETTING: "setting.name"}
 TAGGED_PARAMS[TAG_SCALE] = "scale.name"
 """Tags older runs carried beside these params (a run now logs the params only): the report

@@ -12,9 +12,7 @@ import argparse
 import sys
 
 from tdrg.config import DEFAULT_STORE_URI
-from tdrg.tracking.names import EXPERIMENT_KIND, TAG_EXPERIMENT_KIND, VIEW_KEY, sqlite_path
-
-REPORT = "tdrg-report"
+from tdrg.tracking.names import REPORT_EXPERIMENT, STUDIES_EXPERIMENT, VIEW_KEY, sqlite_path
 
 
 def runs_link(base: str, experiment_id: str, view: bool = True) -> str:
@@ -34,7 +32,7 @@ def _env_of(client, experiment_id: str) -> str | None:
 def links(uri: str, base: str) -> list[tuple[str, str]]:
     from mlflow.tracking import MlflowClient
 
-    from tdrg.tracking.runs import experiment_tags
+    from tdrg.tracking.runs import experiment_tags, refresh_experiment_tags
     from tdrg.tracking.store_setup import rehome
 
     db = sqlite_path(uri)
@@ -47,13 +45,10 @@ def links(uri: str, base: str) -> list[tuple[str, str]]:
     for e in client.search_experiments():
         if not e.name.startswith("tdrg-"):
             continue
-        tags = experiment_tags(e.name, _env_of(client, e.experiment_id))
-        if e.name == REPORT:
-            tags = {TAG_EXPERIMENT_KIND: EXPERIMENT_KIND}
-        for k, v in tags.items():
-            if e.tags.get(k) != v:
-                client.set_experiment_tag(e.experiment_id, k, v)
-        out.append((e.name, runs_link(base, e.experiment_id, view=e.name != REPORT)))
+        training = e.name not in (REPORT_EXPERIMENT, STUDIES_EXPERIMENT)
+        env = _env_of(client, e.experiment_id) if training else None
+        refresh_experiment_tags(client, e, experiment_tags(e.name, env))
+        out.append((e.name, runs_link(base, e.experiment_id, view=training)))
     return out
 
 

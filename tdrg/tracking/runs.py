@@ -6,6 +6,7 @@ The names written here are the contract in docs/mlflow.md; the report reads only
 from __future__ import annotations
 
 import functools
+import hashlib
 import logging
 import math
 import os
@@ -29,10 +30,13 @@ from tdrg.tracking.names import (
     METRIC_BATCH,
     OLD_TAGS,
     PARAM_BATCH,
+    REPORT_EXPERIMENT,
+    STUDIES_EXPERIMENT,
     SWEEP_ENV,
     TAG_EXPERIMENT_KIND,
     TAG_HEARTBEAT,
     TAG_NOTE,
+    TAG_NOTE_SHA,
     TAG_OUTPUT_DIR,
     TAG_REASON,
     TAG_RUN_KEY,
@@ -144,12 +148,37 @@ def experiment_tags(name: str, env: str | None = None) -> dict[str, str]:
     given; an unknown env gets every column)."""
     from tdrg.tracking import view
 
+    if name == REPORT_EXPERIMENT:  # no training description, no comparison view
+        return _noted({TAG_EXPERIMENT_KIND: EXPERIMENT_KIND}, view.REPORT_DESCRIPTION)
+    if name == STUDIES_EXPERIMENT:
+        return _noted({TAG_EXPERIMENT_KIND: EXPERIMENT_KIND}, view.STUDIES_DESCRIPTION)
     env = env or name.removeprefix("tdrg-")
-    return {
-        TAG_EXPERIMENT_KIND: EXPERIMENT_KIND,
-        TAG_NOTE: view.description(env),
-        **view.view_tags(env),
-    }
+    tags = {TAG_EXPERIMENT_KIND: EXPERIMENT_KIND, **view.view_tags(env)}
+    return _noted(tags, view.description(env))
+
+
+def _noted(tags: dict[str, str], note: str) -> dict[str, str]:
+    return {**tags, TAG_NOTE: note, TAG_NOTE_SHA: _sha(note)}
+
+
+def _sha(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def refresh_experiment_tags(client: Any, exp: Any, tags: dict[str, str]) -> None:
+    from tdrg.tracking import view
+
+    """Bring an existing experiment's tdrg tags up to date, except a description its user
+    edited (its hash is not the one tdrg recorded): that one is never written over."""
+    note = exp.tags.get(TAG_NOTE)
+    legacy = {view.description(exp.name.removeprefix("tdrg-")), tags.get(TAG_NOTE)}
+    # a note tdrg wrote before it recorded hashes (the training text, on any tdrg experiment)
+    edited = note is not None and _sha(note) != exp.tags.get(TAG_NOTE_SHA) and note not in legacy
+    for k, v in tags.items():
+        if edited and k in (TAG_NOTE, TAG_NOTE_SHA):
+            continue
+        if exp.tags.get(k) != v:
+            client.set_experiment_tag(exp.experiment_id, k, v)
 
 
 @functools.cache

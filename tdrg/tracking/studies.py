@@ -10,9 +10,9 @@ from pathlib import Path
 from typing import Any
 
 from tdrg.tracking import store_setup
-from tdrg.tracking.names import TAG_STUDY, sqlite_path
+from tdrg.tracking.names import STUDIES_EXPERIMENT, TAG_STUDY, sqlite_path
+from tdrg.tracking.runs import experiment_tags
 
-STUDIES_EXPERIMENT = "tdrg-studies"
 PLAN = "plan.json"
 PLAN_PARAMS = ("scale", "seed_base", "code_version", "claims_sha256", "family")
 
@@ -52,7 +52,11 @@ def write(client: Any, plan: dict[str, Any]) -> str:
     name = plan["study"]
     exp = client.get_experiment_by_name(STUDIES_EXPERIMENT)
     exp_id = (
-        exp.experiment_id if exp else client.create_experiment(STUDIES_EXPERIMENT, location(client))
+        exp.experiment_id
+        if exp
+        else client.create_experiment(
+            STUDIES_EXPERIMENT, location(client), tags=experiment_tags(STUDIES_EXPERIMENT)
+        )
     )
     rid = client.create_run(exp_id, run_name=name, tags={TAG_STUDY: name}).info.run_id
     for k in PLAN_PARAMS:

@@ -165,6 +165,18 @@ cells), `final/…` and `time/…` (single numbers, in the table).
 """
 
 
+REPORT_DESCRIPTION = """tdrg reports: one run per report built by `python -m tdrg.report` over \
+this store (its filters and the runs it read as params and `runs_read.json`). Open a run's \
+artifacts for `index.html` (the verdict of every claim of the paper, with figures) and \
+`verdicts.json`; the metrics `n_<verdict>` count its rows.
+"""
+STUDIES_DESCRIPTION = """tdrg confirmatory studies: one run per study declared with \
+`python -m tdrg.report --declare NAME`, written before any of its runs. Its `plan.json` holds \
+the claims that will judge it, the code version, scale, seeds and trials; its runs carry the \
+tag `tdrg.study` = NAME (docs/experiments.md).
+"""
+
+
 def description(env: str) -> str:
     """The experiment's description (Markdown, the UI's `mlflow.note.content`)."""
     return DESCRIPTION.format(env=env)
