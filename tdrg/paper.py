@@ -141,12 +141,14 @@ EFFICIENCY = 0.5
 
 
 def estimate(plans: list[Plan], device: str) -> None:
+    """The cost table; every dataset is built (its progress bar shown) before the table is
+    printed, so no bar lands inside it."""
+    costs = [cost(p) for p in plans]
     name, peak = device_flops(device)
     print(f"estimate on {name}: fp32 matmul {peak / 1e12:.2f} TFLOP/s, {EFFICIENCY:.0%} of it")
     print(f"{'experiment':<22}{'runs':>6}{'rows U':>8}{'TFLOP/run':>11}{'hours':>8}")
     total = 0.0
-    for p in plans:
-        flops, rows = cost(p)
+    for p, (flops, rows) in zip(plans, costs, strict=True):
         hours = p.runs * flops / (peak * EFFICIENCY) / 3600
         total += hours
         print(f"{p.name:<22}{p.runs:>6}{rows:>8}{flops / 1e12:>11.1f}{hours:>8.2f}")

@@ -28,6 +28,12 @@ def parse(argv=None):
     p.add_argument("--commit", help="tdrg.git_commit prefix")
     p.add_argument("--scale", choices=SCALES, help="tdrg.scale tag")
     p.add_argument("--out", default="report", help="output folder (default report/)")
+    p.add_argument(
+        "--ui-url",
+        default="",
+        help="the MLflow UI its run links open (default: the tracking server for an http "
+        "--uri, else make ui's http://127.0.0.1:5000)",
+    )
     p.add_argument("--no-mlflow", action="store_true", help="do not log the report as a run")
     p.add_argument(
         "--pool-seeds",
@@ -170,6 +176,7 @@ def build(args) -> dict:
         "n_counted": len(counted),
         "n_diverged": int(groups_mod.diverged(counted).sum()) if len(counted) else 0,
         "seed": stats.SEED,
+        "ui": ui_url(args),
     }
     counts = verdicts.tally(vs)
     page = html.page(meta, vs, figs, left_out_rows(not_counted), grs, fam, summaries, group_figs)
@@ -186,6 +193,17 @@ def build(args) -> dict:
     if not args.no_mlflow:
         log_to_mlflow(args, out, store, filters, counts)
     return summary
+
+
+def ui_url(args) -> str:
+    """The MLflow UI the report links: --ui-url, else the server an http store is, else the
+    address `make ui` serves."""
+    from tdrg.report.html import UI_URL
+
+    if getattr(args, "ui_url", ""):
+        return args.ui_url.rstrip("/")
+    uri = str(args.uri)
+    return uri.rstrip("/") if uri.startswith(("http://", "https://")) else UI_URL
 
 
 def _claims(args) -> tuple[list, list[str]]:

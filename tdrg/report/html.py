@@ -40,6 +40,9 @@ CSS = "\n".join(
         "code{background:#f4f4f4;padding:0 3px}",
         ".meta{color:#555;font-size:.9em}",
         ".summary span{margin-right:1em}",
+        ".rid{user-select:all;font-size:.8em;color:#555}",
+        "table.verdicts{table-layout:fixed}",
+        "table.verdicts td{overflow-wrap:anywhere}",
     ]
 )
 
@@ -79,7 +82,7 @@ def strip(values: list[float], band: tuple[float, float], target: float) -> str:
     return "".join(parts)
 
 
-def _row(v, e, runs=None) -> str:
+def _row(v, e, runs=None, ui: str = "") -> str:
     c = v.claim
     ours = e(v.ours)
     if v.values and v.band is not None and v.target is not None:
@@ -101,30 +104,51 @@ def _row(v, e, runs=None) -> str:
     return (
         f"<tr class='{_cls(v.verdict)}'><td>{e(c.figure)}</td><td><b>{e(c.id)}</b> "
         f"<span class='ex'>({e(c.kind)})</span><br>{e(claims_mod.shown(c))}</td>"
-        f"<td>{_group_link(v, e)}{_verdict_runs(runs, e)}</td>"
+        f"<td>{_group_link(v, e)}{_verdict_runs(runs, e, ui)}</td>"
         f"<td class='v'>{e(v.verdict)}{holm}</td><td>{ours}{''.join(notes)}</td>"
         f"<td>{e(v.paper)}</td></tr>"
     )
 
 
-def _verdict_runs(runs, e) -> str:
+def _verdict_runs(runs, e, ui: str = "") -> str:
     """The runs behind a verdict row, each linked to its MLflow page (folded: '14 runs')."""
-    line = _runs_line(runs, e)
+    line = _runs_line(runs, e, ui)
     if not line:
         return ""
     return f"<details><summary>{len(runs)} runs</summary>{line}</details>"
 
 
 def _group_link(v, e) -> str:
-    """The verdict's group, linked to its section (which links each of its runs)."""
+    """The verdict's group, linked to its section (which links each of its runs); a
+    conjunction's row has no group section, so no link."""
     key = getattr(v, "group_key", "")
-    return f"<a href='#g-{e(key)}'>{e(v.group)}</a>" if key else e(v.group)
+    if not key or key.startswith("conj:"):
+        return e(v.group)
+    return f"<a href='#g-{e(key)}'>{e(v.group)}</a>"
 
 
-def run_link(experiment_id: str, run_id: str) -> str:
-    """A run's page in the MLflow UI, relative to the UI's address (the report opened inside
-    MLflow's artifact viewer resolves it there)."""
-    return f"#/experiments/{experiment_id}/runs/{run_id}"
+UI_URL = "http://127.0.0.1:5000"
+"""The tracking UI a report's run links point at by default (`make ui`'s address)."""
+
+
+def run_link(experiment_id: str, run_id: str, ui: str = UI_URL) -> str:
+    """A run's page in the MLflow UI at `ui`, absolute (a report opened as a file, or in
+    another tab, lands on it) and in model-training mode."""
+    base = ui.rstrip("/")
+    return f"{base}/#/experiments/{experiment_id}/runs/{run_id}?workflowType=machine_learning"
+
+
+ANCHORS = """<script>
+document.addEventListener('click', function (ev) {
+  var a = ev.target.closest('a[href^="#"]');
+  if (!a) return;
+  var t = document.getElementById(decodeURIComponent(a.getAttribute('href').slice(1)));
+  if (t) { ev.preventDefault(); t.scrollIntoView(); }
+});
+</script>"""
+"""In-page links that scroll by script: inside MLflow's artifact viewer the page is a blob: in
+a frame sandboxed with allow-scripts only, where following `#id` is refused as a local
+resource and no link may navigate the top window or open one; scripts may still scroll."""
 
 
 def compute_kinds(runs) -> list[str]:
@@ -146,15 +170,20 @@ def _compute_note(runs, e) -> str:
     return f" · trained on {e(kinds[0])}" if kinds else ""
 
 
-def _runs_line(runs, e) -> str:
-    """The group's runs, each linked to its MLflow page."""
+def _runs_line(runs, e, ui: str = "") -> str:
+    """The group's runs, each linked to its MLflow page (a new tab) with its run id as text to
+    copy (inside MLflow's sandboxed viewer no link can leave the frame)."""
     if runs is None or "run_id" not in runs:
         return ""
     links = []
     for _, r in runs.iterrows():
-        name = r.get("tags.mlflow.runName") or r["run_id"][:8]
-        href = run_link(str(r.get("experiment_id", "")), str(r["run_id"]))
-        links.append(f"<a target='_top' href='{e(href)}'>{e(str(name))}</a>")
+        rid = str(r["run_id"])
+        name = r.get("tags.mlflow.runName") or rid[:8]
+        href = run_link(str(r.get("experiment_id", "")), rid, ui or UI_URL)
+        links.append(
+            f"<a target='_blank' rel='noopener' href='{e(href)}'>{e(str(name))}</a> "
+            f"<code class='rid'>{e(rid)}</code>"
+        )
     return f"<p class='meta runs'>runs: {', '.join(links)}</p>"
 
 
@@ -202,9 +231,10 @@ def page(
         rows = [v for v in judged if v.study == name]
         title = f"confirmatory study {name}" if name else "exploratory groups"
         out.append(f"<tr class='section'><th colspan='6'>{e(title)}: {len(rows)} rows</th></tr>")
-        out += [_row(v, e, runs_of.get(getattr(v, "group_key", ""))) for v in rows]
+        ui = meta.get("ui", UI_URL)
+        out += [_row(v, e, runs_of.get(getattr(v, "group_key", "")), ui) for v in rows]
     out.append("</tbody></table>")
-    out += _groups(groups, families or {}, summaries or {}, group_figs or {})
+    out += _groups(groups, families or {}, summaries or {}, group_figs or {}, meta.get("ui", ""))
     out.append("<h2 id='figures'>Figures</h2>")
     for name, png, cap in figures:
         out.append(
@@ -213,6 +243,7 @@ def page(
         )
     out += _not_run(not_run)
     out += _left_out(left_out)
+    out.append(ANCHORS)
     out.append("</body></html>")
     return "\n".join(out)
 
@@ -282,7 +313,7 @@ def _head(meta: dict, counts: dict[str, int], left_out, groups, m: int = 0) -> l
     ]
 
 
-def _groups(groups, families: dict, summaries: dict, group_figs: dict) -> list[str]:
+def _groups(groups, families: dict, summaries: dict, group_figs: dict, ui: str = "") -> list[str]:
     """The groups section: per group its key, family size, summary lines and figures."""
     e = html.escape
     out = [
@@ -298,7 +329,7 @@ def _groups(groups, families: dict, summaries: dict, group_figs: dict) -> list[s
             f" · {len(g.runs)} runs · {m} tests in the report's Holm family"
             f"{_compute_note(g.runs, e)}</p>"
         )
-        out.append(_runs_line(g.runs, e))
+        out.append(_runs_line(g.runs, e, ui))
         lines = summaries.get(g.key, [])
         if lines:
             out.append("<table><tbody>")

@@ -78,8 +78,10 @@ class Verdict:
 
 
 def fmt(x) -> str:
+    """A number as the page prints it; "—" where there is none (too few runs for a statistic:
+    the row's reason says why), never "nan"."""
     if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "nan"
+        return "—"
     a = abs(x)
     return f"{x:.3g}" if a == 0 or 1e-3 <= a < 1e5 else f"{x:.2e}"
 
@@ -766,6 +768,8 @@ def tally(vs: list[Verdict]) -> dict[str, int]:
 
 
 def not_run(c: claims_mod.Claim) -> Verdict:
-    what = "its parts have" if c.kind == "conjunction" else "no group has"
-    cmd = command(c.experiment) if c.kind != "conjunction" else "the parts' commands"
-    return Verdict(c, "—", NOT_RUN, f"{what} runs of this config; run `{cmd}`", _paper(c))
+    if c.kind == "conjunction":
+        why = f"no part has a judged group yet: run each of {', '.join(c.of)} (their rows say how)"
+        return Verdict(c, "—", NOT_RUN, why, _paper(c))
+    why = f"no group has runs of this config; run `{command(c.experiment)}`"
+    return Verdict(c, "—", NOT_RUN, why, _paper(c))

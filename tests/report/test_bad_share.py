@@ -204,5 +204,9 @@ def test_a_verdict_row_links_each_of_its_runs() -> None:
     )
     row = page._row(v, h.escape, runs)
     assert "<summary>2 runs</summary>" in row
-    assert "href='#/experiments/3/runs/a1'" in row and "href='#/experiments/3/runs/b2'" in row
+    link = "href='http://127.0.0.1:5000/#/experiments/3/runs/{}?workflowType=machine_learning'"
+    assert link.format("a1") in row and link.format("b2") in row  # absolute, model training
+    assert "<code class='rid'>a1</code>" in row  # the id to copy where no link may navigate
+    served = page._row(v, h.escape, runs, "https://mlflow.lab:8443")
+    assert "href='https://mlflow.lab:8443/#/experiments/3/runs/a1?" in served
     assert "<details>" not in page._row(v, h.escape, None)

@@ -129,3 +129,23 @@ def test_the_report_of_any_sweep_groups_it(store, tmp_path):
     assert page.count("no preset · gridworld offline γ=0.95") >= 2 and OTHER_CODE[:12] in page
     assert "pairing error" in page and "0000000000000000" in page
     assert page.index("id='verdict-table'") < page.index("id='not-run'")
+
+
+def test_every_in_page_link_of_the_page_has_its_target(store):
+    """A verdict row links its group's section, which exists; a conjunction's row (no group
+    section) links nothing (issue 34: `#g-conj:...` had no target)."""
+    import re
+
+    from tdrg.report import html
+
+    uri, _ = store
+    s = query.load(uri)
+    gs = as_preset(groups.groups(s))
+    vs, _, _, fam = verdicts.all_verdicts(s, claims.load(), gs)
+    meta = {"uri": uri, "filters": "none", "n_counted": 0, "n_diverged": 0, "seed": 0}
+    page = html.page(meta, vs, [], [], gs, fam)
+    ids = set(re.findall(r"id='([^']+)'", page))
+    targets = set(re.findall(r"href='#([^']+)'", page))
+    assert targets and targets <= ids, sorted(targets - ids)[:3]
+    assert not any(t.startswith("g-conj:") for t in targets)
+    assert "scrollIntoView" in page

@@ -88,6 +88,16 @@ def test_every_figure_and_claim(report):
     assert "not run" in html and "+experiment=td_vs_rg_mountaincar" in html  # with its command
     assert "gridworld-rg-broken" in html and "FloatingPointError: diverged" in html
     assert "quick scale" in html
+    # every in-page link has its target (scrolled to by script: MLflow's sandboxed viewer
+    # refuses `#id` navigation), every run link is absolute and opens in model-training mode
+    import re
+
+    ids = set(re.findall(r"id='([^']+)'", html))
+    targets = set(re.findall(r"href='#([^']+)'", html))
+    assert targets <= ids, sorted(targets - ids)[:3]  # this toy store judges no claim
+    run_links = re.findall(r"href='(http[^']*/runs/[^']*)'", html)
+    assert run_links and all(u.endswith("?workflowType=machine_learning") for u in run_links)
+    assert "scrollIntoView" in html
 
 
 def test_figures_reflect_the_data(store, tmp_path, monkeypatch):
