@@ -226,6 +226,10 @@ def page(
     not_run = [v for v in verdicts if v.verdict == stats.NOT_RUN]
     out = _head(meta, tally(verdicts), left_out, groups, sum((families or {}).values()))
     out[-1:-1] = headline(judged)
+    glance = at_a_glance(judged)
+    if glance:  # before the full table's heading
+        at = next(i for i, x in enumerate(out) if x.startswith("<h2 id='verdicts'>"))
+        out[at:at] = glance
     runs_of = {g.key: g.runs for g in groups}
     for name in sections(judged):
         rows = [v for v in judged if v.study == name]
@@ -271,6 +275,47 @@ def headline(judged) -> list[str]:
             f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in tally(rows).items()
         )
         out.append(f"<p class='headline'>{what}: {counts}</p>")
+    return out
+
+
+MAIN_CLAIMS = (
+    "central_thesis_gridworld",
+    "central_thesis_cartpole",
+    "td_more_reward_gridworld",
+    "td_more_reward_cartpole",
+    "td_more_reward_mountaincar",
+    "td_more_reward_acrobot",
+    "rg_bad_count_gridworld",
+    "td_bad_count_gridworld",
+    "rg_more_bad_gridworld",
+    "rg_more_bad_cartpole",
+    "td_good_regime_cartpole",
+)
+"""The paper's main claims, in the order the page's first table gives them: the thesis per
+environment, TD ahead per environment, the Grid World counts, the Cart Pole regimes."""
+
+
+def at_a_glance(judged) -> list[str]:
+    """The answer first: one compact row per main claim and group (a study's first), with
+    verdict, our number, the paper's and the scale; the full table follows."""
+    e = html.escape
+    rows = [v for i in MAIN_CLAIMS for v in judged if v.claim.id == i]
+    rows.sort(key=lambda v: (MAIN_CLAIMS.index(v.claim.id), v.study == ""))
+    if not rows:
+        return []
+    out = [
+        "<h2 id='glance'>At a glance: the paper's main claims</h2>",
+        "<table class='glance'><thead><tr><th>claim</th><th>where</th><th>verdict</th>"
+        "<th>ours</th><th>paper</th></tr></thead><tbody>",
+    ]
+    for v in rows:
+        where = f"study {v.study}" if v.study else "exploratory"
+        out.append(
+            f"<tr class='{_cls(v.verdict)}'><td><b>{e(v.claim.id)}</b></td>"
+            f"<td>{e(where)} · {e(v.scale)} scale</td><td class='v'>{e(v.verdict)}</td>"
+            f"<td>{e(v.ours)}</td><td>{e(v.paper)}</td></tr>"
+        )
+    out.append("</tbody></table>")
     return out
 
 

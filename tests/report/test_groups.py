@@ -149,3 +149,6 @@ def test_every_in_page_link_of_the_page_has_its_target(store):
     assert targets and targets <= ids, sorted(targets - ids)[:3]
     assert not any(t.startswith("g-conj:") for t in targets)
     assert "scrollIntoView" in page
+    # the answer first: the main claims' compact table before the full one
+    assert page.index("id='glance'") < page.index("id='verdicts'")
+    assert set(html.MAIN_CLAIMS) <= {c.id for c in claims.load()}
