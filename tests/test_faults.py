@@ -736,6 +736,18 @@ FAULTS = [
         slow=True,
     ),
     Fault(
+        "SIGHUP to a single run (its terminal closed)",
+        SHORT,
+        during=then(checkpoints(1), send(signal.SIGHUP)),
+        rc=128 + signal.SIGHUP,
+        prefix="tdrg: stopped by SIGHUP",
+        line=r": marked KILLED \(checkpointed\): td-s\S+; run the same command again",
+        check=stopped_whole("KILLED"),
+        tiny=False,
+        seconds=300,
+        slow=True,
+    ),
+    Fault(
         "artifact folder removed mid-run",
         SHORT,
         during=then(checkpoints(1), remove_artifacts),

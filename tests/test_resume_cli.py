@@ -82,6 +82,9 @@ def test_sigkill_then_rerun_resumes_the_same_run_to_the_same_numbers(tmp_path: P
     (ref,) = runs_in(ref_dir)
     assert run.info.run_id == left.info.run_id and run.info.status == "FINISHED"
     assert int(run.data.tags["tdrg.resumed_from_step"]) > 0
+    # the training seconds of both segments (the checkpoint carries the first one's): never
+    # the last segment's wall time less every segment's evaluation (-1.1 s before)
+    assert run.data.metrics["time/train_seconds"] > 0
     assert histories(client_of(dir_), run) == histories(client_of(ref_dir), ref)
     assert artifacts(client_of(dir_), run.info.run_id) == artifacts(
         client_of(ref_dir), ref.info.run_id

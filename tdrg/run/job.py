@@ -197,7 +197,8 @@ def _run_group(
             job.device,
             f", resumed at step {resumed_at}" if any(group.reopen) else "",
         )
-        t0, tracked0 = time.perf_counter(), sum(tr.seconds for tr in runs)
+        clock = _Clock(state, hooks, runs)
+        saver = _Checkpoints(group, learner, evaluators, hooks, runs, clock)
         history = api.train(
             learner,
             group.head.train,
@@ -205,15 +206,13 @@ def _run_group(
             group.head.eval.every,
             desc=group.names[0],
             progress=job.progress,
-            checkpoints=_Checkpoints(group, learner, evaluators, hooks, runs),
+            checkpoints=saver,
             resume=state["loop"] if state is not None else None,
             stop=signals,
         )
         if not learner.fixed_data:
             _log_data(runs, group.head, learner, skip_resumed=False)
-        wall = time.perf_counter() - t0
-        shared = wall - sum(hooks.eval_seconds) - (sum(tr.seconds for tr in runs) - tracked0)
-        ended = _Ended(job.env, learner.eval_data(), shared / group.k)
+        ended = _Ended(job.env, learner.eval_data(), clock.seconds() / group.k)
         out = _finish_all(runs, group, nets, inits, evaluators, hooks, history.finals, ended)
     checkpoint.remove(group.path)  # every run of the group has ended with its status
     return out
@@ -424,6 +423,28 @@ def _finish_all(
     return out
 
 
+class _Clock:
+    """The group's training seconds: this process's wall time since training (re)started, less
+    its evaluation and tracking time, plus what a resumed checkpoint had counted before (its
+    restored `eval_seconds` hold the earlier segments' evaluation, so subtracting all of them
+    from this segment's wall time made `time/train_seconds` negative after a resume)."""
+
+    def __init__(
+        self, state: dict | None, hooks: TrackingHooks, runs: list[tracking.TrackedRun]
+    ) -> None:
+        self.hooks, self.runs = hooks, runs
+        self.before = float((state or {}).get("train_seconds", 0.0))
+        self.t0 = time.perf_counter()
+        self.eval0 = sum(hooks.eval_seconds)
+        self.track0 = sum(tr.seconds for tr in runs)
+
+    def seconds(self) -> float:
+        wall = time.perf_counter() - self.t0
+        evals = sum(self.hooks.eval_seconds) - self.eval0
+        tracked = sum(tr.seconds for tr in self.runs) - self.track0
+        return self.before + max(0.0, wall - evals - tracked)
+
+
 class _Checkpoints:
     """The group's checkpoints: due by time or steps; each first flushes the runs' metrics
     (a resumed run skips points it already has), then writes the file atomically."""
@@ -435,8 +456,10 @@ class _Checkpoints:
         evaluators: list[Evaluator],
         hooks: TrackingHooks,
         runs: list[tracking.TrackedRun],
+        clock: _Clock,
     ) -> None:
         self.path, self.cfg, self.keys = group.path, group.head.checkpoint, group.keys
+        self.clock = clock
         self.learner, self.evaluators, self.hooks, self.runs = learner, evaluators, hooks, runs
         self.last = time.monotonic()
         self.good = 0
@@ -458,6 +481,7 @@ class _Checkpoints:
             "learner": self.learner.state_dict(),
             "evaluators": [ev.state_dict() for ev in self.evaluators],
             "eval_seconds": list(self.hooks.eval_seconds),
+            "train_seconds": self.clock.seconds(),
             "spools": [str(tr.spool.root) if tr.spool else None for tr in self.runs],
         }
         self.last = time.monotonic()

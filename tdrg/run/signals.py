@@ -1,4 +1,5 @@
-"""SIGTERM and SIGINT: stop every process of a command cleanly, runs KILLED, checkpoints kept.
+"""SIGTERM, SIGINT and SIGHUP (the terminal closed): stop every process of a command cleanly,
+runs KILLED, checkpoints kept.
 
 A signal is forwarded to this process's children (a sweep's workers) first. Inside the
 training loop it only sets a flag: the loop writes a checkpoint at the next step boundary and
@@ -20,7 +21,7 @@ GRACE_SECONDS = 20.0
 """How long a sweep's parent waits for its workers to write checkpoints and close runs."""
 PID_ENV = "TDRG_CLI_PID"
 """The pid of the command's first process (set by the CLI; workers inherit it)."""
-HANDLED = (signal.SIGTERM, signal.SIGINT)
+HANDLED = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
 
 ECHO_SECONDS = 2.0
 """The same signal again this soon is the first one's echo (group and parent), not a second."""
@@ -127,7 +128,7 @@ def _handler(signum: int, frame: FrameType | None) -> None:
 
 
 def install() -> None:
-    """Handle SIGTERM and SIGINT in this process (main thread only; elsewhere a no-op)."""
+    """Handle SIGTERM, SIGINT and SIGHUP in this process (main thread only; else a no-op)."""
     global _requested, _parent
     _requested = None
     os.environ.setdefault(PID_ENV, str(os.getpid()))

@@ -116,6 +116,9 @@ def tag_value(tags: dict[str, str], name: str) -> str | None:
 # TrackedRun.metric logs them under the names on the right, grouped by prefix so that the UI's
 # chart sections gather them. The report reads both (`legacy_metric`), so old stores report.
 M_LOSS, M_REWARD = "train/loss", "eval/reward"
+M_LOG10_LOSS = "train/log10_loss"
+"""log10 of `train/loss` beside it at every point: MLflow's log axis labels 1e-9 and 1e-12 all
+as "0", so TD's 1e-5 and RG's 1e-9 are told apart on this series' linear axis."""
 M_FINAL_LOSS, M_FINAL_LOG10_LOSS = "final/loss", "final/log10_loss"
 M_FINAL_REWARD = "final/reward"
 TRAIN_METRICS = ("loss", "lr", "env_steps", "episodes", "episode_return", "buffer_fill")

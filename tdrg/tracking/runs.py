@@ -27,6 +27,8 @@ from tdrg.tracking.names import (
     EXPERIMENT_KIND,
     M_FINAL_LOG10_LOSS,
     M_FINAL_LOSS,
+    M_LOG10_LOSS,
+    M_LOSS,
     METRIC_BATCH,
     OLD_TAGS,
     PARAM_BATCH,
@@ -346,6 +348,9 @@ class TrackedRun:
         if name == M_FINAL_LOSS:
             log10 = round(math.log10(value), 3) if value > 0 else float("nan")
             self._metrics.append(Metric(M_FINAL_LOG10_LOSS, log10, now, int(step)))
+        if name == M_LOSS:
+            log10 = round(math.log10(value), 4) if value > 0 else float("nan")
+            self._metrics.append(Metric(M_LOG10_LOSS, log10, now, int(step)))
         if len(self._metrics) >= METRIC_BATCH:
             self.flush()
 

@@ -109,7 +109,11 @@ def charts() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         for n in names
     ]
     sid = {s["name"]: s["uuid"] for s in sections}
-    cards = [_line("train/loss", sid["train"], log=True), _line("eval/reward", sid["eval"])]
+    cards = [
+        _line("train/log10_loss", sid["train"]),  # readable where the log axis prints "0"
+        _line("eval/reward", sid["eval"]),
+        _line("train/loss", sid["train"], log=True),
+    ]
     hidden = [LEGACY_METRICS[k] for k in (*FINAL_METRICS, *TIME_METRICS)]
     hidden += ["final/log10_loss", *(f"final/{p}" for p in PROBES)]
     for key in hidden:

@@ -54,6 +54,9 @@ def test_finished_run_has_params_and_all_batched_metrics(sqlite_uri: str, tmp_pa
     assert len(run.data.params) == 150 and run.data.tags[tracking.TAG_SWEEP] == "s1"
     history = MlflowClient(sqlite_uri).get_metric_history(tr.run_id, "train/loss")
     assert len(history) == 2500 and history[-1].step == 2499
+    log10 = MlflowClient(sqlite_uri).get_metric_history(tr.run_id, "train/log10_loss")
+    assert [(m.step, m.value) for m in log10[:2]] == [(0, 0.0), (1, round(-0.30103, 4))]
+    assert len(log10) == 2500  # beside every loss point (MLflow's log axis prints 1e-9 as "0")
 
 
 def test_error_marks_the_run_failed_with_its_reason(sqlite_uri: str, tmp_path) -> None:
