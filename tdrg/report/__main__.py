@@ -294,22 +294,8 @@ def left_out_rows(not_counted: pd.DataFrame) -> list[tuple]:
 
 
 def verdict_row(v) -> dict:
-    """One row of verdicts.json."""
-    return {
-        "claim": v.claim.id,
-        "figure": v.claim.figure,
-        "quote": v.claim.quote,
-        "line": v.claim.line,
-        "reading": v.claim.reading or v.claim.text,
-        "group": v.group,
-        "verdict": v.verdict,
-        "ours": v.ours,
-        "paper": v.paper,
-        "reason": v.reason,
-        "excluded": v.excluded,
-        "needs": v.needs,
-        "error": v.error,
-    }
+    """One row of verdicts.json (verdicts.as_row)."""
+    return verdicts.as_row(v)
 
 
 RUNS_READ = "runs_read.json"

@@ -773,3 +773,26 @@ def not_run(c: claims_mod.Claim) -> Verdict:
         return Verdict(c, "—", NOT_RUN, why, _paper(c))
     why = f"no group has runs of this config; run `{command(c.experiment)}`"
     return Verdict(c, "—", NOT_RUN, why, _paper(c))
+
+
+def as_row(v: Verdict) -> dict:
+    """One row of verdicts.json (the report's and an exported study's)."""
+    return {
+        "claim": v.claim.id,
+        "figure": v.claim.figure,
+        "quote": v.claim.quote,
+        "line": v.claim.line,
+        "reading": v.claim.reading or v.claim.text,
+        "group": v.group,
+        "study": v.study,
+        "scale": v.scale,
+        "replicates": v.replicates,
+        "would": v.would,
+        "verdict": v.verdict,
+        "ours": v.ours,
+        "paper": v.paper,
+        "reason": v.reason,
+        "excluded": v.excluded,
+        "needs": v.needs,
+        "error": v.error,
+    }

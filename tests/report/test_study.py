@@ -4,6 +4,7 @@ data, run only as declared and only by the code it was declared for."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -133,6 +134,18 @@ def test_a_study_is_judged_by_its_plans_claims_and_leads_the_page(tmp_path: Path
     assert "this claim too" not in other.excluded
     page = "".join(html.headline([v for v in vs if v.verdict != verdicts.NOT_RUN]))
     assert page.startswith("<p class='headline'>Confirmatory study <b>gw1</b>")
+    # the study as data (docs/results/): plan, verdicts and one row per run
+    import csv
+
+    from tdrg.report import export
+
+    assert export.main(["--uri", uri, "--study", "gw1", "--out", str(tmp_path / "res")]) == 0
+    (row,) = csv.DictReader((tmp_path / "res" / "runs.csv").open())
+    assert row["method"] == "td" and row["code_version"] == identity.code_version()
+    assert row["run_key"] and row["init_fingerprint"] and row["final_loss"]
+    assert row["eval_reward"] == "" or ":" in row["eval_reward"]
+    assert json.loads((tmp_path / "res" / "plan.json").read_text())["study"] == "gw1"
+    assert export.main(["--uri", uri, "--study", "nope", "--out", str(tmp_path / "x")]) == 1
 
 
 def test_a_plan_lives_beside_its_store_whatever_the_folder_it_was_declared_from(

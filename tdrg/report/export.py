@@ -1,0 +1,98 @@
+"""`python -m tdrg.report.export --uri URI --study NAME --out docs/results/NAME`: a study's
+results as data, small enough to commit: its plan, its verdicts, and one row per run.
+
+`runs.csv` holds each run's identity (run id, run key, code version, config hash, seed, method,
+init fingerprint, status), every per-run quantity the claims read (tdrg/report/quantities.py:
+the final metrics, trends, the reward at each noise scale, the Grid World values) and its
+greedy reward at every evaluation (`eval_reward`, `step:value` pairs), so a referee can re-judge
+the study without the store or retraining. `verdicts.json` is the report's rows for the study
+(judged by its plan's claims); `plan.json` the plan as declared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from tdrg.config import DEFAULT_STORE_URI
+from tdrg.report import groups as groups_mod
+from tdrg.report import quantities, query, verdicts
+from tdrg.report.query import ReportError
+from tdrg.tracking.names import (
+    TAG_CODE_VERSION,
+    TAG_CONFIG_HASH,
+    TAG_RUN_KEY,
+    TAG_STUDY,
+    column,
+)
+
+IDENTITY = {
+    "run_id": "run_id",
+    "tags.mlflow.runName": "name",
+    "status": "status",
+    column(TAG_RUN_KEY): "run_key",
+    column(TAG_CODE_VERSION): "code_version",
+    column(TAG_CONFIG_HASH): "config_hash",
+    "params.seed": "seed",
+    "params.method.name": "method",
+    "params.init_fingerprint": "init_fingerprint",
+}
+"""Store columns of a run's identity and their names in runs.csv."""
+
+
+def eval_history(store: query.Store, run_id: str) -> str:
+    """The run's greedy reward at every evaluation, as `step:value` pairs."""
+    steps, values = store.history(run_id, "reward")
+    return " ".join(f"{int(s)}:{v:.6g}" for s, v in zip(steps, values, strict=True))
+
+
+def run_table(store: query.Store, runs: pd.DataFrame) -> pd.DataFrame:
+    """One row per run: identity, every claim quantity, the evaluation history."""
+    have = [c for c in IDENTITY if c in runs]
+    ident = runs[have].rename(columns=IDENTITY).reset_index(drop=True)
+    q = quantities.per_run(store, runs).drop(columns="run_id").reset_index(drop=True)
+    table = pd.concat([ident, q], axis=1)
+    table["eval_reward"] = [eval_history(store, r) for r in runs["run_id"]]
+    return table.sort_values(["method", "seed"], key=lambda s: s.astype(str)).reset_index(drop=True)
+
+
+def export(uri: str, study: str, out: Path) -> dict[str, int]:
+    """Write plan.json, verdicts.json and runs.csv of `study` into `out`; what was written."""
+    store = query.load(uri)
+    if study not in store.plans:
+        raise ReportError(f"no study {study!r} with runs in {uri}")
+    mine = store.runs[store.runs.get(column(TAG_STUDY)) == study]
+    grs = [g for g in groups_mod.groups(store) if g.fields.get("study") == study]
+    vs, *_ = verdicts.all_verdicts(store, None, grs)
+    rows = [verdicts.as_row(v) for v in vs if v.study == study]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "plan.json").write_text(json.dumps(store.plans[study], indent=1) + "\n")
+    (out / "verdicts.json").write_text(json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
+    table = run_table(store, mine)
+    table.to_csv(out / "runs.csv", index=False, float_format="%.6g")
+    return {"runs": len(table), "finished": int((table["status"] == "FINISHED").sum())}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m tdrg.report.export", description=__doc__)
+    p.add_argument("--uri", default=DEFAULT_STORE_URI)
+    p.add_argument("--study", required=True)
+    p.add_argument("--out", required=True, type=Path)
+    a = p.parse_args(argv)
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
+    try:
+        n = export(a.uri, a.study, a.out)
+    except ReportError as e:
+        print(f"tdrg.report.export: {e}", file=sys.stderr)
+        return 1
+    print(f"{a.out}: {n['runs']} runs ({n['finished']} FINISHED), verdicts and plan of {a.study}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
