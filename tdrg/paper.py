@@ -259,9 +259,15 @@ def _from_study(args: argparse.Namespace) -> str:
             f"(python -m tdrg.report --declare {args.study} --scale S --only E --seed-base B)"
         )
     if plan["code_version"] != code_version():
+        at = plan.get("commit", "").removesuffix("+dirty")
+        where = (
+            f"resume it from a checkout of {at} (git worktree add DIR {at}, then run there)"
+            if at and at != "unknown"
+            else "resume it from a checkout of the code it was declared with"
+        )
         return (
             f"study {args.study!r} was declared for code {plan['code_version']}; this is "
-            f"{code_version()}: declare a new study for this code"
+            f"{code_version()}: {where}, or declare a new study for this code"
         )
     args.scale = plan["scale"]
     args.only = ",".join(e["experiment"] for e in plan["experiments"])

@@ -22,6 +22,7 @@ from tdrg.report import power
 from tdrg.report.query import ReportError
 from tdrg.tracking import studies
 from tdrg.tracking.names import TAG_EXPERIMENT, TAG_SEED_BASE
+from tdrg.tracking.runs import git_commit
 
 ALPHA = 0.05
 
@@ -76,6 +77,7 @@ def build_plan(
         "study": name,
         "declared": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "code_version": identity.code_version(),
+        "commit": git_commit(),  # information: where to check the code out to resume
         "claims_sha256": claims_hash(),
         "scale": scale,
         "seed_base": seed_base,

@@ -198,10 +198,19 @@ def legacy_metric(name: str) -> str:
     return name
 
 
+EXACT = ("threshold",)
+"""Constants of the config computed in float64 (r / (1 - gamma)): logged at 12 significant
+digits (-0.2, not -0.19999999999999982)."""
+
+
 def logged_value(legacy: str, value: float) -> float:
-    """`value` at the precision the metric has (PRECISION)."""
-    if legacy in PRECISION and value == value and abs(value) != float("inf"):
+    """`value` at the precision the metric has (PRECISION, EXACT)."""
+    if value != value or abs(value) == float("inf"):
+        return value
+    if legacy in PRECISION:
         return float(f"{value:.7g}")
+    if legacy in EXACT:
+        return float(f"{value:.12g}")
     return value
 
 

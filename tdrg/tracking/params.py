@@ -43,9 +43,24 @@ ONLY = {
 Grid World (whose dataset is the full product, no random play), the probe to Cart Pole."""
 
 
+IMPLEMENTATION = {
+    "train.fused_adam": "True",
+    "train.flush_denormal": "True",
+    "train.plain_layout": "two_pass",
+    "train.tf32": "False",
+    "train.loss_floor": "0.001",
+    "data.second_next": "False",
+}
+"""Implementation switches and their defaults (tdrg/config.py): logged only where a run sets
+another value, so the run page lists what a researcher compares runs by (the whole config is in
+`config.yaml`). `tests/tracking/test_params.py` holds these to the config's defaults."""
+
+
 def _applies(key: str, flat: dict[str, str]) -> bool:
     if key.startswith(MACHINE) or key in DUPLICATES:
         return False
+    if key in IMPLEMENTATION:
+        return flat.get(key) != IMPLEMENTATION[key]
     if key.startswith(ONLINE) and key != "setting.name":
         return flat.get("setting.name") == "online"
     for k, rule in ONLY.items():

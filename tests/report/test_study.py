@@ -90,6 +90,7 @@ def test_a_study_runs_only_as_declared_and_only_by_its_code(tmp_path: Path) -> N
     studies.write(client, {**plan, "study": "old", "code_version": "0" * 16})
     old = paper(tmp_path, "--study", "old", store)
     assert old.returncode == 2 and "was declared for code 0000000000000000" in old.stderr
+    assert f"git worktree add DIR {plan['commit'].removesuffix('+dirty')}" in old.stderr
 
 
 @pytest.mark.slow

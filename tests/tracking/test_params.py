@@ -48,3 +48,15 @@ def test_a_key_is_a_param_only_where_it_applies(overrides, absent, present) -> N
 def test_settings_that_do_not_change_the_numbers_do_not_change_the_params() -> None:
     a = applicable(flat("checkpoint.every=7", "tracking.retry_seconds=3", "threads=2"))
     assert a == applicable(flat())
+
+
+def test_implementation_switches_are_params_only_where_set_off_their_default() -> None:
+    """Issue 34: the run page listed train.fused_adam, train.tf32 ... on every run."""
+    from tdrg.tracking.params import IMPLEMENTATION
+
+    defaults = flat()
+    assert {k: defaults[k] for k in IMPLEMENTATION} == IMPLEMENTATION  # the config's defaults
+    assert not set(IMPLEMENTATION) & set(applicable(defaults))
+    p = applicable(flat("train.fused_adam=false", "train.plain_layout=joined"))
+    assert p["train.fused_adam"] == "False" and p["train.plain_layout"] == "joined"
+    assert "train.tf32" not in p

@@ -29,6 +29,7 @@ def test_metrics_are_logged_under_prefixed_names_and_read_back_by_legacy_name(
     got = MlflowClient(sqlite_uri).get_run(tr.run_id).data.metrics
     assert got == {
         "train/loss": 2e-9,
+        "train/log10_loss": -8.699,
         "eval/reward": 0.95,
         "values/V_s07": 1.5,
         "final/loss": 1.09e-8,
@@ -38,6 +39,7 @@ def test_metrics_are_logged_under_prefixed_names_and_read_back_by_legacy_name(
     for new, old in pairs:
         assert tracking.legacy_metric(new) == old and tracking.metric_name(old) == new
     assert tracking.legacy_metric("loss") == "loss"  # an old store's name reads as itself
+    assert tracking.logged_value("threshold", -0.2 / (1 - 0.0) * 0.9999999999999991) == -0.2
 
 
 def test_finished_run_has_params_and_all_batched_metrics(sqlite_uri: str, tmp_path) -> None:
