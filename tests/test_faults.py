@@ -723,29 +723,23 @@ FAULTS = [
         seconds=300,
         slow=True,
     ),
-    Fault(
-        "Ctrl-C (SIGINT) to a single run",
-        SHORT,
-        during=then(checkpoints(1), send(signal.SIGINT)),
-        rc=128 + signal.SIGINT,
-        prefix="tdrg: stopped by SIGINT",
-        line=r": marked KILLED \(checkpointed\): td-s\S+; run the same command again",
-        check=stopped_whole("KILLED"),
-        tiny=False,
-        seconds=300,
-        slow=True,
-    ),
-    Fault(
-        "SIGHUP to a single run (its terminal closed)",
-        SHORT,
-        during=then(checkpoints(1), send(signal.SIGHUP)),
-        rc=128 + signal.SIGHUP,
-        prefix="tdrg: stopped by SIGHUP",
-        line=r": marked KILLED \(checkpointed\): td-s\S+; run the same command again",
-        check=stopped_whole("KILLED"),
-        tiny=False,
-        seconds=300,
-        slow=True,
+    *(
+        Fault(
+            what,
+            SHORT,
+            during=then(checkpoints(1), send(sig)),
+            rc=128 + sig,
+            prefix=f"tdrg: stopped by {sig.name}",
+            line=r": marked KILLED \(checkpointed\): td-s\S+; run the same command again",
+            check=stopped_whole("KILLED"),
+            tiny=False,
+            seconds=300,
+            slow=True,
+        )
+        for what, sig in (
+            ("Ctrl-C (SIGINT) to a single run", signal.SIGINT),
+            ("SIGHUP to a single run (its terminal closed)", signal.SIGHUP),
+        )
     ),
     Fault(
         "artifact folder removed mid-run",
