@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
 from tdrg.evaluation.figures import draw_map  # noqa: E402
@@ -307,15 +308,19 @@ def _f4_outcomes(ax, runs: pd.DataFrame, q: pd.DataFrame) -> None:
         bad.append(int((g == 0).sum()))
         good.append(int((g == 1).sum()))
     x = np.arange(len(labels))
-    ax.bar(x, good, color=[color(lbl.lower()) for lbl in labels], label="goal reached")
-    ax.bar(x, bad, bottom=good, color="#cccccc", hatch="//", label="bad policy")
+    ax.bar(x, good, color=[color(lbl.lower()) for lbl in labels])
+    ax.bar(x, bad, bottom=good, color="#cccccc", hatch="//")
     for i in x:
         ax.text(i, good[i] + bad[i], f"{bad[i]}/{good[i] + bad[i]} bad", ha="center", va="bottom")
     ax.set_xticks(x, labels)
     ax.set_ylabel("trials")
     ax.set_ylim(0, max([g + b for g, b in zip(good, bad, strict=True)] + [1]) * 1.35)
     ax.set_title("policy outcome over all trials", fontsize=10)
-    ax.legend(fontsize=8, loc="upper right")
+    handles = [  # one swatch per meaning, not the first bar's colour (RG's red beside TD's blue)
+        *(Patch(facecolor=color(lbl.lower()), label=f"{lbl}: goal reached") for lbl in labels),
+        Patch(facecolor="#cccccc", hatch="//", label="bad policy"),
+    ]
+    ax.legend(handles=handles, fontsize=8, loc="upper right")
 
 
 def value_dynamics(store, exp_runs, path, e, title):

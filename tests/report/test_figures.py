@@ -169,3 +169,21 @@ def test_group_figures_of_runs_without_histories_say_so(store, tmp_path):
         figures.group_figures(store, failed.iloc[0:0], tmp_path)
     for _, file, _ in out:
         assert (tmp_path / file).stat().st_size > 3000
+
+
+def test_f4_outcome_legend_gives_each_method_its_bar_colour() -> None:
+    """Issue 34: the legend's "goal reached" swatch took RG's red while TD's bar was blue."""
+    runs = pd.DataFrame({"run_id": ["a", "b", "c"], "tags.tdrg.method": ["rg", "td", "rg"]})
+    q = pd.DataFrame({"run_id": ["a", "b", "c"], "goal_reached": [0.0, 1.0, 1.0]})
+    fig, ax = plt.subplots()
+    figures._f4_outcomes(ax, runs, q)
+    legend = {
+        t.get_text(): h.get_facecolor()
+        for t, h in zip(ax.get_legend().get_texts(), ax.get_legend().legend_handles, strict=True)
+    }
+    plt.close(fig)
+    from matplotlib.colors import to_rgba
+
+    assert legend["TD: goal reached"] == to_rgba(figures.color("td"))
+    assert legend["RG: goal reached"] == to_rgba(figures.color("rg"))
+    assert "bad policy" in legend
