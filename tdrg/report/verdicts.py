@@ -141,9 +141,14 @@ def _paper(c: claims_mod.Claim) -> str:
             c.kind, f"{p['k']}/{p['n']}"
         )
     if c.kind == "paired":
-        d = c.direction.replace("_", " ")
+        flip = c.b == "td"  # shown as TD − RG (_shown_order): the direction turns round
+        a, b = (c.b, c.a) if flip else (c.a, c.b)
+        direction = {"greater": "less", "less": "greater"}.get(c.direction, c.direction)
+        d = (direction if flip else c.direction).replace("_", " ")
         extra = f" (margin {fmt(c.margin)})" if c.margin else f" (SESOI {fmt(c.sesoi_value)})"
-        return f"median {c.a} − {c.b}: {d}{extra}" + (" on log10" if c.scale == "log10" else "")
+        return f"median {a.upper()} − {b.upper()}: {d}{extra}" + (
+            " on log10" if c.scale == "log10" else ""
+        )
     if c.kind == "joint":
         parts = " and ".join(f"{e['metric']} {e['direction']}" for e in c.events)
         return f"{c.a} vs {c.b}, pair by pair: {parts}; in more than {fmt(c.sesoi_value)} of pairs"
@@ -215,9 +220,12 @@ def _paired(r: _Row) -> stats.Decision:
     d = stats.paired(xa, xb, c.direction, c.margin or 0.0, c.sesoi_value)
     n = d.numbers
     unit = "log10 " if c.scale == "log10" else ""
+    a, b, shown = _shown_order(c, xa, xb)
+    diff = stats.describe_differences(shown) if len(shown) else n
     v.ours = (
-        f"{unit}{c.a}−{c.b} median {fmt(n['median'])}, mean {fmt(n['mean'])} (t 95% "
-        f"{fmt_ci(n['ci'])}), P({c.a}>{c.b}) {fmt(n['p_improve'])}, n={n['n']} pairs; "
+        f"{unit}{a.upper()}−{b.upper()} median {fmt(diff['median'])}, mean {fmt(diff['mean'])} "
+        f"(t 95% {fmt_ci(diff['ci'])}), P({a.upper()}>{b.upper()}) "
+        f"{fmt(diff['p_improve'])}, n={n['n']} pairs; "
         f"sign test p={fmt(d.p_reproduce)}, below SESOI p={fmt(d.p_contradict)}"
     )
     if n.get("trivial"):  # judge() copies the decision's reason onto the row
@@ -226,6 +234,14 @@ def _paired(r: _Row) -> stats.Decision:
             f"{fmt(c.sesoi_value)} (p={fmt(d.p_contradict)})"
         )
     return d
+
+
+def _shown_order(c: claims_mod.Claim, xa: np.ndarray, xb: np.ndarray):
+    """The page's one sign convention, TD − RG (TD first wherever TD is a side): (first,
+    second, the differences first − second)."""
+    if c.b == "td":
+        return c.b, c.a, np.asarray(xb, float) - np.asarray(xa, float)
+    return c.a, c.b, np.asarray(xa, float) - np.asarray(xb, float)
 
 
 def _joint(r: _Row) -> stats.Decision:

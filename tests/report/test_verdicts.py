@@ -30,3 +30,18 @@ def test_a_rerun_counts_once_and_a_diverged_run_counts() -> None:
     counted, other = groups.counted(Store("sqlite:///unused.db", runs))
     assert sorted(counted["run_id"]) == ["div", "new", "other", "untagged"]
     assert sorted(other["run_id"]) == ["broken", "killed", "old"]
+
+
+def test_paired_rows_print_one_sign_convention_td_minus_rg():
+    """Issue 34: rows flipped between rg−td and TD−RG; the test itself is unchanged."""
+    import numpy as np
+
+    from tdrg.report import claims, verdicts
+
+    by = {c.id: c for c in claims.load()}
+    loss, reward = by["rg_lower_loss_gridworld"], by["td_more_reward_gridworld"]
+    assert (loss.a, loss.b, loss.direction) == ("rg", "td", "less")
+    assert verdicts._paper(loss) == "median TD − RG: greater (SESOI 0.301) on log10"
+    assert verdicts._paper(reward) == "median TD − RG: greater (SESOI 0.15)"
+    a, b, d = verdicts._shown_order(loss, np.array([-9.0, -8.0]), np.array([-5.0, -4.0]))
+    assert (a, b) == ("td", "rg") and d.tolist() == [4.0, 4.0]  # TD's loss above RG's
