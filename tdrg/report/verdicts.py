@@ -365,8 +365,10 @@ def _measured(r: _Row) -> tuple[np.ndarray, float | None, float | None]:
     qq = r.q.loc[rids]
     if c.condition:
         qq = qq[_holds(qq, c.condition)]
-    col = c.metric if c.kind == "value" or c.metric in ("reward", "loss") else None
-    col = col or f"{c.metric}_trend"
+    # a trend reads the quantity's late-minus-early change: `<metric>_trend`, or the metric
+    # itself where it is one already (reward, loss, V_goal_trend)
+    whole = c.kind == "value" or c.metric in ("reward", "loss") or c.metric.endswith("_trend")
+    col = c.metric if whole else f"{c.metric}_trend"
     x = qq[col].to_numpy(float) if col in qq else np.full(len(qq), np.nan)
     target, tol = c.paper, c.tol
     if c.kind == "value" and c.scale == "log10":

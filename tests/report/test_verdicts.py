@@ -45,3 +45,22 @@ def test_paired_rows_print_one_sign_convention_td_minus_rg():
     assert verdicts._paper(reward) == "median TD − RG: greater (SESOI 0.15)"
     a, b, d = verdicts._shown_order(loss, np.array([-9.0, -8.0]), np.array([-5.0, -4.0]))
     assert (a, b) == ("td", "rg") and d.tolist() == [4.0, 4.0]  # TD's loss above RG's
+
+
+def test_a_trend_on_a_change_quantity_reads_it_as_it_is():
+    """rg_goal_falls_gridworld names V_goal_trend, already a late-minus-early change: its
+    runs are counted (a paper-scale smoke check found n = 0: it read V_goal_trend_trend)."""
+    import pandas as pd
+
+    from tdrg.report import claims, verdicts
+
+    c = next(c for c in claims.load() if c.id == "rg_goal_falls_gridworld")
+    q = pd.DataFrame(
+        {"V_goal_trend": [-0.5, -0.4, 0.1], "goal_reached": [0.0, 0.0, 1.0]},
+        index=["a", "b", "c"],
+    )
+    runs = pd.DataFrame({"run_id": ["a", "b", "c"], "tags.tdrg.method": ["rg"] * 3})
+    v = verdicts.Verdict(c, "g", verdicts.INCONCLUSIVE, "", "")
+    row = verdicts._Row(c, runs, q, set(), v, [])
+    x, _, _ = verdicts._measured(row)
+    assert sorted(x.tolist()) == [-0.5, -0.4]  # the RG runs that miss the goal
