@@ -365,13 +365,13 @@ def _groups(groups, families: dict, summaries: dict, group_figs: dict, ui: str =
         "<h2 id='groups'>Groups</h2>",
         "<p class='meta'>A group: env, setting, γ, scale, the full code version (+dirty "
         "included), the stage, and every numbers-defining param (docs/report.md). Tests: how "
-        "many of the report's one Holm family are this group's.</p>",
+        "many of its Holm family (its study's, or the exploratory groups') are this group's.</p>",
     ]
     for g in groups:
         m = families.get(g.key, 0)
         out.append(
             f"<h3 id='g-{e(g.key)}'>{e(g.label)}</h3><p class='meta'>key <code>{e(g.key)}</code>"
-            f" · {len(g.runs)} runs · {m} tests in the report's Holm family"
+            f" · {len(g.runs)} runs · {m} tests in its Holm family"
             f"{_compute_note(g.runs, e)}</p>"
         )
         out.append(_runs_line(g.runs, e, ui))

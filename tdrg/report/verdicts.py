@@ -652,7 +652,7 @@ def _after_holm(r: Verdict, size: int) -> None:
 
 
 def family_size(fam: dict[str, int]) -> int:
-    """The number of tests in the report's one Holm family."""
+    """The number of tests in the report's Holm families, all together."""
     return sum(fam.values())
 
 
