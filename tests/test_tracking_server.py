@@ -439,7 +439,8 @@ def test_a_run_the_server_never_got_is_created_by_the_replay(
     server.start()
     first = _replay(tmp_path, str(where), "--uri", server.uri)
     assert first.returncode == 0, first.stderr[-3000:]
-    assert "created" in first.stdout and "3 metric points sent" in first.stdout
+    # 2 losses (each with its train/log10_loss point) and one NaN V_T
+    assert "created" in first.stdout and "5 metric points sent" in first.stdout
     client = MlflowClient(server.uri)
     (run,) = client.search_runs([client.get_experiment_by_name("tdrg-spooled").experiment_id])
     assert run.info.run_name == "r0" and run.data.tags["tdrg.env"] == "gridworld"
