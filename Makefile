@@ -114,6 +114,7 @@ report: $(STAMP)  ## the paper's figures and a verdict per claim from the store:
 bench: $(STAMP)  ## speed and overhead tables (benchmarks/; the three 16-trial sweeps take most of it)
 	$(BIN)/python benchmarks/train_speed.py
 	$(BIN)/python benchmarks/eval_overhead.py
+	$(BIN)/python benchmarks/fixed_cost.py
 
 clean:  ## remove the venv and caches (keeps mlruns/ and multirun/: your results)
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

@@ -41,6 +41,27 @@ def test_train_speed_prints_the_step_table_and_compares_both_sweeps(tmp_path: Pa
 
 
 @pytest.mark.slow
+def test_fixed_cost_prints_the_single_run_and_the_cost_of_one_more_run(tmp_path: Path) -> None:
+    text = script("fixed_cost.py", "--steps", "2", "--small", "1", "--large", "2", cwd=tmp_path)
+    rows = {
+        line.rsplit(None, 1)[0]: float(line.rsplit(None, 1)[1])
+        for line in text.splitlines()[2:]
+        if line.strip()
+    }
+    assert set(rows) == {
+        "single run, fresh process",
+        "sweep of 1 runs, one worker",
+        "sweep of 2 runs, one worker",
+        "one more run in a sweep",
+        "worker start (imports, store)",
+    }
+    assert rows["single run, fresh process"] > 0 and rows["sweep of 2 runs, one worker"] > 0
+    assert rows["one more run in a sweep"] == pytest.approx(
+        rows["sweep of 2 runs, one worker"] - rows["sweep of 1 runs, one worker"], abs=0.02
+    )
+
+
+@pytest.mark.slow
 def test_gpu_check_smoke_runs_every_path_on_the_cpu(tmp_path: Path) -> None:
     text = script("gpu_check.py", "--smoke", "--steps", "20", "--time-steps", "2", cwd=tmp_path)
     assert "CPU (smoke run)" in text

@@ -299,6 +299,14 @@ def dead_worker_resumed(cwd: Path) -> None:
     assert int(runs["td"].data.tags["tdrg.resumed_from_step"]) > 0
 
 
+def replacement_finished(cwd: Path) -> None:
+    """The dead worker's job KILLED; the job after it FINISHED on a new worker."""
+    runs = {r.data.params["method.name"]: r for r in runs_in(cwd)}
+    assert runs["td"].info.status == "KILLED"
+    assert runs["rg"].info.status == "FINISHED"
+    assert runs["rg"].data.tags["tdrg.process.pid"] != runs["td"].data.tags["tdrg.process.pid"]
+
+
 def remove_artifacts(cwd: Path, proc: subprocess.Popen[str]) -> None:
     shutil.rmtree(cwd / "mlruns" / "artifacts")
 
@@ -790,6 +798,20 @@ FAULTS = [
         check=stopped_whole("KILLED", "KILLED"),
         tiny=False,
         seconds=300,
+        slow=True,
+    ),
+    Fault(
+        "the only worker SIGKILLed mid-job: a new one takes the next job",
+        ["-m", "method=td,rg", "hydra.launcher.n_jobs=1", *SHORT],
+        during=then(checkpoints(1), kill_td_worker),
+        rc=1,
+        line=r"job #0's worker died: signal 9 \(SIGKILL\), likely out of memory; its runs "
+        r"td-s\S+ are marked KILLED; 1 of 2 jobs finished, 1 worker died; run the "
+        r"same command again to resume$",
+        check=replacement_finished,
+        tiny=False,
+        seconds=300,
+        only_line=False,
         slow=True,
     ),
     Fault(

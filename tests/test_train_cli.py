@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -57,6 +58,8 @@ def test_cartpole_sweep_leaves_one_finished_run_per_job(tmp_path: Path) -> None:
     }
     assert fp["td", "0"] == fp["rg", "0"] != fp["td", "1"] == fp["rg", "1"]
     assert len({r.data.tags["tdrg.sweep"] for r in runs}) == 1
+    pids = {r.data.tags["tdrg.process.pid"] for r in runs}
+    assert len(pids) <= (os.cpu_count() or 1) < 4  # a worker takes job after job
     assert all(
         len(
             MlflowClient(f"sqlite:///{tmp_path}/mlruns/mlflow.db").get_metric_history(

@@ -244,7 +244,9 @@ def _find_group(
         ]
     client = job.store.client
     epochs = [
-        lease.claim(client, key, functools.partial(job.store.find, key), name)
+        lease.claim(
+            client, job.store.experiment_id, key, functools.partial(job.store.find, key), name
+        )
         for key, name in zip(keys, names, strict=True)
     ]  # RunBusy if a live process trains one of them; a gone one's run is KILLED now
     found = [job.store.find(key) for key in keys]

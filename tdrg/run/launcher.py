@@ -3,13 +3,16 @@ joblib launcher, where one dead worker is not the whole sweep's end.
 
 joblib's loky pool treats a worker killed from outside (the OOM killer's SIGKILL) as a broken
 pool: it kills every other worker, healthy ones mid-run without a checkpoint, and drops the
-jobs not started. Here each job runs in a process of its own (spawned, `n_jobs` at a time):
-when one dies, its runs are marked KILLED with the reason, the other jobs go on, and the
-sweep then ends with one line that counts them (`WorkerDied`); the same command resumes.
+jobs not started. Here `n_jobs` spawned workers take the jobs one after another (each worker
+pays the imports and the store's opening once, not once per job). When one dies, its job's
+runs are marked KILLED with the reason, a replacement is spawned for the jobs still to come,
+the other workers go on, and the sweep then ends with one line that counts the dead
+(`WorkerDied`); the same command resumes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
@@ -29,21 +32,29 @@ from tdrg.run.shutdown import mark_worker_runs
 log = logging.getLogger(__name__)
 
 
-def _child(payload: bytes, conn: Connection) -> None:
-    """Run one job in this process and send its JobReturn back."""
+def _serve(conn: Connection) -> None:
+    """A worker: run each job sent down `conn` and send its JobReturn back, until an empty
+    message or the sweep's parent is gone (the pipe closed)."""
     import cloudpickle  # joblib's loky pickles jobs with it too (an MLflow dependency)
 
-    fn, args = cloudpickle.loads(payload)
-    conn.send_bytes(cloudpickle.dumps(fn(*args)))
-    conn.close()
+    while True:
+        try:
+            payload = conn.recv_bytes()
+        except (EOFError, OSError, KeyboardInterrupt):
+            return  # between jobs nothing is open: a signal or a gone parent ends it here
+        if not payload:
+            return
+        fn, args = cloudpickle.loads(payload)
+        conn.send_bytes(cloudpickle.dumps(fn(*args)))
 
 
 @dataclass
 class _Worker:
-    idx: int
-    overrides: Sequence[str]
     proc: Any
     conn: Connection
+    idx: int = -1
+    """The job it trains now (-1: idle)."""
+    overrides: Sequence[str] = ()
 
 
 def launch(
@@ -57,7 +68,7 @@ def launch(
     configure_log(launcher.config.hydra.hydra_logging, launcher.config.hydra.verbose)
     n_jobs = int(launcher.joblib.get("n_jobs") or -1)
     n_jobs = (os.cpu_count() or 1) if n_jobs < 1 else n_jobs
-    log.info("Launching %d jobs, %d at a time, one process each", len(job_overrides), n_jobs)
+    log.info("Launching %d jobs on %d worker processes", len(job_overrides), n_jobs)
     state = Singleton.get_state()
     ctx, cfg, fn = launcher.hydra_context, launcher.config, launcher.task_function
     todo = [
@@ -72,25 +83,50 @@ def launch(
 
 
 def _run_all(todo: list[tuple[int, Sequence[str], bytes]], n_jobs: int) -> dict[int, JobReturn]:
-    """Each job in its own spawned process, `n_jobs` at a time; a job whose process died
-    without an answer gets a FAILED return holding `WorkerDied` (message filled in later)."""
+    """The jobs on at most `n_jobs` spawned workers, each taking the next job when it is done;
+    a job whose worker died without an answer gets a FAILED return holding `WorkerDied`
+    (message filled in later), and a new worker takes the jobs that dead one would have."""
     ctx = multiprocessing.get_context("spawn")
-    pending, running, out = list(todo), [], {}
-    while pending or running:
-        while pending and len(running) < n_jobs:
-            idx, overrides, payload = pending.pop(0)
-            recv, send = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_child, args=(payload, send), name=f"tdrg-job-{idx}")
-            proc.start()
-            send.close()
-            running.append(_Worker(idx, overrides, proc, recv))
-        ready = wait([w.conn for w in running] + [w.proc.sentinel for w in running])
-        for w in [w for w in running if w.conn in ready or w.proc.sentinel in ready]:
-            ret = _answer(w)
-            if ret is None and w.proc.is_alive():
-                continue  # its answer is on the way
-            running.remove(w)
-            out[w.idx] = ret if ret is not None else _died(w)
+    pending, idle, busy, out = list(todo), [], [], {}
+
+    def spawn() -> _Worker:
+        here, there = ctx.Pipe()
+        proc = ctx.Process(target=_serve, args=(there,), name="tdrg-worker")
+        proc.start()
+        there.close()
+        return _Worker(proc, here)
+
+    try:
+        while pending or busy:
+            while pending and len(busy) < n_jobs:
+                w = idle.pop() if idle else spawn()
+                idx, overrides, payload = pending[0]
+                try:
+                    w.conn.send_bytes(payload)
+                except OSError:  # it died while idle: nothing of it is lost, spawn another
+                    w.proc.join()
+                    continue
+                pending.pop(0)
+                w.idx, w.overrides = idx, overrides
+                busy.append(w)
+            ready = wait([w.conn for w in busy] + [w.proc.sentinel for w in busy])
+            for w in [w for w in busy if w.conn in ready or w.proc.sentinel in ready]:
+                ret = _answer(w)
+                if ret is None and w.proc.is_alive():
+                    continue  # its answer is on the way
+                busy.remove(w)
+                if ret is not None:
+                    out[w.idx] = ret
+                    w.idx = -1
+                    idle.append(w)
+                else:
+                    out[w.idx] = _died(w)
+    finally:
+        for w in idle:
+            with contextlib.suppress(OSError):
+                w.conn.send_bytes(b"")  # done: it returns
+        for w in idle:
+            w.proc.join(timeout=30)
     return out
 
 
@@ -99,9 +135,7 @@ def _answer(w: _Worker) -> JobReturn | None:
 
     try:
         if w.conn.poll():
-            ret = cloudpickle.loads(w.conn.recv_bytes())
-            w.proc.join()
-            return ret
+            return cloudpickle.loads(w.conn.recv_bytes())
     except (EOFError, OSError):
         pass
     return None

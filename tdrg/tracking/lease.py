@@ -2,11 +2,12 @@
 clock or PID.
 
 Atomic: creating an MLflow experiment under a name the store already holds fails, on SQLite,
-PostgreSQL and a tracking server alike. The lease on epoch e of run key K is the experiment
-`tdrg-lease:K:e`, deleted as soon as it is made (hidden from the UI; its name stays taken), so
-exactly one process holds each epoch. The holder tags its run with the epoch
-(`tdrg.process.lease`); the lease passes on by epochs: once that run has ended, or its holder
-is judged gone, the next claimant takes e + 1.
+PostgreSQL and a tracking server alike. The lease on epoch e of run key K in experiment X is the
+experiment `tdrg-lease:X:K:e`, deleted as soon as it is made (hidden from the UI; its name stays
+taken), so exactly one process holds each epoch. A run key names a run within its experiment
+(the same config in another experiment is another run), so leases are per experiment too. The
+holder tags its run with the epoch (`tdrg.process.lease`); the lease passes on by epochs: once
+that run has ended, or its holder is judged gone, the next claimant takes e + 1.
 
 Gone: on this machine (same host name, boot and PID namespace: `liveness.machine_id`) the
 holder's pid and its start time say at once; from elsewhere the run's heartbeat counter must
@@ -31,16 +32,16 @@ class RunBusy(RuntimeError):
     """Another live process trains this run: nothing was started (one line)."""
 
 
-def lease_name(key: str, epoch: int) -> str:
-    return f"tdrg-lease:{key}:{epoch}"
+def lease_name(experiment_id: str, key: str, epoch: int) -> str:
+    return f"tdrg-lease:{experiment_id}:{key}:{epoch}"
 
 
-def _take(client: Any, key: str, epoch: int) -> bool:
+def _take(client: Any, experiment_id: str, key: str, epoch: int) -> bool:
     """Create the epoch's lease experiment: True for the one process that made it."""
     from mlflow.exceptions import MlflowException
 
     try:
-        exp = client.create_experiment(lease_name(key, epoch))
+        exp = client.create_experiment(lease_name(experiment_id, key, epoch))
     except MlflowException as e:
         if "already exists" in str(e) or getattr(e, "error_code", "").endswith("ALREADY_EXISTS"):
             return False
@@ -63,12 +64,14 @@ def describe(run: Any) -> str:
 
 def claim(
     client: Any,
+    experiment_id: str,
     key: str,
     find: Callable[[], Any],
     name: str,
     watch_seconds: float | None = None,
 ) -> int:
-    """Take the lease of run key `key` and return its epoch; RunBusy if a live process holds it.
+    """Take the lease of run key `key` in experiment `experiment_id`; return its epoch, or raise
+    RunBusy if a live process holds it.
 
     `find` returns the newest run with this key (or None). A holder found gone has its run
     marked KILLED with the reason first, so the claimant resumes it."""
@@ -77,7 +80,7 @@ def claim(
     held = _epoch(run)
     epoch = 0 if held is None else held if run.info.status == "RUNNING" else held + 1
     while True:
-        if _take(client, key, epoch):
+        if _take(client, experiment_id, key, epoch):
             return epoch
         run = find()
         held = _epoch(run)
