@@ -391,6 +391,9 @@ def _check(ok: bool, message: str) -> None:
 MAX_TRIALS = 1000
 """The most stacked seeds one job trains (the paper uses at most 20; a job of more sets up for
 minutes, one network and one MLflow run each, before its first step)."""
+MAX_SEED = 2**32 - 1
+"""The largest seed a trial may get: what every generator tdrg seeds accepts (numpy's legacy
+seeding, which builds the paper's datasets, takes seeds below 2**32)."""
 MAX_RETRY_SECONDS = 3600.0
 """The longest a run waits on a tracking server before it spools (tdrg/tracking/spool.py)."""
 
@@ -410,6 +413,11 @@ def validate(cfg: Config) -> Config:
     )
     _check(cfg.threads > 0, f"threads must be positive, got {cfg.threads}")
     _check(cfg.seed >= 0, f"seed must be non-negative, got {cfg.seed}")
+    _check(
+        cfg.seed + cfg.trials - 1 <= MAX_SEED,
+        f"seed must be at most {MAX_SEED} (with trials={cfg.trials}: "
+        f"{MAX_SEED - cfg.trials + 1}), got {cfg.seed}",
+    )
     _check(cfg.trials > 0, f"trials must be positive, got {cfg.trials}")
     _check(
         cfg.experiment.seed_base >= 0,

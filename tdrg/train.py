@@ -54,7 +54,8 @@ def main(dcfg: DictConfig) -> float:
                 raise e.in_sweep(sweep_dir) from e
         raise
     if sweep_dir:
-        progress.job_done(sweep_dir, [progress.summary_line(s) for s in summaries])
+        kept = all(s.get("kept") for s in summaries)
+        progress.job_done(sweep_dir, [progress.summary_line(s) for s in summaries], kept=kept)
     return summaries[0]["final_loss"]
 
 

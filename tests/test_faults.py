@@ -105,6 +105,13 @@ def file_named_mlruns(cwd: Path) -> None:
     (cwd / "mlruns").write_text("not a folder\n")
 
 
+def no_job_started(cwd: Path) -> None:
+    """No run, and no job folder in the sweep's (the preflight refused before any worker)."""
+    no_runs(cwd)
+    (sweep,) = [p for p in (cwd / "multirun").iterdir() if p.name != "single"]
+    assert sorted(p.name for p in sweep.iterdir()) == ["multirun.yaml"]
+
+
 def earlier_job_folder(folder: str) -> Callable[[Path], None]:
     def setup(cwd: Path) -> None:
         job = cwd / folder / "0"
@@ -675,6 +682,19 @@ FAULTS = [
     ),
     Fault("unknown env", ["env=nope"], line=r".*Could not find 'env/nope'", check=no_runs),
     Fault("gamma at 1", ["gamma=1.0"], line=r"gamma must be in \[0, 1\), got 1\.0$", check=no_runs),
+    Fault(
+        "a bad value among a sweep's: refused before any job starts",
+        ["-m", "gamma=0.9,1.0", "seed=range(20)"],
+        line=r"gamma must be in \[0, 1\), got 1\.0$",
+        check=no_job_started,
+        seconds=90,
+    ),
+    Fault(
+        "a seed past what the generators take",
+        ["seed=100000000000000000000"],
+        line=r"seed must be at most 4294967295 \(with trials=1: 4294967295\), got 1{1}0{20}$",
+        check=no_runs,
+    ),
     Fault(
         "negative steps",
         ["train.steps=-3"],

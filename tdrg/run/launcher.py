@@ -13,6 +13,7 @@ the other workers go on, and the sweep then ends with one line that counts the d
 from __future__ import annotations
 
 import contextlib
+import copy
 import logging
 import multiprocessing
 import os
@@ -77,9 +78,57 @@ def launch(
     ]
     for idx, overrides, _ in todo:
         log.info("\t#%d : %s", idx, " ".join(filter_overrides(overrides)))
+    preflight(ctx.config_loader, cfg, job_overrides)
     returns = _run_all(todo, n_jobs)
     _explain_deaths(returns, len(todo))
     return [returns[idx] for idx, _, _ in todo]
+
+
+def representatives(job_overrides: Sequence[Sequence[str]]) -> list[int]:
+    """Indices of jobs that together hold every value the sweep gives each key, a `seed`'s
+    only at its ends (the smallest and largest: where a range can go out of bounds)."""
+    seeds = [int(v) for o in job_overrides for k, v in _pairs(o) if k == "seed" and _int(v)]
+    ends = {str(min(seeds)), str(max(seeds))} if seeds else set()
+    seen: set[tuple[str, str]] = set()
+    out = []
+    for i, o in enumerate(job_overrides):
+        new = {(k, v) for k, v in _pairs(o) if k != "seed" or v in ends or not _int(v)} - seen
+        if new or i == 0:
+            out.append(i)
+            seen |= new
+    return out
+
+
+def _pairs(overrides: Sequence[str]) -> list[tuple[str, str]]:
+    return [tuple(o.split("=", 1)) for o in overrides if "=" in o]  # type: ignore[misc]
+
+
+def _int(v: str) -> bool:
+    return v.lstrip("-").isdigit()
+
+
+def preflight(loader: Any, cfg: Any, job_overrides: Sequence[Sequence[str]]) -> None:
+    """Compose and check, before any worker starts, the jobs that hold every value of the
+    sweep (`representatives`): a bad value stops the sweep in seconds with its one line
+    (ConfigError), not after every job has been spawned to refuse it."""
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import open_dict, read_write
+
+    from tdrg.config import to_config
+
+    here = HydraConfig.instance().cfg
+    try:
+        for i in representatives(job_overrides):
+            job = loader.load_sweep_config(cfg, list(job_overrides[i]))
+            with open_dict(job):  # as the job's own process will see it (Hydra's run_job)
+                job.hydra.job.id, job.hydra.job.num = f"{job.hydra.job.name}_{i}", i
+            HydraConfig.instance().set_config(job)
+            task = copy.deepcopy(job)
+            with read_write(task), open_dict(task):
+                del task["hydra"]
+            to_config(task)
+    finally:
+        HydraConfig.instance().cfg = here
 
 
 def _run_all(todo: list[tuple[int, Sequence[str], bytes]], n_jobs: int) -> dict[int, JobReturn]:

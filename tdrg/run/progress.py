@@ -19,6 +19,8 @@ log = logging.getLogger("tdrg.sweep")
 ENV_TOTAL = "TDRG_SWEEP_JOBS"
 ENV_START = "TDRG_SWEEP_START"
 COUNTER = ".tdrg-finished"
+KEPT, RAN = "kept", "ran"
+"""A counter line's mark: the job's runs were FINISHED already, or it trained."""
 
 
 def count_jobs(overrides: list[str]) -> int | None:
@@ -58,19 +60,24 @@ def _clock(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
 
 
-def job_done(sweep_dir: str | None, lines: list[str]) -> None:
-    """Count this job as finished and log its lines with the sweep's count, rate and ETA."""
-    done = 0
+def job_done(sweep_dir: str | None, lines: list[str], kept: bool = False) -> None:
+    """Count this job as finished and log its lines with the sweep's count, rate and ETA.
+
+    A job `kept` (its runs FINISHED by an earlier command, nothing trained) counts towards the
+    done jobs but not the rate: a resumed sweep's ETA is the jobs left at the pace of the jobs
+    that trained, not of the ones skipped in a second."""
+    done = ran = 0
     if sweep_dir:
         path = Path(sweep_dir) / COUNTER
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "a") as f:  # one short append per job: atomic under O_APPEND
-            f.write(f"{os.getpid()}\n")
-        done = len(path.read_text().splitlines())
+            f.write(f"{os.getpid()} {KEPT if kept else RAN}\n")
+        marks = path.read_text().splitlines()
+        done, ran = len(marks), sum(not m.endswith(KEPT) for m in marks)
     total = int(os.environ.get(ENV_TOTAL, "0") or 0)
     start = float(os.environ.get(ENV_START, "nan"))
     elapsed = time.time() - start
-    eta = elapsed / done * (total - done) if done and total else math.nan
+    eta = elapsed / ran * (total - done) if ran and total else 0.0 if done == total else math.nan
     count = f"{done}/{total}" if total else f"{done}"
     tail = f" | {_clock(elapsed)} elapsed, ETA {_clock(eta)}" if total else ""
     for line in lines:
@@ -83,6 +90,7 @@ def summary_line(summary: dict[str, Any]) -> str:
         f"{summary['name']} FINISHED loss {summary['final_loss']:.3g} "
         f"reward {summary['final_reward']:.3g} regime {summary['regime']} "
         f"{summary['train_seconds'] + summary['eval_seconds']:.1f} s"
+        + (", kept" if summary.get("kept") else "")
     )
 
 
