@@ -566,6 +566,12 @@ def failed_with_every_point(cwd: Path) -> None:
     assert len(loss) == 4000 // 10 + 1  # SHORT: a point every 10 steps, and step 0
 
 
+def cache_under_a_file(cwd: Path) -> None:
+    """TDRG_CACHE_DIR below a plain file: no folder can be made there, even by root."""
+    (cwd / "file").write_text("x")
+    os.environ["TDRG_CACHE_DIR"] = str(cwd / "file" / "cache")
+
+
 def corrupt_cache(cwd: Path) -> None:
     """Build the default dataset into a private cache, then overwrite every entry."""
     cache = cwd / "cache"
@@ -727,6 +733,13 @@ FAULTS = [
         rc=0,
         check=statuses("FINISHED"),
         slow=True,
+    ),
+    Fault(
+        "dataset cache folder that cannot be made (the cache is optional)",
+        ["env=cartpole"],
+        setup=cache_under_a_file,
+        rc=0,
+        check=statuses("FINISHED"),
     ),
     Fault(
         "SIGKILL of a job, then the same command",

@@ -75,7 +75,8 @@ def cached(
 ) -> tuple[dict[str, np.ndarray], Path]:
     """Return the arrays for `spec` from the cache, building (and storing) them if needed.
 
-    A corrupt or stale entry is reported with a warning and rebuilt.
+    A corrupt or stale entry is reported with a warning and rebuilt; a cache folder that
+    cannot be written costs one warning and the rebuild next time, never the run.
     """
     path = Path(cache_dir).expanduser() / f"{label}-{key_of(spec)}.npz"
     if path.exists():
@@ -84,5 +85,13 @@ def cached(
         except ValueError as why:
             log.warning("dataset cache %s is %s; rebuilding it", path, why)
     arrays = build()
-    _write(path, spec, arrays)
+    try:
+        _write(path, spec, arrays)
+    except OSError as e:  # the cache saves time only: the run goes on with the arrays built
+        log.warning(
+            "dataset cache not written to %s (%s); going on without it (TDRG_CACHE_DIR or "
+            "data.cache_dir names a writable folder)",
+            path.parent,
+            e.strerror or type(e).__name__,
+        )
     return arrays, path

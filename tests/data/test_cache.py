@@ -28,6 +28,19 @@ def test_second_read_is_a_hit(tmp_path: Path) -> None:
     assert list(tmp_path.iterdir()) == [path]  # no temporary files left behind
 
 
+def test_an_unwritable_cache_folder_costs_a_warning_not_the_data(tmp_path: Path, caplog) -> None:
+    """The cache only saves time: under a file (no folder can be made there) the arrays come
+    back built, with one warning that names the variable to set."""
+    (tmp_path / "file").write_text("x")
+    calls: list[int] = []
+    with caplog.at_level(logging.WARNING):
+        arrays, _ = cache.cached(tmp_path / "file" / "cache", "toy", {"n": 3}, builder(calls))
+    np.testing.assert_array_equal(arrays["a"], [1, 2, 3])
+    assert calls == [1]
+    (warning,) = [r.getMessage() for r in caplog.records]
+    assert "going on without it" in warning and "TDRG_CACHE_DIR" in warning
+
+
 def test_key_depends_on_the_definition(tmp_path: Path) -> None:
     _, p1 = cache.cached(tmp_path, "toy", {"n": 3}, builder([]))
     _, p2 = cache.cached(tmp_path, "toy", {"n": 4}, builder([]))
