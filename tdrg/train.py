@@ -126,6 +126,10 @@ def cli() -> None:
     try:
         main()
     except BaseException as e:
+        if not isinstance(e, KeyboardInterrupt):  # a signal's line marks the parent KILLED
+            from tdrg.tracking import sweeps
+
+            sweeps.end_open()
         failed = JobFailed(e, [])
         if isinstance(e, JobFailed):  # the job's own error, and the runs it had opened
             e, failed = e.error, e

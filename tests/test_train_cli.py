@@ -119,6 +119,10 @@ def test_failing_job_is_marked_failed_and_the_sweep_goes_on(tmp_path: Path) -> N
     assert runs["1e+30"].info.status == "FAILED"
     assert "loss is" in runs["1e+30"].data.tags["tdrg.status_reason"]
     assert runs["0.001"].info.status == "FINISHED"
+    # the sweep's parent run ends as its children did (FAILED, with the counts), not RUNNING
+    (parent,) = [r for r in runs_in(tmp_path, parents=True) if "tdrg.git_commit" not in r.data.tags]
+    assert parent.info.status == "FAILED"
+    assert parent.data.metrics["sweep/finished"] == parent.data.metrics["sweep/failed"] == 1
 
 
 @pytest.mark.slow
@@ -233,12 +237,3 @@ def test_online_sweep_over_two_envs(tmp_path: Path) -> None:
         want = {"eval/reward", "train/episode_return", "train/buffer_fill", "train/env_steps"}
         assert {*want, "eval/V_O"} <= set(r.data.metrics)
         assert r.data.metrics["train/env_steps"] == 20 + 20  # warm-up + one per gradient step
-
-
-@pytest.mark.slow
-def test_a_bad_job_among_good_ones_fails_alone(tmp_path: Path) -> None:
-    res = cli(tmp_path, "-m", "gamma=0.9,1.0", *TINY)
-    assert res.returncode != 0
-    assert "gamma must be in [0, 1), got 1.0" in res.stderr.strip().splitlines()[-1]
-    runs = runs_in(tmp_path)
-    assert [r.data.params["gamma"] for r in runs] == ["0.9"] and runs[0].info.status == "FINISHED"

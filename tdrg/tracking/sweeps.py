@@ -4,6 +4,7 @@ overrides and, at the end, how many runs it made and how they ended."""
 
 from __future__ import annotations
 
+import logging
 import os
 from typing import Any
 
@@ -17,6 +18,9 @@ from tdrg.tracking.names import (
 )
 
 STATUSES = ("FINISHED", "FAILED", "KILLED", "RUNNING")
+log = logging.getLogger(__name__)
+_open: list[tuple[Any, str]] = []
+"""(client, run id) of the parent runs this process started and has not ended."""
 
 
 def parent_tags() -> dict[str, str]:
@@ -43,11 +47,13 @@ def start(client: Any, experiment_id: str, sweep: str, overrides: list[str], swe
     for key, values in sorted(swept.items()):
         client.log_param(rid, f"sweep.{key}", str(values)[:6000])
     os.environ[PARENT_ENV] = rid
+    _open.append((client, rid))
     return rid
 
 
 def end(client: Any, run_id: str) -> dict[str, int]:
-    """Log how many child runs the sweep made and how they ended; FINISHED."""
+    """Log how many child runs the sweep made and how they ended; the parent ends as its
+    children did: KILLED if one was, else FAILED if one failed, else FINISHED."""
     parent = client.get_run(run_id)
     sweep = parent.data.tags.get(TAG_SWEEP, "")
     exps = [e.experiment_id for e in client.search_experiments()]
@@ -58,5 +64,17 @@ def end(client: Any, run_id: str) -> dict[str, int]:
         counts[status.lower()] = sum(r.info.status == status for r in children)
     for k, n in counts.items():
         client.log_metric(run_id, f"sweep/{k}", n)
-    client.set_terminated(run_id, "FINISHED")
+    status = "KILLED" if counts["killed"] else "FAILED" if counts["failed"] else "FINISHED"
+    client.set_terminated(run_id, status)
+    _open[:] = [o for o in _open if o[1] != run_id]
     return counts
+
+
+def end_open() -> None:
+    """End the parent runs this process started and has not ended (a sweep that stopped on a
+    job's failure never reaches Hydra's end-of-sweep callback), as their children ended."""
+    for client, rid in list(_open):
+        try:
+            end(client, rid)
+        except Exception as e:  # the store went away: the runs themselves are recorded
+            log.warning("sweep parent run %s not closed: %s", rid, e)
