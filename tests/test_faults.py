@@ -430,6 +430,25 @@ def spooled_then_killed(cwd: Path) -> None:
     SERVERS[cwd].start()
 
 
+def spool_removed_after_the_kill(cwd: Path) -> None:
+    """As `spooled_then_killed`, then the spool's folder removed (`rm -rf` of the job folders)
+    before the rerun: the points between the server's death and the checkpoint are gone."""
+    spooled_then_killed(cwd)
+    for where in _spool_dirs(cwd):
+        shutil.rmtree(where)
+
+
+def killed_and_resumable(cwd: Path) -> None:
+    """The run stays KILLED (nothing trained into it), and resume=false trains it whole."""
+    uri = SERVERS[cwd].uri
+    (run,) = _server_runs(uri)
+    assert run.info.status in ("KILLED", "RUNNING"), run.info.status  # its KILLED was spooled
+    out = cli(cwd, *[a.format(uri=uri) for a in SPOOLED], "resume=false")
+    assert out.returncode == 0, out.stderr[-2000:]
+    fresh = [r for r in _server_runs(uri) if r.info.run_id != run.info.run_id]
+    assert [r.info.status for r in fresh] == ["FINISHED"]
+
+
 def _counts(uri: str, run_id: str) -> dict[str, int]:
     from mlflow.tracking import MlflowClient
 
@@ -803,6 +822,21 @@ FAULTS = [
         check=every_point_once_after_replay,
         tiny=False,
         seconds=400,
+        slow=True,
+    ),
+    Fault(
+        "server killed, job SIGKILLed, spool removed, rerun: refused, not a run with a hole",
+        SPOOLED,
+        setup=spool_removed_after_the_kill,
+        rc=1,
+        line=r"td-s0 \(run \w+\): the store holds train/loss up to step \d+ and its checkpoint "
+        r"is at step \d+, but the spool \S+ that held the steps between is gone; replay it if "
+        r"it was moved \(python -m tdrg\.tracking replay FOLDER\), or train the run anew with "
+        r"resume=false$",
+        check=killed_and_resumable,
+        tiny=False,
+        seconds=300,
+        only_line=False,
         slow=True,
     ),
     Fault(

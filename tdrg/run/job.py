@@ -29,6 +29,7 @@ from tdrg.run.warm_start import Parent, load_parent, start_from
 from tdrg.tracking import lease, replay, spool
 from tdrg.tracking.artifacts import log_outputs
 from tdrg.tracking.names import (
+    M_LOSS,
     TAG_CODE_VERSION,
     TAG_COMPUTE,
     TAG_CONFIG_HASH,
@@ -173,6 +174,7 @@ def _run_group(
     resumes = group.head.resume and all(group.reopen)
     state = checkpoint.load_for(group.path, group.keys) if resumes else None
     _take_in_spools(job, group, state)
+    _refuse_a_hole(job, group, state)
     nets, inits = _nets(job, group)
     with ExitStack() as stack:
         runs = _open_runs(job, group, stack)
@@ -279,6 +281,28 @@ def _take_in_spools(job: _Job, group: _Group, state: dict[str, Any] | None) -> N
                     done.metrics,
                     done.metrics_present,
                 )
+
+
+def _refuse_a_hole(job: _Job, group: _Group, state: dict[str, Any] | None) -> None:
+    """A run whose checkpoint lies past the last point the store holds, while the spool that
+    held the steps between is gone, would resume into a run with a hole: CheckpointError (one
+    line; the run stays KILLED). A spool replayed before it was removed leaves no gap."""
+    spools = state.get("spools") if state is not None else None
+    if not spools:
+        return
+    step, every = int(state["loop"]["step"]), max(int(group.head.train.log_every), 1)
+    for run_id, root, name in zip(group.reopen, spools, group.names, strict=False):
+        if not run_id or not root or (Path(root) / spool.EVENTS).is_file():
+            continue
+        points = job.store.client.get_metric_history(run_id, M_LOSS)
+        last = max((p.step for p in points), default=-1)
+        if last < step - every:
+            raise CheckpointError(
+                f"{name} (run {run_id}): the store holds {M_LOSS} up to step {last} and its "
+                f"checkpoint is at step {step}, but the spool {root} that held the steps "
+                "between is gone; replay it if it was moved (python -m tdrg.tracking replay "
+                "FOLDER), or train the run anew with resume=false"
+            )
 
 
 def _nets(job: _Job, group: _Group) -> tuple[list[torch.nn.Module], list[str]]:
