@@ -306,6 +306,33 @@ def dead_worker_resumed(cwd: Path) -> None:
     assert int(runs["td"].data.tags["tdrg.resumed_from_step"]) > 0
 
 
+TD_WORKER_DIED = (
+    r"job #0's worker died: signal 9 \(SIGKILL\), likely out of memory; its runs td-s\S+ are "
+    r"marked KILLED; 1 of 2 jobs finished, 1 worker died; run the same command again to resume$"
+)
+
+
+def td_worker_killed(
+    name: str,
+    extra: list[str],
+    wait: Callable[[Path, subprocess.Popen[str]], None],
+    check: Callable[[Path], None],
+) -> Fault:
+    """A row: a TD/RG sweep whose TD job's worker is SIGKILLed once `wait` returns."""
+    return Fault(
+        name,
+        ["-m", "method=td,rg", *extra, *SHORT],
+        during=then(wait, kill_td_worker),
+        rc=1,
+        line=TD_WORKER_DIED,
+        check=check,
+        tiny=False,
+        seconds=300,
+        only_line=False,
+        slow=True,
+    )
+
+
 def replacement_finished(cwd: Path) -> None:
     """The dead worker's job KILLED; the job after it FINISHED on a new worker."""
     runs = {r.data.params["method.name"]: r for r in runs_in(cwd)}
@@ -867,33 +894,17 @@ FAULTS = [
         seconds=300,
         slow=True,
     ),
-    Fault(
+    td_worker_killed(
         "the only worker SIGKILLed mid-job: a new one takes the next job",
-        ["-m", "method=td,rg", "hydra.launcher.n_jobs=1", *SHORT],
-        during=then(checkpoints(1), kill_td_worker),
-        rc=1,
-        line=r"job #0's worker died: signal 9 \(SIGKILL\), likely out of memory; its runs "
-        r"td-s\S+ are marked KILLED; 1 of 2 jobs finished, 1 worker died; run the "
-        r"same command again to resume$",
-        check=replacement_finished,
-        tiny=False,
-        seconds=300,
-        only_line=False,
-        slow=True,
+        ["hydra.launcher.n_jobs=1"],
+        checkpoints(1),
+        replacement_finished,
     ),
-    Fault(
+    td_worker_killed(
         "one worker of a 2-job sweep SIGKILLed (as by the OOM killer)",
-        ["-m", "method=td,rg", *SHORT],
-        during=then(checkpoints(2), kill_td_worker),
-        rc=1,
-        line=r"job #0's worker died: signal 9 \(SIGKILL\), likely out of memory; its runs "
-        r"td-s\S+ are marked KILLED; 1 of 2 jobs finished, 1 worker died; run the "
-        r"same command again to resume$",
-        check=dead_worker_resumed,
-        tiny=False,
-        seconds=300,
-        only_line=False,
-        slow=True,
+        [],
+        checkpoints(2),
+        dead_worker_resumed,
     ),
     Fault(
         "checkpoint folder on a full file system",
