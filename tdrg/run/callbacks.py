@@ -88,22 +88,18 @@ class StoreCallback(Callback):
         overrides = list(OmegaConf.select(config, "hydra.overrides.task") or [])
         start_sweep(params, overrides)
         self._prepare(config, str(config.hydra.sweep.dir))
-        self._parent = _sweep_parent(config, overrides, params)
+        _sweep_parent(config, overrides, params)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        parent = getattr(self, "_parent", None)
-        if parent is not None:
-            try:
-                sweeps.end(*parent)
-            except Exception as e:  # the store went away: the runs themselves are recorded
-                log.warning("sweep parent run %s not closed: %s", parent[1], e)
+        sweeps.end_open()  # the parent run `_sweep_parent` started, as its children ended
 
 
-def _sweep_parent(config: DictConfig, overrides: list[str], params: dict) -> tuple | None:
-    """The sweep's parent run in its base experiment (None without a local store to hold it)."""
+def _sweep_parent(config: DictConfig, overrides: list[str], params: dict) -> None:
+    """Start the sweep's parent run in its base experiment (none without a store to hold it);
+    `sweeps.end_open` ends it."""
     uri = OmegaConf.select(config, "tracking.uri")
     if not uri:
-        return None
+        return
     try:
         client = open_store(str(uri))
         exp = experiment_id(
@@ -111,10 +107,9 @@ def _sweep_parent(config: DictConfig, overrides: list[str], params: dict) -> tup
             str(OmegaConf.select(config, "tracking.experiment")),
             OmegaConf.select(config, "tracking.artifact_root"),
         )
-        return client, sweeps.start(client, exp, os.environ[SWEEP_ENV], overrides, params)
+        sweeps.start(client, exp, os.environ[SWEEP_ENV], overrides, params)
     except Exception as e:  # the sweep goes on; its runs are not nested
         log.warning("no sweep parent run: %s", e)
-        return None
 
 
 def repeated(overrides: list[str]) -> tuple[str, str] | None:
