@@ -20,7 +20,7 @@ SERVER_ARTIFACTS ?= mlruns/server-artifacts
 SERVER_HOST      ?= 127.0.0.1
 SERVER_ARGS      ?=
 
-.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper paper-gridworld gridworld-sensitivity beyond-quick clean
+.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper paper-gridworld confirm-quick gridworld-sensitivity beyond-quick clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -69,6 +69,20 @@ paper-gridworld: $(STAMP)  ## paper-scale td_vs_rg_gridworld as a declared confi
 	  --only td_vs_rg_gridworld --seed-base $(GW_SEEDS) --if-new
 	$(BIN)/python -m tdrg.paper --study $(GW_STUDY) tracking.uri=$(STUDY_URI) \
 	  checkpoint.dir=$(STUDY_DIR)/checkpoints $(PAPER_ARGS)
+
+# `make confirm-quick`: every paper experiment at quick scale as the confirmatory study
+# $(QC_STUDY) on fresh seeds from $(QC_SEEDS), declared before its runs, in its own store beside
+# the paper-scale one; `make report STORE=$(QC_URI)` leads with its verdicts.
+QC_STUDY ?= qc-1
+QC_SEEDS ?= 6000
+QC_URI   := sqlite:///$(STUDY_DIR)/$(QC_STUDY).db
+PAPER_EXPERIMENTS := td_vs_rg_gridworld,td_vs_rg_cartpole,td_vs_rg_mountaincar,td_vs_rg_acrobot,gridworld_gamma085,gridworld_online,rg_then_td,cartpole_gamma08,cartpole_online,bsg_gridworld
+confirm-quick: $(STAMP)  ## every paper experiment at quick scale as a declared confirmatory study on fresh seeds (180 runs, resumable)
+	mkdir -p $(STUDY_DIR)
+	$(BIN)/python -m tdrg.report --uri $(QC_URI) --declare $(QC_STUDY) --scale quick \
+	  --only $(PAPER_EXPERIMENTS) --seed-base $(QC_SEEDS) --if-new
+	$(BIN)/python -m tdrg.paper --study $(QC_STUDY) tracking.uri=$(QC_URI) \
+	  checkpoint.dir=$(STUDY_DIR)/checkpoints-$(QC_STUDY) $(PAPER_ARGS)
 
 BEYOND := baird baird_residual baird_mlp target_network gridworld_slip
 beyond-quick: $(STAMP)  ## the experiments beyond the paper at quick scale into mlruns/ (docs/experiments.md)

@@ -513,6 +513,31 @@ claims:
     method: td
     condition: "V_nonterminal_min > 0.066"  # as printed: "larger than 0.066"
     paper: {k: 1, n: 1}
+  - id: rg_more_bad_gamma085
+    experiment: gridworld_gamma085
+    figure: F5
+    quote: "The argument of policy regime holds for different $\\gamma$."
+    line: 344
+    reading: "Grid World at gamma 0.85, as at 0.9: RG misses the goal more often than TD on the same inits (exact McNemar); Fig. 5 shows RG's bad policy (a) beside TD's good one (f)"
+    kind: mcnemar
+    a: rg
+    b: td
+    condition: "goal_reached == 0"
+    failed: meet  # a diverged run learnt no good policy
+    sesoi:
+      value: 0.15
+      reason: "the difference of the two bad shares, RG's minus TD's: 0.15 is the report's equivalence band for a rate (stats.RATE_BAND), within which it calls two shares the same"
+    paper: {a: [38, 80], b: [0, 80]}  # Fig. 4's counts (l. 236), the paper's only ones for this setting: for --plan
+  - id: td_good_policy_gamma085
+    experiment: gridworld_gamma085
+    figure: F5
+    quote: "In (h), all the states are larger than 0.066, which is a good policy regime."
+    line: 344
+    reading: "most TD runs at gamma 0.85 reach the goal (the good policy of Fig. 5 f)"
+    kind: typical
+    method: td
+    condition: "goal_reached == 1"
+    paper: {k: 1, n: 1}
   # --- Fig. 6: Grid World online, "similar to Figure 4" -----------------------------------
   - id: online_rg_lower_loss_gridworld
     experiment: gridworld_online
@@ -550,6 +575,21 @@ claims:
     method: td
     condition: "goal_reached == 1"
     paper: {k: 1, n: 1}
+  - id: online_rg_more_bad_gridworld
+    experiment: gridworld_online
+    figure: F6
+    quote: "The result is similar to Figure \\ref{fig:grid world learned policy}."
+    line: 398
+    reading: "online Grid World, as Fig. 4: RG misses the goal more often than TD on the same inits (exact McNemar)"
+    kind: mcnemar
+    a: rg
+    b: td
+    condition: "goal_reached == 0"
+    failed: meet  # a diverged run learnt no good policy
+    sesoi:
+      value: 0.15
+      reason: "the difference of the two bad shares, RG's minus TD's: 0.15 is the report's equivalence band for a rate (stats.RATE_BAND), within which it calls two shares the same"
+    paper: {a: [38, 80], b: [0, 80]}  # "similar to Figure 4": its counts (l. 236), for --plan
   # --- Fig. 7: RG -> TD ----------------------------------------------------------------------
   - id: rg_then_td_leaves_bad_regime
     experiment: rg_then_td
@@ -574,6 +614,18 @@ claims:
     select: {stage: second}
     given: "parent_goal_reached == 0"  # continued from an RG run with a bad policy
     condition: "goal_reached == 1"
+    paper: {k: 1, n: 1}
+  - id: rg_then_td_values_monotone
+    experiment: rg_then_td
+    figure: F7
+    quote: "TD learns a good policy and state values satisfy the monotonicity in general."
+    line: 402
+    reading: "TD continued from an RG run that missed the goal: in most such runs, more than half of the non-terminal cells have a path of rising values to the goal's pre-terminal cell (the paper's monotonicity, l. 220)"
+    kind: typical
+    method: td
+    select: {stage: second}
+    given: "parent_goal_reached == 0"  # continued from an RG run with a bad policy
+    condition: "V_monotone_share > 0.5"  # "in general": most states, as "most state values" reads more than half (probe_terminal_cartpole)
     paper: {k: 1, n: 1}
   - id: rg_then_td_loss_spike
     experiment: rg_then_td
@@ -609,6 +661,17 @@ claims:
     kind: all
     method: td
     condition: "regime_bad == 0"
+    paper: {k: 10, n: 10}
+  - id: rg_bad_regime_cartpole
+    experiment: td_vs_rg_cartpole
+    figure: F8
+    quote: "we have shown that RG always learns a bad policy in the Cart Pole problem"
+    line: 469
+    reading: "every RG run in the bad regime by the report's regime rule (docs/regimes.md; exceptions below 0.2), as td_good_regime_cartpole reads TD's good one"
+    kind: all
+    method: rg
+    condition: "regime_bad == 1"
+    failed: meet  # a diverged run learnt no good policy
     paper: {k: 10, n: 10}
   - id: td_vpt_cartpole
     experiment: td_vs_rg_cartpole
@@ -707,6 +770,17 @@ claims:
     method: td
     condition: "regime_VpT_below == 1"  # V_pT < c - |c| = 0: "far smaller" (docs/regimes.md)
     paper: {k: 10, n: 10}
+  - id: probe_pre_terminal_gamma08
+    experiment: cartpole_gamma08
+    figure: F9
+    quote: "the last one smaller than 5 because some of the pre-terminal state value is pretty small but most of the value is larger than 5"
+    line: 523
+    reading: "RG runs with V_pT below 5: in most of them, more than half of the 100 random-play episodes (probe.episodes) have a pre-terminal value above 5"
+    kind: typical
+    method: rg
+    given: "V_pT < threshold"  # the paper's exception: the RG run(s) whose V_pT is below 5
+    condition: "probe_pre_terminal_above > 50"  # "most of the value is larger than 5": more than half of the episodes
+    paper: {k: 1, n: 1}  # the paper's one such run
   # --- Fig. 10: Cart Pole online -------------------------------------------------------------
   - id: td_online_cartpole
     experiment: cartpole_online

@@ -78,9 +78,11 @@ GRID_QUANTITIES = (
     "goal_lowest",
     "V_goal_trend",
     "V_all_rise_early",
+    "V_monotone_share",
 )
 """Grid World cell values at the end, from V_s{i} and env.layout (NaN without a map); the goal's
-late-minus-early change and whether every cell rose over the first tenth of training."""
+late-minus-early change, whether every cell rose over the first tenth of training and the share
+of non-terminal cells with a rising path to the goal (the paper's monotonicity)."""
 QUANTITIES = (
     *FINAL_METRICS,
     # histories: trend (late minus early half; loss on log10), late mean, shape

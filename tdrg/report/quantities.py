@@ -187,7 +187,30 @@ def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:
     e, late = halves(vals[:, goals].mean(axis=1))
     q["V_goal_trend"] = late - e
     q["V_all_rise_early"] = rise_early(steps, vals)
+    q["V_monotone_share"] = monotone_share(v, lay)
     return q
+
+
+def monotone_share(v: np.ndarray, lay: Layout) -> float:
+    """The share of non-terminal cells with a path of rising values to a pre-terminal cell of
+    a goal (a non-terminal neighbour of one): the paper's monotonicity (td-vs-rg.tex l. 220),
+    "there exists a path from the state to the pre-terminal state of the goal, where the state
+    value monotonically increases". Moves are the four grid steps; traps and goals end a path."""
+    ends, nonterminal = set(lay.terminals), list(lay.nonterminal)
+
+    def neighbours(c: int) -> list[int]:
+        r, k = lay.coords(c)
+        out = []
+        for dr, dk in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+            if 0 <= r + dr < lay.height and 0 <= k + dk < lay.width:
+                out.append(lay.index(r + dr, k + dk))
+        return out
+
+    reach = {c: any(n in lay.goals for n in neighbours(c)) for c in nonterminal}
+    for c in sorted(nonterminal, key=lambda c: -v[c]):  # higher cells are settled first
+        if not reach[c]:
+            reach[c] = any(n not in ends and v[n] > v[c] and reach[n] for n in neighbours(c))
+    return float(np.mean([reach[c] for c in nonterminal])) if nonterminal else math.nan
 
 
 def rise_early(steps: np.ndarray, vals: np.ndarray) -> float:

@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 
-from tdrg.report.quantities import halves, rise_early
+from tdrg.envs.gridworld import DEFAULT_LAYOUT, parse_layout
+from tdrg.report.quantities import halves, monotone_share, rise_early
 
 
 def test_every_value_rising_early_is_one_and_one_falling_cell_is_zero() -> None:
@@ -27,3 +28,33 @@ def test_the_goals_trend_is_late_minus_early_half() -> None:
     goal = np.linspace(0.0, -1.26, 20)  # the paper's Fig. 4 (g): falls to -1.26
     early, late = halves(goal)
     assert late - early < -0.1  # rg_goal_falls_gridworld's SESOI
+
+
+def test_monotone_share_counts_the_cells_with_a_rising_path_to_the_goal() -> None:
+    """The paper's map (rows '.....', '.....', 'STTTG'): values that rise towards the goal give
+    every non-terminal cell its path; the bad regime's flat -0.2 gives only the goal's
+    neighbours (pre-terminal cells, paths of length zero)."""
+    lay = parse_layout(DEFAULT_LAYOUT)
+    steps = {lay.index(2, 4): 0}  # moves to the goal around the traps, breadth first
+    todo = [lay.index(2, 4)]
+    while todo:
+        r, c = lay.coords(todo.pop(0))
+        for n in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+            i = lay.index(*n)
+            inside = 0 <= n[0] < lay.height and 0 <= n[1] < lay.width
+            if inside and i not in lay.traps and i not in steps:
+                steps[i] = steps[lay.index(r, c)] + 1
+                todo.append(i)
+    closer = np.array([-float(steps.get(i, 99)) for i in range(lay.n_cells)])  # V* rises so
+    assert monotone_share(closer, lay) == 1.0
+    flat = np.full(lay.n_cells, -0.2)
+    pre_terminal = [lay.index(1, 4)]  # above the goal; (2, 3) is a trap
+    assert monotone_share(flat, lay) == len(pre_terminal) / len(lay.nonterminal)
+    peak = closer.copy()
+    peak[lay.index(0, 0)] = 10.0  # a far corner above every neighbour: no rising way out
+    assert monotone_share(peak, lay) == 1.0 - 1 / len(lay.nonterminal)
+    pit = closer.copy()
+    pit[lay.index(0, 0)] = -10.0  # a pit off every other cell's way: it rises out
+    assert monotone_share(pit, lay) == 1.0
+    pit[lay.index(1, 3)] = -10.0  # a pit on the corridor: the cells behind it have no way
+    assert monotone_share(pit, lay) == 7 / len(lay.nonterminal)
