@@ -73,8 +73,8 @@ paper-gridworld: $(STAMP)  ## paper-scale td_vs_rg_gridworld as a declared confi
 # `make confirm-quick`: every paper experiment at quick scale as the confirmatory study
 # $(QC_STUDY) on fresh seeds from $(QC_SEEDS), declared before its runs, in its own store beside
 # the paper-scale one; `make report STORE=$(QC_URI)` leads with its verdicts.
-QC_STUDY ?= qc-1
-QC_SEEDS ?= 6000
+QC_STUDY ?= qc-2
+QC_SEEDS ?= 7000
 QC_URI   := sqlite:///$(STUDY_DIR)/$(QC_STUDY).db
 PAPER_EXPERIMENTS := td_vs_rg_gridworld,td_vs_rg_cartpole,td_vs_rg_mountaincar,td_vs_rg_acrobot,gridworld_gamma085,gridworld_online,rg_then_td,cartpole_gamma08,cartpole_online,bsg_gridworld
 confirm-quick: $(STAMP)  ## every paper experiment at quick scale as a declared confirmatory study on fresh seeds (180 runs, resumable)

@@ -117,7 +117,9 @@ def plan_text(claim_list) -> str:
     w = max(len(r[0]) for r in rows)
     lines = [
         "Runs (pairs for paired claims) at which each claim's test has 80 % power, at the "
-        "paper's effect (docs/report.md, 'How many runs would decide'):",
+        "paper's effect and at p < 0.05 / m, m the tests of a study of its experiment "
+        "(Bonferroni: a lower bound on Holm's power; docs/report.md, 'How many runs would "
+        "decide'):",
         "",
     ]
     lines += [f"  {cid:<{w}}  {kind:<11}  {what}" for cid, kind, what in rows]

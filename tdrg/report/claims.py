@@ -366,8 +366,8 @@ def _check_counts(c: Claim) -> None:
             "an `all` claim is the paper's k = n (state the condition that every run meets)",
         )
     if c.kind == "typical":
-        one = "a typical claim is the paper's one example {k: 1, n: 1}"
-        _need(c, c.paper == {"k": 1, "n": 1}, one)
+        most = "a typical claim is the paper's one example {k: 1, n: 1} or its count with k > n / 2"
+        _need(c, c.paper == {"k": 1, "n": 1} or 2 * c.paper["k"] > c.paper["n"] > 1, most)
 
 
 def _check_value(c: Claim) -> None:

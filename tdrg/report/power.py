@@ -4,10 +4,15 @@ The effect is ours where our runs give one (the row says "our effect"), else the
 (its value, its count; for a paired claim, where the paper prints no spread, P(A > B) = 0.84
 assumed, Φ(1): d_z = 1 on normal differences). Counts, sign tests and joint claims are exact
 binomial sums; a value claim is simulated (fixed seed); an association uses Fisher's z.
+
+Power is after multiplicity where a family is given (`need(..., tests=m)`): the test must reach
+p < 0.05 / m, Bonferroni's level, the first step of Holm's and so a lower bound on the power
+Holm gives over the family's m tests (two per judged claim: for it and against it).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -15,7 +20,7 @@ import numpy as np
 from scipy import stats as sps
 
 from tdrg.report import stats
-from tdrg.report.claims import Claim
+from tdrg.report.claims import Claim, load
 
 POWER = 0.8
 GRID = (*range(2, 101), *range(110, 501, 10), *range(600, 2001, 100), 3000, 5000)
@@ -53,48 +58,60 @@ def _first(power_at, lo: int = 2, hi: int = GRID[-1]) -> int | None:
     return ns[j]
 
 
-def value_need(target: float, tol: float, mu: float, sd: float, basis: str) -> Need:
+def hit(r: dict, code: int, level: float = stats.ALPHA) -> np.ndarray:
+    """Where a rule's outcome (a *_codes dict) is `code` with its p below `level`."""
+    p = r["p_rep"] if code == stats.REP else r["p_con"]
+    return (np.asarray(r["code"]) == code) & (np.asarray(p) < level)
+
+
+def value_need(
+    target: float, tol: float, mu: float, sd: float, basis: str, level: float = stats.ALPHA
+) -> Need:
     code = stats.REP if abs(mu - target) < tol else stats.CON
     rng = np.random.default_rng(stats.SEED)
 
     def pw(n: int) -> float:
         x = rng.normal(mu, sd, size=(REPLICATES, n))
-        return float(np.mean(stats.equivalence_codes(x, target, tol)["code"] == code))
+        return float(np.mean(hit(stats.equivalence_codes(x, target, tol), code, level)))
 
     return Need(_first(pw, stats.MIN_VALUE_N), stats.CODE[code], basis)
 
 
-def _exact(codes_of, p: float, code: int, lo: int) -> int | None:
+def _exact(codes_of, p: float, code: int, lo: int, level: float = stats.ALPHA) -> int | None:
     def pw(n: int) -> float:
         k = np.arange(n + 1)
-        return float(np.sum(sps.binom.pmf(k, n, p) * (codes_of(k, n) == code)))
+        return float(np.sum(sps.binom.pmf(k, n, p) * hit(codes_of(k, n), code, level)))
 
     return _first(pw, lo)
 
 
-def rate_need(pk: int, pn: int, p: float, basis: str) -> Need:
+def rate_need(pk: int, pn: int, p: float, basis: str, level: float = stats.ALPHA) -> Need:
     code = stats.REP if abs(p - pk / pn) < stats.RATE_BAND else stats.CON
-    n = _exact(lambda k, n: stats.rate_codes(k, n, pk, pn)["code"], p, code, stats.MIN_PAIRS)
+    n = _exact(lambda k, n: stats.rate_codes(k, n, pk, pn), p, code, stats.MIN_PAIRS, level)
     return Need(n, stats.CODE[code], basis)
 
 
-def all_need(rate: float, basis: str, bound: float = stats.EXCEPTION_BOUND) -> Need:
+def all_need(
+    rate: float, basis: str, bound: float = stats.EXCEPTION_BOUND, level: float = stats.ALPHA
+) -> Need:
     code = stats.REP if rate < bound else stats.CON
     return Need(
-        _exact(lambda e, n: stats.all_codes(e, n, bound)["code"], rate, code, 1),
+        _exact(lambda e, n: stats.all_codes(e, n, bound), rate, code, 1, level),
         stats.CODE[code],
         basis,
     )
 
 
-def typical_need(share: float, basis: str, null: float = stats.TYPICAL_SHARE) -> Need:
+def typical_need(
+    share: float, basis: str, null: float = stats.TYPICAL_SHARE, level: float = stats.ALPHA
+) -> Need:
     """Runs at which k ~ Bin(n, share) decides against the `null` share (typical claims at
     1/2; a sign test's count at 1/2; a joint claim's count at its SESOI share)."""
     if share == null:
         return Need(None, stats.INCONCLUSIVE, basis + " (no effect)")
     code = stats.REP if share > null else stats.CON
     return Need(
-        _exact(lambda k, n: stats.typical_codes(k, n, null)["code"], share, code, 1),
+        _exact(lambda k, n: stats.typical_codes(k, n, null), share, code, 1, level),
         stats.CODE[code],
         basis,
     )
@@ -104,49 +121,51 @@ ASSUMED_P_IMPROVE = float(sps.norm.cdf(ASSUMED_DZ))
 """P(A > B) where the paper gives no spread: Φ(1) = 0.84, d_z = 1 on normal differences."""
 
 
-def _sign_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _sign_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     """A paired claim or trend, the exact sign tests: contradiction where P(effect > SESOI) is
     below 1/2 (it wins when both tests would decide), else reproduction from P(effect > 0)."""
     pr, pc = nums.get("pi_rep", math.nan), nums.get("pi_con", math.nan)
     if n_ours >= 3 and math.isfinite(pc) and pc < 0.5:
-        return typical_need(pc, "our values, P(effect > SESOI)", 0.5)
+        return typical_need(pc, "our values, P(effect > SESOI)", 0.5, level)
     if n_ours >= 3 and math.isfinite(pr):
-        return typical_need(pr, "our values, P(effect > 0)", 0.5)
+        return typical_need(pr, "our values, P(effect > 0)", 0.5, level)
     return typical_need(
-        ASSUMED_P_IMPROVE, f"an assumed P(A > B) = {ASSUMED_P_IMPROVE:.2f} (no spread printed)"
+        ASSUMED_P_IMPROVE,
+        f"an assumed P(A > B) = {ASSUMED_P_IMPROVE:.2f} (no spread printed)",
+        0.5,
+        level,
     )
 
 
-def _joint_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _joint_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     """A joint claim: its count of pairs against the SESOI share."""
     if n_ours and "k" in nums:
-        return typical_need(nums["k"] / n_ours, "our share of pairs", c.sesoi_value)
+        return typical_need(nums["k"] / n_ours, "our share of pairs", c.sesoi_value, level)
     if isinstance(c.paper, dict) and c.paper.get("n"):
         share = c.paper["k"] / c.paper["n"]
-        return typical_need(share, f"the paper's share of pairs, {share:.3f}", c.sesoi_value)
+        basis = f"the paper's share of pairs, {share:.3f}"
+        return typical_need(share, basis, c.sesoi_value, level)
     return Need(None, stats.INCONCLUSIVE, "the paper gives no share of pairs")
 
 
-def _per_alpha_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _per_alpha_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     """A per_alpha claim: its count of pairs under the all or typical rule."""
     if c.rule == "all":
-        return _all_need(c, nums, n_ours)
-    return _typical_need(c, nums, n_ours)
+        return _all_need(c, nums, n_ours, level)
+    return _typical_need(c, nums, n_ours, level)
 
 
-def _assoc_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _assoc_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     """An association: Fisher's z, n = ((z_0.95 + z_0.80) / atanh(rho))^2 + 3 at our rho."""
     rho = nums.get("rho", math.nan)
     if not math.isfinite(rho) or rho == 0:
         return Need(None, stats.INCONCLUSIVE, "no correlation yet")
-    z = (sps.norm.ppf(1 - stats.ALPHA) + sps.norm.ppf(POWER)) / abs(
-        math.atanh(min(abs(rho), 0.999))
-    )
+    z = (sps.norm.ppf(1 - level) + sps.norm.ppf(POWER)) / abs(math.atanh(min(abs(rho), 0.999)))
     want = (rho > 0) == (c.direction == "greater")
     return Need(int(math.ceil(z**2 + 3)), stats.CODE[stats.REP if want else stats.CON], "our rho")
 
 
-def mcnemar_need(p10: float, p01: float, basis: str) -> Need:
+def mcnemar_need(p10: float, p01: float, basis: str, level: float = stats.ALPHA) -> Need:
     """Exact: D ~ Bin(n, p10 + p01) discordant pairs, b | D ~ Bin(D, p10 / (p10 + p01))."""
     pd_ = p10 + p01
     if pd_ <= 0 or p10 == p01:
@@ -157,57 +176,66 @@ def mcnemar_need(p10: float, p01: float, basis: str) -> Need:
     def pw(n: int) -> float:
         b, dd = np.arange(n + 1)[None, :], np.arange(n + 1)[:, None]
         valid = b <= dd
-        ok = (stats.mcnemar_codes(b, np.where(valid, dd - b, 0))["code"] == code) & valid
+        ok = hit(stats.mcnemar_codes(b, np.where(valid, dd - b, 0)), code, level) & valid
         inner = np.sum(sps.binom.pmf(b, dd, share) * ok, axis=1)
         return float(np.sum(sps.binom.pmf(np.arange(n + 1), n, pd_) * inner))
 
     return Need(_first(pw, stats.MIN_PAIRS, MCNEMAR_MAX), stats.CODE[code], basis)
 
 
-def need(c: Claim, numbers: dict | None = None) -> Need | None:
+def need(c: Claim, numbers: dict | None = None, tests: int = 1) -> Need | None:
     """The runs that would decide claim c: at our effect (numbers of a judged row) when they
-    define one, else at the paper's. None for conjunctions (the largest part decides)."""
+    define one, else at the paper's; at p < 0.05 / tests (a family of `tests` tests, 1: the
+    test alone). None for conjunctions (the largest part decides)."""
     nums = numbers or {}
     rule = NEEDS.get(c.kind)
-    return rule(c, nums, int(nums.get("n", 0) or 0)) if rule is not None else None
+    if rule is None:
+        return None
+    nd = rule(c, nums, int(nums.get("n", 0) or 0), stats.ALPHA / max(tests, 1))
+    if tests > 1:
+        nd.basis += f"; at 0.05 / {tests}, its family's {tests} tests"
+    return nd
 
 
-def _value_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _value_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     target, tol = (math.log10(abs(c.paper)), c.log_tol) if c.scale == "log10" else (c.paper, c.tol)
     sd = nums.get("sd", math.nan)
     if n_ours >= 2 and math.isfinite(sd) and sd > 0:
-        return value_need(target, tol, nums["mean"], sd, "our mean and spread")
-    return value_need(target, tol, target, tol, "the paper's value, spread = tol assumed")
+        return value_need(target, tol, nums["mean"], sd, "our mean and spread", level)
+    return value_need(target, tol, target, tol, "the paper's value, spread = tol assumed", level)
 
 
-def mcnemar_sesoi_need(p10: float, p01: float, sesoi: float, basis: str) -> Need:
+def mcnemar_sesoi_need(
+    p10: float, p01: float, sesoi: float, basis: str, level: float = stats.ALPHA
+) -> Need:
     """Pairs at which the McNemar rule's contradiction (the upper bound on p10 - p01 below the
     SESOI) reaches 80 % power: simulated, REPLICATES multinomial draws per n, fixed seed."""
     rng = np.random.default_rng(stats.SEED)
 
     def pw(n: int) -> float:
         draws = rng.multinomial(n, [p10, p01, max(0.0, 1 - p10 - p01)], size=REPLICATES)
-        codes = stats.mcnemar_codes(draws[:, 0], draws[:, 1], n, sesoi)["code"]
-        return float(np.mean(codes == stats.CON))
+        r = stats.mcnemar_codes(draws[:, 0], draws[:, 1], n, sesoi)
+        return float(np.mean(hit(r, stats.CON, level)))
 
     return Need(_first(pw, stats.MIN_PAIRS, MCNEMAR_MAX), stats.CONTRADICTED, basis)
 
 
-def _mcnemar_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _mcnemar_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     if n_ours >= 1 and nums.get("a_only", 0) + nums.get("b_only", 0) > 0:
         p10, p01 = nums["a_only"] / n_ours, nums["b_only"] / n_ours
         if c.sesoi_value and p10 - p01 < c.sesoi_value:
-            return mcnemar_sesoi_need(p10, p01, c.sesoi_value, "our pairs, below the SESOI")
-        return mcnemar_need(p10, p01, "our pairs")
+            basis = "our pairs, below the SESOI"
+            return mcnemar_sesoi_need(p10, p01, c.sesoi_value, basis, level)
+        return mcnemar_need(p10, p01, "our pairs", level)
     pa, pb = _paper_rates(c)
-    return mcnemar_need(pa * (1 - pb), pb * (1 - pa), "the paper's counts, independent")
+    return mcnemar_need(pa * (1 - pb), pb * (1 - pa), "the paper's counts, independent", level)
 
 
-def _rate_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _rate_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     pk, pn = c.paper["k"], c.paper["n"]
     if n_ours:
-        return rate_need(pk, pn, nums["k"] / n_ours, "our rate")
-    return rate_need(pk, pn, pk / pn, "the paper's rate")
+        return rate_need(pk, pn, nums["k"] / n_ours, "our rate", level)
+    return rate_need(pk, pn, pk / pn, "the paper's rate", level)
 
 
 PLANNED_EXCEPTIONS = 0.25
@@ -219,18 +247,23 @@ PLANNED_SHARE = 0.9
 all of them (11 runs, not 5)."""
 
 
-def _all_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _all_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     bound = stats.all_bound(c.paper["n"]) if isinstance(c.paper, dict) else stats.EXCEPTION_BOUND
     if n_ours:
-        return all_need(nums["e"] / n_ours, "our exception rate", bound)
+        return all_need(nums["e"] / n_ours, "our exception rate", bound, level)
     rate = PLANNED_EXCEPTIONS * bound
-    return all_need(rate, f"a planned exception rate {rate:g} (a quarter of the bound)", bound)
+    basis = f"a planned exception rate {rate:g} (a quarter of the bound)"
+    return all_need(rate, basis, bound, level)
 
 
-def _typical_need(c: Claim, nums: dict, n_ours: int) -> Need:
+def _typical_need(c: Claim, nums: dict, n_ours: int, level: float) -> Need:
     if n_ours:
-        return typical_need(nums["k"] / n_ours, "our share")
-    return typical_need(PLANNED_SHARE, f"a planned share {PLANNED_SHARE} of runs showing it")
+        return typical_need(nums["k"] / n_ours, "our share", stats.TYPICAL_SHARE, level)
+    if isinstance(c.paper, dict) and c.paper.get("n", 1) > 1:  # the paper's count: its share
+        share = c.paper["k"] / c.paper["n"]
+        return typical_need(share, f"the paper's share {share:g}", stats.TYPICAL_SHARE, level)
+    basis = f"a planned share {PLANNED_SHARE} of runs showing it"
+    return typical_need(PLANNED_SHARE, basis, stats.TYPICAL_SHARE, level)
 
 
 NEEDS = {
@@ -245,7 +278,8 @@ NEEDS = {
     "all": _all_need,
     "typical": _typical_need,
 }
-"""Per claim kind: (claim, our numbers, our n) -> the runs that would decide it."""
+"""Per claim kind: (claim, our numbers, our n, the test's level) -> the runs that would decide
+it."""
 
 
 def _paper_rates(c: Claim) -> tuple[float, float]:
@@ -289,7 +323,8 @@ def _needs(v) -> str:
     c = v.claim
     if c.kind == "conjunction":
         return ""
-    nd = need(c, v.decision.numbers if v.decision is not None else None)
+    tests = study_tests(c.experiment, _claims())
+    nd = need(c, v.decision.numbers if v.decision is not None else None, tests)
     if nd is None:
         return ""
     if nd.n is None:
@@ -316,14 +351,28 @@ def conditioned_trials(n: int, met: int, total: int) -> int:
     return max(n, math.ceil(n * total / met))
 
 
+def study_tests(experiment: str, claims: list[Claim]) -> int:
+    """The tests of a study of one experiment: two (for and against) per claim it judges."""
+    return 2 * sum(1 for c in claims if c.experiment == experiment and c.kind != "conjunction")
+
+
+@functools.cache
+def _claims() -> list[Claim]:
+    """claims.yaml as it is now: a new study would be judged by it."""
+    return load()
+
+
 def plan(claims: list[Claim]) -> list[tuple[str, str, str]]:
-    """(claim id, kind, what would decide it at the paper's effect) for every claim."""
+    """(claim id, kind, what would decide it at the paper's effect) for every claim, at the
+    level of a study of its experiment alone (Bonferroni over that study's tests)."""
     rows = []
     by = {c.id: c for c in claims}
     for c in claims:
-        nd = need(c)
+        nd = need(c, None, study_tests(c.experiment, claims))
         if nd is None and c.kind == "conjunction":
-            parts = [need(by[i]) for i in c.of if i in by]
+            parts = [
+                need(by[i], None, study_tests(by[i].experiment, claims)) for i in c.of if i in by
+            ]
             ns = [p.n for p in parts if p is not None]
             most = "never" if None in ns or not ns else f"at least {max(ns)} runs/pairs"
             rows.append((c.id, c.kind, f"{most}: the largest of its parts ({', '.join(c.of)})"))

@@ -59,9 +59,10 @@ def build_plan(
         )
     judged = [c for c in claims_mod.load() if c.experiment in experiments]
     planned = {r["experiment"]: r["trials"] for r in runs}
+    tests = 2 * sum(1 for c in judged if c.kind != "conjunction")  # the study's Holm family
     rows = []
     for c in judged:
-        need = power.need(c)
+        need = power.need(c, None, tests)
         n = None if need is None else need.n
         no_effect = need is None or (n is None and "no " in need.basis)
         reachable = None if no_effect else (n is not None and n <= planned[c.experiment])
@@ -84,6 +85,7 @@ def build_plan(
         "experiments": runs,
         "claims": rows,
         "family": sum(1 for r in rows if r["kind"] != "conjunction"),
+        "family_tests": tests,
         "out_of_reach": [r["id"] for r in rows if r["reachable"] is False],
         "alpha": ALPHA,
         "expected_false_verdicts": round(

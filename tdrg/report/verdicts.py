@@ -137,9 +137,9 @@ def _paper(c: claims_mod.Claim) -> str:
         return f"about {fmt(c.paper)} ({tol})"
     if c.kind in ("rate", "all", "typical"):
         p = c.paper
-        return {"typical": "one example shown", "all": f"{p['k']}/{p['n']} (all)"}.get(
-            c.kind, f"{p['k']}/{p['n']}"
-        )
+        if c.kind == "typical":
+            return "one example shown" if p["n"] == 1 else f"{p['k']}/{p['n']} (most)"
+        return f"{p['k']}/{p['n']} (all)" if c.kind == "all" else f"{p['k']}/{p['n']}"
     if c.kind == "paired":
         flip = c.b == "td"  # shown as TD − RG (_shown_order): the direction turns round
         a, b = (c.b, c.a) if flip else (c.a, c.b)

@@ -3,6 +3,7 @@ matches that preset; an override makes it another config. Holm and the power lin
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from tdrg.report import claims, groups, power, stats, verdicts
@@ -102,7 +103,28 @@ def test_power_at_the_papers_effect_hand_values():
     assert power.need(by["bsg_traps_highest"]).n == 11  # at a share of 0.9
     assert power.typical_need(1.0, "x").n == 5  # 0.5^5 < 0.05 < 0.5^4
     assert power.mcnemar_need(1.0, 0.0, "x").n == 5
-    assert power.need(by["rg_above_threshold_cartpole"]).n is None  # the paper's n = 10
+    # re-stated as typical from the paper's 9 of 10 (issue 32 finding 6): its share 0.9
+    assert power.need(by["rg_above_threshold_cartpole"]).n == 11
+    assert power.rate_need(9, 10, 0.9, "x").n is None  # the old ±0.15 band: never at n <= 5000
+
+
+def test_power_after_multiplicity_is_at_bonferronis_level_and_holds_under_holm():
+    """A family of m tests: 80 % power at p < 0.05 / m (issue 32 finding 7: bsg_goal_lowest
+    "needs 5" alone, but its study's Holm family has 8 tests). Simulated: m / 2 true typical
+    claims at the planned n, Holm over their 2 tests each, reproduce each one >= 80 %."""
+    by = {c.id: c for c in claims.load()}
+    m = power.study_tests("bsg_gridworld", claims.load())
+    assert m == 8  # four claims, a test for and one against each
+    assert power.typical_need(1.0, "x", level=0.05 / m).n == 8  # 0.5^8 < 0.05/8 < 0.5^7
+    alone, family = power.need(by["bsg_goal_lowest"]), power.need(by["bsg_goal_lowest"], None, m)
+    assert (alone.n, family.n) == (11, 18) and "0.05 / 8" in family.basis
+    rng = np.random.default_rng(5)
+    k = rng.binomial(family.n, 0.9, size=(4000, m // 2))  # every claim true at a share of 0.9
+    r = stats.typical_codes(k, family.n)
+    p = np.stack([r["p_rep"], r["p_con"]], axis=-1).reshape(len(k), m)
+    adj = np.array([stats.holm(row) for row in p])
+    assert np.mean(adj[:, 0] < stats.ALPHA) >= 0.8  # the first claim reproduced after Holm
+    assert np.mean(p[:, 0] < stats.ALPHA / m) >= 0.8  # Bonferroni's: the bound the plan uses
 
 
 def test_a_conditioned_value_row_asks_for_trials_that_yield_enough_conditioned_runs():
@@ -111,7 +133,7 @@ def test_a_conditioned_value_row_asks_for_trials_that_yield_enough_conditioned_r
     assert c.condition and c.kind == "value"
     d = stats.Decision(stats.INCONCLUSIVE, numbers={"n": 1})
     v = verdicts.Verdict(c, "g", stats.INCONCLUSIVE, "", "", decision=d, met=(1, 5))
-    need = power.need(c, d.numbers).n
+    need = power.need(c, d.numbers, power.study_tests(c.experiment, claims.load())).n
     line = power.needs_line(v)
     assert f"1 of 5 runs here do, so about {5 * need} trials" in line
     assert line.endswith(f"--trials {5 * need} && python -m tdrg.paper --study NAME`")

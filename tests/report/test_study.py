@@ -52,12 +52,23 @@ def test_the_plan_fixes_claims_code_seeds_and_family(tmp_path: Path, capsys) -> 
     assert plan["family"] == len(tested)
     assert plan["expected_false_verdicts"] == pytest.approx(0.05 * len(tested))
     assert [claims.from_plan(r) for r in plan["claims"]] == mine  # each claim whole, as it stood
-    # 38/80 within ±0.15 needs 210 RG runs (docs/experiments.md), "all" at the bound 0.05 with
-    # 1.25 % exceptions 160: out of reach at 80, and said
-    assert plan["out_of_reach"] == ["rg_bad_count_gridworld", "td_bad_count_gridworld"]
+    # power after multiplicity: at 0.05 / 42, the plan's Bonferroni level over its Holm family
+    # (2 tests a claim). 38/80 within ±0.15 is out of reach within 5000 runs there (210 alone),
+    # "all" at the bound 0.05 with 1.25 % exceptions needs 390 (160 alone): said, not hidden
+    assert plan["family_tests"] == 2 * len(tested) == 42
+    assert plan["out_of_reach"] == [
+        "td_higher_under_noise_gridworld",
+        "rg_values_at_threshold_gridworld",
+        "rg_bad_count_gridworld",
+        "td_bad_count_gridworld",
+        "td_small_loss_gridworld",
+        "rg_small_loss_gridworld",
+    ]
     by = {r["id"]: r for r in plan["claims"]}
-    assert by["rg_bad_count_gridworld"]["runs_needed"] == 210
-    assert by["central_thesis_gridworld"]["runs_needed"] == 20  # the paper's 38/80 vs 0.2
+    assert by["rg_bad_count_gridworld"]["runs_needed"] is None
+    assert by["td_bad_count_gridworld"]["runs_needed"] == 390
+    assert by["central_thesis_gridworld"]["runs_needed"] == 43  # the paper's 38/80 vs 0.2
+    assert "0.05 / 42" in by["central_thesis_gridworld"]["power_basis"]
     assert by["loss_not_policy_gridworld"]["reachable"] is None  # the paper gives no rho
     assert declare(uri, "gw1", 6000) == 1  # a name is declared once
     assert "already declared" in capsys.readouterr().err
