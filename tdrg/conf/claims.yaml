@@ -643,6 +643,18 @@ claims:
     # TD's settled level, so a TD run that merely sits above RG's 1e-9 does not pass
     condition: "loss_spike_ratio > 10"
     paper: {k: 1, n: 1}
+  - id: rg_then_td_value_spike
+    experiment: rg_then_td
+    figure: F7
+    quote: "At the beginning of these two figures, the loss and state value increase dramatically"
+    line: 402
+    reading: "TD continued from an RG run that missed the goal: in most, the mean non-terminal value's peak in the first 10 % of steps stands more than 0.2 above both its first and its last value (an impulse)"
+    kind: typical
+    method: td
+    select: {stage: second}
+    given: "parent_goal_reached == 0"  # continued from an RG run with a bad policy
+    condition: "V_spike_early > 0.2"  # 0.2 = |r_s / (1 - gamma)|, the bad regime's whole value: "dramatically"
+    paper: {k: 1, n: 1}
   # --- Fig. 8: Cart Pole regimes -------------------------------------------------------------
   - id: rg_above_threshold_cartpole
     experiment: td_vs_rg_cartpole

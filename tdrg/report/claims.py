@@ -79,10 +79,12 @@ GRID_QUANTITIES = (
     "V_goal_trend",
     "V_all_rise_early",
     "V_monotone_share",
+    "V_spike_early",
 )
 """Grid World cell values at the end, from V_s{i} and env.layout (NaN without a map); the goal's
-late-minus-early change, whether every cell rose over the first tenth of training and the share
-of non-terminal cells with a rising path to the goal (the paper's monotonicity)."""
+late-minus-early change, whether every cell rose over the first tenth of training, the share
+of non-terminal cells with a rising path to the goal (the paper's monotonicity) and the early
+peak of the mean value above both its ends."""
 QUANTITIES = (
     *FINAL_METRICS,
     # histories: trend (late minus early half; loss on log10), late mean, shape

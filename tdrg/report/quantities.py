@@ -188,7 +188,20 @@ def _grid_quantities(store: Store, rid: str, lay: Layout) -> dict[str, float]:
     q["V_goal_trend"] = late - e
     q["V_all_rise_early"] = rise_early(steps, vals)
     q["V_monotone_share"] = monotone_share(v, lay)
+    q["V_spike_early"] = spike_early(steps, vals[:, nonterminal].mean(axis=1))
     return q
+
+
+def spike_early(steps: np.ndarray, mean_v: np.ndarray) -> float:
+    """How far the mean cell value's peak in the first tenth of training stands above both its
+    first and its last value (an impulse, the paper's Fig. 7 d: "the loss and state value
+    increase dramatically" at the beginning); NaN with fewer than three points."""
+    ok = np.isfinite(mean_v)
+    if ok.sum() < 3:
+        return math.nan
+    st, m = steps[ok], mean_v[ok]
+    early = st <= st[0] + 0.1 * (st[-1] - st[0])
+    return float(np.max(m[early]) - max(m[0], m[-1]))
 
 
 def monotone_share(v: np.ndarray, lay: Layout) -> float:

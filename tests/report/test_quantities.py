@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from tdrg.envs.gridworld import DEFAULT_LAYOUT, parse_layout
-from tdrg.report.quantities import halves, monotone_share, rise_early
+from tdrg.report.quantities import halves, monotone_share, rise_early, spike_early
 
 
 def test_every_value_rising_early_is_one_and_one_falling_cell_is_zero() -> None:
@@ -58,3 +58,16 @@ def test_monotone_share_counts_the_cells_with_a_rising_path_to_the_goal() -> Non
     assert monotone_share(pit, lay) == 1.0
     pit[lay.index(1, 3)] = -10.0  # a pit on the corridor: the cells behind it have no way
     assert monotone_share(pit, lay) == 7 / len(lay.nonterminal)
+
+
+def test_an_early_impulse_stands_above_both_ends_and_a_rise_to_stay_does_not() -> None:
+    steps = np.arange(0, 30001, 300)
+    rise = np.minimum(steps / 3000, 1.0) * 0.7 - 0.2  # from -0.2 up to 0.5, and stays
+    assert spike_early(steps, rise) == 0.0  # its early peak is its last value
+    impulse = rise.copy()
+    impulse[3] = 1.5  # at step 900, inside the first tenth
+    assert spike_early(steps, impulse) == 1.0
+    late = rise.copy()
+    late[50] = 1.5  # at step 15000: not "at the beginning"
+    assert spike_early(steps, late) == 0.0
+    assert math.isnan(spike_early(steps[:2], rise[:2]))
