@@ -177,16 +177,18 @@ def _exit_code(e: BaseException, failed: JobFailed) -> int:
 def _runtime_failure(e: Exception, failed: JobFailed) -> int:
     """A run's failure: a broken store or a folder refusing files in one line; anything else
     with its traceback. Each names what became of the job's runs."""
-    from tdrg.tracking.store_setup import sqlite_error, store_cause
+    from tdrg.tracking.store_setup import sqlite_error, store_cause, store_fault
 
     if sqlite_error(e) is not None:  # the store broke under the run: its cause, no traceback
         line = f"tracking store failed: {store_cause(e)}"
+        tail = "; run the same command once the store is fixed: it resumes from its checkpoint"
     elif isinstance(e, OSError) and e.filename and e.strerror:  # a folder that refuses files
         line = f"cannot write {e.filename}: {e.strerror}"
+        tail = "; run the same command once there is room: it resumes" if store_fault(e) else ""
     else:
         traceback.print_exception(e)
-        line = f"{type(e).__name__}: {_first_line(e)}"
-    print(f"tdrg: error: {line} ({failed.where()})", file=sys.stderr)
+        line, tail = f"{type(e).__name__}: {_first_line(e)}", ""
+    print(f"tdrg: error: {line} ({failed.where()}){tail}", file=sys.stderr)
     return 1
 
 

@@ -983,7 +983,7 @@ FAULTS = [
         during=then(checkpoints(1), overwrite_store),
         rc=1,
         line=r"tracking store failed: the database was overwritten \(file is not a database\) "
-        r"\(its MLflow run \w+ could not be marked FAILED",
+        r"\(its MLflow run \w+ could not be marked KILLED",
         tiny=False,
         seconds=300,
         only_line=False,

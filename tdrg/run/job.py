@@ -41,6 +41,7 @@ from tdrg.tracking.names import (
     legacy_metric,
 )
 from tdrg.tracking.params import applicable
+from tdrg.tracking.store_setup import store_fault
 from tdrg.training import api
 from tdrg.training.loop import DivergedError
 from tdrg.training.qnet import fingerprint
@@ -216,8 +217,9 @@ def _run_group(
             _log_data(runs, group.head, learner, skip_resumed=False)
         ended = _Ended(job.env, learner.eval_data(), clock.seconds() / group.k)
         out = _finish_all(runs, group, nets, inits, evaluators, hooks, history.finals, ended)
-    checkpoint.remove(group.path)  # every run of the group has ended with its status
-    return out
+    if not any(isinstance(r, BaseException) and store_fault(r) for r in out):
+        checkpoint.remove(group.path)  # every run of the group has ended with its status
+    return out  # a store fault left its runs KILLED: the checkpoint is what they resume from
 
 
 def _find_group(

@@ -45,6 +45,8 @@ class Replayed:
     artifacts: int = 0
     datasets: int = 0
     status: str = ""
+    dropped: int = 0
+    """Torn lines at the spool's end, left out (spool.complete_records)."""
     skipped: bool = False
     kept: bool = False
     """The store's status was kept (FINISHED there: a replay never moves a run backwards)."""
@@ -61,6 +63,11 @@ class Replayed:
             f"{self.metrics} metric points sent ({self.metrics_present} already there), "
             f"{self.artifacts} artifact files, {self.datasets} datasets, status {self.status}"
             + (" (the store's, kept)" if self.kept else "")
+            + (
+                f"; {self.dropped} torn line(s) after the last complete record dropped"
+                if self.dropped
+                else ""
+            )
         )
 
 
@@ -95,7 +102,7 @@ def take_in(root: Path, client: Any, run_id: str) -> Replayed | None:
 def _send_data(client: Any, run: Any, sp: Spooled, created: bool) -> Replayed:
     """Everything of the spool but its status: params, tags, metrics, artifacts, datasets."""
     run_id = run.info.run_id
-    out = Replayed(sp.root, run_id, sp.run["run_name"], created=created)
+    out = Replayed(sp.root, run_id, sp.run["run_name"], created=created, dropped=sp.dropped)
     _send_params(client, run, sp, out)
     _send_tags(client, run, sp, out)
     _send_metrics(client, run_id, sp, out)

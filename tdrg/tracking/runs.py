@@ -49,7 +49,7 @@ from tdrg.tracking.names import (
     metric_name,
     sqlite_path,
 )
-from tdrg.tracking.store_setup import store_cause
+from tdrg.tracking.store_setup import store_cause, store_fault
 
 log = logging.getLogger(__name__)
 
@@ -473,11 +473,13 @@ class TrackedRun:
         """End with `exc`'s status, reason and error.txt (a refused resume: KILLED, as it
         was). What the store refuses now is logged, never raised over `exc`, and what can be
         written still is (a failing error.txt does not skip the flush)."""
-        killed = isinstance(exc, KeyboardInterrupt | ParamsChanged)
-        status = "KILLED" if killed else "FAILED"
+        fault = store_fault(exc)
+        killed = fault or isinstance(exc, KeyboardInterrupt | ParamsChanged)
+        status = TRIED[self.run_id] = "KILLED" if killed else "FAILED"
         if isinstance(exc, KeyboardInterrupt):
             self._metrics.clear()  # the checkpoint flushed what the resumed run will not redo
-        self._try("its status reason", lambda: self.set_tags({TAG_REASON: _reason(exc)}))
+        why = f"store fault: {store_cause(exc)}; {RESUMABLE}" if fault else _reason(exc)
+        self._try("its status reason", lambda: self.set_tags({TAG_REASON: why}))
         if not isinstance(exc, ParamsChanged):
             text = "".join(traceback.format_exception(exc_type, exc, tb))
             if not self._try("error.txt", lambda: self.text(text, "error.txt")):
@@ -539,6 +541,8 @@ class TrackedRun:
 
 ENDED: dict[str, str] = {}
 """Run id -> the status this process recorded for it at its end (absent: none could be)."""
+TRIED: dict[str, str] = {}
+"""Run id -> the status this process tried to end it with (what an unrecorded end says)."""
 NOT_RECORDED: dict[str, list[str]] = {}
 """Run id -> what of its end the store refused (what a failure's last line must not claim)."""
 
@@ -548,12 +552,16 @@ def ending(run_id: str) -> str:
     refused = NOT_RECORDED.get(run_id, [])
     if run_id not in ENDED:
         why = refused[-1].split(": ", 1)[-1] if refused else "its end was not reached"
-        return f"could not be marked FAILED ({why})"
+        return f"could not be marked {TRIED.get(run_id, 'FAILED')} ({why})"
     said = f"is marked {ENDED[run_id]}"
     if ENDED[run_id] != "FAILED":
         return said
     lost = [r for r in refused if r.startswith("error.txt")]
     return f"{said}, without error.txt ({lost[0][11:]})" if lost else f"{said}, with error.txt"
+
+
+RESUMABLE = "KILLED, resumable from its last checkpoint: run the same command once it is fixed"
+"""What a run stopped by a store fault is (the run is whole; the store was not)."""
 
 
 def _reason(exc: BaseException) -> str:

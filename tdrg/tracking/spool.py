@@ -302,14 +302,34 @@ class Spooled:
     datasets: list[dict[str, str]] = field(default_factory=list)
     status: str | None = None
     end_time: int | None = None
+    dropped: int = 0
+    """Lines after the last complete record (a torn write): left out, and said."""
+
+
+def complete_records(text: str) -> tuple[list[dict[str, Any]], int]:
+    """The events up to the last complete record, and how many lines after it are dropped: a
+    write cut short (a full disk, a kill mid-line) leaves a torn last line, and everything
+    from the first line that is not a whole JSON object on is left out, so that what replays is
+    always a prefix of what the run logged."""
+    lines = [x for x in text.split("\n") if x.strip()]
+    out: list[dict[str, Any]] = []
+    for i, x in enumerate(lines):
+        try:
+            e = json.loads(x)
+        except ValueError:
+            return out, len(lines) - i
+        if not isinstance(e, dict) or "event" not in e:
+            return out, len(lines) - i
+        out.append(e)
+    return out, 0
 
 
 def read(root: str | Path) -> Spooled:
     root = Path(root)
-    lines = [json.loads(x) for x in (root / EVENTS).read_text().splitlines() if x.strip()]
+    lines, dropped = complete_records((root / EVENTS).read_text(errors="replace"))
     if not lines or lines[0]["event"] != "run":
         raise ValueError(f"{root / EVENTS} does not start with a run event")
-    out = Spooled(root, lines[0])
+    out = Spooled(root, lines[0], dropped=dropped)
     for e in lines[1:]:
         kind = e["event"]
         if kind == "params":

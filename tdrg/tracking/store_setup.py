@@ -360,6 +360,19 @@ STORE_CAUSES = (
 """SQLite's messages for a store that broke under a run, and how they are said."""
 
 
+DISK_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO)
+"""A disk that is full, over quota, read-only or failing: the store's or the spool's fault."""
+
+
+def store_fault(error: BaseException) -> bool:
+    """Whether `error` is the store's or its disk's fault (SQLite's own error, or a full,
+    read-only or failing disk under the store or the spool), not the run's: the run is whole up
+    to its last checkpoint and resumes once the store is fixed."""
+    if sqlite_error(error) is not None:
+        return True
+    return any(isinstance(e, OSError) and e.errno in DISK_ERRNOS for e in error_chain(error))
+
+
 def sqlite_error(error: BaseException) -> BaseException | None:
     """SQLite's own error somewhere in `error`'s chain (SQLAlchemy wraps it in its own, and
     MLflow wraps that with SQLAlchemy's hints), or None: not a failure of the database."""

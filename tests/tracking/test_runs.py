@@ -136,3 +136,32 @@ def test_the_experiment_note_says_the_trials_this_sweep_trains() -> None:
     )
     other = SimpleNamespace(name="x", note="trials unspecified: 4 at quick", trials={"quick": 3})
     assert experiment_note(other, "quick").endswith("(this sweep: 3 trials)")
+
+
+def test_a_store_fault_leaves_the_run_killed_and_resumable(sqlite_uri: str, tmp_path) -> None:
+    """Issue 35: a run stopped by its store (here SQLite's "database or disk is full", wrapped
+    as MLflow wraps it) is KILLED, as a resumable run is, with the cause in its reason; a full
+    disk under the spool likewise. An error of the run itself stays FAILED."""
+    import errno
+    import sqlite3
+
+    client = tracking.open_store(sqlite_uri)
+    exp = tracking.experiment_id(client, "t", str(tmp_path / "artifacts"))
+    full = sqlite3.OperationalError("database or disk is full")
+    with pytest.raises(RuntimeError), tracking.TrackedRun(client, exp, "full", {}) as tr:
+        tr.metric("loss", 1.0, 0)
+        try:
+            raise full
+        except sqlite3.Error:
+            raise RuntimeError("(raised as a result of Query-invoked autoflush; ...)")  # noqa: B904
+    run = client.get_run(tr.run_id)
+    assert run.info.status == "KILLED"
+    reason = run.data.tags[tracking.TAG_REASON]
+    assert reason.startswith("store fault: the disk is full") and "resumable" in reason
+    spool_full = OSError(errno.ENOSPC, "No space left on device", "multirun/x/events.jsonl")
+    with pytest.raises(OSError), tracking.TrackedRun(client, exp, "spool", {}) as tr2:
+        raise spool_full
+    assert client.get_run(tr2.run_id).info.status == "KILLED"
+    with pytest.raises(OSError), tracking.TrackedRun(client, exp, "mine", {}) as tr3:
+        raise OSError(errno.ENOENT, "No such file or directory", "data.npz")
+    assert client.get_run(tr3.run_id).info.status == "FAILED"  # not the store's fault

@@ -87,3 +87,28 @@ def test_take_in_sends_the_data_not_the_status_and_marks_the_folder(
     assert json.loads((root / replay.REPLAYED).read_text())["run_id"] == rid
     assert replay.take_in(root, client, rid) is None  # done once
     assert replay.replay_one(root, client).skipped  # a later replay finds it sent
+
+
+def test_a_torn_last_line_is_dropped_said_and_the_rest_replays(tmp_path: Path, sqlite_uri) -> None:
+    """A write cut short (a full disk, a kill mid-line) leaves a torn last record: the replay
+    sends every complete record before it and says how many lines it dropped, no traceback."""
+    client, rid, root = _spooled_run(sqlite_uri, tmp_path, None)
+    client.set_terminated(rid, "KILLED")
+    events = root / spool.EVENTS
+    whole = events.read_text()
+    torn = json.dumps({"event": "metrics", "metrics": [["loss", 8.0, 0, 8]]})[:25]
+    events.write_text(whole + torn)  # no newline: the write stopped mid-record
+    sp = spool.read(root)
+    assert sp.dropped == 1 and sorted(s for _, _, _, s in sp.metrics) == [3, 4, 5, 6, 7]
+    out = replay.replay_one(root, client)
+    assert _steps(client, rid) == list(range(8))  # steps 5-7 from the spool, 8 was torn
+    said = "1 torn line(s) after the last complete record dropped"
+    assert out.dropped == 1 and said in out.line()
+
+
+def test_everything_after_a_corrupt_record_is_left_out_so_the_replay_is_a_prefix() -> None:
+    good = [json.dumps({"event": "run", "run_id": "x"}), json.dumps({"event": "tags", "tags": {}})]
+    lines, dropped = spool.complete_records("\n".join([*good, '{"event": "metr', good[1], ""]))
+    assert [e["event"] for e in lines] == ["run", "tags"] and dropped == 2
+    assert spool.complete_records("\n".join(good)) == ([json.loads(g) for g in good], 0)
+    assert spool.complete_records('[1, 2]\n{"event": "run"}') == ([], 2)  # no event: not a record
