@@ -193,8 +193,28 @@ def build(args) -> dict:
         "seconds": time.perf_counter() - t0,
     }
     if not args.no_mlflow:
-        log_to_mlflow(args, out, store, filters, counts)
+        summary["not_logged"] = log_if_writable(args, out, store, filters, counts)
     return summary
+
+
+def log_if_writable(args, out: Path, store, filters, counts: dict[str, int]) -> str:
+    """Log the report as a run unless the store refuses writes (a read-only store is one a
+    reader may still report on): then '' becomes the one-line reason it was not logged."""
+    from tdrg.tracking.names import TrackingError
+    from tdrg.tracking.store_setup import check_writable, store_cause, store_fault
+
+    db = sqlite_path(args.uri)
+    try:
+        if db is not None:
+            check_writable(db, args.uri)  # before MLflow logs its own tracebacks
+        log_to_mlflow(args, out, store, filters, counts)
+    except TrackingError as e:
+        return str(e)
+    except Exception as e:
+        if not store_fault(e):
+            raise
+        return f"tracking store {args.uri}: {store_cause(e)}"
+    return ""
 
 
 def ui_url(args) -> str:
@@ -375,6 +395,8 @@ def main(argv=None) -> int:
         f"({', '.join(f'{k} {x}' for k, x in s['counts'].items())}; "
         f"{s['seconds']:.1f} s)"
     )
+    if s.get("not_logged"):
+        print(f"tdrg.report: not logged as a run: {s['not_logged']}", file=sys.stderr)
     return 0
 
 

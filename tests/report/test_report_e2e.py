@@ -16,6 +16,7 @@ from mlflow.tracking import MlflowClient
 from tdrg import tracking
 from tdrg.report import claims, figures, groups, query
 from tdrg.report.__main__ import main
+from tdrg.tracking.names import sqlite_path
 
 from . import browser, tiny_store
 
@@ -231,3 +232,31 @@ def test_mlflow_ui_lists_the_runs(store, tmp_path):
         ui.terminate()
         ui.wait(timeout=20)
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def test_a_report_over_a_read_only_store_is_written_and_says_it_was_not_logged(store, tmp_path):
+    """Issue 35: a reader on a read-only store (here a copy, its folder and database immutable)
+    gets its report, exit 0, and one line saying the report was not logged as a run; no
+    traceback, and the store is left as it was."""
+    src = sqlite_path(store)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    shutil.copy(src, ro / "mlflow.db")
+    before = (ro / "mlflow.db").read_bytes()
+    if subprocess.run(["chattr", "+i", str(ro / "mlflow.db"), str(ro)]).returncode != 0:
+        pytest.skip("chattr +i is refused here")
+    try:
+        r = subprocess.run(
+            [sys.executable, "-m", "tdrg.report", "--uri", f"sqlite:///{ro / 'mlflow.db'}"]
+            + ["--out", str(tmp_path / "o")],
+            capture_output=True,
+            text=True,
+        )
+    finally:
+        subprocess.run(["chattr", "-i", str(ro / "mlflow.db"), str(ro)], check=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "Traceback" not in r.stderr
+    said = [x for x in r.stderr.splitlines() if x.startswith("tdrg.report: not logged as a run")]
+    assert len(said) == 1 and "cannot write in folder" in said[0]
+    assert (tmp_path / "o" / "index.html").is_file()
+    assert (ro / "mlflow.db").read_bytes() == before
