@@ -491,7 +491,8 @@ class TrackedRun:
             call()
             return True
         except Exception as e:
-            log.warning("run %s: %s not recorded: %s", self.run_id, what, spool.first_line(e))
+            said = store_cause(e) if store_fault(e) else spool.first_line(e)
+            log.warning("run %s: %s not recorded: %s", self.run_id, what, said)
             NOT_RECORDED.setdefault(self.run_id, []).append(f"{what}: {store_cause(e)}")
             return False
 
@@ -632,6 +633,9 @@ class Experiment:
 def open_experiment(cfg: Any) -> Experiment:
     """The experiment named by a TrackingConfig, in its store (both created if missing)."""
     client = open_store(cfg.uri, getattr(cfg, "retry_seconds", 30.0))
+    # MLflow logs each database error with its traceback before raising it; a training job
+    # says a broken store's cause in one line (store_setup.store_cause), so those are noise
+    logging.getLogger("mlflow.store.db.utils").setLevel(logging.CRITICAL)
     exp_id = experiment_id(client, cfg.experiment, cfg.artifact_root)
     return Experiment(client, exp_id, cfg.experiment, getattr(cfg, "system_metrics", False))
 

@@ -384,6 +384,8 @@ def store_cause(error: BaseException) -> str:
     deleted or replaced); otherwise the error's first line."""
     e = sqlite_error(error) or error
     text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    if getattr(e, "sqlite_errorname", "") == "SQLITE_READONLY_DBMOVED":
+        return f"the database was deleted or moved while open ({text})"
     low = text.lower()
     for needle, said in STORE_CAUSES:
         if needle in low:

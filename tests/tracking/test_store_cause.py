@@ -77,3 +77,19 @@ def test_full_disk(tmp_path: Path) -> None:
 def test_not_a_store_failure_is_said_as_it_is() -> None:
     e = ValueError("bad value\nmore")
     assert sqlite_error(e) is None and store_cause(e) == "bad value"
+
+
+def test_a_database_deleted_while_open_is_said_so(tmp_path: Path) -> None:
+    """SQLite calls a write to a database unlinked under an open connection "readonly"
+    (SQLITE_READONLY_DBMOVED): said as what happened, not as a read-only file."""
+    db = _db(tmp_path / "a.db")
+    con = sqlite3.connect(db)
+    con.execute("SELECT * FROM t").fetchall()
+    db.unlink()
+    with pytest.raises(sqlite3.OperationalError) as e:
+        con.execute("INSERT INTO t VALUES (1)")
+        con.commit()
+    con.close()
+    assert store_cause(e.value) == (
+        "the database was deleted or moved while open (attempt to write a readonly database)"
+    )
