@@ -126,7 +126,9 @@ def cli() -> None:
     try:
         main()
     except BaseException as e:
-        if not isinstance(e, KeyboardInterrupt):  # a signal's line marks the parent KILLED
+        if isinstance(e, KeyboardInterrupt):
+            signals.stop_listening()  # the stop is under way: say it and exit 128 + signal
+        else:  # a signal's line marks the parent KILLED
             from tdrg.tracking import sweeps
 
             sweeps.end_open()

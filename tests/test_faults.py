@@ -11,6 +11,7 @@ the store's folder should be. Rows that need `chattr` skip where it is not avail
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -280,6 +281,19 @@ def send_group(sig: int) -> Callable[[Path, subprocess.Popen[str]], None]:
     def act(cwd: Path, proc: subprocess.Popen[str]) -> None:
         send(0)(cwd, proc)  # records the family
         os.killpg(proc.pid, sig)
+
+    return act
+
+
+def send_group_twice(sig: int, gap: float) -> Callable[[Path, subprocess.Popen[str]], None]:
+    """`sig` to the whole group, and again `gap` seconds later: a second Ctrl-C while the
+    command stops (past signals.ECHO_SECONDS, so not the first one's echo)."""
+
+    def act(cwd: Path, proc: subprocess.Popen[str]) -> None:
+        send_group(sig)(cwd, proc)
+        time.sleep(gap)
+        with contextlib.suppress(ProcessLookupError):  # the whole group may be gone already
+            os.killpg(proc.pid, sig)
 
     return act
 
@@ -882,9 +896,9 @@ FAULTS = [
         slow=True,
     ),
     Fault(
-        "Ctrl-C (SIGINT) to a sweep's whole process group",
+        "Ctrl-C (SIGINT) to a sweep's whole process group, and again 2.5 s later",
         ["-m", "method=td,rg", *SHORT],
-        during=then(checkpoints(2), send_group(signal.SIGINT)),
+        during=then(checkpoints(2), send_group_twice(signal.SIGINT, 2.5)),
         rc=128 + signal.SIGINT,
         prefix="tdrg: stopped by SIGINT",
         line=r": marked KILLED \(checkpointed\): rg-s\S+, td-s\S+; "

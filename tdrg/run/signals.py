@@ -138,6 +138,15 @@ def install() -> None:
             signal.signal(s, _handler)
 
 
+def stop_listening() -> None:
+    """Ignore further signals while the command says how it stopped and exits: a signal after
+    the first (a second Ctrl-C) has already cut the wait short; one more now would only turn
+    the exit code and the last line into a traceback or a death by signal."""
+    for s in HANDLED:
+        with contextlib.suppress(ValueError):  # not the main thread
+            signal.signal(s, signal.SIG_IGN)
+
+
 def in_worker() -> bool:
     """Whether this process is a worker started by the command (a launcher's child)."""
     return os.environ.get(PID_ENV, str(os.getpid())) != str(os.getpid())
