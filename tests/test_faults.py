@@ -298,10 +298,26 @@ def send_group_twice(sig: int, gap: float) -> Callable[[Path, subprocess.Popen[s
     return act
 
 
-def kill_td_worker(cwd: Path, proc: subprocess.Popen[str]) -> None:
-    """SIGKILL the worker that trains the TD run, as the OOM killer would."""
+def kill_td_worker(cwd: Path, proc: subprocess.Popen[str], sig: int = signal.SIGKILL) -> None:
+    """SIGKILL the worker that trains the TD run, as the OOM killer would (or send `sig`)."""
     (td,) = [r for r in runs_in(cwd) if r.data.params.get("method.name") == "td"]
-    os.kill(int(td.data.tags["tdrg.process.pid"]), signal.SIGKILL)
+    os.kill(int(td.data.tags["tdrg.process.pid"]), sig)
+
+
+def term_td_worker(cwd: Path, proc: subprocess.Popen[str]) -> None:
+    kill_td_worker(cwd, proc, signal.SIGTERM)
+
+
+def stopped_worker_resumed(cwd: Path) -> None:
+    """The stopped worker's run KILLED by its own stop (checkpointed), the other FINISHED,
+    the sweep's parent KILLED, never RUNNING; the same command again resumes the TD run."""
+    runs = {r.data.params["method.name"]: r for r in runs_in(cwd)}
+    assert runs["rg"].info.status == "FINISHED"
+    assert runs["td"].info.status == "KILLED"
+    assert runs["td"].data.tags["tdrg.status_reason"] == "Interrupted: stopped by SIGTERM"
+    parents = [r for r in runs_in(cwd, parents=True) if r.info.run_name.startswith("sweep-")]
+    assert [p.info.status for p in parents] == ["KILLED"]
+    rerun_resumes_the_td_run(cwd)
 
 
 def dead_worker_resumed(cwd: Path) -> None:
@@ -312,6 +328,10 @@ def dead_worker_resumed(cwd: Path) -> None:
     assert runs["td"].info.status == "KILLED"
     reason = runs["td"].data.tags["tdrg.status_reason"]
     assert reason == "KILLED: worker died: signal 9 (SIGKILL), likely out of memory"
+    rerun_resumes_the_td_run(cwd)
+
+
+def rerun_resumes_the_td_run(cwd: Path) -> None:
     out = cli(cwd, "-m", "method=td,rg", *SHORT)
     assert out.returncode == 0, out.stderr[-2000:]
     assert len(runs_in(cwd)) == 2
@@ -919,6 +939,20 @@ FAULTS = [
         [],
         checkpoints(2),
         dead_worker_resumed,
+    ),
+    Fault(
+        "SIGTERM to one worker of a 2-job sweep: its run KILLED, said truly",
+        ["-m", "method=td,rg", *SHORT],
+        during=then(checkpoints(2), term_td_worker),
+        rc=1,
+        line=r"job #0's worker was stopped by SIGTERM; its runs td-s\S+ are marked KILLED "
+        r"\(checkpointed\); 1 of 2 jobs finished, 1 worker stopped; run the same command again "
+        r"to resume$",
+        check=stopped_worker_resumed,
+        tiny=False,
+        seconds=300,
+        only_line=False,
+        slow=True,
     ),
     Fault(
         "checkpoint folder on a full file system",

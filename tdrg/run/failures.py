@@ -36,21 +36,28 @@ class WorkerDied(RuntimeError):
     """A sweep job's process died (the OOM killer, a SIGKILL) before it could answer; its runs
     are marked KILLED (`run_names`). The other jobs went on (tdrg/run/launcher.py)."""
 
-    def __init__(self, message: str, run_names: list[str]) -> None:
+    def __init__(self, message: str, run_names: list[str], stopped: bool = False) -> None:
         super().__init__(message)
-        self.message, self.run_names = message, list(run_names)
+        self.message, self.run_names, self.stopped = message, list(run_names), stopped
+        """stopped: the worker ended itself after a signal (its runs closed, checkpointed)."""
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.message, self.run_names, self.stopped))
 
     def counted(self, finished: int, dead: int, total: int) -> WorkerDied:
         """The same, with the sweep's count: what the sweep's last line says."""
+        how = " (checkpointed)" if self.stopped else ""
         runs = (
-            f"its runs {', '.join(self.run_names)} are marked KILLED"
+            f"its runs {', '.join(self.run_names)} are marked KILLED{how}"
             if self.run_names
             else "it had no run open"
         )
+        ended = "stopped" if self.stopped else "died"
         return WorkerDied(
             f"{self.message}; {runs}; {finished} of {total} jobs finished, {dead} worker"
-            f"{'s' if dead > 1 else ''} died; run the same command again to resume",
+            f"{'s' if dead > 1 else ''} {ended}; run the same command again to resume",
             self.run_names,
+            self.stopped,
         )
 
 

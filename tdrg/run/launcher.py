@@ -195,7 +195,12 @@ def _died(w: _Worker) -> JobReturn:
     code = w.proc.exitcode or 0
     ret = JobReturn(overrides=list(w.overrides), status=JobStatus.FAILED)
     if code > 128:  # ended itself after a signal (signals.exit_worker): its runs are closed
-        ret.return_value = WorkerDied(f"job #{w.idx} stopped by signal {code - 128}", [])
+        try:
+            name = signal.Signals(code - 128).name
+        except ValueError:
+            name = f"signal {code - 128}"
+        names = mark_worker_runs(w.proc.pid, f"worker stopped by {name}", stopped=True)
+        ret.return_value = WorkerDied(f"job #{w.idx}'s worker was stopped by {name}", names, True)
         return ret
     sig = -code if code < 0 else 0
     why = f"signal {sig} ({signal.Signals(sig).name})" if sig else f"exit code {code}"

@@ -93,9 +93,11 @@ def _unsent(spooled: list[Path] | None) -> Path | None:
     return dirs[0] if len(dirs) == 1 else Path(root).resolve() if root else dirs[0].parent
 
 
-def mark_worker_runs(pid: int, reason: str) -> list[str]:
+def mark_worker_runs(pid: int, reason: str, stopped: bool = False) -> list[str]:
     """Mark KILLED, with `reason`, the RUNNING runs the dead worker `pid` had open; their
-    names (none when the store is not known or not reachable)."""
+    names (none when the store is not known or not reachable). A worker that `stopped` itself
+    after a signal closed its runs KILLED already: those are named too (and any it left
+    RUNNING marked)."""
     import socket
 
     from tdrg.tracking.names import TAG_HOST
@@ -104,19 +106,28 @@ def mark_worker_runs(pid: int, reason: str) -> list[str]:
     uri = os.environ.get(URI_ENV)
     if not uri:
         return []
+    statuses = ("RUNNING", "KILLED") if stopped else ("RUNNING",)
     try:
         client = open_store(uri, 5.0)
         exps = [e.experiment_id for e in client.search_experiments()]
-        runs = client.search_runs(
-            exps,
-            filter_string=f"attributes.status = 'RUNNING' and tags.`{TAG_PID}` = '{pid}'",
-        )
+        runs = [  # MLflow's search takes one status per filter
+            r
+            for st in statuses
+            for r in client.search_runs(
+                exps, filter_string=f"attributes.status = '{st}' and tags.`{TAG_PID}` = '{pid}'"
+            )
+        ]
         names = []
         for r in runs:
-            if r.data.tags.get(TAG_HOST) == socket.gethostname():
+            if r.data.tags.get(TAG_HOST) != socket.gethostname():
+                continue
+            if stopped and r.info.status == "KILLED":
+                if not r.data.tags.get(TAG_REASON, "").startswith("Interrupted: stopped by"):
+                    continue  # KILLED by some earlier command, not by this stop
+            else:
                 client.set_tag(r.info.run_id, TAG_REASON, f"KILLED: {reason}")
                 client.set_terminated(r.info.run_id, "KILLED")
-                names.append(r.info.run_name or r.info.run_id)
+            names.append(r.info.run_name or r.info.run_id)
         return sorted(names)
     except Exception as e:  # the next command's store check marks them
         log.warning("runs of dead worker %d not marked KILLED: %s", pid, spool.first_line(e))
