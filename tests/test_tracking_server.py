@@ -24,6 +24,7 @@ from mlflow.tracking import MlflowClient
 
 from tdrg import tracking
 from tdrg.tracking import replay, spool
+from tdrg.tracking.store_setup import prepare_sqlite
 
 KNOBS = [
     "MLFLOW_HTTP_REQUEST_MAX_RETRIES",
@@ -77,6 +78,8 @@ class Server:
         root.mkdir(parents=True, exist_ok=True)
 
     def start(self, timeout: float = 180.0) -> Server:
+        db = self.root / "server.db"
+        prepare_sqlite(db, f"sqlite:///{db}")  # a copy of the cached empty store: no migrations
         mlflow = Path(sys.executable).parent / "mlflow"
         log = (self.root / "server.log").open("a")
         self.proc = subprocess.Popen(

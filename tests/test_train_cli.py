@@ -166,7 +166,10 @@ def test_training_into_a_real_mlflow_server_on_loopback(tmp_path: Path) -> None:
 
     import requests
 
+    from tdrg.tracking.store_setup import prepare_sqlite
+
     port = free_port()
+    prepare_sqlite(tmp_path / "server.db", f"sqlite:///{tmp_path}/server.db")  # no migrations
     server = subprocess.Popen(
         [
             sys.executable,
