@@ -6,7 +6,7 @@
 # Every claim: id, experiment (the preset whose config the runs must have), figure, kind, and
 # what the kind needs. A claim of the paper (figure F1-F11) has `quote` (the paper's words,
 # verbatim from td-vs-rg.tex, whitespace aside), `line` (its line there) and `reading` (how
-# the claim tests it: the quote is never paraphrased); a claim beyond the paper (B1-B3) has
+# the claim tests it: the quote is never paraphrased); a claim beyond the paper (B1-B4) has
 # `text` (its source and statement).
 # - value: "about X": `metric` of `method` (where `condition`) is equivalent to `paper` within
 #     `tol` (or `log_tol` decades with `scale: log10`); the tolerance's reason beside it.
@@ -1003,3 +1003,39 @@ claims:
     method: td
     condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
     paper: {k: 1, n: 1}  # the textbook's statement
+  - id: loss_not_value_error_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: B4
+    text: "Fujimoto et al. 2022 (Why Should I Trust You, Bellman?): the Bellman error is a poor proxy for the value error; the paper's thesis in the value domain. Over every run of the Grid World group (each method), a lower log10 final loss ranks with a larger max |V - V*|: Spearman rho < 0; contradicted if rho > 0 (the loss tells the value error, as in supervised learning)"
+    kind: association
+    metric: final_loss
+    scale: log10
+    outcome: vstar_distance_mdp
+    direction: less
+  - id: loss_not_value_error_slip_p01
+    experiment: gridworld_slip
+    figure: B4
+    text: "Fujimoto et al. 2022 (Why Should I Trust You, Bellman?): the Bellman error is a poor proxy for the value error; the paper's thesis in the value domain. Over every run of the Grid World group at p = 0.1 (each method), a lower log10 final loss ranks with a larger max |V - V*|: Spearman rho < 0; contradicted if rho > 0 (the loss tells the value error, as in supervised learning)"
+    kind: association
+    metric: final_loss
+    scale: log10
+    outcome: vstar_distance_mdp
+    direction: less
+  - id: loss_not_value_error_slip_p02
+    experiment: gridworld_slip_p02
+    figure: B4
+    text: "Fujimoto et al. 2022 (Why Should I Trust You, Bellman?): the Bellman error is a poor proxy for the value error; the paper's thesis in the value domain. Over every run of the Grid World group at p = 0.2 (each method), a lower log10 final loss ranks with a larger max |V - V*|: Spearman rho < 0; contradicted if rho > 0 (the loss tells the value error, as in supervised learning)"
+    kind: association
+    metric: final_loss
+    scale: log10
+    outcome: vstar_distance_mdp
+    direction: less
+  - id: loss_not_value_error_slip_p03
+    experiment: gridworld_slip_p03
+    figure: B4
+    text: "Fujimoto et al. 2022 (Why Should I Trust You, Bellman?): the Bellman error is a poor proxy for the value error; the paper's thesis in the value domain. Over every run of the Grid World group at p = 0.3 (each method), a lower log10 final loss ranks with a larger max |V - V*|: Spearman rho < 0; contradicted if rho > 0 (the loss tells the value error, as in supervised learning)"
+    kind: association
+    metric: final_loss
+    scale: log10
+    outcome: vstar_distance_mdp
+    direction: less

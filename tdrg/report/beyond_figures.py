@@ -233,6 +233,45 @@ def _slip_panel(ax, runs: pd.DataFrame, key: str, label: str) -> None:
     ax.grid(alpha=0.3)
 
 
+BELLMAN_EXPERIMENTS = ("td_vs_rg_gridworld", *SLIP_EXPERIMENTS)
+
+
+def bellman_figure(store: Store, path: Path) -> str:
+    """B4: final Bellman loss against the value error (max |V − V*|), every run of each Grid
+    World experiment, with Spearman's rho (Fujimoto et al. 2022)."""
+    from scipy.stats import spearmanr
+
+    fig, ax = plt.subplots(1, len(BELLMAN_EXPERIMENTS), figsize=(4 * len(BELLMAN_EXPERIMENTS), 3.6))
+    shown = 0
+    for a, name in zip(ax, BELLMAN_EXPERIMENTS, strict=True):
+        runs = experiment_runs(store, name)
+        loss, err = _metric(runs, "final_loss"), _metric(runs, "vstar_distance_mdp")
+        ok = np.isfinite(loss) & np.isfinite(err) & (loss > 0)
+        if not ok.any():
+            _empty(a, name)
+            continue
+        shown += int(ok.sum())
+        meth = _param(runs, "method.name").to_numpy()
+        for m in sorted(set(meth[ok])):
+            k = ok & (meth == m)
+            a.scatter(loss[k], err[k], color=_color(m), s=14, alpha=0.7, label=m.upper())
+        rho = spearmanr(np.log10(loss[ok]), err[ok]).statistic if ok.sum() >= 3 else math.nan
+        a.set_xscale("log")
+        a.set_xlabel("final Bellman loss")
+        a.set_ylabel("max |V − V*| (non-terminal cells)")
+        a.set_title(f"{name} (rho = {rho:.2f}, n = {int(ok.sum())})", fontsize=9)
+        a.legend(fontsize=7)
+        a.grid(alpha=0.3)
+    fig.suptitle("B4 · Bellman error against value error (Fujimoto et al. 2022)")
+    figures._save(fig, path)
+    return (
+        f"{shown} Grid World runs: each dot one run's final loss (log scale) and the largest "
+        "distance of its V = max Q to the true V* over the non-terminal cells; rho is "
+        "Spearman's over every run of the panel. A loss that told the value error would put "
+        "the dots on a rising line (rho > 0); the claims loss_not_value_error_* judge it."
+    )
+
+
 def _table_html(table: pd.DataFrame) -> str:
     if table.empty:
         return "<p class='meta'>target_network: not run.</p>"
@@ -264,6 +303,11 @@ def section(store: Store, out: Path) -> str:
     cap = slip_figure(store, out / "B3.png")
     parts.append(
         f"<figure id='B3'><img src='B3.png' alt='B3'><figcaption><b>B3.</b> {e(cap)}"
+        "</figcaption></figure>"
+    )
+    cap = bellman_figure(store, out / "B4.png")
+    parts.append(
+        f"<figure id='B4'><img src='B4.png' alt='B4'><figcaption><b>B4.</b> {e(cap)}"
         "</figcaption></figure>"
     )
     return "\n".join(parts)

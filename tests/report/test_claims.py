@@ -91,10 +91,10 @@ def test_plan_needs_no_store(capsys):
     out = capsys.readouterr().out
     for c in claims.load():
         assert c.id in out
-    # an all-or-none claim planned at 5 % exceptions (bound 0.2): 37 runs alone, 83 at 0.05 / 42,
-    # the Holm family of a study of its experiment (21 claims, 2 tests each)
+    # an all-or-none claim planned at 5 % exceptions (bound 0.2): 37 runs alone, 84 at 0.05 / 44,
+    # the Holm family of a study of its experiment (22 claims, 2 tests each)
     line = next(x for x in out.splitlines() if "td_small_loss_gridworld " in x)
-    assert "83 runs" in line and "0.05 / 42" in line
+    assert "84 runs" in line and "0.05 / 44" in line
 
 
 PAPER = [

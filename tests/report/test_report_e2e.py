@@ -84,6 +84,9 @@ def test_every_figure_and_claim(report):
     for name in figures.FIGURES:
         assert (report / f"{name}.png").stat().st_size > 5000, name
     html = (report / "index.html").read_text()
+    # B4, the Bellman loss against the value error, draws the tiny store's Grid World runs
+    assert (report / "B4.png").stat().st_size > 5000 and "alt='B4'" in html
+    assert re.search(r"<b>B4\.</b> [1-9]\d* Grid World runs", html)
     for c in claims.load():
         assert c.id in html
     assert "not run" in html and "+experiment=td_vs_rg_mountaincar" in html  # with its command
@@ -91,8 +94,6 @@ def test_every_figure_and_claim(report):
     assert "quick scale" in html
     # every in-page link has its target (scrolled to by script: MLflow's sandboxed viewer
     # refuses `#id` navigation), every run link is absolute and opens in model-training mode
-    import re
-
     ids = set(re.findall(r"id='([^']+)'", html))
     targets = set(re.findall(r"href='#([^']+)'", html))
     assert targets <= ids, sorted(targets - ids)[:3]  # this toy store judges no claim
