@@ -224,7 +224,7 @@ def page(
     e = html.escape
     judged = [v for v in verdicts if v.verdict != stats.NOT_RUN]
     not_run = [v for v in verdicts if v.verdict == stats.NOT_RUN]
-    out = _head(meta, tally(verdicts), left_out, groups, sum((families or {}).values()))
+    out = _head(meta, verdicts, left_out, groups, sum((families or {}).values()))
     out[-1:-1] = headline(judged)
     glance = at_a_glance(judged)
     if glance:  # before the full table's heading
@@ -271,11 +271,25 @@ def headline(judged) -> list[str]:
             if name
             else "Exploratory groups (any other runs: not a study; their own Holm family)"
         )
-        counts = "".join(
-            f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in tally(rows).items()
-        )
-        out.append(f"<p class='headline'>{what}: {counts}</p>")
+        out.append(f"<p class='headline'>{what}: {split_tally(rows)}</p>")
     return out
+
+
+def split_tally(rows) -> str:
+    """The rows' verdict counts, the paper's claims (figures F*) and the claims beyond it (B*)
+    apart: a textbook counterpoint's verdict is never added to the paper's."""
+    e = html.escape
+
+    def spans(vs) -> str:
+        return "".join(
+            f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in tally(vs).items()
+        )
+
+    paper = [v for v in rows if not v.claim.figure.startswith("B")]
+    beyond = [v for v in rows if v.claim.figure.startswith("B")]
+    parts = [f"the paper's claims {spans(paper)}"] if paper else []
+    parts += [f"beyond the paper {spans(beyond)}"] if beyond else []
+    return " · ".join(parts)
 
 
 MAIN_CLAIMS = (
@@ -330,7 +344,7 @@ def family_line(m: int) -> str:
     )
 
 
-def _head(meta: dict, counts: dict[str, int], left_out, groups, m: int = 0) -> list[str]:
+def _head(meta: dict, rows, left_out, groups, m: int = 0) -> list[str]:
     """From the doctype to the verdict table's header: store, filters, counts, the rules."""
     e = html.escape
     return [
@@ -342,9 +356,7 @@ def _head(meta: dict, counts: dict[str, int], left_out, groups, m: int = 0) -> l
         f"{meta['n_counted']} runs counted ({meta['n_diverged']} diverged), {len(left_out)} "
         f"left out · {len(groups)} groups · Monte Carlo seed {meta['seed']} · every test at 5 %."
         "</p>",
-        "<p class='summary'>"
-        + "".join(f"<span class='{_cls(k)} v'>{e(k)}: {n}</span>" for k, n in counts.items())
-        + "</p>",
+        f"<p class='summary'>{split_tally(rows)}</p>",
         "<h2 id='verdicts'>Verdicts</h2>",
         "<p class='meta'>One row per claim of <code>tdrg/conf/claims.yaml</code> and group of runs "
         "whose config is the claim's experiment (one code version, one config; no statistic "

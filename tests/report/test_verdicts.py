@@ -64,3 +64,22 @@ def test_a_trend_on_a_change_quantity_reads_it_as_it_is():
     row = verdicts._Row(c, runs, q, set(), v, [])
     x, _, _ = verdicts._measured(row)
     assert sorted(x.tolist()) == [-0.5, -0.4]  # the RG runs that miss the goal
+
+
+def test_the_claims_beyond_the_paper_are_tallied_apart_from_the_papers() -> None:
+    """Issue 32: the page's tallies count the paper's claims (figures F*) and the textbook
+    counterpoints (B*) apart; a beyond claim's verdict is never added to the paper's."""
+    from tdrg.report import claims, html, stats, verdicts
+
+    by = {c.id: c for c in claims.load()}
+    rows = [
+        verdicts.Verdict(by["rg_lower_loss_gridworld"], "g", stats.REPRODUCED, "", ""),
+        verdicts.Verdict(by["td_loss_gridworld"], "g", stats.INCONCLUSIVE, "", ""),
+        verdicts.Verdict(by["baird_rg_loss_falls"], "b", stats.REPRODUCED, "", ""),
+    ]
+    text = html.split_tally(rows)
+    paper, beyond = text.split(" · ")
+    assert paper.startswith("the paper's claims") and beyond.startswith("beyond the paper")
+    assert "inconclusive: 1" in paper and "reproduced: 1" in paper
+    assert "reproduced: 1" in beyond and "inconclusive" not in beyond
+    assert " · " not in html.split_tally(rows[:2])  # no beyond rows: one tally
