@@ -94,6 +94,9 @@ class ModelConfig:
 
     name: str = "mlp"
     """mlp (`train.hidden` wide) | linear (Q(s, .) = phi(s) W, no bias; env.encoding=features)."""
+    init: str = "default"
+    """default (torch's init under the seed) | book (model=linear on env=baird: every action's
+    weights start at Sutton & Barto's w0 = (1, 1, 1, 1, 1, 1, 10, 1), their Figure 11.2)."""
 
 
 @dataclass
@@ -455,6 +458,7 @@ def _check_choices(cfg: Config) -> None:
     _choice("train.init", cfg.train.init, ("default", "xavier"))
     _choice("env.encoding", cfg.env.encoding, ("onehot", "coords", "features"))
     _choice("model", cfg.model.name, MODELS)
+    _choice("model.init", cfg.model.init, ("default", "book"))
     _choice("train.optimizer", cfg.train.optimizer, OPTIMIZERS)
     _choice("train.plain_layout", cfg.train.plain_layout, ("two_pass", "joined"))
     _choice("probe.episodes", cfg.probe.episodes, PROBE_SOURCES)
@@ -467,6 +471,10 @@ def _check_beyond(cfg: Config) -> None:
         cfg.model.name != "linear" or cfg.env.encoding == "features",
         f"model=linear needs an env with given linear features (env.encoding=features, e.g. "
         f"env=baird); env={cfg.env.name} with encoding {cfg.env.encoding} has none",
+    )
+    _check(
+        cfg.model.init == "default" or (cfg.model.name == "linear" and cfg.env.name == "baird"),
+        f"model.init={cfg.model.init} is Baird's book setting: it needs model=linear env=baird",
     )
     _check(
         cfg.method.target_period == 0 or cfg.setting.name == "offline",

@@ -50,6 +50,7 @@ IMPLEMENTATION = {
     "train.tf32": "False",
     "train.loss_floor": "0.001",
     "data.second_next": "False",
+    "model.init": "default",
 }
 """Implementation switches and their defaults (tdrg/config.py): logged only where a run sets
 another value, so the run page lists what a researcher compares runs by (the whole config is in

@@ -72,7 +72,8 @@ def build_nets(
     """One freshly initialised Q-network per seed (`train.hidden` wide, or `model=linear`), on
     the CPU."""
     if cfg.model.name == "linear":
-        return [build_linear_q(env.feature_dim, env.n_actions, s, dtype) for s in seeds]
+        init = cfg.model.init
+        return [build_linear_q(env.feature_dim, env.n_actions, s, dtype, init) for s in seeds]
     t = cfg.train
     return [build_qnet(env.feature_dim, t.hidden, env.n_actions, s, dtype, t.init) for s in seeds]
 

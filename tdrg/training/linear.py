@@ -14,14 +14,26 @@ def linear_q(in_dim: int, n_actions: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(in_dim, n_actions, bias=False))
 
 
-def build_linear_q(in_dim: int, n_actions: int, seed: int, dtype: torch.dtype) -> nn.Sequential:
-    """The trial's linear Q: torch's default init under `seed` alone (as `build_qnet`)."""
+BOOK_W0 = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 10.0, 1.0)
+"""Sutton & Barto 2018, Figure 11.2: the initial weights of Baird's counterexample."""
+
+
+def build_linear_q(
+    in_dim: int, n_actions: int, seed: int, dtype: torch.dtype, init: str = "default"
+) -> nn.Sequential:
+    """The trial's linear Q: torch's default init under `seed` alone (as `build_qnet`), or
+    `init="book"`: every action's weights at BOOK_W0 (Baird's 8 features; the seed unused)."""
     gen_state = torch.random.get_rng_state()
     torch.manual_seed(seed)
     try:
         net = linear_q(in_dim, n_actions)
     finally:
         torch.random.set_rng_state(gen_state)
+    if init == "book":
+        if in_dim != len(BOOK_W0):
+            raise ValueError(f"model.init=book needs Baird's {len(BOOK_W0)} features, not {in_dim}")
+        with torch.no_grad():
+            net[0].weight.copy_(torch.tensor(BOOK_W0).expand(n_actions, in_dim))
     return net.to(dtype)
 
 

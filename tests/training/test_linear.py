@@ -94,3 +94,38 @@ def test_stacked_trials_train_as_alone() -> None:
     for k in range(3):
         (alone,), _, _ = trained(replace(baird_cfg("td", steps=200, dtype="float64"), seed=k))
         torch.testing.assert_close(alone[0].weight, nets[k][0].weight, rtol=1e-9, atol=0)
+
+
+def test_the_books_setting_reproduces_its_semi_gradient_dp_on_the_star() -> None:
+    """model.init=book with SGD at lr 0.035 is Sutton & Barto's Figure 11.2 (semi-gradient DP,
+    w0 = (1, 1, 1, 1, 1, 1, 10, 1), alpha = 0.01, gamma = 0.99): the solid action's weights
+    follow the book's expected update, w += alpha / 7 * sum_s (gamma v(7) - v(s)) phi(s), run
+    here as an independent numpy recursion. lr = 3.5 alpha: the loss is the mean squared TD
+    error over the 7 states x 2 actions at the behaviour's weights (solid 1/7), so its gradient
+    on the solid weights is 2 lr / 49 * sum_s delta phi(s) = alpha / 7 * sum_s delta phi(s)."""
+    import numpy as np
+
+    cfg = baird_cfg("td", steps=1000, dtype="float64")
+    cfg = validate(
+        replace(cfg, model=ModelConfig("linear", "book"), train=replace(cfg.train, lr=0.035))
+    )
+    (net,), _, _ = trained(cfg)
+    phi = classic_features().astype(np.float64)
+    w = np.array([1, 1, 1, 1, 1, 1, 10, 1.0])
+    for _ in range(1000):
+        v = phi @ w
+        w = w + 0.01 / 7 * ((0.99 * v[6] - v) @ phi)
+    solid = net[0].weight.detach().numpy()[1]
+    np.testing.assert_allclose(solid, w, rtol=1e-5)  # the weights come back in float32
+    np.testing.assert_allclose(solid[[0, 6, 7]], [114.4337, 6.85, 335.0012], atol=2e-3)
+    assert np.abs(solid).max() > 300  # diverging: 1.0068x a step
+
+
+def test_the_books_init_is_refused_off_bairds_star() -> None:
+    import pytest
+
+    from tdrg.config import ConfigError
+
+    cfg = baird_cfg("td")
+    with pytest.raises(ConfigError, match="model.init=book is Baird's book setting"):
+        validate(replace(cfg, model=ModelConfig("mlp", "book")))
