@@ -40,6 +40,9 @@ class Baird:
     horizon = 20
     objective = "survival"
     """Nothing terminates: every greedy episode runs the whole horizon."""
+    regimes = False
+    """The paper's policy regimes (a threshold r_s / (1 - gamma) on V) say nothing here: every
+    reward is 0 and nothing ends, so a run gets no regime label (`regime n/a`)."""
 
     def __init__(self, encoding: str = "features") -> None:
         if encoding not in ("features", "onehot"):

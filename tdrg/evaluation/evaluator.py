@@ -117,16 +117,18 @@ class Evaluator:
         """Summary metrics, regime label, robustness curve, extras' outputs at the end."""
         net.eval()
         point = self._point(self.steps, net, data, self.last["reward"])
+        regimes = getattr(self.env, "regimes", True)
         label = regime(self.env.objective, point.values, point.sets, self.threshold)
+        label = label if regimes else "n/a"
         metrics = {
             "final_loss": final_loss,
             "final_reward": self.last["reward"],
             "final_success_rate": self.last["success_rate"],
             "policy_success": float(self.last["success_rate"] >= 0.5),
-            "regime_bad": float(label == "bad"),
-            "threshold": self.threshold,
         }
-        if self.env.objective == "survival":
+        if regimes:
+            metrics.update({"regime_bad": float(label == "bad"), "threshold": self.threshold})
+        if regimes and self.env.objective == "survival":
             metrics.update(survival_flags(set_means(point.values, point.sets), self.threshold))
         tables: dict[str, pd.DataFrame] = {}
         figures: dict[str, Figure | bytes] = {}

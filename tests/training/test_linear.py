@@ -101,8 +101,8 @@ def test_the_books_setting_reproduces_its_semi_gradient_dp_on_the_star() -> None
     w0 = (1, 1, 1, 1, 1, 1, 10, 1), alpha = 0.01, gamma = 0.99): the solid action's weights
     follow the book's expected update, w += alpha / 7 * sum_s (gamma v(7) - v(s)) phi(s), run
     here as an independent numpy recursion. lr = 3.5 alpha: the loss is the mean squared TD
-    error over the 7 states x 2 actions at the behaviour's weights (solid 1/7), so its gradient
-    on the solid weights is 2 lr / 49 * sum_s delta phi(s) = alpha / 7 * sum_s delta phi(s)."""
+    error over the dataset's 49 equal-weight rows, 7 of them solid (one per state), so its
+    gradient on the solid weights is 2 lr / 49 * sum_s delta phi(s) = alpha / 7 * sum_s ..."""
     import numpy as np
 
     cfg = baird_cfg("td", steps=1000, dtype="float64")
