@@ -96,21 +96,26 @@ def baird_figure(store: Store, path: Path) -> str:
     baird = experiment_runs(store, "baird")
     residual = experiment_runs(store, "baird_residual")
     mlp = experiment_runs(store, "baird_mlp")
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7.5))
+    fig, ax = plt.subplots(2, 3, figsize=(15, 7.5))
     _training(ax[0, 0], store, baird, "weight_norm", "‖w‖", "linear features: weight norm")
     _training(ax[0, 1], store, baird, "loss", "Bellman loss", "linear features: loss")
+    value_error = "RMS value error (Q − Q_true)"
+    _training(ax[0, 2], store, baird, "value_error", value_error, "linear features: value error")
     _phi_panel(ax[1, 0], baird, residual)
     _training(ax[1, 1], store, mlp, "weight_norm", "‖θ‖", "MLP 64-64 on one-hot states")
+    _training(ax[1, 2], store, mlp, "value_error", value_error, "MLP: value error")
     fig.suptitle("B1 · Baird's star (Baird 1995; Sutton & Barto 2018 §11.2)")
     figures._save(fig, path)
     n = {k: len(v) for k, v in (("baird", baird), ("baird_residual", residual), ("mlp", mlp))}
     return (
         f"Baird's star with the expected update (sgd, 49 equal-weight rows): {n['baird']} runs "
-        f"of TD and RG on the classic linear features (top: weight norm and loss per step, log "
-        f"scale; {figures.BAND}); bottom left: each run's final weight norm over its initial "
-        f"one against φ ({n['baird_residual']} residual runs between TD at 0 and RG at 1; the "
-        f"dotted line is no growth); bottom right: the MLP on one-hot states ({n['mlp']} runs, "
-        "no claim)."
+        f"of TD and RG on the classic linear features (top: weight norm, loss and the RMS value "
+        f"error over every state and action, the truth being 0, per step, log scale; "
+        f"{figures.BAND}): a loss that falls is not a value error that falls; bottom left: each "
+        f"run's final weight norm over its initial one against φ ({n['baird_residual']} "
+        "residual runs between TD at 0 and RG at 1; the dotted line is no growth); bottom "
+        f"middle and right: the MLP on one-hot states ({n['mlp']} runs, no claim), its weight "
+        "norm and value error."
     )
 
 
