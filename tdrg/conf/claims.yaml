@@ -938,10 +938,10 @@ claims:
   - id: slip_td_policy_optimal_p01
     experiment: gridworld_slip
     figure: B3
-    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.1: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.1 for the model it trained on: its success rate over 1000 stochastic episodes is within 0.05 of that of the optimal policy of the model the dataset draws (value iteration on its draws' shares; the true MDP's optimum, which 10 draws per pair may not reveal, is slip_success_gap)"
     kind: all
     method: td
-    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    condition: "slip_success_model_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
     paper: {k: 1, n: 1}  # the textbook's statement
   - id: slip_rg_farther_p02
     experiment: gridworld_slip_p02
@@ -968,10 +968,10 @@ claims:
   - id: slip_td_policy_optimal_p02
     experiment: gridworld_slip_p02
     figure: B3
-    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.2: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.2 for the model it trained on: its success rate over 1000 stochastic episodes is within 0.05 of that of the optimal policy of the model the dataset draws (value iteration on its draws' shares; the true MDP's optimum, which 10 draws per pair may not reveal, is slip_success_gap)"
     kind: all
     method: td
-    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    condition: "slip_success_model_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
     paper: {k: 1, n: 1}  # the textbook's statement
   - id: slip_rg_farther_p03
     experiment: gridworld_slip_p03
@@ -998,10 +998,10 @@ claims:
   - id: slip_td_policy_optimal_p03
     experiment: gridworld_slip_p03
     figure: B3
-    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.3: its success rate over 1000 stochastic episodes is within 0.05 of the optimal policy's (value iteration on the known model)"
+    text: "Sutton & Barto 2018 §11.5: TD's greedy policy is optimal under slip 0.3 for the model it trained on: its success rate over 1000 stochastic episodes is within 0.05 of that of the optimal policy of the model the dataset draws (value iteration on its draws' shares; the true MDP's optimum, which 10 draws per pair may not reveal, is slip_success_gap)"
     kind: all
     method: td
-    condition: "slip_success_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
+    condition: "slip_success_model_gap < 0.05"  # two rates of 1000 episodes near 0.9 differ by ~0.013 sd: 0.05 is ~4 sd
     paper: {k: 1, n: 1}  # the textbook's statement
   - id: loss_not_value_error_gridworld
     experiment: td_vs_rg_gridworld

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from torch import nn
 
+from tdrg.data.transitions import Transitions
 from tdrg.envs.gridworld import GridWorld, value_iteration
 from tdrg.evaluation.measurements import Measurement, Outputs, Point
 from tdrg.evaluation.rollout import greedy_actions
@@ -32,12 +33,52 @@ def slip_success(world: GridWorld, policy: np.ndarray, episodes: int, horizon: i
     return float(np.mean(np.isin(cells, world.layout.goals)))
 
 
+def model_optimal(
+    world: GridWorld, data: Transitions, gamma: float, tol: float = 1e-12, max_iter: int = 100_000
+) -> np.ndarray:
+    """The optimal policy of the model a dataset draws (each (cell, action): its draws' mean
+    reward and next-cell shares; terminal cells 0), by value iteration: what TD trained on a
+    finite slip dataset can at best find, which may fall short of the true MDP's optimum. Ties
+    go to the lowest action index, as `value_iteration`'s."""
+    n, k = world.n_states, world.n_actions
+    s, s2 = world._cells(data.states), world._cells(data.next_states)
+    a = np.asarray(data.actions, dtype=np.int64)
+    draws, reward, moves = np.zeros((n, k)), np.zeros((n, k)), np.zeros((n, k, n))
+    np.add.at(draws, (s, a), 1.0)
+    np.add.at(reward, (s, a), np.asarray(data.rewards, dtype=np.float64))
+    np.add.at(moves, (s, a, s2), 1.0)
+    per = np.maximum(draws, 1.0)
+    r, p = reward / per, moves / per[..., None]
+    term = world.terminal_mask
+    v = np.zeros(n)
+    for _ in range(max_iter):
+        q = r + gamma * (p @ v)
+        v_new = np.where(term, 0.0, q.max(axis=1))
+        done = np.max(np.abs(v_new - v)) < tol
+        v = v_new
+        if done:
+            break
+    q = r + gamma * (p @ v)
+    near = q >= q.max(axis=1, keepdims=True) - 1e-9 * max(1.0, float(np.abs(q).max()))
+    return np.where(term, 0, np.argmax(near, axis=1)).astype(np.int64)
+
+
 class SlipRollouts(Measurement):
     """At the end: `slip_success_rate` of the greedy policy over `episodes` stochastic
-    episodes, `slip_success_optimal` of the optimal one, and their gap (optimal − greedy)."""
+    episodes, `slip_success_optimal` of the true MDP's optimal one and their gap (optimal −
+    greedy), and, given the training dataset, `slip_success_model` of the optimal policy of the
+    model that dataset draws and `slip_success_model_gap` (model-optimal − greedy)."""
 
-    def __init__(self, world: GridWorld, gamma: float, episodes: int, horizon: int) -> None:
+    def __init__(
+        self,
+        world: GridWorld,
+        gamma: float,
+        episodes: int,
+        horizon: int,
+        data: Transitions | None = None,
+    ) -> None:
         self.world, self.gamma, self.episodes, self.horizon = world, gamma, episodes, horizon
+        self.data = data
 
     def final(self, net: nn.Module, point: Point) -> Outputs:
         cells = self.world.as_states(np.arange(self.world.n_states))
@@ -50,4 +91,8 @@ class SlipRollouts(Measurement):
             "slip_success_optimal": best,
             "slip_success_gap": best - ours,
         }
+        if self.data is not None:
+            mine = model_optimal(self.world, self.data, self.gamma)
+            model = slip_success(self.world, mine, self.episodes, self.horizon)
+            metrics.update({"slip_success_model": model, "slip_success_model_gap": model - ours})
         return Outputs(metrics=metrics)

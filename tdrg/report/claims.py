@@ -66,6 +66,7 @@ FINAL_METRICS = (
     "policy_agreement",
     "slip_success_rate",
     "slip_success_gap",
+    "slip_success_model_gap",
 )
 """Quantities that are a run's last logged value of the metric of that name (docs/mlflow.md)."""
 GRID_QUANTITIES = (

@@ -77,8 +77,9 @@ def _grid_cells(env: GridWorld, cfg: Config) -> list[Measurement]:
     """Per-cell values, V* distance, policy agreement, pictures, goal reached."""
     horizon = cfg.eval.horizon or env.horizon
     cells: list[Measurement] = [GridCells(env, cfg.gamma, cfg.method.terminal, horizon)]
-    if env.slip > 0:
-        cells.append(SlipRollouts(env, cfg.gamma, SLIP_EPISODES, horizon))
+    if env.slip > 0:  # the dataset again (deterministic): the model TD trains on
+        data = _grid_data(env, cfg.data) if cfg.setting.name == "offline" else None
+        cells.append(SlipRollouts(env, cfg.gamma, SLIP_EPISODES, horizon, data))
     return cells
 
 

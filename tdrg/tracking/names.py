@@ -154,6 +154,8 @@ FINAL_METRICS = (
     "slip_success_rate",
     "slip_success_optimal",
     "slip_success_gap",
+    "slip_success_model",
+    "slip_success_model_gap",
 )
 TIME_METRICS = ("train_seconds", "eval_seconds", "tracking_seconds")
 NOT_LOGGED = ("robust_reward",)

@@ -77,3 +77,22 @@ def test_optimal_policy_succeeds_more_under_less_slip() -> None:
     assert rates[0] == 1.0 and rates[0] > rates[1] > rates[2] > 0.5
     with pytest.raises(ValueError, match=r"slip must be in \[0, 1\)"):
         GridWorld(slip=1.0)
+
+
+def test_the_datasets_own_optimal_policy_is_the_true_one_with_enough_draws() -> None:
+    """model_optimal: value iteration on the model a dataset draws. On the deterministic
+    world's full dataset it is value iteration's policy to the action; with many draws under
+    the slip it converges on the true optimum's success; with the presets' 10 draws it may fall
+    short of it (what slip_success_model_gap measures TD against, issue 36 item 2)."""
+    from tdrg.evaluation.slip import model_optimal
+
+    w0 = GridWorld(slip=0.0)
+    _, truth = value_iteration(w0, 0.95)
+    assert np.array_equal(model_optimal(w0, grid_dataset(w0), 0.95), truth)
+    w = GridWorld(slip=0.2)
+    _, truth = value_iteration(w, 0.95)
+    best = slip_success(w, truth, 2000, 100)
+    many = slip_success(w, model_optimal(w, slip_dataset(w, samples=2000, seed=0), 0.95), 2000, 100)
+    assert abs(many - best) < 0.01
+    few = slip_success(w, model_optimal(w, slip_dataset(w, samples=10, seed=0), 0.95), 2000, 100)
+    assert few <= best + 0.01  # no policy beats the optimum (beyond the rollouts' noise)
