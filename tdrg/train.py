@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import sys
 import traceback
@@ -177,10 +178,20 @@ def _exit_code(e: BaseException, failed: JobFailed) -> int:
 
 
 def _runtime_failure(e: Exception, failed: JobFailed) -> int:
-    """A run's failure: a broken store or a folder refusing files in one line; anything else
-    with its traceback. Each names what became of the job's runs."""
+    """A run's failure: a server gone during a read (exit 2), a broken store or a folder
+    refusing files in one line; anything else with its traceback. Each names what became of
+    the job's runs."""
+    from tdrg.tracking import spool
     from tdrg.tracking.store_setup import sqlite_error, store_cause, store_fault
 
+    if spool.server_down(e):  # a read it cannot spool (finding the run, a parent's model)
+        uri = re.search(r"https?://[^/\s]+", str(e))
+        print(
+            f"tdrg: error: tracking server {uri.group(0) if uri else ''} unreachable "
+            f"({failed.where()}); run the same command once it answers",
+            file=sys.stderr,
+        )
+        return 2
     if sqlite_error(e) is not None:  # the store broke under the run: its cause, no traceback
         line = f"tracking store failed: {store_cause(e)}"
         tail = "; run the same command once the store is fixed: it resumes from its checkpoint"

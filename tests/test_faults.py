@@ -28,6 +28,7 @@ from typing import Any
 
 import pytest
 
+from tdrg.run import checkpoint
 from tests.test_train_cli import TINY, cli, runs_in
 
 DB = Path("mlruns/mlflow.db")
@@ -577,6 +578,34 @@ def full_checkpoint_dir(cwd: Path) -> None:
     MOUNTS.append(cwd / "ck")
 
 
+def spool_on_a_full_disk(cwd: Path) -> None:
+    """multirun/ (where the job's spool goes) on a 200 KiB tmpfs, a server up: once the server
+    dies the spool fills the disk within the run (skipped where mount is refused)."""
+    (cwd / "multirun").mkdir()
+    out = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(cwd / "multirun")],
+        capture_output=True,
+        text=True,
+    )
+    if out.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {out.stderr.strip()}")
+    MOUNTS.append(cwd / "multirun")
+    server_up(cwd)
+
+
+def room_made_then_rerun_whole(cwd: Path) -> None:
+    """It stopped at once (the checkpoint short of the end), the spool kept; room made (the
+    tmpfs grown to 64 MiB in place), the server back, the same command: the run takes in what
+    its spool holds, resumes, and ends with every point once, as an uninterrupted run."""
+    (ck,) = (cwd / "ck").glob("*.pt")
+    steps = int(checkpoint.load(ck)["loop"]["step"])
+    assert steps < 4000, steps  # it did not train on to the end
+    assert _spool_dirs(cwd), "the spool was not kept"
+    grow = ["mount", "-o", "remount,size=64m", str(cwd / "multirun")]
+    subprocess.run(grow, check=True, capture_output=True)
+    rerun_resumes_every_point(cwd)
+
+
 def finished_with_a_warning(cwd: Path) -> None:
     """The run trained to its end; each failed checkpoint was one warning with its cause."""
     statuses("FINISHED")(cwd)
@@ -897,6 +926,20 @@ FAULTS = [
         check=killed_and_resumable,
         tiny=False,
         seconds=300,
+        only_line=False,
+        slow=True,
+    ),
+    Fault(
+        "server killed, spool on a full disk: stops at once, one true line, rerun whole",
+        SPOOLED,
+        setup=spool_on_a_full_disk,
+        during=server_killed_once_the_run_logs,
+        rc=1,
+        line=r"cannot write \S+/unsent/\w+/\S+: No space left on device \(.*\); run the same "
+        r"command once there is room: it resumes$",
+        check=room_made_then_rerun_whole,
+        tiny=False,
+        seconds=400,
         only_line=False,
         slow=True,
     ),

@@ -418,6 +418,8 @@ class TrackedRun:
                     lambda s: s.dataset(name, digest, source, ds.profile, tag.value),
                 )
                 return
+            except spool.SpoolWriteError:
+                raise
             except Exception as e:  # parallel jobs creating the same dataset row at once
                 if attempt == DATASET_RETRIES - 1:
                     log.warning("run %s: dataset input not logged: %s", self.run_id, e)

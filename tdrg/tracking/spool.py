@@ -7,7 +7,9 @@ every other run of the process on that URI, writes what it would have sent into
 `<job output dir>/unsent/<run_id>/` (`Spool`; the current folder stands in for a missing output
 dir): `events.jsonl`, one JSON object a line (the first, `run`, says how to find or re-create
 the run), and `artifacts/`, copies of its files.
-The job goes on training, and ends with `Unsent` (one line, exit code 3 from the CLI).
+The job goes on training, and ends with `Unsent` (one line, exit code 3 from the CLI). A spool
+that cannot be written (a full disk) stops the job at once with `SpoolWriteError`: the run is
+KILLED and resumable, and what it spooled up to its last checkpoint is taken in by the rerun.
 
 `python -m tdrg.tracking replay DIR [--uri URI]` (tdrg/tracking/replay.py) sends each spooled
 run under DIR to the server; see docs/server.md.
@@ -165,6 +167,26 @@ def mark_up(uri: str) -> None:
     _down.pop(uri, None)
 
 
+class SpoolWriteError(OSError):
+    """A spool write failed (a full or failing disk): the run's data is not all in the spool,
+    so the job stops here rather than train on into data it cannot keep."""
+
+
+@contextmanager
+def _writing(path: Path) -> Iterator[None]:
+    try:
+        yield
+    except SpoolWriteError:
+        raise
+    except OSError as e:
+        raise SpoolWriteError(e.errno, e.strerror, str(path)) from e  # not a copy's source
+
+
+def write_failed(error: BaseException) -> bool:
+    """Whether `error` is, or was caused by, a spool write that failed."""
+    return any(isinstance(e, SpoolWriteError) for e in error_chain(error))
+
+
 class Unsent(RuntimeError):
     """The job's runs trained, but some of their data is in a spool, not in the store."""
 
@@ -193,7 +215,7 @@ def raise_if_unsent() -> Iterator[None]:
         yield
     except Exception as e:
         dirs = _written[start:]
-        if dirs:
+        if dirs and not write_failed(e):  # a spool that failed is no "data spooled" to say
             unsent = _unsent(dirs)
             log.error("%s", unsent)
             raise unsent from e
@@ -236,7 +258,8 @@ class Spool:
         re-create the run: `run` holds uri, run_id, placeholder, run_name, experiment_id,
         experiment_name, tags, start_time and reason (the `run` event's fields)."""
         root = Path(output_dir or ".").resolve() / "unsent" / run["run_id"]
-        root.mkdir(parents=True, exist_ok=True)
+        with _writing(root):
+            root.mkdir(parents=True, exist_ok=True)
         spool = cls(root)
         keys = ("uri", "run_id", "placeholder", "run_name", "experiment_id", "experiment_name")
         head = {k: run[k] for k in (*keys, "tags", "start_time", "reason")}
@@ -245,7 +268,10 @@ class Spool:
         return spool
 
     def write(self, event: str, **data: Any) -> None:
-        with self.events.open("a") as f:  # NaN / ±Infinity: Python's JSON reads them back
+        with (
+            _writing(self.events),
+            self.events.open("a") as f,
+        ):  # NaN / ±Infinity: Python's JSON reads them back
             f.write(json.dumps({"event": event, **data}) + "\n")
             f.flush()
             os.fsync(f.fileno())
@@ -265,17 +291,19 @@ class Spool:
         src = Path(path)
         rel = Path(artifact_path or ".") / src.name
         dst = self.root / ARTIFACTS / rel
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        if src.is_dir():
-            shutil.copytree(src, dst, dirs_exist_ok=True)
-        else:
-            shutil.copyfile(src, dst)
+        with _writing(dst):
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            if src.is_dir():
+                shutil.copytree(src, dst, dirs_exist_ok=True)
+            else:
+                shutil.copyfile(src, dst)
         self.write("artifact", file=rel.as_posix(), artifact_path=artifact_path)
 
     def text(self, text: str, artifact_file: str) -> None:
         dst = self.root / ARTIFACTS / artifact_file
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        dst.write_text(text)
+        with _writing(dst):
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            dst.write_text(text)
         parent = Path(artifact_file).parent.as_posix()
         self.write("artifact", file=artifact_file, artifact_path=None if parent == "." else parent)
 
