@@ -13,14 +13,19 @@ STORE  := sqlite:///mlruns/mlflow.db
 DEMO_ARGS ?= +experiment=td_vs_rg_gridworld experiment.trials.quick=2
 
 # `make server`: a real MLflow tracking server (REST API + UI) on 127.0.0.1:$(PORT), artifacts
-# served through it. Any SQLAlchemy URI works as the store (postgresql://user@host/db needs
-# psycopg2 in .venv); SERVER_STORE=$(STORE) serves the local store. docs/server.md.
+# served through it. Any SQLAlchemy URI works as the store; SERVER_STORE=$(STORE) serves the
+# local store. `make postgres` starts a PostgreSQL cluster of the project's own (Debian's
+# package, installed first if missing and we are root) in $(PG_DATA) on 127.0.0.1:$(PG_PORT);
+# `make server SERVER_STORE=$(PG_STORE)` then serves it (psycopg2 is in .venv). docs/server.md.
 SERVER_STORE     ?= sqlite:///mlruns/server.db
 SERVER_ARTIFACTS ?= mlruns/server-artifacts
 SERVER_HOST      ?= 127.0.0.1
 SERVER_ARGS      ?=
+PG_DATA          ?= $(if $(filter 0,$(shell id -u)),/var/lib/tdrg/postgres,$(HOME)/.local/share/tdrg/postgres)
+PG_PORT          ?= 5433
+PG_STORE         := postgresql+psycopg2://tdrg@127.0.0.1:$(PG_PORT)/tdrg
 
-.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper paper-gridworld confirm-quick gridworld-sensitivity beyond-quick clean
+.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper paper-gridworld confirm-quick gridworld-sensitivity beyond-quick clean postgres postgres-stop
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -30,7 +35,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet $(TORCH)   # first: a bare `torch` would pull a multi-GB CUDA build
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/pip install --quiet -e '.[dev,postgres]'
 	touch $(STAMP)
 
 install: $(STAMP)  ## create .venv with torch (CPU) first, then tdrg and its dev tools
@@ -120,6 +125,16 @@ server: $(STAMP)  ## an MLflow tracking server on http://$(SERVER_HOST):$(PORT) 
 	$(BIN)/mlflow server --backend-store-uri $(SERVER_STORE) \
 	  --serve-artifacts --artifacts-destination $(SERVER_ARTIFACTS) \
 	  --host $(SERVER_HOST) --port $(PORT) $(SERVER_ARGS)
+
+postgres: $(STAMP)  ## a PostgreSQL cluster for the server in $(PG_DATA), 127.0.0.1:$(PG_PORT) (then make server SERVER_STORE=...)
+	@ls /usr/lib/postgresql/*/bin/pg_ctl >/dev/null 2>&1 || command -v pg_ctl >/dev/null || \
+	  { [ "$$(id -u)" = 0 ] && apt-get update -qq && apt-get install -y -qq postgresql >/dev/null; } || \
+	  { echo "PostgreSQL is not installed: apt-get install postgresql (as root)"; exit 2; }
+	$(BIN)/python -m tdrg.tracking postgres start --data $(PG_DATA) --port $(PG_PORT)
+	@echo "Serve it: make server SERVER_STORE=$(PG_STORE)"
+
+postgres-stop: $(STAMP)  ## stop the cluster make postgres started (its data stays in $(PG_DATA))
+	$(BIN)/python -m tdrg.tracking postgres stop --data $(PG_DATA) --port $(PG_PORT)
 
 REPORT_ARGS ?=
 report: $(STAMP)  ## the paper's figures and a verdict per claim from the store: report/index.html

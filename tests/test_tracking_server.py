@@ -6,13 +6,14 @@ kill it (SIGKILL) under a real training job, restart it on the same store and re
 
 from __future__ import annotations
 
+import http.server
 import math
 import os
 import re
-import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -24,7 +25,9 @@ from mlflow.tracking import MlflowClient
 
 from tdrg import tracking
 from tdrg.tracking import replay, spool
+from tdrg.tracking.serve import MlflowServer, free_port
 from tdrg.tracking.store_setup import prepare_sqlite
+from tests.test_train_cli import cli
 
 KNOBS = [
     "MLFLOW_HTTP_REQUEST_MAX_RETRIES",
@@ -62,62 +65,17 @@ def _restore_state(monkeypatch: pytest.MonkeyPatch):
     spool._down.clear()
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Server:
+class Server(MlflowServer):
     """A real `mlflow server` (one worker) on 127.0.0.1:port over a SQLite store in root."""
 
     def __init__(self, root: Path, port: int | None = None) -> None:
-        self.root, self.port = root, port or free_port()
-        self.uri = f"http://127.0.0.1:{self.port}"
-        self.proc: subprocess.Popen | None = None
-        root.mkdir(parents=True, exist_ok=True)
+        super().__init__(f"sqlite:///{root / 'server.db'}", root, port)
 
     def start(self, timeout: float = 180.0) -> Server:
         db = self.root / "server.db"
         prepare_sqlite(db, f"sqlite:///{db}")  # a copy of the cached empty store: no migrations
-        mlflow = Path(sys.executable).parent / "mlflow"
-        log = (self.root / "server.log").open("a")
-        self.proc = subprocess.Popen(
-            [
-                str(mlflow),
-                "server",
-                "--backend-store-uri",
-                f"sqlite:///{self.root / 'server.db'}",
-                "--serve-artifacts",
-                "--artifacts-destination",
-                str(self.root / "artifacts"),
-                "--host",
-                "127.0.0.1",
-                "--port",
-                str(self.port),
-                "--workers",
-                "1",
-            ],
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,  # its own process group: kill() takes its workers too
-        )
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            assert self.proc.poll() is None, (self.root / "server.log").read_text()[-3000:]
-            try:
-                if requests.get(self.uri + "/health", timeout=2).ok:
-                    return self
-            except requests.RequestException:
-                pass
-            time.sleep(0.3)
-        raise TimeoutError(f"mlflow server on {self.uri} did not start in {timeout} s")
-
-    def kill(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(30)
-        self.proc = None
+        super().start(timeout)
+        return self
 
 
 @pytest.fixture
@@ -464,3 +422,69 @@ def test_a_run_the_server_never_got_is_created_by_the_replay(
     assert "0 metric points sent" in again.stdout
     assert len(client.search_runs([run.info.experiment_id])) == 1
     assert len(client.get_metric_history(run.info.run_id, "train/loss")) == 2
+
+
+class DiesOnFirstRunLookup(http.server.BaseHTTPRequestHandler):
+    """A proxy in front of a real server that passes every call on until the job, past its
+    store check (the second `/health`: the command's, then the job's), first looks for runs
+    (`runs/search`), then hangs up on every call: a server that dies before the run exists."""
+
+    target = ""
+    dead = threading.Event()
+    checks: list[str] = []
+
+    def _forward(self) -> None:
+        if self.path.startswith("/health"):
+            self.checks.append(self.path)
+        if self.dead.is_set() or ("/runs/search" in self.path and len(self.checks) >= 2):
+            self.dead.set()
+            self.close_connection = True  # no answer at all
+            return
+        size = int(self.headers.get("Content-Length") or 0)
+        body = self.rfile.read(size) if size else None
+        keep = {
+            k: v for k, v in self.headers.items() if k.lower() not in ("host", "content-length")
+        }
+        r = requests.request(self.command, self.target + self.path, data=body, headers=keep)
+        self.send_response(r.status_code)
+        for k, v in r.headers.items():
+            if k.lower() not in ("transfer-encoding", "content-encoding", "content-length"):
+                self.send_header(k, v)
+        self.send_header("Content-Length", str(len(r.content)))
+        self.end_headers()
+        self.wfile.write(r.content)
+
+    do_GET = do_POST = _forward  # noqa: N815 (http.server's names)
+
+    def log_message(self, *args: object) -> None:
+        pass
+
+
+@pytest.mark.slow
+def test_a_server_gone_before_the_run_exists_is_one_line(tmp_path: Path, server) -> None:
+    """Issue 35 (found by benchmarks/server_load.py): no run to spool for, so one line, exit
+    2, no traceback, nothing claimed as spooled; the same command, once the server answers,
+    trains the run."""
+    server.start()
+    handler = type(
+        "Proxy", (DiesOnFirstRunLookup,), {"target": server.uri, "dead": threading.Event()}
+    )
+    proxy = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=proxy.serve_forever, daemon=True).start()
+    uri = f"http://127.0.0.1:{proxy.server_address[1]}"
+    try:
+        out = cli(tmp_path, *JOB, f"tracking.uri={uri}", "tracking.retry_seconds=2")
+    finally:
+        proxy.shutdown()
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert out.stderr.strip().splitlines()[-1] == (
+        f"tdrg: error: tracking server {uri} unreachable (no MLflow run was created); run the "
+        "same command once it answers"
+    )
+    assert "Traceback" not in out.stderr and not list(tmp_path.glob("multirun/single/*/unsent"))
+    client = MlflowClient(server.uri)
+    exps = [e.experiment_id for e in client.search_experiments()]
+    assert client.search_runs(exps) == []
+    again = cli(tmp_path, *JOB, f"tracking.uri={server.uri}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert [r.info.status for r in client.search_runs(exps)] == ["FINISHED"]

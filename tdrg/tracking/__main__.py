@@ -1,6 +1,12 @@
-"""`python -m tdrg.tracking replay DIR [--uri URI] [--force]`: send spooled runs (replay.py)."""
+"""`python -m tdrg.tracking replay DIR [--uri URI] [--force]`: send spooled runs (replay.py);
+`python -m tdrg.tracking postgres start|stop|restart|status|uri --data DIR`: a PostgreSQL
+cluster for a tracking server (postgres.py)."""
 
-from tdrg.tracking.replay import main
+import sys
+
+from tdrg.tracking import postgres, replay
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    if sys.argv[1:2] == ["postgres"]:
+        raise SystemExit(postgres.main(sys.argv[2:]))
+    raise SystemExit(replay.main())
