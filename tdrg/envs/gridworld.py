@@ -8,7 +8,7 @@ stays put. Entering a goal pays `goal_reward`, entering a trap `trap_reward`, an
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -333,29 +333,37 @@ class GridWorldEnv(gym.Env[int, int]):
         return "\n".join("".join(flat[i : i + w]) for i in range(0, len(flat), w))
 
 
-def value_iteration(
-    env: GridWorld, gamma: float, tol: float = 1e-12, max_iter: int = 100_000
+def solve(
+    backup: Callable[[np.ndarray], np.ndarray],
+    terminal: np.ndarray,
+    tol: float = 1e-12,
+    max_iter: int = 100_000,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """V* (terminal cells 0: episodes end there) and the greedy optimal action per cell, by
-    the expected backup (`GridWorld.backup`: exact under the slip).
+    """Value iteration on any model given by its backup V -> Q (cells × actions): V (terminal
+    cells 0: episodes end there) and the greedy action per cell.
 
     Ties go to the lowest action index (Up, Down, Left, Right); terminal cells get action 0.
     """
-    term = env.terminal_mask
-    v = np.zeros(env.n_states)
+    v = np.zeros(terminal.shape[0])
     for _ in range(max_iter):
-        q = env.backup(v, gamma)  # the expectation over the slip (none at slip 0)
-        v_new = np.where(term, 0.0, q.max(axis=1))
+        v_new = np.where(terminal, 0.0, backup(v).max(axis=1))
         done = np.max(np.abs(v_new - v)) < tol
         v = v_new
         if done:
             break
     else:
         raise RuntimeError(f"value iteration did not converge in {max_iter} sweeps")
-    q = env.backup(v, gamma)
+    q = backup(v)
     near = q >= q.max(axis=1, keepdims=True) - 1e-9 * max(1.0, float(np.abs(q).max()))
-    policy = np.where(term, 0, np.argmax(near, axis=1)).astype(np.int64)
-    return v, policy
+    return v, np.where(terminal, 0, np.argmax(near, axis=1)).astype(np.int64)
+
+
+def value_iteration(
+    env: GridWorld, gamma: float, tol: float = 1e-12, max_iter: int = 100_000
+) -> tuple[np.ndarray, np.ndarray]:
+    """V* and the greedy optimal action per cell, by the expected backup (`GridWorld.backup`:
+    exact under the slip; none at slip 0). Ties as `solve`'s."""
+    return solve(lambda v: env.backup(v, gamma), env.terminal_mask, tol, max_iter)
 
 
 def optimal_return(env: GridWorld, gamma: float, max_steps: int = 100) -> float:

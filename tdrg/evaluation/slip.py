@@ -9,7 +9,7 @@ import numpy as np
 from torch import nn
 
 from tdrg.data.transitions import Transitions
-from tdrg.envs.gridworld import GridWorld, value_iteration
+from tdrg.envs.gridworld import GridWorld, solve, value_iteration
 from tdrg.evaluation.measurements import Measurement, Outputs, Point
 from tdrg.evaluation.rollout import greedy_actions
 
@@ -39,7 +39,7 @@ def model_optimal(
     """The optimal policy of the model a dataset draws (each (cell, action): its draws' mean
     reward and next-cell shares; terminal cells 0), by value iteration: what TD trained on a
     finite slip dataset can at best find, which may fall short of the true MDP's optimum. Ties
-    go to the lowest action index, as `value_iteration`'s."""
+    go to the lowest action index (`solve`, as for V*)."""
     n, k = world.n_states, world.n_actions
     s, s2 = world._cells(data.states), world._cells(data.next_states)
     a = np.asarray(data.actions, dtype=np.int64)
@@ -49,18 +49,7 @@ def model_optimal(
     np.add.at(moves, (s, a, s2), 1.0)
     per = np.maximum(draws, 1.0)
     r, p = reward / per, moves / per[..., None]
-    term = world.terminal_mask
-    v = np.zeros(n)
-    for _ in range(max_iter):
-        q = r + gamma * (p @ v)
-        v_new = np.where(term, 0.0, q.max(axis=1))
-        done = np.max(np.abs(v_new - v)) < tol
-        v = v_new
-        if done:
-            break
-    q = r + gamma * (p @ v)
-    near = q >= q.max(axis=1, keepdims=True) - 1e-9 * max(1.0, float(np.abs(q).max()))
-    return np.where(term, 0, np.argmax(near, axis=1)).astype(np.int64)
+    return solve(lambda v: r + gamma * (p @ v), world.terminal_mask, tol, max_iter)[1]
 
 
 class SlipRollouts(Measurement):
