@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -83,3 +84,23 @@ def test_midscale_search_tables_a_real_cartpole_sweep(tmp_path: Path) -> None:
     assert 0 <= int(good) <= 3 and 0 <= int(bad) <= 3
     pairs = [line.split("|")[1].strip() for line in text.splitlines() if line[:3] == "| 1"]
     assert pairs == ["10", "11", "12"]  # --pairs: one line per seed
+
+
+@pytest.mark.slow
+def test_server_load_keeps_every_point_through_a_postgres_restart(tmp_path: Path) -> None:
+    """A small server_load.py: 2 jobs into a real tracking server over a real PostgreSQL
+    cluster, the database restarted once half the runs exist (issue 35)."""
+    from tdrg.tracking import postgres
+
+    if not postgres.installed():
+        pytest.skip(f"PostgreSQL is not installed: {postgres.INSTALL}")
+    cells = tmp_path / "cells.json"
+    args = ["--n", "2", "--backends", "postgres", "--restart", "yes", "--steps", "100"]
+    text = script("server_load.py", *args, "--json", str(cells), cwd=tmp_path)
+    assert text.splitlines()[1].split()[:4] == ["backend", "N", "restart", "runs"]
+    (cell,) = json.loads(cells.read_text())
+    assert cell["backend"] == "postgres" and cell["restart"] and cell["outage_s"] > 0
+    assert cell["runs"] == cell["finished"] == 2 and cell["running"] == 0
+    assert cell["points"] == cell["expected"] > 0 and cell["lost"] == 0 and cell["dup"] == 0
+    assert cell["failed_jobs"] == 0 and cell["probe_ok"] > 0, cell
+    assert "the reference run, trained alone, holds" in text
