@@ -565,31 +565,29 @@ def rerun_resumes_every_point(cwd: Path) -> None:
 MOUNTS: list[Path] = []
 
 
-def full_checkpoint_dir(cwd: Path) -> None:
-    """ck/ on a 4 KiB tmpfs: no checkpoint of the run fits (skipped where mount is refused)."""
-    (cwd / "ck").mkdir()
+def small_tmpfs(where: Path, size: str) -> None:
+    """A new folder `where` on a tmpfs of `size` (unmounted after the row; skipped where
+    mount is refused)."""
+    where.mkdir()
     out = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=4k", "tmpfs", str(cwd / "ck")],
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
         capture_output=True,
         text=True,
     )
     if out.returncode != 0:
         pytest.skip(f"cannot mount a small tmpfs here: {out.stderr.strip()}")
-    MOUNTS.append(cwd / "ck")
+    MOUNTS.append(where)
+
+
+def full_checkpoint_dir(cwd: Path) -> None:
+    """ck/ on a 4 KiB tmpfs: no checkpoint of the run fits."""
+    small_tmpfs(cwd / "ck", "4k")
 
 
 def spool_on_a_full_disk(cwd: Path) -> None:
     """multirun/ (where the job's spool goes) on a 200 KiB tmpfs, a server up: once the server
-    dies the spool fills the disk within the run (skipped where mount is refused)."""
-    (cwd / "multirun").mkdir()
-    out = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(cwd / "multirun")],
-        capture_output=True,
-        text=True,
-    )
-    if out.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here: {out.stderr.strip()}")
-    MOUNTS.append(cwd / "multirun")
+    dies the spool fills the disk within the run."""
+    small_tmpfs(cwd / "multirun", "200k")
     server_up(cwd)
 
 
