@@ -268,10 +268,8 @@ class Spool:
         return spool
 
     def write(self, event: str, **data: Any) -> None:
-        with (
-            _writing(self.events),
-            self.events.open("a") as f,
-        ):  # NaN / ±Infinity: Python's JSON reads them back
+        # NaN / ±Infinity: Python's JSON reads them back
+        with _writing(self.events), self.events.open("a") as f:
             f.write(json.dumps({"event": event, **data}) + "\n")
             f.flush()
             os.fsync(f.fileno())
