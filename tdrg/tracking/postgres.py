@@ -61,6 +61,11 @@ class Cluster:
         return f"postgresql+psycopg2://{self.user}@{self.host}:{self.port}/{self.database}"
 
     @property
+    def _opts(self) -> str:
+        """The server's options: TCP on host:port only, its socket file in the folder."""
+        return f"-h {self.host} -p {self.port} -k {self.data}"
+
+    @property
     def log(self) -> Path:
         return self.data / "server.log"
 
@@ -113,9 +118,8 @@ class Cluster:
         """Create (if need be) and start the cluster, then its database; a no-op if running."""
         self.init()
         if not self.running():
-            opts = f"-h {self.host} -p {self.port} -k {self.data}"
             log = str(self.log)
-            self._run("pg_ctl", "-D", str(self.data), "-l", log, "-o", opts, "-w", "start")
+            self._run("pg_ctl", "-D", str(self.data), "-l", log, "-o", self._opts, "-w", "start")
         self._wait()
         have = self._sql(f"SELECT 1 FROM pg_database WHERE datname = '{self.database}'")
         if not have.strip():
@@ -128,8 +132,7 @@ class Cluster:
     def restart(self) -> None:
         """Stop (fast: open connections are cut) and start again: what a database restart in
         the middle of a load looks like to the tracking server."""
-        opts = f"-h {self.host} -p {self.port} -k {self.data}"
-        restart = ["-D", str(self.data), "-l", str(self.log), "-o", opts, "-m", "fast", "-w"]
+        restart = ["-D", str(self.data), "-l", str(self.log), "-o", self._opts, "-m", "fast", "-w"]
         self._run("pg_ctl", *restart, "restart")  # -l: the new server's output is no pipe of ours
         self._wait()
 
