@@ -34,6 +34,8 @@ BEYOND_EXPERIMENTS = (
     "baird",
     "baird_residual",
     "baird_mlp",
+    "baird_gradient_td",
+    "baird_emphatic",
     "target_network",
     "gridworld_slip",
     "gridworld_slip_p02",

@@ -16,7 +16,7 @@ from hydra.core.config_store import ConfigStore
 from hydra.errors import CompactHydraException
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-METHODS = ("td", "rg", "bsg", "residual", "rg_ds")
+METHODS = ("td", "rg", "bsg", "residual", "rg_ds", "tdc", "gtd2", "etd")
 MODELS = ("mlp", "linear")
 OPTIMIZERS = ("adam", "sgd")
 SETTINGS = ("offline", "online")
@@ -78,7 +78,8 @@ class MethodConfig:
     name: str = "td"
     """td | rg | bsg (backward-semi) | residual (Baird, weight phi on the bootstrap gradient) |
     rg_ds (RG on the dataset's drawn model: the squared mean residual over the draws of each
-    (s, a); training/gradients.py says why not Baird's j != k pairs)."""
+    (s, a); training/gradients.py says why not Baird's j != k pairs) | tdc, gtd2 (gradient-TD
+    with a secondary weight vector; model=linear) | etd (expected emphatic TD; env=baird)."""
     phi: float = 0.5
     """Residual weight in [0, 1]: 0 is TD, 1 is RG (used by `residual` only)."""
     terminal: str = "bootstrap"
@@ -86,6 +87,9 @@ class MethodConfig:
     target_period: int = 0
     """0: bootstrap from the net itself (the paper) | C > 0: from a copy of the net refreshed every
     C steps (DQN's target network; on the residual family on both sides of the residual)."""
+    beta_ratio: float = 10.0
+    """tdc / gtd2: the secondary weights' step over train.lr, the book's β/α (Sutton & Barto
+    2018, Figure 11.5: α = 0.005, β = 0.05)."""
 
 
 @dataclass
@@ -486,6 +490,20 @@ def _check_beyond(cfg: Config) -> None:
             "method=rg_ds needs train.distinct_states=true and no target network",
         )
         cfg.data.second_next = True
+    if cfg.method.name in ("tdc", "gtd2", "etd"):
+        _check(
+            cfg.model.name == "linear" and cfg.setting.name == "offline",
+            f"method={cfg.method.name} is the expected update of a linear Q: it needs "
+            "model=linear setting=offline (e.g. +experiment=baird_gradient_td)",
+        )
+        _check(
+            cfg.method.target_period == 0,
+            f"method={cfg.method.name} takes no target network (method.target_period=0)",
+        )
+        _check(
+            cfg.method.name != "etd" or cfg.env.name == "baird",
+            "method=etd weights rows by the followon of a fixed target policy: env=baird",
+        )
 
 
 def _check_training(cfg: Config) -> None:
@@ -494,6 +512,10 @@ def _check_training(cfg: Config) -> None:
         f"gamma must be in [0, 1), got {cfg.gamma}",
     )
     _check(0.0 <= cfg.method.phi <= 1.0, f"method.phi must be in [0, 1], got {cfg.method.phi}")
+    _check(
+        math.isfinite(cfg.method.beta_ratio) and cfg.method.beta_ratio > 0,
+        f"method.beta_ratio must be positive, got {cfg.method.beta_ratio}",
+    )
     _check(
         cfg.method.target_period >= 0,
         f"method.target_period must be non-negative (0: no target network), "

@@ -913,6 +913,48 @@ claims:
     method: rg
     condition: "weight_growth < 2"
     paper: {k: 1, n: 1}  # Baird's one run
+  # Gradient-TD and emphatic TD on the star (Sutton & Barto 2018 §11.7-11.8, Figures 11.5-11.6),
+  # fixed before any run of their presets. The book runs one w0; these runs start from torch's
+  # seeded init (16 inits: the all-or-none rule's fewest is 14), so each claim is the book's
+  # statement for any initial weights. Thresholds: one decade, the report's order of magnitude.
+  - id: baird_tdc_pbe_not_ve
+    experiment: baird_gradient_td
+    figure: B5
+    text: "Sutton & Barto 2018 §11.7 (Fig. 11.5): on Baird's star expected TDC's √PBE falls to zero while its √VE stays away from it (the system converges, but extremely slowly, to an optimal solution)"
+    kind: conjunction
+    of: [baird_tdc_pbe_falls, baird_tdc_ve_stays]
+  - id: baird_tdc_pbe_falls
+    experiment: baird_gradient_td
+    figure: B5
+    text: "Sutton & Barto 2018 §11.7 (Fig. 11.5): 'as intended, the PBE falls to zero': expected TDC's √PBE ends at least a decade below its start over the book's 1000 sweeps"
+    kind: all
+    method: tdc
+    condition: "pbe_fall < 0.1"
+    paper: {k: 1, n: 1}  # the book's one (expected, deterministic) run
+  - id: baird_tdc_ve_stays
+    experiment: baird_gradient_td
+    figure: B5
+    text: "Sutton & Barto 2018 §11.7 (Fig. 11.5): 'after 1000 iterations we are still far from an optimal solution, as we can see from the VE': expected TDC's final √VE is at least a decade above its final √PBE"
+    kind: all
+    method: tdc
+    condition: "ve_over_pbe > 10"
+    paper: {k: 1, n: 1}
+  - id: baird_gtd2_pbe_falls
+    experiment: baird_gradient_td
+    figure: B5
+    text: "Sutton et al. 2009; Sutton & Barto 2018 §11.7: GTD2, like TDC, descends the PBE: expected GTD2's √PBE ends at least a decade below its start over the book's 1000 sweeps"
+    kind: all
+    method: gtd2
+    condition: "pbe_fall < 0.1"
+    paper: {k: 1, n: 1}
+  - id: baird_etd_converges
+    experiment: baird_emphatic
+    figure: B5
+    text: "Sutton & Barto 2018 §11.8 (Fig. 11.6): expected one-step emphatic TD converges to the optimal solution on Baird's star: its final √VE is at least a decade below its start over the book's 1000 sweeps"
+    kind: all
+    method: etd
+    condition: "value_error_fall < 0.1"
+    paper: {k: 1, n: 1}
   - id: slip_rg_farther_p01
     experiment: gridworld_slip
     figure: B3

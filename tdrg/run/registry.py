@@ -23,6 +23,7 @@ from tdrg.envs.base import PaperEnv
 from tdrg.envs.classic import make_classic
 from tdrg.envs.gridworld import GridWorld
 from tdrg.evaluation.measurements import GridCells, Measurement, TerminalProbe, ValueSnapshots
+from tdrg.evaluation.pbe import ProjectedBellmanError
 from tdrg.evaluation.slip import SlipRollouts
 from tdrg.evaluation.weights import WeightGrowth
 
@@ -69,8 +70,15 @@ def _baird(cfg: EnvConfig) -> PaperEnv:
 
 
 def _baird_weights(env: Baird, cfg: Config) -> list[Measurement]:
-    """Weight norm, its growth, and the value error against the true values (all 0)."""
-    return [WeightGrowth(env, np.zeros((N_STATES, env.n_actions)))]
+    """Weight norm, its growth, and the value error against the true values (all 0); for a
+    linear Q on the classic features, the projected Bellman error too."""
+    true_q = np.zeros((N_STATES, env.n_actions))
+    out: list[Measurement] = [WeightGrowth(env, true_q)]
+    if env.linear_features and cfg.model.name == "linear":
+        out.append(
+            ProjectedBellmanError(env, baird_dataset(), cfg.gamma, cfg.method.terminal, true_q)
+        )
+    return out
 
 
 def _grid_cells(env: GridWorld, cfg: Config) -> list[Measurement]:

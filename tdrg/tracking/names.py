@@ -137,6 +137,7 @@ EVAL_METRICS = (
     "policy_agreement",
     "weight_norm",
     "value_error",
+    "pbe",
 )
 FINAL_METRICS = (
     "final_loss",
@@ -151,6 +152,10 @@ FINAL_METRICS = (
     "threshold",
     "final_weight_norm",
     "weight_growth",
+    "value_error_fall",
+    "final_pbe",
+    "pbe_fall",
+    "ve_over_pbe",
     "slip_success_rate",
     "slip_success_optimal",
     "slip_success_gap",

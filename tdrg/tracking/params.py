@@ -29,6 +29,7 @@ DUPLICATES = ("env.gamma",)
 ONLINE = "setting."
 ONLY = {
     "method.phi": lambda f: f.get("method.name") == "residual",
+    "method.beta_ratio": lambda f: f.get("method.name") in ("tdc", "gtd2"),
     "env.layout": lambda f: f.get("env.name") == "gridworld",
     "env.encoding": lambda f: f.get("env.name") == "gridworld",
     "env.obs_scale": lambda f: f.get("env.name") != "gridworld",

@@ -29,6 +29,24 @@ PROBES = [
 """Cart Pole's end counts (single numbers: no chart)."""
 
 
+OWN_FINALS = {
+    "baird": (
+        "final_weight_norm",
+        "weight_growth",
+        "value_error_fall",
+        "final_pbe",
+        "pbe_fall",
+        "ve_over_pbe",
+    ),
+    "gridworld": tuple(k for k in FINAL_METRICS if k.startswith("slip_")),
+    "cartpole": (),
+    "mountaincar": (),
+    "acrobot": (),
+}
+"""Single numbers only one env logs: hidden in that env's view alone (a tag holds 20000 chars)."""
+TAG_LIMIT = 20000
+"""MLflow's longest tag value."""
+
 COLUMN_WIDTH = 84
 """Pixels per column: the comparison fits a laptop screen beside the run names."""
 CLASSIC = ("cartpole", "mountaincar", "acrobot")
@@ -94,7 +112,18 @@ def _line(key: str, section: str, log: bool = False) -> dict[str, Any]:
     }
 
 
-def charts() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+def _hidden(env: str) -> list[str]:
+    """The single numbers of `env` (final/…, time/…): every env's own ones for an env tdrg
+    does not know."""
+    others = {k for e, own in OWN_FINALS.items() if e != env and env in OWN_FINALS for k in own}
+    finals = [k for k in FINAL_METRICS if k not in others]
+    keys = [LEGACY_METRICS[k] for k in (*finals, *TIME_METRICS)] + ["final/log10_loss"]
+    if env == "cartpole" or env not in OWN_FINALS:
+        keys += [f"final/{p}" for p in PROBES]
+    return keys
+
+
+def charts(env: str = "") -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """(chart cards, sections): train then eval first, loss on a log axis; the single numbers
     (final/…, time/…) hidden: they are columns of the table, not one-point charts."""
     names = ("train", "eval", "values", "final", "time")
@@ -114,9 +143,7 @@ def charts() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         _line("eval/reward", sid["eval"]),
         _line("train/loss", sid["train"], log=True),
     ]
-    hidden = [LEGACY_METRICS[k] for k in (*FINAL_METRICS, *TIME_METRICS)]
-    hidden += ["final/log10_loss", *(f"final/{p}" for p in PROBES)]
-    for key in hidden:
+    for key in _hidden(env):
         card = _line(key, sid[key.split("/")[0]])
         cards.append({**card, "type": "BAR", "deleted": True})
     return cards, sections
@@ -124,7 +151,7 @@ def charts() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
 
 def view_state(env: str) -> dict[str, Any]:
     """The runs-table view of an experiment of `env`: its columns, sorted by method."""
-    cards, sections = charts()
+    cards, sections = charts(env)
     order, widths = column_state(env)
     return {
         "orderByKey": _col("params", "method.name"),
@@ -152,8 +179,14 @@ def view_state(env: str) -> dict[str, Any]:
 
 
 def view_tags(env: str) -> dict[str, str]:
-    """The experiment tag holding the view (`mlflow.sharedViewState.<VIEW_KEY>`)."""
-    return {TAG_VIEW + VIEW_KEY: json.dumps(view_state(env))}
+    """The experiment tag holding the view (`mlflow.sharedViewState.<VIEW_KEY>`), compact JSON
+    within MLflow's TAG_LIMIT: past it the last hidden charts are left out (shown, not lost)."""
+    state = view_state(env)
+    text = json.dumps(state, separators=(",", ":"))
+    while len(text) > TAG_LIMIT and state["compareRunCharts"][-1].get("deleted"):
+        state["compareRunCharts"].pop()
+        text = json.dumps(state, separators=(",", ":"))
+    return {TAG_VIEW + VIEW_KEY: text}
 
 
 DESCRIPTION = """tdrg runs on {env}: TD vs residual-gradient (RG) training of a deep Q-network \

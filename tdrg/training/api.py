@@ -22,7 +22,8 @@ from torch import nn
 from tdrg.config import Config
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
-from tdrg.training.gradients import method_weights
+from tdrg.training.emphatic import row_emphasis
+from tdrg.training.gradients import GRADIENT_TD, method_weights
 from tdrg.training.linear import build_linear_q
 from tdrg.training.loop import Checkpoints, DivergedError, Hooks, Stop, fit
 from tdrg.training.offline import OfflineLearner, OfflineProblem
@@ -113,9 +114,28 @@ def make_learner(
         _, groups = np.unique(pairs, axis=0, return_inverse=True)
         index = torch.as_tensor(groups.reshape(-1), dtype=torch.long, device=device)
         problem = replace(problem, groups=index, n_groups=int(groups.max()) + 1)
+    if cfg.method.name in GRADIENT_TD:
+        problem = replace(problem, gradient_td=cfg.method.name, beta_ratio=cfg.method.beta_ratio)
+    if cfg.method.name == "etd":
+        problem = replace(problem, emphasis=_emphasis(cfg, env, data, problem, device, dtype))
     return OfflineLearner(
         nets, problem, weights, cfg.train, device, data, transitions, cfg.method.target_period
     )
+
+
+def _emphasis(
+    cfg: Config,
+    env: PaperEnv,
+    data: DistinctStates,
+    problem: OfflineProblem,
+    device: torch.device,
+    dtype: torch.dtype,
+) -> torch.Tensor:
+    """method=etd: each row's emphasis under the env's target policy (tdrg.training.emphatic)."""
+    actions = np.asarray(env.target_policy(data.states), dtype=np.int64)  # type: ignore[attr-defined]
+    mask = None if problem.bootstrap_mask is None else problem.bootstrap_mask.cpu().numpy()
+    m = row_emphasis(data, actions, cfg.gamma, mask)
+    return torch.as_tensor(m, dtype=dtype, device=device)
 
 
 def train(

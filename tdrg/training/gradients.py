@@ -4,6 +4,8 @@ With delta = Q(s,a) - r - gamma * max Q(s',.), every method descends
     g = 2/N sum delta * (w_p * dQ(s,a) - w_b * gamma * d max Q(s',.))
 TD = (1, 0), RG = (1, 1), BSG = (0, 1), residual(phi) = (1, phi). Each term x is split as
 w*x + (1-w)*stopgrad(x), which leaves the loss value itself the true Bellman residual.
+The gradient-TD methods (TDC, GTD2) and emphatic TD are updates, not gradients of one loss:
+each is written as a surrogate whose gradient is the update, its value still the residual.
 """
 
 from __future__ import annotations
@@ -29,6 +31,10 @@ def method_weights(name: str, phi: float = 0.5) -> MethodWeights:
         "bsg": MethodWeights(0.0, 1.0),
         "residual": MethodWeights(1.0, float(phi)),
         "rg_ds": MethodWeights(1.0, 1.0),  # RG, its bootstrap gradient on a second next state
+        # semi-gradient on the prediction, with a correction (tdc, gtd2) or an emphasis (etd)
+        "tdc": MethodWeights(1.0, 0.0),
+        "gtd2": MethodWeights(1.0, 0.0),
+        "etd": MethodWeights(1.0, 0.0),
     }
     if name not in table:
         raise ValueError(f"unknown method {name!r}; choose one of: {', '.join(table)}")
@@ -121,3 +127,58 @@ def double_sample_loss(
     msbe = (sums.square() / counts).sum(dim=-1) / delta.shape[-1]
     true = delta.square().mean(dim=-1)
     return msbe + (true - msbe).detach()
+
+
+GRADIENT_TD = ("tdc", "gtd2")
+"""Methods with a secondary weight vector (Sutton et al. 2009): a second linear head."""
+
+
+def gradient_td_loss(
+    q_sa: torch.Tensor,
+    q_next: torch.Tensor,
+    u_sa: torch.Tensor,
+    rewards: torch.Tensor,
+    gamma: float,
+    method: str,
+    beta_ratio: float,
+    bootstrap_mask: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """TDC or GTD2 in expectation over the rows, as a surrogate whose gradient is the update.
+
+    With δ = r + γ Q(s', π) − Q(s, a), φ̄' the target policy's next features and u = wᵀφ the
+    secondary head's value at (s, a), gradient descent at lr steps (Maei & Sutton's GQ(0) form)
+        TDC:  θ += 2·lr·E[δ φ − γ u φ̄'],   GTD2: θ += 2·lr·E[u (φ − γ φ̄')],
+        both: w += 2·lr·beta_ratio·E[(δ − u) φ],
+    so lr maps to the book's α as it does for TD (2·lr = α per row) and beta_ratio is β/α.
+    With w ≡ 0 TDC is TD. The value is the true mean squared residual, as every method logs.
+    """
+    v_next = _boot(q_next, bootstrap_mask)
+    delta = q_sa - rewards - gamma * v_next  # −δ, the family's sign
+    d, u = delta.detach(), u_sa.detach()
+    if method == "tdc":
+        primary = 2.0 * d * q_sa + 2.0 * gamma * u * v_next
+    elif method == "gtd2":
+        primary = 2.0 * u * (gamma * v_next - q_sa)
+    else:
+        raise ValueError(f"gradient-TD methods are {', '.join(GRADIENT_TD)}, not {method!r}")
+    secondary = beta_ratio * (u_sa + d).square()
+    surrogate = (primary + secondary).mean(dim=-1)
+    true = delta.square().mean(dim=-1)
+    return surrogate + (true - surrogate).detach()
+
+
+def emphatic_loss(
+    q_sa: torch.Tensor,
+    q_next: torch.Tensor,
+    rewards: torch.Tensor,
+    gamma: float,
+    emphasis: torch.Tensor,
+    bootstrap_mask: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Expected one-step emphatic TD (Sutton, Mahmood & White 2016): semi-gradient TD with
+    each row weighted by its emphasis M (N,), so it steps θ += 2·lr·E[M δ φ]; the value is
+    the true mean squared residual."""
+    delta = q_sa - rewards - gamma * _boot(q_next, bootstrap_mask).detach()
+    weighted = (emphasis * delta.square()).mean(dim=-1)
+    true = (q_sa - rewards - gamma * _boot(q_next, bootstrap_mask)).square().mean(dim=-1)
+    return weighted + (true - weighted).detach()

@@ -17,6 +17,8 @@ from tdrg.training.gradients import (
     MethodWeights,
     bellman_loss,
     double_sample_loss,
+    emphatic_loss,
+    gradient_td_loss,
     target_bellman_loss,
 )
 from tdrg.training.linear import stack_members
@@ -43,6 +45,12 @@ class OfflineProblem:
     """(N,) which (s, a) each row samples: set, the loss is double-sampling RG (method=rg_ds)
     over the rows of each (s, a)."""
     n_groups: int = 0
+    emphasis: torch.Tensor | None = None
+    """(N,) each row's emphasis (method=etd, tdrg.training.emphatic), else None."""
+    gradient_td: str | None = None
+    """tdc | gtd2: the loss takes the secondary head's values (`aux`); None: not gradient-TD."""
+    beta_ratio: float = 0.0
+    """The secondary weights' step over the primary's (the book's β/α), for gradient_td."""
 
     @classmethod
     def build(
@@ -111,12 +119,36 @@ class OfflineProblem:
         return q_sa, self._target_action(q_next)
 
     def loss(
-        self, net: nn.Module, weights: MethodWeights, target: nn.Module | None = None
+        self,
+        net: nn.Module,
+        weights: MethodWeights,
+        target: nn.Module | None = None,
+        aux: nn.Module | None = None,
     ) -> torch.Tensor:
         """The Bellman loss of `net` on the whole dataset, with the method's gradient; with a
-        `target` net, the target-network gradient (its value is still `net`'s residual).
+        `target` net, the target-network gradient (its value is still `net`'s residual);
+        `aux`: gradient-TD's secondary head (same shape as `net`).
 
         A stacked net (output (K, U, A)) gives one loss per member, shape (K,)."""
+        if self.gradient_td is not None:
+            assert aux is not None, "gradient-TD needs its secondary head"
+            q_sa, q_next = self._q(net, True)
+            u_sa = aux(self.x)[..., self.s_idx, self.actions]
+            return gradient_td_loss(
+                q_sa,
+                q_next,
+                u_sa,
+                self.rewards,
+                self.gamma,
+                self.gradient_td,
+                self.beta_ratio,
+                self.bootstrap_mask,
+            )
+        if self.emphasis is not None:
+            q_sa, q_next = self._q(net, True)
+            return emphatic_loss(
+                q_sa, q_next, self.rewards, self.gamma, self.emphasis, self.bootstrap_mask
+            )
         if self.groups is not None:
             q_sa, q_next = self._q(net, True)
             return double_sample_loss(
@@ -172,23 +204,34 @@ class OfflineLearner:
         self._data, self._transitions = data, transitions
         self.k = len(nets)
         self.model: nn.Module = nets[0] if self.k == 1 else stack_members(nets)
-        self.opt, self.sched = make_optimizer(self.model.parameters(), cfg, device)
         self.target_period = target_period
         self.target: nn.Module | None = None
         """A copy of the model refreshed every `target_period` steps (None: no target net)."""
         if target_period > 0:
             self.target = copy.deepcopy(self.model).requires_grad_(False)
+        self.aux: nn.Module | None = None
+        """Gradient-TD's secondary weights: a copy of the model started at 0 (the book's w₀)."""
+        params = list(self.model.parameters())
+        if problem.gradient_td is not None:
+            self.aux = copy.deepcopy(self.model)
+            with torch.no_grad():
+                for p in self.aux.parameters():
+                    p.zero_()
+            params += list(self.aux.parameters())
+        self.opt, self.sched = make_optimizer(params, cfg, device)
         self._to_freeze: list[int] = []  # frozen after this step's update: its graph needs them
 
     def losses(self, step: int) -> torch.Tensor:
         if self.target is not None and step >= 0 and step % self.target_period == 0:
             self.target.load_state_dict(self.model.state_dict())
-        return self.problem.loss(self.model, self.weights, self.target).reshape(self.k)
+        return self.problem.loss(self.model, self.weights, self.target, self.aux).reshape(self.k)
 
     def update(self, total: torch.Tensor) -> None:
         descend(total, self.opt, self.sched)
         for k in self._to_freeze:
             self.model.freeze_member(k, self.opt)  # type: ignore[operator]
+            if self.aux is not None:
+                self.aux.freeze_member(k, self.opt)  # type: ignore[operator]
         self._to_freeze.clear()
 
     def lr(self) -> float:
@@ -220,6 +263,8 @@ class OfflineLearner:
         }
         if self.target is not None:
             state["target"] = self.target.state_dict()
+        if self.aux is not None:
+            state["aux"] = self.aux.state_dict()
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -228,6 +273,8 @@ class OfflineLearner:
         self.sched.load_state_dict(state["sched"])
         if self.target is not None:
             self.target.load_state_dict(state["target"])
+        if self.aux is not None:
+            self.aux.load_state_dict(state["aux"])
 
     def eval_data(self) -> DistinctStates:
         """The dataset in distinct-state form: what state values and sets are over."""
