@@ -36,13 +36,18 @@ BEYOND_EXPERIMENTS = (
     "baird_mlp",
     "baird_gradient_td",
     "baird_emphatic",
+    "baird_target",
+    "baird_target_c100",
     "target_network",
     "gridworld_slip",
     "gridworld_slip_p02",
     "gridworld_slip_p03",
 )
 """Presets beyond the paper, in the order the report draws them."""
-SWEPT_WITHIN = {"gridworld_slip": ("gridworld_slip_p02", "gridworld_slip_p03")}
+SWEPT_WITHIN = {
+    "gridworld_slip": ("gridworld_slip_p02", "gridworld_slip_p03"),
+    "baird_target": ("baird_target_c100",),
+}
 """Presets whose config one setting of another preset's sweep is: `+experiment=gridworld_slip`
 sweeps env.slip over 0.1, 0.2, 0.3, and its runs at 0.2 / 0.3 are those presets' runs."""
 __all__ = [

@@ -280,6 +280,9 @@ class ExperimentConfig:
     sets `train.steps: ${experiment.steps.${scale.name}}`); empty: the presets'."""
     hidden: dict[str, list[int]] = field(default_factory=dict)
     """Per scale: `train.hidden`, likewise."""
+    periods: dict[str, str] = field(default_factory=dict)
+    """Per scale: the swept `method.target_period` values ("0,10,100"), for an experiment
+    whose sweep sets `method.target_period: ${experiment.periods.${scale.name}}`."""
 
 
 @dataclass

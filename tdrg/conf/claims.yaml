@@ -955,6 +955,31 @@ claims:
     method: etd
     condition: "value_error_fall < 0.1"
     paper: {k: 1, n: 1}
+  # A target network on the star (Zhang, Yao & Whiteson 2021), fixed before any run of its
+  # presets from the period map's spectral radius at lr 0.1 (conf/experiment/baird_target.yaml).
+  - id: baird_target_stabilises
+    experiment: baird_target
+    figure: B1
+    text: "Zhang, Yao & Whiteson 2021: a frozen target network stabilises off-policy linear TD on Baird's star once its period C is long enough: at C = 10 the weights still grow without bound, at C = 100 the residual falls"
+    kind: conjunction
+    of: [baird_target_c10_diverges, baird_target_c100_converges]
+  - id: baird_target_c10_diverges
+    experiment: baird_target
+    figure: B1
+    text: "With a target refreshed every 10 steps, TD's weights on the star still grow without bound (over 1000 times their initial norm in 10000 steps: the period map's spectral radius is 1.028)"
+    kind: all
+    method: td
+    condition: "weight_growth > 1000"
+    failed: meet  # overflowed weights are the divergence the claim states
+    paper: {k: 1, n: 1}
+  - id: baird_target_c100_converges
+    experiment: baird_target_c100
+    figure: B1
+    text: "With a target refreshed every 100 steps, TD on the star converges: its Bellman residual falls (log10 loss, late half minus early half, decreasing; the period map's spectral radius is 0.986)"
+    kind: trend
+    metric: loss
+    method: td
+    direction: decreasing
   - id: slip_rg_farther_p01
     experiment: gridworld_slip
     figure: B3

@@ -64,7 +64,7 @@ def bellman_loss(
     bootstrap_mask: (N,) 1 where s' is bootstrapped, 0 where masked (terminal), or None.
     Leading axes (ensemble members) are kept: the result has shape (...).
     """
-    v_next = q_next.max(dim=-1).values  # gradient flows to Q(s', argmax) only
+    v_next = _boot(q_next, None)  # gradient flows to Q(s', argmax) only
     boot = _weighted(v_next, weights.bootstrap)
     if bootstrap_mask is not None:
         boot = boot * bootstrap_mask
@@ -73,7 +73,8 @@ def bellman_loss(
 
 
 def _boot(q_next: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
-    v = q_next.max(dim=-1).values
+    # one column (a target policy's action): itself, without a reduction kernel
+    v = q_next[..., 0] if q_next.shape[-1] == 1 else q_next.max(dim=-1).values
     return v if mask is None else v * mask
 
 

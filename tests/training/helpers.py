@@ -10,9 +10,21 @@ from typing import Any
 import torch
 from torch import nn
 
-from tdrg.config import SettingConfig, TrainConfig
+from tdrg.config import (
+    Config,
+    EnvConfig,
+    EvalConfig,
+    MethodConfig,
+    ModelConfig,
+    SettingConfig,
+    TrainConfig,
+    validate,
+)
+from tdrg.data.baird_dataset import baird_dataset
 from tdrg.data.replay import ReplayBuffer
+from tdrg.envs.baird import Baird
 from tdrg.envs.base import PaperEnv
+from tdrg.evaluation.weights import weight_norm
 from tdrg.training import api
 from tdrg.training.gradients import MethodWeights
 from tdrg.training.loop import DivergedError
@@ -118,3 +130,42 @@ def train_online(
         raise final
     a = learner.actor
     return OnlineResult(final, a.steps, a.episodes, list(a.returns), learner.buffer)
+
+
+def baird_cfg(
+    method: str, steps: int = 600, trials: int = 1, dtype: str = "float32", **method_kw
+) -> Config:
+    return validate(
+        Config(
+            env=EnvConfig(name="baird", gamma=0.99, encoding="features"),
+            method=MethodConfig(name=method, **method_kw),
+            model=ModelConfig(name="linear"),
+            train=TrainConfig(
+                steps=steps,
+                lr=0.1,
+                lr_decay=1.0,
+                lr_decay_every=100,
+                optimizer="sgd",
+                log_every=50,
+                progress=False,
+                max_loss_ratio=0,
+                dtype=dtype,
+            ),
+            eval=EvalConfig(every=0),
+            gamma=0.99,
+            trials=trials,
+        )
+    )
+
+
+def trained(cfg: Config) -> tuple[list[torch.nn.Module], list[float], list[float]]:
+    """The trained nets of `cfg` on the star, their initial weight norms, their final losses."""
+    got: list = []
+
+    def keep(learner) -> None:
+        got.extend(learner.nets)
+        got.append([weight_norm(n) for n in learner.nets])
+
+    h = api.train_config(cfg, Baird(), transitions=baird_dataset(), on_learner=keep)
+    *nets, before = got
+    return nets, before, h.finals  # the learner copies trained members back into its nets

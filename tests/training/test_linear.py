@@ -7,58 +7,13 @@ from dataclasses import replace
 import torch
 
 from tdrg.config import (
-    Config,
-    EnvConfig,
-    EvalConfig,
-    MethodConfig,
     ModelConfig,
-    TrainConfig,
     validate,
 )
-from tdrg.data.baird_dataset import baird_dataset
-from tdrg.envs.baird import Baird, classic_features
+from tdrg.envs.baird import classic_features
 from tdrg.evaluation.weights import weight_norm
-from tdrg.training import api
 from tdrg.training.linear import StackedLinear, build_linear_q, is_linear
-
-
-def baird_cfg(
-    method: str, steps: int = 600, trials: int = 1, dtype: str = "float32", **method_kw
-) -> Config:
-    return validate(
-        Config(
-            env=EnvConfig(name="baird", gamma=0.99, encoding="features"),
-            method=MethodConfig(name=method, **method_kw),
-            model=ModelConfig(name="linear"),
-            train=TrainConfig(
-                steps=steps,
-                lr=0.1,
-                lr_decay=1.0,
-                lr_decay_every=100,
-                optimizer="sgd",
-                log_every=50,
-                progress=False,
-                max_loss_ratio=0,
-                dtype=dtype,
-            ),
-            eval=EvalConfig(every=0),
-            gamma=0.99,
-            trials=trials,
-        )
-    )
-
-
-def trained(cfg: Config) -> tuple[list[torch.nn.Module], list[float], list[float]]:
-    """The trained nets of `cfg` on the star, their initial weight norms, their final losses."""
-    got: list = []
-
-    def keep(learner) -> None:
-        got.extend(learner.nets)
-        got.append([weight_norm(n) for n in learner.nets])
-
-    h = api.train_config(cfg, Baird(), transitions=baird_dataset(), on_learner=keep)
-    *nets, before = got
-    return nets, before, h.finals  # the learner copies trained members back into its nets
+from tests.training.helpers import baird_cfg, trained
 
 
 def test_linear_q_is_phi_times_w() -> None:
