@@ -89,7 +89,7 @@ confirm-quick: $(STAMP)  ## every paper experiment at quick scale as a declared 
 	$(BIN)/python -m tdrg.paper --study $(QC_STUDY) tracking.uri=$(QC_URI) \
 	  checkpoint.dir=$(STUDY_DIR)/checkpoints-$(QC_STUDY) $(PAPER_ARGS)
 
-BEYOND := baird baird_residual baird_mlp baird_gradient_td baird_emphatic target_network gridworld_slip
+BEYOND := baird baird_residual baird_mlp baird_gradient_td baird_emphatic baird_target target_network gridworld_slip
 beyond-quick: $(STAMP)  ## the experiments beyond the paper at quick scale into mlruns/ (docs/experiments.md)
 	@for e in $(BEYOND); do \
 	  echo "== +experiment=$$e"; \

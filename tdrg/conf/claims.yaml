@@ -959,13 +959,13 @@ claims:
   # presets from the period map's spectral radius at lr 0.1 (conf/experiment/baird_target.yaml).
   - id: baird_target_stabilises
     experiment: baird_target
-    figure: B1
+    figure: B5
     text: "Zhang, Yao & Whiteson 2021: a frozen target network stabilises off-policy linear TD on Baird's star once its period C is long enough: at C = 10 the weights still grow without bound, at C = 100 the residual falls"
     kind: conjunction
     of: [baird_target_c10_diverges, baird_target_c100_converges]
   - id: baird_target_c10_diverges
     experiment: baird_target
-    figure: B1
+    figure: B5
     text: "With a target refreshed every 10 steps, TD's weights on the star still grow without bound (over 1000 times their initial norm in 10000 steps: the period map's spectral radius is 1.028)"
     kind: all
     method: td
@@ -974,7 +974,7 @@ claims:
     paper: {k: 1, n: 1}
   - id: baird_target_c100_converges
     experiment: baird_target_c100
-    figure: B1
+    figure: B5
     text: "With a target refreshed every 100 steps, TD on the star converges: its Bellman residual falls (log10 loss, late half minus early half, decreasing; the period map's spectral radius is 0.986)"
     kind: trend
     metric: loss

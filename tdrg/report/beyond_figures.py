@@ -119,6 +119,76 @@ def baird_figure(store: Store, path: Path) -> str:
     )
 
 
+def _period_panel(ax, store: Store, runs: pd.DataFrame) -> None:
+    """baird_target: each period C's weight norm over training (geometric mean of its runs)."""
+    if runs.empty:
+        _empty(ax, "baird_target")
+        return
+    periods = _param(runs, "method.target_period", "0")
+    cmap = plt.get_cmap("viridis")
+    order = sorted(set(periods), key=int)
+    for i, c in enumerate(order):
+        steps, vals = figures.curves(store, runs[periods == c], "weight_norm")
+        vals = np.where(vals > 0, vals, np.nan)
+        if not len(steps):
+            continue
+        with np.errstate(all="ignore"):
+            mean = 10 ** np.nanmean(np.log10(vals), axis=0)
+        n = vals.shape[0]
+        col = cmap(i / max(1, len(order) - 1))
+        ax.plot(steps, mean, color=col, lw=2, label=f"TD, C = {c} (n={n})")
+    ax.set_yscale("log")
+    ax.set_xlabel("training step")
+    ax.set_ylabel("‖w‖ (geometric mean)")
+    ax.set_title("TD with a target network refreshed every C steps", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+
+
+def gradient_td_figure(store: Store, path: Path) -> str:
+    """B5: gradient-TD and emphatic TD on the star (√PBE, √VE, ‖w‖), and TD with a target
+    network against its period."""
+    gtd = experiment_runs(store, "baird_gradient_td")
+    etd = experiment_runs(store, "baird_emphatic")
+    both = pd.concat([gtd, etd]) if not (gtd.empty and etd.empty) else gtd
+    target = experiment_runs(store, "baird_target")
+    fig, ax = plt.subplots(2, 3, figsize=(15, 7.5))
+    _training(ax[0, 0], store, both, "pbe", "√PBE", "√PBE: what gradient-TD descends")
+    _training(ax[0, 1], store, both, "value_error", "√VE (Q − Q_true, RMS)", "√VE")
+    _training(ax[0, 2], store, both, "weight_norm", "‖w‖", "weight norm")
+    _period_panel(ax[1, 0], store, target)
+    _training(ax[1, 1], store, target, "loss", "Bellman loss", "TD with a target network: loss")
+    growth = _metric(target, "weight_growth")
+    periods = _param(target, "method.target_period", "0")
+    if target.empty:
+        _empty(ax[1, 2], "baird_target")
+    else:
+        x = periods.astype(int).to_numpy()
+        ok = np.isfinite(growth) & (growth > 0)
+        ax[1, 2].scatter(x[ok], growth[ok], color=figures.color("td"), s=14, alpha=0.7)
+        ax[1, 2].set_xscale("log")
+        ax[1, 2].set_yscale("log")
+        ax[1, 2].axhline(1.0, color="k", lw=0.8, ls=":")
+        ax[1, 2].set_xlabel("target period C (steps)")
+        ax[1, 2].set_ylabel("final ‖w‖ / initial ‖w‖")
+        ax[1, 2].set_title("where a target stops divergence", fontsize=9)
+        ax[1, 2].grid(alpha=0.3)
+    fig.suptitle("B5 · Gradient-TD, emphatic TD and target networks on Baird's star")
+    figures._save(fig, path)
+    return (
+        f"Top: expected TDC and GTD2 ({len(gtd)} runs, the book's α = 0.005 and β = 0.05) and "
+        f"expected emphatic TD ({len(etd)} runs, α = 0.03) over the book's 1000 sweeps from "
+        "seeded initial weights: √PBE (the projected Bellman error under the behaviour's "
+        "distribution), the RMS value error against the true values (all 0) and the weight "
+        f"norm, per step, log scale ({figures.BAND}); Sutton & Barto's Figures 11.5 and 11.6 "
+        f"show TDC's √PBE falling to 0 while √VE stays near 2, and emphatic TD converging. "
+        f"Bottom: semi-gradient TD with a target network refreshed every C steps "
+        f"({len(target)} runs over C = 10, 100, 300, 1000 at lr 0.1, 10000 steps): the weight "
+        "norm per C, the loss, and each run's final weight norm over its initial one against C "
+        "(the dotted line is no growth)."
+    )
+
+
 def target_table(runs: pd.DataFrame) -> pd.DataFrame:
     """Per env, method and target period C: runs, geometric-mean final loss, mean final reward,
     and the policy outcomes (Grid World: goal reached; every env: the bad regime)."""
@@ -313,6 +383,11 @@ def section(store: Store, out: Path) -> str:
     cap = bellman_figure(store, out / "B4.png")
     parts.append(
         f"<figure id='B4'><img src='B4.png' alt='B4'><figcaption><b>B4.</b> {e(cap)}"
+        "</figcaption></figure>"
+    )
+    cap = gradient_td_figure(store, out / "B5.png")
+    parts.append(
+        f"<figure id='B5'><img src='B5.png' alt='B5'><figcaption><b>B5.</b> {e(cap)}"
         "</figcaption></figure>"
     )
     return "\n".join(parts)

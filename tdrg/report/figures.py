@@ -21,7 +21,15 @@ from tdrg.report.query import Store  # noqa: E402
 from tdrg.report.verdicts import command, method_of  # noqa: E402
 from tdrg.tracking.names import TAG_INIT_RUN, TAG_SETTING, column  # noqa: E402
 
-COLORS = {"td": "#1f77b4", "rg": "#d62728", "bsg": "#2ca02c", "residual": "#9467bd"}
+COLORS = {
+    "td": "#1f77b4",
+    "rg": "#d62728",
+    "bsg": "#2ca02c",
+    "residual": "#9467bd",
+    "tdc": "#8c564b",
+    "gtd2": "#e377c2",
+    "etd": "#17becf",
+}
 DPI = 90
 
 
