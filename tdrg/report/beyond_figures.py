@@ -119,8 +119,8 @@ def baird_figure(store: Store, path: Path) -> str:
     )
 
 
-def _period_panel(ax, store: Store, runs: pd.DataFrame) -> None:
-    """baird_target: each period C's weight norm over training (geometric mean of its runs)."""
+def _period_panel(ax, store: Store, runs: pd.DataFrame, key: str, label: str, title: str) -> None:
+    """baird_target: `key` over training per period C (the geometric mean of its runs)."""
     if runs.empty:
         _empty(ax, "baird_target")
         return
@@ -128,19 +128,18 @@ def _period_panel(ax, store: Store, runs: pd.DataFrame) -> None:
     cmap = plt.get_cmap("viridis")
     order = sorted(set(periods), key=int)
     for i, c in enumerate(order):
-        steps, vals = figures.curves(store, runs[periods == c], "weight_norm")
+        steps, vals = figures.curves(store, runs[periods == c], key)
         vals = np.where(vals > 0, vals, np.nan)
         if not len(steps):
             continue
         with np.errstate(all="ignore"):
             mean = 10 ** np.nanmean(np.log10(vals), axis=0)
-        n = vals.shape[0]
         col = cmap(i / max(1, len(order) - 1))
-        ax.plot(steps, mean, color=col, lw=2, label=f"TD, C = {c} (n={n})")
+        ax.plot(steps, mean, color=col, lw=2, label=f"TD, C = {c} (n={vals.shape[0]})")
     ax.set_yscale("log")
     ax.set_xlabel("training step")
-    ax.set_ylabel("‖w‖ (geometric mean)")
-    ax.set_title("TD with a target network refreshed every C steps", fontsize=9)
+    ax.set_ylabel(f"{label} (geometric mean)")
+    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
 
@@ -156,8 +155,9 @@ def gradient_td_figure(store: Store, path: Path) -> str:
     _training(ax[0, 0], store, both, "pbe", "√PBE", "√PBE: what gradient-TD descends")
     _training(ax[0, 1], store, both, "value_error", "√VE (Q − Q_true, RMS)", "√VE")
     _training(ax[0, 2], store, both, "weight_norm", "‖w‖", "weight norm")
-    _period_panel(ax[1, 0], store, target)
-    _training(ax[1, 1], store, target, "loss", "Bellman loss", "TD with a target network: loss")
+    norm_title = "TD with a target network refreshed every C steps"
+    _period_panel(ax[1, 0], store, target, "weight_norm", "‖w‖", norm_title)
+    _period_panel(ax[1, 1], store, target, "loss", "Bellman loss", "its loss, per C")
     growth = _metric(target, "weight_growth")
     periods = _param(target, "method.target_period", "0")
     if target.empty:

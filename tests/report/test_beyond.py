@@ -34,10 +34,20 @@ def test_every_beyond_preset_composes_and_stacks_its_trials(name: str, scale: st
 
 
 def test_target_network_sweeps_c_on_both_envs_and_keeps_the_paper_at_paper_scale() -> None:
+    """Quick's 3000 steps refresh a C = 100 target 30 times; C = 1000 waits for paper's 30000."""
     _, params = composed("target_network", "quick")
-    assert params["env"] == "gridworld,cartpole" and params["method.target_period"] == "0,100,1000"
-    paper, _ = composed("target_network", "paper")
+    assert params["env"] == "gridworld,cartpole" and params["method.target_period"] == "0,10,100"
+    paper, paper_params = composed("target_network", "paper")
     assert list(paper.train.hidden) == [512, 1024, 1024] and paper.train.steps == 30000
+    assert paper_params["method.target_period"] == "0,100,1000"
+
+
+def test_baird_target_sweeps_c_and_its_c100_preset_is_one_point_of_that_sweep() -> None:
+    cfg, params = composed("baird_target", "quick")
+    assert params["method.target_period"] == "10,100,300,1000" and params["method"] == "td"
+    assert cfg.method.target_period == 10 and cfg.train.steps == 10000
+    c100, c100_params = composed("baird_target_c100", "quick")
+    assert c100.method.target_period == 100 and c100_params["method.target_period"] == "100"
 
 
 def runs_frame(rows: list[dict]) -> pd.DataFrame:
@@ -111,3 +121,22 @@ def test_baird_preset_is_judged_and_drawn(tmp_path: Path) -> None:
     page = (tmp_path / "rep" / "index.html").read_text()
     assert "<h2 id='beyond'>Beyond the paper</h2>" in page and "alt='B1'" in page
     assert (tmp_path / "rep" / "B1.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_gradient_td_and_emphatic_presets_are_judged_and_drawn(tmp_path: Path) -> None:
+    """Both presets train (16 seeded inits each, the book's 1000 sweeps), every one of their
+    claims gets a verdict, and B5 is drawn. Expected emphatic TD's key matrix is positive
+    definite for any features (Sutton, Mahmood & White 2016), so from every init its value
+    error falls: 16 of 16, the all-or-none rule's reproduction."""
+    for name in ("baird_gradient_td", "baird_emphatic"):
+        r = cli(tmp_path, "-m", f"+experiment={name}", "train.progress=false")
+        assert r.returncode == 0, r.stderr[-3000:]
+    uri = f"sqlite:///{tmp_path}/mlruns/mlflow.db"
+    assert report_main(["--uri", uri, "--out", str(tmp_path / "rep"), "--no-mlflow"]) == 0
+    rows = {v["claim"]: v for v in json.loads((tmp_path / "rep" / "verdicts.json").read_text())}
+    for claim in ("baird_tdc_pbe_falls", "baird_tdc_ve_stays", "baird_gtd2_pbe_falls"):
+        assert rows[claim]["verdict"] in ("reproduced", "contradicted", "inconclusive")
+    assert rows["baird_etd_converges"]["verdict"] == "reproduced"
+    page = (tmp_path / "rep" / "index.html").read_text()
+    assert "alt='B5'" in page and (tmp_path / "rep" / "B5.png").stat().st_size > 10_000
