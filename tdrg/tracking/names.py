@@ -139,6 +139,15 @@ EVAL_METRICS = (
     "value_error",
     "pbe",
 )
+BAIRD_FINALS = (
+    "final_weight_norm",
+    "weight_growth",
+    "value_error_fall",
+    "final_pbe",
+    "pbe_fall",
+    "ve_over_pbe",
+)
+"""The single numbers only a Baird run logs (weights, value error, projected Bellman error)."""
 FINAL_METRICS = (
     "final_loss",
     "final_reward",
@@ -150,12 +159,7 @@ FINAL_METRICS = (
     "regime_VT_below",
     "goal_reached",
     "threshold",
-    "final_weight_norm",
-    "weight_growth",
-    "value_error_fall",
-    "final_pbe",
-    "pbe_fall",
-    "ve_over_pbe",
+    *BAIRD_FINALS,
     "slip_success_rate",
     "slip_success_optimal",
     "slip_success_gap",

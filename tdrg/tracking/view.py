@@ -13,6 +13,7 @@ import uuid
 from typing import Any
 
 from tdrg.tracking.names import (
+    BAIRD_FINALS,
     FINAL_METRICS,
     LEGACY_METRICS,
     TAG_REGIME,
@@ -30,14 +31,7 @@ PROBES = [
 
 
 OWN_FINALS = {
-    "baird": (
-        "final_weight_norm",
-        "weight_growth",
-        "value_error_fall",
-        "final_pbe",
-        "pbe_fall",
-        "ve_over_pbe",
-    ),
+    "baird": BAIRD_FINALS,
     "gridworld": tuple(k for k in FINAL_METRICS if k.startswith("slip_")),
     "cartpole": (),
     "mountaincar": (),
@@ -45,7 +39,7 @@ OWN_FINALS = {
 }
 """Single numbers only one env logs: hidden in that env's view alone (a tag holds 20000 chars)."""
 TAG_LIMIT = 20000
-"""MLflow's longest tag value."""
+"""MLflow's longest experiment tag value (mlflow.utils.validation)."""
 
 COLUMN_WIDTH = 84
 """Pixels per column: the comparison fits a laptop screen beside the run names."""
