@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from tdrg import catalog  # noqa: E402
 from tdrg.catalog import BEYOND_EXPERIMENTS  # noqa: E402
 from tdrg.report import figures  # noqa: E402
 from tdrg.report.groups import code_of  # noqa: E402
@@ -39,6 +40,35 @@ def experiment_runs(store: Store, name: str) -> pd.DataFrame:
     code = mine.apply(code_of, axis=1)
     latest = code[mine.sort_values("start_time", kind="stable").index[-1]]
     return mine[code == latest]
+
+
+def preset_runs(store: Store, name: str) -> pd.DataFrame:
+    """The runs of preset `name` alone: `experiment_runs`, and where a sweep holds several
+    presets (catalog.SWEPT_WITHIN: gridworld_slip at p = 0.1, 0.2, 0.3) only those whose
+    params are this preset's where the presets of that sweep differ (env.slip)."""
+    parent = next((p for p, kids in catalog.SWEPT_WITHIN.items() if name in kids), None)
+    family = parent or (name if name in catalog.SWEPT_WITHIN else None)
+    if family is None:
+        return experiment_runs(store, name)
+    runs = experiment_runs(store, family)
+    mine = _defining(name)
+    differ = {
+        k
+        for kid in catalog.SWEPT_WITHIN[family]
+        for k, v in _defining(kid).items()
+        if _defining(family).get(k) != v
+    }
+    keep = pd.Series(True, index=runs.index)
+    for k in sorted(differ):
+        keep &= _param(runs, k) == mine.get(k, "")
+    return runs[keep]
+
+
+def _defining(name: str) -> dict[str, str]:
+    """A preset's params at quick scale for its first method ({} if it has none)."""
+    p = catalog.preset(name) or {}
+    methods = p.get("methods") or [""]
+    return catalog.preset_params(name, "quick", methods[0]) or {}
 
 
 def _param(runs: pd.DataFrame, key: str, default: str = "") -> pd.Series:
@@ -319,7 +349,7 @@ def bellman_figure(store: Store, path: Path) -> str:
     fig, ax = plt.subplots(1, len(BELLMAN_EXPERIMENTS), figsize=(4 * len(BELLMAN_EXPERIMENTS), 3.6))
     shown = 0
     for a, name in zip(ax, BELLMAN_EXPERIMENTS, strict=True):
-        runs = experiment_runs(store, name)
+        runs = preset_runs(store, name)
         loss, err = _metric(runs, "final_loss"), _metric(runs, "vstar_distance_mdp")
         ok = np.isfinite(loss) & np.isfinite(err) & (loss > 0)
         if not ok.any():

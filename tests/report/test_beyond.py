@@ -68,6 +68,22 @@ def test_experiment_runs_keeps_the_latest_code_version_and_finished_runs() -> No
     assert got["run_id"].tolist() == ["b"]
 
 
+def test_a_swept_presets_runs_are_those_at_its_own_setting() -> None:
+    """gridworld_slip sweeps p over 0.1, 0.2, 0.3 in runs tagged gridworld_slip: each preset's
+    panel (B4) gets the runs at its own p, and a preset outside any sweep its tagged runs."""
+    tag, commit = column(TAG_EXPERIMENT), column(TAG_COMMIT)
+    rows = [
+        {"run_id": f"r{p}", "status": "FINISHED", tag: "gridworld_slip", commit: "c"}
+        | {"params.env.slip": p, "start_time": i}
+        for i, p in enumerate(["0.1", "0.2", "0.3"])
+    ]
+    rows.append({"run_id": "b", "status": "FINISHED", tag: "baird", commit: "c", "start_time": 9})
+    store = Store("x", runs_frame(rows))
+    assert beyond_figures.preset_runs(store, "gridworld_slip")["run_id"].tolist() == ["r0.1"]
+    assert beyond_figures.preset_runs(store, "gridworld_slip_p03")["run_id"].tolist() == ["r0.3"]
+    assert beyond_figures.preset_runs(store, "baird")["run_id"].tolist() == ["b"]
+
+
 def test_target_table_counts_per_env_method_and_period() -> None:
     runs = runs_frame(
         [
