@@ -42,8 +42,8 @@ def test_code_version_ignores_docstrings_comments_layout_and_other_modules(tmp_p
     edit(loss, '"""Gradient weights on', '"""Weights of the gradient on')  # a docstring
     edit(
         loss,
-        "    v_next = q_next.max(dim=-1).values",
-        "    v_next = q_next.max(dim=-1).values  # x",
+        "    boot = _weighted(v_next, weights.bootstrap)",
+        "    boot = _weighted(v_next, weights.bootstrap)  # x",
     )
     edit(loss, "from dataclasses import dataclass\n", "from dataclasses import dataclass\n\n\n")
     (root / "report" / "stats.py").write_text("x = 1\n")  # the report computes no run's numbers

@@ -144,7 +144,8 @@ def test_gradient_td_and_emphatic_presets_are_judged_and_drawn(tmp_path: Path) -
     """Both presets train (16 seeded inits each, the book's 1000 sweeps), every one of their
     claims gets a verdict, and B5 is drawn. Expected emphatic TD's key matrix is positive
     definite for any features (Sutton, Mahmood & White 2016), so from every init its value
-    error falls: 16 of 16, the all-or-none rule's reproduction."""
+    error falls: 16 of 16 meet the claim, never contradicted (16/16 is p = 0.028 alone, which
+    Holm over the page's tests may leave inconclusive)."""
     for name in ("baird_gradient_td", "baird_emphatic"):
         r = cli(tmp_path, "-m", f"+experiment={name}", "train.progress=false")
         assert r.returncode == 0, r.stderr[-3000:]
@@ -153,6 +154,7 @@ def test_gradient_td_and_emphatic_presets_are_judged_and_drawn(tmp_path: Path) -
     rows = {v["claim"]: v for v in json.loads((tmp_path / "rep" / "verdicts.json").read_text())}
     for claim in ("baird_tdc_pbe_falls", "baird_tdc_ve_stays", "baird_gtd2_pbe_falls"):
         assert rows[claim]["verdict"] in ("reproduced", "contradicted", "inconclusive")
-    assert rows["baird_etd_converges"]["verdict"] == "reproduced"
+    etd = rows["baird_etd_converges"]
+    assert etd["verdict"] in ("reproduced", "inconclusive") and "16/16 meet it" in etd["ours"]
     page = (tmp_path / "rep" / "index.html").read_text()
     assert "alt='B5'" in page and (tmp_path / "rep" / "B5.png").stat().st_size > 10_000
