@@ -50,12 +50,17 @@ SWEPT_WITHIN = {
 }
 """Presets whose config one setting of another preset's sweep is: `+experiment=gridworld_slip`
 sweeps env.slip over 0.1, 0.2, 0.3, and its runs at 0.2 / 0.3 are those presets' runs."""
+RUNNABLE = EXPERIMENTS + BEYOND_EXPERIMENTS + STUDIES
+"""Every preset `python -m tdrg.paper --only` and a study may name; with no `--only`, the
+paper's EXPERIMENTS alone run."""
 __all__ = [
     "SCALES",
     "EXPERIMENTS",
     "STUDIES",
     "BEYOND_EXPERIMENTS",
     "SWEPT_WITHIN",
+    "RUNNABLE",
+    "within",
     "manifest",
     "preset",
 ]
@@ -63,6 +68,14 @@ ENVS = ("gridworld", "cartpole", "mountaincar", "acrobot", "baird")
 SETTINGS = ("offline", "online")
 
 MANIFEST = Path(__file__).resolve().parent / "conf" / "presets.json"
+
+
+def within(experiments: list[str]) -> list[str]:
+    """The named presets and those swept within them (a study of `baird_target` also runs
+    `baird_target_c100`'s config, so that preset's claims judge its runs too)."""
+    return list(
+        dict.fromkeys([*experiments, *(w for e in experiments for w in SWEPT_WITHIN.get(e, ()))])
+    )
 
 
 @functools.cache

@@ -20,7 +20,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from tdrg.catalog import EXPERIMENTS
+from tdrg.catalog import EXPERIMENTS, RUNNABLE
 
 
 @dataclass(frozen=True)
@@ -160,7 +160,12 @@ def _parser() -> argparse.ArgumentParser:
     from tdrg.config import SCALES
 
     ap.add_argument("--scale", default="quick", choices=SCALES)
-    ap.add_argument("--only", default="", help="a comma-separated subset (run in paper order)")
+    ap.add_argument(
+        "--only",
+        default="",
+        help="a comma-separated subset, run in the catalog's order; a preset beyond the paper "
+        "(baird_target, gridworld_slip, …) runs only when named here",
+    )
     ap.add_argument("--estimate", action="store_true", help="print the cost estimate and stop")
     ap.add_argument(
         "--manifest",
@@ -211,10 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     only = [n for n in args.only.split(",") if n]
-    unknown = sorted(set(only) - set(EXPERIMENTS))
+    unknown = sorted(set(only) - set(RUNNABLE))
     if unknown:
-        return _error(f"unknown experiment {unknown[0]!r}; choose from {', '.join(EXPERIMENTS)}")
-    names = [n for n in EXPERIMENTS if not only or n in only]
+        return _error(f"unknown experiment {unknown[0]!r}; choose from {', '.join(RUNNABLE)}")
+    names = [n for n in RUNNABLE if n in only] if only else list(EXPERIMENTS)
     plans, why = _plans(names, args.scale, args.overrides, bool(only))
     if why:
         return _error(why)

@@ -995,7 +995,7 @@ claims:
   - id: slip_rg_ds_near_td_p01
     experiment: gridworld_slip
     figure: B3
-    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.1 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: RG on the dataset's drawn model (every pair of draws, j = k included: the exact Bellman-error gradient of that model, not Baird's independent-pair estimator) stays near TD: at slip 0.1 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
     kind: paired
     metric: vstar_distance_mdp
     a: td
@@ -1025,7 +1025,7 @@ claims:
   - id: slip_rg_ds_near_td_p02
     experiment: gridworld_slip_p02
     figure: B3
-    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.2 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: RG on the dataset's drawn model (every pair of draws, j = k included: the exact Bellman-error gradient of that model, not Baird's independent-pair estimator) stays near TD: at slip 0.2 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
     kind: paired
     metric: vstar_distance_mdp
     a: td
@@ -1055,7 +1055,7 @@ claims:
   - id: slip_rg_ds_near_td_p03
     experiment: gridworld_slip_p03
     figure: B3
-    text: "Baird 1995; Sutton & Barto 2018 §11.5: with double sampling RG's gradient is unbiased for the Bellman error: at slip 0.3 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
+    text: "Baird 1995; Sutton & Barto 2018 §11.5: RG on the dataset's drawn model (every pair of draws, j = k included: the exact Bellman-error gradient of that model, not Baird's independent-pair estimator) stays near TD: at slip 0.3 its distance to V* stays near TD's (not more than 0.05 above it, pair by pair)"
     kind: paired
     metric: vstar_distance_mdp
     a: td

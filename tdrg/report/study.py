@@ -40,7 +40,7 @@ def build_plan(
     unknown = [e for e in experiments if catalog.preset(e) is None]
     if unknown:
         raise ReportError(
-            f"unknown experiment {unknown[0]!r} (known: {', '.join(catalog.EXPERIMENTS)})"
+            f"unknown experiment {unknown[0]!r} (known: {', '.join(catalog.RUNNABLE)})"
         )
     runs = []
     for e in experiments:
@@ -57,8 +57,11 @@ def build_plan(
                 "seeds": [seed_base, seed_base + t - 1],
             }
         )
-    judged = [c for c in claims_mod.load() if c.experiment in experiments]
+    judged = [c for c in claims_mod.load() if c.experiment in catalog.within(experiments)]
     planned = {r["experiment"]: r["trials"] for r in runs}
+    for parent in experiments:  # a preset swept within a planned one has its trials
+        for child in catalog.SWEPT_WITHIN.get(parent, ()):
+            planned.setdefault(child, planned[parent])
     tests = 2 * sum(1 for c in judged if c.kind != "conjunction")  # the study's Holm family
     rows = []
     for c in judged:

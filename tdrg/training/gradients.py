@@ -179,7 +179,7 @@ def emphatic_loss(
     """Expected one-step emphatic TD (Sutton, Mahmood & White 2016): semi-gradient TD with
     each row weighted by its emphasis M (N,), so it steps θ += 2·lr·E[M δ φ]; the value is
     the true mean squared residual."""
-    delta = q_sa - rewards - gamma * _boot(q_next, bootstrap_mask).detach()
-    weighted = (emphasis * delta.square()).mean(dim=-1)
-    true = (q_sa - rewards - gamma * _boot(q_next, bootstrap_mask)).square().mean(dim=-1)
+    boot = _boot(q_next, bootstrap_mask)
+    weighted = (emphasis * (q_sa - rewards - gamma * boot.detach()).square()).mean(dim=-1)
+    true = (q_sa - rewards - gamma * boot).square().mean(dim=-1)
     return weighted + (true - weighted).detach()

@@ -190,3 +190,26 @@ def test_a_follow_up_study_declares_its_own_trials(tmp_path: Path, capsys) -> No
     assert e["trials"] == 30 and e["seeds"] == [7000, 7029]
     assert report([*args, "td_vs_rg_gridworld", "--seed-base", "8000", "--trials", "0"]) == 1
     assert "--trials must be at least 1" in capsys.readouterr().err
+
+
+def test_a_study_of_a_preset_beyond_the_paper_plans_the_presets_swept_within_it() -> None:
+    """`--only baird_target` plans baird_target_c100's claims too (its runs are one setting of
+    the sweep), at the sweep's trials; a preset no catalog lists is refused by name."""
+    plan = study.build_plan("b1", "quick", ["baird_target"], 700)
+    ids = {c["id"] for c in plan["claims"]}
+    mine = {c.id for c in claims.load() if c.experiment in ("baird_target", "baird_target_c100")}
+    assert ids == mine and "baird_target_c100_converges" in ids
+    (run,) = plan["experiments"]
+    assert run["experiment"] == "baird_target" and run["seeds"] == [700, 700 + run["trials"] - 1]
+    with pytest.raises(ReportError, match="unknown experiment 'baird_nope'.*gridworld_slip"):
+        study.build_plan("b2", "quick", ["baird_nope"], 700)
+
+
+def test_the_paper_command_runs_a_preset_beyond_the_paper_only_when_named(capsys) -> None:
+    from tdrg.paper import main as paper_main
+
+    assert paper_main(["--only", "baird_gradient_td", "--scale", "quick", "--estimate"]) == 0
+    out = capsys.readouterr().out
+    assert "baird_gradient_td" in out and "td_vs_rg_gridworld" not in out
+    assert paper_main(["--only", "baird_nope", "--estimate"]) == 2
+    assert "unknown experiment 'baird_nope'" in capsys.readouterr().err
