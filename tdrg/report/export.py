@@ -4,9 +4,11 @@ results as data, small enough to commit: its plan, its verdicts, and one row per
 `runs.csv` holds each run's identity (run id, run key, code version, config hash, seed, method,
 init fingerprint, status), every per-run quantity the claims read (tdrg/report/quantities.py:
 the final metrics, trends, the reward at each noise scale, the Grid World values) and its
-greedy reward at every evaluation (`eval_reward`, `step:value` pairs), so a referee can re-judge
-the study without the store or retraining. `verdicts.json` is the report's rows for the study
-(judged by its plan's claims); `plan.json` the plan as declared.
+greedy reward at every evaluation (`eval_reward`, `step:value` pairs), and where the report put
+it (`group`, `group_label`, `experiments`, `counted`), so a referee can re-judge the study
+without the store or retraining: `python -m tdrg.report.rejudge DIR` (tdrg/report/rejudge.py).
+`verdicts.json` is the report's rows for the study (judged by its plan's claims); `plan.json`
+the plan as declared. Numbers are written at full precision: a re-judgement is exact.
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from tdrg.report.query import ReportError
 from tdrg.tracking.names import (
     TAG_CODE_VERSION,
     TAG_CONFIG_HASH,
+    TAG_INIT_RUN,
+    TAG_REASON,
     TAG_RUN_KEY,
     TAG_STUDY,
     column,
@@ -41,8 +45,13 @@ IDENTITY = {
     "params.seed": "seed",
     "params.method.name": "method",
     "params.init_fingerprint": "init_fingerprint",
+    column(TAG_REASON): "status_reason",
+    column(TAG_INIT_RUN): "init_run",
 }
 """Store columns of a run's identity and their names in runs.csv."""
+PLACE = ("group", "group_label", "experiments", "counted")
+"""Where the report put each run: its group's key and label, the experiments the group was
+matched to (`;`-joined), and 1 if it counts in the group's statistics (0: left out, e.g. KILLED)."""
 
 
 def eval_history(store: query.Store, run_id: str) -> str:
@@ -51,12 +60,29 @@ def eval_history(store: query.Store, run_id: str) -> str:
     return " ".join(f"{int(s)}:{v:.6g}" for s, v in zip(steps, values, strict=True))
 
 
-def run_table(store: query.Store, runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per run: identity, every claim quantity, the evaluation history."""
+def placement(grs: list[groups_mod.Group]) -> dict[str, tuple[str, str, str, int]]:
+    """run_id -> (group key, group label, experiments, counted) over the groups' runs."""
+    out = {}
+    for g in grs:
+        where = (g.key, g.label, ";".join(g.experiments))
+        left_out = g.excluded if g.excluded is not None else pd.DataFrame(columns=["run_id"])
+        out.update({rid: (*where, 0) for rid in left_out["run_id"]})
+        out.update({rid: (*where, 1) for rid in g.runs["run_id"]})
+    return out
+
+
+def run_table(
+    store: query.Store, runs: pd.DataFrame, grs: list[groups_mod.Group] | None = None
+) -> pd.DataFrame:
+    """One row per run: identity, where the report put it, every claim quantity, the
+    evaluation history."""
     have = [c for c in IDENTITY if c in runs]
     ident = runs[have].rename(columns=IDENTITY).reset_index(drop=True)
+    at = placement(grs or [])
+    none = ("", "", "", 0)
+    place = pd.DataFrame([at.get(r, none) for r in runs["run_id"]], columns=list(PLACE))
     q = quantities.per_run(store, runs).drop(columns="run_id").reset_index(drop=True)
-    table = pd.concat([ident, q], axis=1)
+    table = pd.concat([ident, place, q], axis=1)
     table["eval_reward"] = [eval_history(store, r) for r in runs["run_id"]]
     return table.sort_values(["method", "seed"], key=lambda s: s.astype(str)).reset_index(drop=True)
 
@@ -73,8 +99,8 @@ def export(uri: str, study: str, out: Path) -> dict[str, int]:
     out.mkdir(parents=True, exist_ok=True)
     (out / "plan.json").write_text(json.dumps(store.plans[study], indent=1) + "\n")
     (out / "verdicts.json").write_text(json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
-    table = run_table(store, mine)
-    table.to_csv(out / "runs.csv", index=False, float_format="%.6g")
+    table = run_table(store, mine, grs)
+    table.to_csv(out / "runs.csv", index=False)
     return {"runs": len(table), "finished": int((table["status"] == "FINISHED").sum())}
 
 

@@ -703,7 +703,7 @@ def all_verdicts(
     out = [v for c in claim_list if c.kind != "conjunction" for v in _judged(c, free, qs, store)]
     for g in grs:
         if plan := _plan(store, g):
-            out += _study_rows(plan, g, qs[g.key], store, cal)
+            out += study_rows(plan, g, qs[g.key], store, cal)
     fam = apply_holm(out)
     _mark_replications(out, store.plans)
     for v in out:
@@ -738,7 +738,7 @@ def _plan(store: Store, g: groups_mod.Group) -> dict | None:
     return store.plans.get(g.fields.get("study", "")) if g.fields.get("study") else None
 
 
-def _study_rows(
+def study_rows(
     plan: dict, g: groups_mod.Group, q: pd.DataFrame, store: Store, cal: dict
 ) -> list[Verdict]:
     """The study group's rows, one per claim its plan stored for the group's experiments,

@@ -155,6 +155,7 @@ def test_a_study_is_judged_by_its_plans_claims_and_leads_the_page(tmp_path: Path
     (row,) = csv.DictReader((tmp_path / "res" / "runs.csv").open())
     assert row["method"] == "td" and row["code_version"] == identity.code_version()
     assert row["run_key"] and row["init_fingerprint"] and row["final_loss"]
+    assert row["group"] == g.key and row["counted"] == "1"  # where the report put it
     assert row["eval_reward"] == "" or ":" in row["eval_reward"]
     assert json.loads((tmp_path / "res" / "plan.json").read_text())["study"] == "gw1"
     assert export.main(["--uri", uri, "--study", "nope", "--out", str(tmp_path / "x")]) == 1
