@@ -15,6 +15,7 @@ from tdrg.paper import plan
 from tdrg.report import claims
 from tdrg.run.job import run
 from tdrg.train import CONF_DIR
+from tests import forkrun
 from tests.test_train_cli import cli, runs_in
 
 register()
@@ -215,14 +216,12 @@ def test_rg_then_td_continues_from_the_rg_models_through_the_loss_spike(tmp_path
 
 @pytest.mark.slow
 def test_paper_runner_skips_finished_experiments(tmp_path: Path) -> None:
-    import subprocess
-    import sys
 
-    args = [sys.executable, "-m", "tdrg.paper", "--only", "bsg_gridworld", *TINY]
-    first = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    args = ["--only", "bsg_gridworld", *TINY]
+    first = forkrun.run("tdrg.paper", args, tmp_path)
     assert first.returncode == 0, first.stderr[-3000:]
     assert "[1/1] bsg_gridworld: 1 runs (1 jobs x 1 trials, seeds 0-0): done" in first.stdout
-    again = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    again = forkrun.run("tdrg.paper", args, tmp_path)
     assert again.returncode == 0 and "already FINISHED" in again.stdout
     assert len(runs_in(tmp_path)) == 1
 

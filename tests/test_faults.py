@@ -29,6 +29,7 @@ from typing import Any
 import pytest
 
 from tdrg.run import checkpoint
+from tests import forkrun
 from tests.test_train_cli import TINY, cli, runs_in
 
 DB = Path("mlruns/mlflow.db")
@@ -233,14 +234,9 @@ SHORT = [  # trains for some seconds, with a checkpoint every 200 steps
 
 
 def start(cwd: Path, *args: str) -> subprocess.Popen[str]:
-    return subprocess.Popen(
-        [sys.executable, "-m", "tdrg.train", *args],
-        cwd=cwd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,  # its own process group: what a terminal's Ctrl-C reaches
-    )
+    """`python -m tdrg.train ARGS` started in `cwd`, in a process group of its own (what a
+    terminal's Ctrl-C reaches); a process of its own (tests/forkrun.py)."""
+    return forkrun.popen("tdrg.train", list(args), cwd, start_new_session=True)  # type: ignore[return-value]
 
 
 def checkpoints(n: int) -> Callable[[Path, subprocess.Popen[str]], None]:
@@ -536,13 +532,7 @@ def every_point_once_after_replay(cwd: Path) -> None:
     assert "tdrg.status_reason" not in run.data.tags  # the kill's reason is no longer true
     assert got == want
     for where in _spool_dirs(cwd):
-        out = subprocess.run(
-            [sys.executable, "-m", "tdrg.tracking", "replay", str(where), "--force"],
-            cwd=cwd,
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
+        out = forkrun.run("tdrg.tracking", ["replay", str(where), "--force"], cwd, timeout=300)
         assert out.returncode == 0, out.stderr[-2000:]
         assert "0 metric points sent" in out.stdout, out.stdout
     after = [r for r in _server_runs(uri) if r.info.run_id == run.info.run_id]
@@ -1213,18 +1203,7 @@ def test_two_sweeps_started_together_get_their_own_folders(tmp_path: Path) -> No
     """Same second, same default sweep dir pattern: no job folder is shared or overwritten,
     and every run's `tdrg.output_dir` holds that run's own config and log."""
     args = ["-m", "hydra/launcher=basic", "method=td,rg", *TINY]
-    env = dict(os.environ)
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-m", "tdrg.train", *args, f"seed={s}"],
-            cwd=tmp_path,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            env=env,
-        )
-        for s in (0, 1)
-    ]
+    procs = [forkrun.popen("tdrg.train", [*args, f"seed={s}"], tmp_path) for s in (0, 1)]
     outs = [p.communicate(timeout=600) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [e[-2000:] for _, e in outs]
     sweeps = sorted((tmp_path / "multirun").iterdir())

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -15,6 +14,7 @@ from mlflow.tracking import MlflowClient
 
 from tdrg.tracking.liveness import HEARTBEAT_ENV
 from tdrg.tracking.names import TAG_HOST, TAG_MACHINE
+from tests import forkrun
 from tests.test_faults import SHORT, checkpoints, start
 from tests.test_train_cli import runs_in
 
@@ -79,13 +79,7 @@ def test_workers_of_a_killed_sweep_stop_and_the_rerun_resumes_them(tmp_path: Pat
     gone, alive = psutil.wait_procs(workers, timeout=90)
     assert not alive, "orphaned workers went on training"
     assert sorted(r.info.status for r in runs_in(tmp_path)) == ["KILLED", "KILLED"]
-    again = subprocess.run(
-        [sys.executable, "-m", "tdrg.train", "-m", "method=td,rg", *SHORT],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    again = forkrun.run("tdrg.train", ["-m", "method=td,rg", *SHORT], tmp_path)
     assert again.returncode == 0, again.stderr[-2000:]
     runs = runs_in(tmp_path)
     assert sorted(r.info.status for r in runs) == ["FINISHED", "FINISHED"]  # no third run
@@ -109,9 +103,7 @@ def test_a_run_of_another_machine_is_judged_by_its_heartbeat_not_its_clock(
     client = client_of(tmp_path)
     client.set_tag(run.info.run_id, TAG_HOST, "elsewhere")
     client.set_tag(run.info.run_id, TAG_MACHINE, "0000/pid:[1]")
-    reader = subprocess.run(
-        [sys.executable, "-m", "tdrg.summary"], cwd=tmp_path, capture_output=True, text=True
-    )
+    reader = forkrun.run("tdrg.summary", [], tmp_path)
     assert reader.returncode == 0 and client.get_run(run.info.run_id).info.status == "RUNNING"
     second = start(tmp_path, *args)
     rc, text = finish(second)

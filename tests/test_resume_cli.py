@@ -8,7 +8,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import psutil
 import pytest
 from mlflow.tracking import MlflowClient
 
+from tests import forkrun
 from tests.test_faults import SHORT, start
 from tests.test_train_cli import cli, runs_in
 
@@ -67,9 +67,7 @@ def test_sigkill_then_rerun_resumes_the_same_run_to_the_same_numbers(tmp_path: P
     (left,) = runs_in(dir_)
     assert left.info.status == "RUNNING"  # what a SIGKILL leaves; the next command finds it
 
-    summary = subprocess.run(
-        [sys.executable, "-m", "tdrg.summary"], cwd=dir_, capture_output=True, text=True
-    )
+    summary = forkrun.run("tdrg.summary", [], dir_)
     assert summary.returncode == 0 and " KILLED " in summary.stdout, summary.stdout
     killed = client_of(dir_).get_run(left.info.run_id)
     assert killed.info.status == "KILLED"

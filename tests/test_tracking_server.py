@@ -12,7 +12,6 @@ import os
 import re
 import socket
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -27,6 +26,7 @@ from tdrg import tracking
 from tdrg.tracking import replay, spool
 from tdrg.tracking.serve import MlflowServer, free_port
 from tdrg.tracking.store_setup import prepare_sqlite
+from tests import forkrun
 from tests.test_train_cli import cli
 
 KNOBS = [
@@ -263,13 +263,7 @@ def _points(client: MlflowClient, run_id: str) -> dict[str, list[tuple[int, floa
 
 
 def _replay(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tdrg.tracking", "replay", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    return forkrun.run("tdrg.tracking", ["replay", *args], cwd, timeout=300)
 
 
 @pytest.mark.slow
@@ -280,13 +274,7 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
     job = tmp_path / "job"
     job.mkdir()
     args = [*JOB, f"tracking.uri={server.uri}", "tracking.retry_seconds=5"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "tdrg.train", *args],
-        cwd=job,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = forkrun.popen("tdrg.train", args, job)
     client = MlflowClient(server.uri)
     run_id, deadline = None, time.monotonic() + 240
     while time.monotonic() < deadline and proc.poll() is None:  # the run has its first batch
@@ -342,13 +330,7 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
     # A reference: the same config against the healthy server logs exactly these points.
     ref_job = tmp_path / "ref"
     ref_job.mkdir()
-    ref = subprocess.run(
-        [sys.executable, "-m", "tdrg.train", *args, "tracking.experiment=reference"],
-        cwd=ref_job,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    ref = cli(ref_job, *args, "tracking.experiment=reference")
     assert ref.returncode == 0, ref.stderr[-3000:]
     (ref_run,) = client.search_runs([client.get_experiment_by_name("reference").experiment_id])
     reference = _points(client, ref_run.info.run_id)

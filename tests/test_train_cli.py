@@ -10,17 +10,14 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
+from tests import forkrun
+
 TINY = ["train.steps=20", "train.hidden=[8,8]", "train.log_every=5", "train.progress=false"]
 
 
 def cli(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tdrg.train", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    """`python -m tdrg.train ARGS` in `cwd`, a process of its own (tests/forkrun.py)."""
+    return forkrun.run("tdrg.train", list(args), cwd, timeout=600)
 
 
 def runs_in(cwd: Path, parents: bool = False) -> list:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,13 +16,12 @@ from tdrg.report import claims, study
 from tdrg.report.__main__ import main as report
 from tdrg.report.query import ReportError
 from tdrg.tracking import open_store, studies
+from tests import forkrun
 from tests.test_train_cli import TINY, cli, runs_in
 
 
 def paper(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "tdrg.paper", *args], cwd=cwd, capture_output=True, text=True
-    )
+    return forkrun.run("tdrg.paper", list(args), cwd)
 
 
 def declare(uri: str, name: str, base: int) -> int:

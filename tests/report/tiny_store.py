@@ -5,9 +5,12 @@
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
+
+if __package__ in (None, ""):  # run as a script: the repository root, for `tests`
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+from tests import forkrun  # noqa: E402
 
 COMMON = [
     "train.steps=40",
@@ -37,9 +40,6 @@ def build(
     uri = f"sqlite:///{root / 'mlflow.db'}"
     for name, extra in experiments.items():
         cmd = [
-            sys.executable,
-            "-m",
-            "tdrg.train",
             "-m",
             f"+experiment={name}",
             *COMMON,
@@ -48,9 +48,9 @@ def build(
             f"tracking.artifact_root={root / 'artifacts'}",
             f"hydra.sweep.dir={(sweep_dir or root / 'multirun') / name}",
         ]
-        done = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
+        done = forkrun.run("tdrg.train", cmd, root)
         if done.returncode:
-            raise RuntimeError(f"{' '.join(cmd)} failed:\n{done.stderr[-3000:]}")
+            raise RuntimeError(f"tdrg.train {' '.join(cmd)} failed:\n{done.stderr[-3000:]}")
     return uri
 
 
