@@ -90,11 +90,15 @@ confirm-quick: $(STAMP)  ## every paper experiment at quick scale as a declared 
 	  checkpoint.dir=$(STUDY_DIR)/checkpoints-$(QC_STUDY) $(PAPER_ARGS)
 
 BEYOND := baird baird_residual baird_mlp baird_gradient_td baird_emphatic baird_target target_network gridworld_slip
+BEYOND_GW_TRIALS := 4
 beyond-quick: $(STAMP)  ## the experiments beyond the paper at quick scale into mlruns/ (docs/experiments.md)
 	@for e in $(BEYOND); do \
 	  echo "== +experiment=$$e"; \
 	  $(BIN)/python -m tdrg.train -m +experiment=$$e scale=quick train.progress=false $(BEYOND_ARGS) || exit 1; \
 	done
+	@echo "== +experiment=td_vs_rg_gridworld, its first $(BEYOND_GW_TRIALS) seeds (B4's deterministic panel; make paper-quick trains the rest)"
+	$(BIN)/python -m tdrg.train -m +experiment=td_vs_rg_gridworld scale=quick \
+	  experiment.trials.quick=$(BEYOND_GW_TRIALS) train.progress=false $(BEYOND_ARGS)
 
 paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its cost estimate first)
 	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)

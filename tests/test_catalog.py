@@ -29,3 +29,22 @@ def test_every_preset_is_in_the_manifest_with_its_methods_and_scales() -> None:
     assert catalog.preset_params("td_vs_rg_cartpole", "mid", "td")["train.steps"] == "20000"
     assert catalog.preset_params("td_vs_rg_gridworld", "mid", "td") is None  # no mid preset
     assert catalog.base_params("cartpole", "online", "quick")["setting.name"] == "online"
+
+
+def test_make_beyond_quick_trains_every_experiment_a_beyond_claim_reads() -> None:
+    """Every claim beyond the paper (figure B...) reads runs that `make beyond-quick` trains:
+    a preset of its BEYOND list, one swept within one, or the Grid World seeds it ends with."""
+    from pathlib import Path
+
+    from tdrg.report import claims
+
+    make = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
+    (line,) = [ln for ln in make.splitlines() if ln.startswith("BEYOND :=")]
+    trained = set(line.split(":=")[1].split())
+    trained |= {w for e in trained for w in catalog.SWEPT_WITHIN.get(e, ())}
+    assert "+experiment=td_vs_rg_gridworld scale=quick" in make.split("beyond-quick:")[1]
+    trained.add("td_vs_rg_gridworld")
+    beyond = [c for c in claims.load() if c.figure.startswith("B")]
+    assert len(beyond) > 20
+    assert {c.experiment for c in beyond} <= trained
+    assert trained - {"td_vs_rg_gridworld"} <= set(catalog.BEYOND_EXPERIMENTS)

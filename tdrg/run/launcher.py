@@ -3,8 +3,9 @@ joblib launcher, where one dead worker is not the whole sweep's end.
 
 joblib's loky pool treats a worker killed from outside (the OOM killer's SIGKILL) as a broken
 pool: it kills every other worker, healthy ones mid-run without a checkpoint, and drops the
-jobs not started. Here `n_jobs` spawned workers take the jobs one after another (each worker
-pays the imports and the store's opening once, not once per job). When one dies, its job's
+jobs not started. Here `n_jobs` workers take the jobs one after another, each forked from a
+fork server that imported torch and MLflow once (each pays the store's opening once, not once
+per job). When one dies, its job's
 runs are marked KILLED with the reason, a replacement is spawned for the jobs still to come,
 the other workers go on, and the sweep then ends with one line that counts the dead
 (`WorkerDied`); the same command resumes.
@@ -33,10 +34,26 @@ from tdrg.run.shutdown import mark_worker_runs
 log = logging.getLogger(__name__)
 
 
+def _leave_fork_server() -> None:
+    """Let go of the fork server's "alive" pipe, which a forked worker inherits (CPython keeps
+    it in a private attribute of multiprocessing.forkserver): the server then ends with the
+    sweep's parent, the worker is reparented, and signals.requested() sees its parent gone."""
+    import multiprocessing.forkserver as fs
+
+    server = getattr(fs, "_forkserver", None)
+    fd = getattr(server, "_forkserver_alive_fd", None)
+    if fd is not None:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+        server._forkserver_alive_fd = None  # type: ignore[union-attr]
+
+
 def _serve(conn: Connection) -> None:
     """A worker: run each job sent down `conn` and send its JobReturn back, until an empty
     message or the sweep's parent is gone (the pipe closed)."""
     import cloudpickle  # joblib's loky pickles jobs with it too (an MLflow dependency)
+
+    _leave_fork_server()
 
     while True:
         try:
@@ -61,7 +78,7 @@ class _Worker:
 def launch(
     launcher: Any, job_overrides: Sequence[Sequence[str]], initial_job_idx: int
 ) -> Sequence[JobReturn]:
-    """Hydra's joblib launch, one spawned process per job (`n_jobs` at a time)."""
+    """Hydra's joblib launch: `n_jobs` worker processes take the jobs in turn."""
     import cloudpickle  # joblib's loky pickles jobs with it too (an MLflow dependency)
 
     setup_globals()
@@ -70,6 +87,11 @@ def launch(
     n_jobs = int(launcher.joblib.get("n_jobs") or -1)
     n_jobs = (os.cpu_count() or 1) if n_jobs < 1 else n_jobs
     log.info("Launching %d jobs on %d worker processes", len(job_overrides), n_jobs)
+    mp = worker_context()
+    if mp.get_start_method() == "forkserver":
+        import multiprocessing.forkserver
+
+        multiprocessing.forkserver.ensure_running()  # its imports overlap the preflight
     state = Singleton.get_state()
     ctx, cfg, fn = launcher.hydra_context, launcher.config, launcher.task_function
     todo = [
@@ -79,7 +101,7 @@ def launch(
     for idx, overrides, _ in todo:
         log.info("\t#%d : %s", idx, " ".join(filter_overrides(overrides)))
     preflight(ctx.config_loader, cfg, job_overrides)
-    returns = _run_all(todo, n_jobs)
+    returns = _run_all(todo, n_jobs, mp)
     _explain_deaths(returns, len(todo))
     return [returns[idx] for idx, _, _ in todo]
 
@@ -131,11 +153,28 @@ def preflight(loader: Any, cfg: Any, job_overrides: Sequence[Sequence[str]]) -> 
         HydraConfig.instance().cfg = here
 
 
-def _run_all(todo: list[tuple[int, Sequence[str], bytes]], n_jobs: int) -> dict[int, JobReturn]:
-    """The jobs on at most `n_jobs` spawned workers, each taking the next job when it is done;
+PRELOAD = ("torch", "torch._dynamo", "torch.optim", "mlflow", "mlflow.pytorch", "hydra", "pandas")
+"""What the sweep's fork server imports once, so that each worker it forks starts in a fraction
+of a second instead of paying these imports (about 6 s here, docs/performance.md) itself."""
+
+
+def worker_context() -> Any:
+    """Workers forked from a fork server that has imported PRELOAD (it starts with the first
+    worker and ends with the sweep); a fresh interpreter each where there is no fork server.
+    Each worker is still a process of its own: a dead one is replaced, the others go on."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(list(PRELOAD))
+    return ctx
+
+
+def _run_all(
+    todo: list[tuple[int, Sequence[str], bytes]], n_jobs: int, ctx: Any
+) -> dict[int, JobReturn]:
+    """The jobs on at most `n_jobs` workers of `ctx`, each taking the next job when it is done;
     a job whose worker died without an answer gets a FAILED return holding `WorkerDied`
     (message filled in later), and a new worker takes the jobs that dead one would have."""
-    ctx = multiprocessing.get_context("spawn")
     pending, idle, busy, out = list(todo), [], [], {}
 
     def spawn() -> _Worker:
