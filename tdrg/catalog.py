@@ -92,6 +92,18 @@ def preset(name: str) -> dict[str, Any] | None:
     return manifest().get("presets", {}).get(name)
 
 
+def runs_per_trial(name: str) -> int:
+    """How many runs one trial of preset `name` makes: a run per method and per combination of
+    the values it sweeps beside them (0: unknown preset)."""
+    p = preset(name)
+    if p is None:
+        return 0
+    n = len(p["methods"])
+    for values in p.get("sweep", {}).values():
+        n *= len(values)
+    return n
+
+
 def preset_params(name: str, scale: str, method: str) -> dict[str, str] | None:
     """The params a run of preset `name` at `scale` with `method` logs (None: it has none)."""
     p = preset(name)

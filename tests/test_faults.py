@@ -231,6 +231,10 @@ SHORT = [  # trains for some seconds, with a checkpoint every 200 steps
     "checkpoint.every=200",
     "checkpoint.dir=ck",
 ]
+SWEPT = ["train.steps=12000" if a.startswith("train.steps=") else a for a in SHORT]
+"""A 2-job sweep's args. SHORT trains in about 3 s, so one job could end (or be in its final
+evaluation, past the last stop check) before the other's first checkpoint; these take about
+three times as long, so both are mid-run when a fault strikes at `checkpoints(2)`."""
 
 
 def start(cwd: Path, *args: str) -> subprocess.Popen[str]:
@@ -329,7 +333,7 @@ def dead_worker_resumed(cwd: Path) -> None:
 
 
 def rerun_resumes_the_td_run(cwd: Path) -> None:
-    out = cli(cwd, "-m", "method=td,rg", *SHORT)
+    out = cli(cwd, "-m", "method=td,rg", *SWEPT)
     assert out.returncode == 0, out.stderr[-2000:]
     assert len(runs_in(cwd)) == 2
     runs = {r.data.params["method.name"]: r for r in runs_in(cwd)}
@@ -352,7 +356,7 @@ def td_worker_killed(
     """A row: a TD/RG sweep whose TD job's worker is SIGKILLed once `wait` returns."""
     return Fault(
         name,
-        ["-m", "method=td,rg", *extra, *SHORT],
+        ["-m", "method=td,rg", *extra, *SWEPT],
         during=then(wait, kill_td_worker),
         rc=1,
         line=TD_WORKER_DIED,
@@ -850,7 +854,7 @@ FAULTS = [
     ),
     Fault(
         "SIGTERM to a sweep's parent",
-        ["-m", "method=td,rg", *SHORT],
+        ["-m", "method=td,rg", *SWEPT],
         during=then(checkpoints(2), send(signal.SIGTERM)),
         rc=128 + signal.SIGTERM,
         prefix="tdrg: stopped by SIGTERM",
@@ -948,7 +952,7 @@ FAULTS = [
     ),
     Fault(
         "Ctrl-C (SIGINT) to a sweep's whole process group, and again 2.5 s later",
-        ["-m", "method=td,rg", *SHORT],
+        ["-m", "method=td,rg", *SWEPT],
         during=then(checkpoints(2), send_group_twice(signal.SIGINT, 2.5)),
         rc=128 + signal.SIGINT,
         prefix="tdrg: stopped by SIGINT",
@@ -973,7 +977,7 @@ FAULTS = [
     ),
     Fault(
         "SIGTERM to one worker of a 2-job sweep: its run KILLED, said truly",
-        ["-m", "method=td,rg", *SHORT],
+        ["-m", "method=td,rg", *SWEPT],
         during=then(checkpoints(2), term_td_worker),
         rc=1,
         line=r"job #0's worker was stopped by SIGTERM; its runs td-s\S+ are marked KILLED "

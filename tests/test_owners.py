@@ -15,7 +15,7 @@ from mlflow.tracking import MlflowClient
 from tdrg.tracking.liveness import HEARTBEAT_ENV
 from tdrg.tracking.names import TAG_HOST, TAG_MACHINE
 from tests import forkrun
-from tests.test_faults import SHORT, checkpoints, start
+from tests.test_faults import SHORT, SWEPT, checkpoints, start
 from tests.test_train_cli import runs_in
 
 BUSY = "tdrg: error: td-s0 is being trained by pid "
@@ -71,7 +71,7 @@ def test_two_reruns_of_a_killed_job_resume_it_once(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_workers_of_a_killed_sweep_stop_and_the_rerun_resumes_them(tmp_path: Path) -> None:
-    proc = start(tmp_path, "-m", "method=td,rg", *SHORT)
+    proc = start(tmp_path, "-m", "method=td,rg", *SWEPT)
     checkpoints(2)(tmp_path, proc)
     workers = psutil.Process(proc.pid).children(recursive=True)
     proc.send_signal(signal.SIGKILL)  # the sweep's parent only, as an OOM kill would
@@ -79,13 +79,13 @@ def test_workers_of_a_killed_sweep_stop_and_the_rerun_resumes_them(tmp_path: Pat
     gone, alive = psutil.wait_procs(workers, timeout=90)
     assert not alive, "orphaned workers went on training"
     assert sorted(r.info.status for r in runs_in(tmp_path)) == ["KILLED", "KILLED"]
-    again = forkrun.run("tdrg.train", ["-m", "method=td,rg", *SHORT], tmp_path)
+    again = forkrun.run("tdrg.train", ["-m", "method=td,rg", *SWEPT], tmp_path)
     assert again.returncode == 0, again.stderr[-2000:]
     runs = runs_in(tmp_path)
     assert sorted(r.info.status for r in runs) == ["FINISHED", "FINISHED"]  # no third run
     for r in runs:
         steps = loss_steps(tmp_path, r.info.run_id)
-        assert len(steps) == len(set(steps)) == POINTS
+        assert len(steps) == len(set(steps)) == 12000 // 10 + 1  # SWEPT's points
 
 
 @pytest.mark.slow

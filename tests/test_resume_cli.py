@@ -16,7 +16,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from tests import forkrun
-from tests.test_faults import SHORT, start
+from tests.test_faults import SHORT, SWEPT, start
 from tests.test_train_cli import cli, runs_in
 
 
@@ -96,7 +96,7 @@ def test_sigkill_then_rerun_resumes_the_same_run_to_the_same_numbers(tmp_path: P
 
 @pytest.mark.slow
 def test_sigterm_to_a_sweep_stops_every_process_and_its_runs_resume(tmp_path: Path) -> None:
-    args = ["-m", "method=td,rg", *SHORT]
+    args = ["-m", "method=td,rg", *SWEPT]
     proc = start(tmp_path, *args)
     wait_for_checkpoints(tmp_path, 2, proc)
     family = psutil.Process(proc.pid).children(recursive=True)

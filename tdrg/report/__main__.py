@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from tdrg import catalog
 from tdrg.config import DEFAULT_STORE_URI
 from tdrg.report import groups as groups_mod
 from tdrg.report import query, stats, verdicts
@@ -83,7 +84,7 @@ def declare_text(args) -> str:
         rid = study.declare(client, plan)
     except TrackingError as e:
         raise ReportError(str(e)) from e
-    runs = sum(len(e["methods"]) * e["trials"] for e in plan["experiments"])
+    runs = sum(catalog.runs_per_trial(e["experiment"]) * e["trials"] for e in plan["experiments"])
     return (
         f"study {args.declare} declared (run {rid} of experiment tdrg-studies): "
         f"{plan['scale']} scale, {runs} runs on seeds from {plan['seed_base']}, "

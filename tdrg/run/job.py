@@ -25,6 +25,7 @@ from tdrg.envs.base import PaperEnv
 from tdrg.evaluation.evaluator import Evaluator
 from tdrg.run import bounds, checkpoint, compute, registry, signals, torch_setup
 from tdrg.run.failures import CheckpointError, JobFailed
+from tdrg.run.trial import Trial
 from tdrg.run.warm_start import Parent, load_parent, start_from
 from tdrg.tracking import lease, replay, spool
 from tdrg.tracking.artifacts import log_outputs
@@ -136,26 +137,26 @@ class _Job:
 
 @dataclass
 class _Group:
-    """Members that share everything but the seed, found again in the store by their keys."""
+    """Trials that share everything but the seed, found again in the store by their keys."""
 
-    members: list[Config]
-    parents: list[Parent | None]
-    names: list[str]
-    keys: list[str]
-    reopen: list[str | None]
-    """Per member: the run to reopen (resume), or None for a new run."""
+    trials: list[Trial]
     path: Any
     """Where the group's checkpoint lives."""
-    epochs: list[int] = field(default_factory=list)
-    """Per member: the epoch of the lease this process holds on its run key."""
 
     @property
     def head(self) -> Config:
-        return self.members[0]
+        return self.trials[0].cfg
 
     @property
     def k(self) -> int:
-        return len(self.members)
+        return len(self.trials)
+
+    @property
+    def keys(self) -> list[str]:
+        return [t.key for t in self.trials]
+
+    def runs(self) -> list[tracking.TrackedRun]:
+        return [t.run for t in self.trials if t.run is not None]
 
 
 def _run_group(
@@ -172,51 +173,50 @@ def _run_group(
     group, kept = _find_group(job, members, parents)
     if kept is not None:
         return kept
-    resumes = group.head.resume and all(group.reopen)
+    resumes = group.head.resume and all(t.reopen for t in group.trials)
     state = checkpoint.load_for(group.path, group.keys) if resumes else None
     _take_in_spools(job, group, state)
     _refuse_a_hole(job, group, state)
-    nets, inits = _nets(job, group)
+    nets = _nets(job, group)
     with ExitStack() as stack:
-        runs = _open_runs(job, group, stack)
-        _log_start(runs, group, nets, inits, job.device)
+        _open_runs(job, group, stack)
+        _log_start(group, job.device)
         learner = api.make_learner(
             group.head, job.env, nets, job.device, job.dtype, job.transitions, job.distinct_states()
         )
         stack.callback(learner.close)
         if learner.fixed_data:
-            _log_data(runs, group.head, learner, skip_resumed=True)
-        evaluators = [
-            Evaluator(job.env, m, job.device, learner.fixed_data, registry.measurements(job.env, m))
-            for m in members
-        ]
-        hooks = TrackingHooks(runs, evaluators, learner.eval_data)
-        resumed_at = _restore(state, learner, evaluators, hooks, runs)
+            _log_data(group, learner, skip_resumed=True)
+        for t in group.trials:
+            measures = registry.measurements(job.env, t.cfg)
+            t.evaluator = Evaluator(job.env, t.cfg, job.device, learner.fixed_data, measures)
+        hooks = TrackingHooks(group.trials, learner.eval_data)
+        resumed_at = _restore(state, learner, group)
         log.info(
             "%s%s: init %s, on %s%s",
-            group.names[0],
+            group.trials[0].name,
             f" (+{group.k - 1} stacked trials)" if group.k > 1 else "",
-            inits[0],
+            group.trials[0].init,
             job.device,
-            f", resumed at step {resumed_at}" if any(group.reopen) else "",
+            f", resumed at step {resumed_at}" if any(t.reopen for t in group.trials) else "",
         )
-        clock = _Clock(state, hooks, runs)
-        saver = _Checkpoints(group, learner, evaluators, hooks, runs, clock)
+        clock = _Clock(state, group)
+        saver = _Checkpoints(group, learner, clock)
         history = api.train(
             learner,
             group.head.train,
             hooks,
             group.head.eval.every,
-            desc=group.names[0],
+            desc=group.trials[0].name,
             progress=job.progress,
             checkpoints=saver,
             resume=state["loop"] if state is not None else None,
             stop=signals,
         )
         if not learner.fixed_data:
-            _log_data(runs, group.head, learner, skip_resumed=False)
+            _log_data(group, learner, skip_resumed=False)
         ended = _Ended(job.env, learner.eval_data(), clock.seconds() / group.k)
-        out = _finish_all(runs, group, nets, inits, evaluators, hooks, history.finals, ended)
+        out = _finish_all(group, history.finals, ended)
     if not any(isinstance(r, BaseException) and store_fault(r) for r in out):
         checkpoint.remove(group.path)  # every run of the group has ended with its status
     return out  # a store fault left its runs KILLED: the checkpoint is what they resume from
@@ -225,60 +225,58 @@ def _run_group(
 def _find_group(
     job: _Job, members: list[Config], parents: list[Parent | None]
 ) -> tuple[_Group, list[dict[str, Any] | BaseException] | None]:
-    """The group's names, keys and runs to reopen; and its summaries if all runs FINISHED
-    earlier and `resume` keeps them."""
+    """The group's trials with their names, keys and runs to reopen; and its summaries if all
+    runs FINISHED earlier and `resume` keeps them."""
     head, k = members[0], len(members)
-    names = [name_of(m, p) for m, p in zip(members, parents, strict=True)]
-    keys = [
-        identity.run_key(
-            flatten(m), identity.code_version(), f"{i + 1}/{k}", m.experiment.name, stage_of(p)
+    trials = [
+        Trial(
+            m,
+            p,
+            name_of(m, p),
+            identity.run_key(
+                flatten(m), identity.code_version(), f"{i + 1}/{k}", m.experiment.name, stage_of(p)
+            ),
+            f"{i + 1}/{k}",
         )
         for i, (m, p) in enumerate(zip(members, parents, strict=True))
     ]
-    found = [job.store.find(key) for key in keys]
-    path = checkpoint.group_path(head.checkpoint.dir, keys)
+    group = _Group(trials, checkpoint.group_path(head.checkpoint.dir, [t.key for t in trials]))
+    found = [job.store.find(t.key) for t in trials]
     if head.resume and all(f is not None and f.info.status == "FINISHED" for f in found):
         log.info(
             "%s: already FINISHED in run %s; kept (resume=false trains anew)",
-            names[0],
+            trials[0].name,
             found[0].info.run_id,
         )
-        return _Group(members, parents, names, keys, [None] * k, path), [
-            _stored_summary(f) for f in found
-        ]
+        return group, [_stored_summary(f) for f in found]
     client = job.store.client
-    epochs = [
-        lease.claim(
-            client, job.store.experiment_id, key, functools.partial(job.store.find, key), name
+    for t in trials:  # RunBusy if a live process trains one; a gone one's run is KILLED now
+        t.epoch = lease.claim(
+            client, job.store.experiment_id, t.key, functools.partial(job.store.find, t.key), t.name
         )
-        for key, name in zip(keys, names, strict=True)
-    ]  # RunBusy if a live process trains one of them; a gone one's run is KILLED now
-    found = [job.store.find(key) for key in keys]
+    found = [job.store.find(t.key) for t in trials]
     # killed while its members were being finished: reopen the FINISHED ones too (their points
     # are kept, not logged twice) so that the group trains on without new runs beside them
     ended = head.resume and all(
         f is not None and f.info.status in ("KILLED", "FINISHED") for f in found
     )
-    reopen = [
-        f.info.run_id
-        if head.resume and f is not None and (f.info.status == "KILLED" or ended)
-        else None
-        for f in found
-    ]
-    return _Group(members, parents, names, keys, reopen, path, epochs), None
+    for t, f in zip(trials, found, strict=True):
+        if head.resume and f is not None and (f.info.status == "KILLED" or ended):
+            t.reopen = f.info.run_id
+    return group, None
 
 
 def _take_in_spools(job: _Job, group: _Group, state: dict[str, Any] | None) -> None:
     """Before a run resumes, the points it spooled while its server was gone (the checkpoint
     names the spools) go into the store, so that the resumed run skips them as its own."""
     spools = state.get("spools") if state is not None else None
-    for run_id, root in zip(group.reopen, spools or [], strict=False):
-        if run_id and root:
-            done = replay.take_in(Path(root), job.store.client, run_id)
+    for t, root in zip(group.trials, spools or [], strict=False):
+        if t.reopen and root:
+            done = replay.take_in(Path(root), job.store.client, t.reopen)
             if done is not None:
                 log.info(
                     "run %s: took in its spool %s (%d metric points, %d already there)",
-                    run_id,
+                    t.reopen,
                     root,
                     done.metrics,
                     done.metrics_present,
@@ -293,103 +291,88 @@ def _refuse_a_hole(job: _Job, group: _Group, state: dict[str, Any] | None) -> No
     if not spools:
         return
     step, every = int(state["loop"]["step"]), max(int(group.head.train.log_every), 1)
-    for run_id, root, name in zip(group.reopen, spools, group.names, strict=False):
-        if not run_id or not root or (Path(root) / spool.EVENTS).is_file():
+    for t, root in zip(group.trials, spools, strict=False):
+        if not t.reopen or not root or (Path(root) / spool.EVENTS).is_file():
             continue
-        points = job.store.client.get_metric_history(run_id, M_LOSS)
+        points = job.store.client.get_metric_history(t.reopen, M_LOSS)
         last = max((p.step for p in points), default=-1)
         if last < step - every:
             raise CheckpointError(
-                f"{name} (run {run_id}): the store holds {M_LOSS} up to step {last} and its "
-                f"checkpoint is at step {step}, but the spool {root} that held the steps "
+                f"{t.name} (run {t.reopen}): the store holds {M_LOSS} up to step {last} and "
+                f"its checkpoint is at step {step}, but the spool {root} that held the steps "
                 "between is gone; replay it if it was moved (python -m tdrg.tracking replay "
                 "FOLDER), or train the run anew with resume=false"
             )
 
 
-def _nets(job: _Job, group: _Group) -> tuple[list[torch.nn.Module], list[str]]:
-    """The members' networks (from their parents' models if any) on the device, and their
-    init fingerprints."""
-    nets = api.build_nets(group.head, job.env, [m.seed for m in group.members], job.dtype)
-    for net, parent in zip(nets, group.parents, strict=True):
-        if parent is not None:
-            start_from(net, parent)
-    nets = [net.to(job.device) for net in nets]
-    return nets, [fingerprint(net) for net in nets]
+def _nets(job: _Job, group: _Group) -> list[torch.nn.Module]:
+    """The trials' networks (from their parents' models if any) on the device, each with its
+    init fingerprint on its trial."""
+    nets = api.build_nets(group.head, job.env, [t.cfg.seed for t in group.trials], job.dtype)
+    for t, net in zip(group.trials, nets, strict=True):
+        if t.parent is not None:
+            start_from(net, t.parent)
+        t.net = net.to(job.device)
+        t.init = fingerprint(t.net)
+    return [t.net for t in group.trials]
 
 
-def _open_runs(job: _Job, group: _Group, stack: ExitStack) -> list[tracking.TrackedRun]:
-    """Start (or reopen) one run per member; each ends with a status when `stack` closes."""
-    runs = []
+def _open_runs(job: _Job, group: _Group, stack: ExitStack) -> None:
+    """Start (or reopen) each trial's run; each ends with a status when `stack` closes."""
     kind = compute.compute_kind(job.device)
-    for i, m in enumerate(group.members):
+    for i, t in enumerate(group.trials):
         tags = {
-            **_tags(m, group.parents[i], job.output_dir, i, group.k),
-            tracking.TAG_RUN_KEY: group.keys[i],
-            TAG_LEASE: str(group.epochs[i]),
+            **_tags(t.cfg, t.parent, job.output_dir, i, group.k),
+            tracking.TAG_RUN_KEY: t.key,
+            TAG_LEASE: str(t.epoch),
             TAG_COMPUTE: kind,
         }
-        run = job.store.start_run(group.names[i], tags, group.reopen[i])
-        runs.append(stack.enter_context(run))
+        run = job.store.start_run(t.name, tags, t.reopen)
+        t.run = stack.enter_context(run)
+        job.opened.append(t.run.run_id)
         before = run.run.data.tags.get(TAG_COMPUTE) if run.resumed and run.run else None
         if compute.changed(before, kind):
             log.warning(
                 "%s: trained so far on %s, resumes on %s: its numbers are no longer bitwise "
                 "those of one uninterrupted run",
-                group.names[i],
+                t.name,
                 before.split(" → ")[-1],
                 kind,
             )
             run.set_tags({TAG_COMPUTE: f"{before} → {kind}"})
-    job.opened += [tr.run_id for tr in runs]
-    return runs
 
 
-def _log_start(
-    runs: list[tracking.TrackedRun],
-    group: _Group,
-    nets: list[torch.nn.Module],
-    inits: list[str],
-    device: torch.device,
-) -> None:
+def _log_start(group: _Group, device: torch.device) -> None:
     """Each run's params (config, net, parent) and its config.yaml."""
-    for tr, m, net, init, parent in zip(
-        runs, group.members, nets, inits, group.parents, strict=True
-    ):
-        tr.log_params({**applicable(flatten(m)), **_net_params(net, init, device)})
-        if parent is not None:
-            tr.log_params({"init.parent_fingerprint": parent.fingerprint})
-        tr.text(tracking.config_yaml(m), "config.yaml")
+    for t in group.trials:
+        t.run.log_params({**applicable(flatten(t.cfg)), **_net_params(t.net, t.init, device)})
+        if t.parent is not None:
+            t.run.log_params({"init.parent_fingerprint": t.parent.fingerprint})
+        t.run.text(tracking.config_yaml(t.cfg), "config.yaml")
 
 
-def _log_data(
-    runs: list[tracking.TrackedRun], cfg: Config, learner: Any, skip_resumed: bool
-) -> None:
+def _log_data(group: _Group, learner: Any, skip_resumed: bool) -> None:
     """The data params and dataset input of each run: offline before training (a resumed run
     has them already), online at the end (the replay's content)."""
     t = learner.transitions()
     params = _data_params(t, len(learner.eval_data().states))
-    for tr in runs:
+    for tr in group.runs():
         tr.log_params(params)
         if not (skip_resumed and tr.resumed):
-            _log_dataset(tr, cfg, t)
+            _log_dataset(tr, group.head, t)
 
 
-def _restore(
-    state: dict[str, Any] | None,
-    learner: Any,
-    evaluators: list[Evaluator],
-    hooks: TrackingHooks,
-    runs: list[tracking.TrackedRun],
-) -> int:
+def _restore(state: dict[str, Any] | None, learner: Any, group: _Group) -> int:
     """Load a checkpoint's learner and evaluators; tag reopened runs; the step resumed at."""
     if state is not None:
         learner.load_state_dict(state["learner"])
-        for ev, st in zip(evaluators, state["evaluators"], strict=True):
-            ev.load_state_dict(st)
-        hooks.eval_seconds = list(state["eval_seconds"])
+        for t, ev, secs in zip(
+            group.trials, state["evaluators"], state["eval_seconds"], strict=True
+        ):
+            t.evaluator.load_state_dict(ev)
+            t.eval_seconds = float(secs)
     resumed_at = int(state["loop"]["step"]) if state is not None else 0
-    for tr in runs:
+    for tr in group.runs():
         if tr.resumed:
             tr.set_tags({tracking.TAG_RESUMED: resumed_at})
     return resumed_at
@@ -397,56 +380,27 @@ def _restore(
 
 @dataclass(frozen=True)
 class _Ended:
-    """What every member's end shares: the env, the states measured, its training seconds."""
+    """What every trial's end shares: the env, the states measured, its training seconds."""
 
     env: PaperEnv
     data: DistinctStates
     train_seconds: float
 
 
-@dataclass(frozen=True)
-class _Member:
-    """One member at its end: what `_finish` measures, logs and sums up."""
-
-    cfg: Config
-    name: str
-    net: torch.nn.Module
-    evaluator: Evaluator
-    final_loss: float
-    eval_seconds: float
-    ended: _Ended
-
-
 def _finish_all(
-    runs: list[tracking.TrackedRun],
-    group: _Group,
-    nets: list[torch.nn.Module],
-    inits: list[str],
-    evaluators: list[Evaluator],
-    hooks: TrackingHooks,
-    finals: list[float | DivergedError],
-    ended: _Ended,
+    group: _Group, finals: list[float | DivergedError], ended: _Ended
 ) -> list[dict[str, Any] | BaseException]:
-    """End each member's run in turn: its summary, or the error it failed with."""
+    """End each trial's run in turn: its summary, or the error it failed with."""
     out: list[dict[str, Any] | BaseException] = []
-    for i, (tr, final) in enumerate(zip(runs, finals, strict=True)):
-        for other in runs[i:]:  # members still waiting their turn are alive too
-            other.heartbeat()
+    for i, (t, final) in enumerate(zip(group.trials, finals, strict=True)):
+        for other in group.trials[i:]:  # trials still waiting their turn are alive too
+            other.run.heartbeat()
         try:
             if isinstance(final, DivergedError):
                 raise final
-            member = _Member(
-                group.members[i],
-                group.names[i],
-                nets[i],
-                evaluators[i],
-                final,
-                hooks.eval_seconds[i],
-                ended,
-            )
-            out.append({**_finish(tr, member), "init_fingerprint": inits[i]})
+            out.append({**_finish(t, final, ended), "init_fingerprint": t.init})
         except Exception as e:
-            tr.fail(e)
+            t.run.fail(e)
             out.append(e)
     return out
 
@@ -457,19 +411,23 @@ class _Clock:
     restored `eval_seconds` hold the earlier segments' evaluation, so subtracting all of them
     from this segment's wall time made `time/train_seconds` negative after a resume)."""
 
-    def __init__(
-        self, state: dict | None, hooks: TrackingHooks, runs: list[tracking.TrackedRun]
-    ) -> None:
-        self.hooks, self.runs = hooks, runs
+    def __init__(self, state: dict | None, group: _Group) -> None:
+        self.group = group
         self.before = float((state or {}).get("train_seconds", 0.0))
         self.t0 = time.perf_counter()
-        self.eval0 = sum(hooks.eval_seconds)
-        self.track0 = sum(tr.seconds for tr in runs)
+        self.eval0 = self._evals()
+        self.track0 = self._tracked()
+
+    def _evals(self) -> float:
+        return sum(t.eval_seconds for t in self.group.trials)
+
+    def _tracked(self) -> float:
+        return sum(tr.seconds for tr in self.group.runs())
 
     def seconds(self) -> float:
         wall = time.perf_counter() - self.t0
-        evals = sum(self.hooks.eval_seconds) - self.eval0
-        tracked = sum(tr.seconds for tr in self.runs) - self.track0
+        evals = self._evals() - self.eval0
+        tracked = self._tracked() - self.track0
         return self.before + max(0.0, wall - evals - tracked)
 
 
@@ -477,18 +435,9 @@ class _Checkpoints:
     """The group's checkpoints: due by time or steps; each first flushes the runs' metrics
     (a resumed run skips points it already has), then writes the file atomically."""
 
-    def __init__(
-        self,
-        group: _Group,
-        learner: Any,
-        evaluators: list[Evaluator],
-        hooks: TrackingHooks,
-        runs: list[tracking.TrackedRun],
-        clock: _Clock,
-    ) -> None:
-        self.path, self.cfg, self.keys = group.path, group.head.checkpoint, group.keys
-        self.clock = clock
-        self.learner, self.evaluators, self.hooks, self.runs = learner, evaluators, hooks, runs
+    def __init__(self, group: _Group, learner: Any, clock: _Clock) -> None:
+        self.group, self.cfg = group, group.head.checkpoint
+        self.clock, self.learner = clock, learner
         self.last = time.monotonic()
         self.good = 0
         """The step of the last checkpoint written (0: none yet)."""
@@ -499,28 +448,29 @@ class _Checkpoints:
         return by_steps or by_time
 
     def save(self, step: int, loop: dict[str, Any]) -> None:
-        for tr in self.runs:
-            tr.flush()
-            tr.heartbeat(force=True)
+        trials = self.group.trials
+        for t in trials:
+            t.run.flush()
+            t.run.heartbeat(force=True)
         state = {
             "format": checkpoint.FORMAT,
-            "keys": list(self.keys),
+            "keys": self.group.keys,
             "loop": loop,
             "learner": self.learner.state_dict(),
-            "evaluators": [ev.state_dict() for ev in self.evaluators],
-            "eval_seconds": list(self.hooks.eval_seconds),
+            "evaluators": [t.evaluator.state_dict() for t in trials],
+            "eval_seconds": [t.eval_seconds for t in trials],
             "train_seconds": self.clock.seconds(),
-            "spools": [str(tr.spool.root) if tr.spool else None for tr in self.runs],
+            "spools": [str(t.run.spool.root) if t.run.spool else None for t in trials],
         }
         self.last = time.monotonic()
         try:
-            checkpoint.save(self.path, state)
+            checkpoint.save(self.group.path, state)
         except CheckpointError as e:  # training goes on; the next checkpoint tries again
             resumes = f"step {self.good}" if self.good else "the start"
             log.warning("%s; training goes on, a stop now resumes from %s", e, resumes)
             return
         self.good = step
-        log.debug("checkpoint at step %d: %s", step, self.path)
+        log.debug("checkpoint at step %d: %s", step, self.group.path)
 
 
 def _stored_summary(run: Any) -> dict[str, Any]:
@@ -541,50 +491,45 @@ def _stored_summary(run: Any) -> dict[str, Any]:
 
 
 class TrackingHooks:
-    """The loop's hooks for a job: log each member's metrics into its run, evaluate it."""
+    """The loop's hooks for a job: log each trial's metrics into its run, evaluate it."""
 
-    def __init__(
-        self,
-        runs: list[tracking.TrackedRun],
-        evaluators: list[Evaluator],
-        data: Any,
-    ) -> None:
-        self.runs, self.evaluators, self.data = runs, evaluators, data
-        self.eval_seconds = [0.0] * len(runs)
+    def __init__(self, trials: list[Trial], data: Any) -> None:
+        self.trials, self.data = trials, data
 
     def on_log(self, step: int, logs: list[dict[str, float] | None]) -> None:
-        for tr, values in zip(self.runs, logs, strict=True):
+        for t, values in zip(self.trials, logs, strict=True):
             if values is not None:
-                tr.metrics(values, step)
-                tr.heartbeat()  # at most every liveness.HEARTBEAT_SECONDS
+                t.run.metrics(values, step)
+                t.run.heartbeat()  # at most every liveness.HEARTBEAT_SECONDS
 
     def on_eval(self, step: int, models: list[torch.nn.Module | None]) -> None:
         data: DistinctStates = self.data()
-        for i, (tr, ev, net) in enumerate(zip(self.runs, self.evaluators, models, strict=True)):
+        for t, net in zip(self.trials, models, strict=True):
             if net is not None:
-                t = time.perf_counter()
-                values = ev.at(step, net, data)
-                self.eval_seconds[i] += time.perf_counter() - t
-                tr.metrics(values, step)
+                s = time.perf_counter()
+                values = t.evaluator.at(step, net, data)
+                t.eval_seconds += time.perf_counter() - s
+                t.run.metrics(values, step)
 
 
-def _finish(tr: tracking.TrackedRun, m: _Member) -> dict[str, Any]:
-    """End-of-run measurements, artifacts and summary metrics of one run."""
-    t = time.perf_counter()
-    fin = m.evaluator.final(m.net, m.ended.data, m.final_loss)
-    eval_seconds = m.eval_seconds + time.perf_counter() - t
-    steps = m.cfg.train.steps
+def _finish(t: Trial, final_loss: float, ended: _Ended) -> dict[str, Any]:
+    """End-of-run measurements, artifacts and summary metrics of one trial's run."""
+    tr = t.run
+    s = time.perf_counter()
+    fin = t.evaluator.final(t.net, ended.data, final_loss)
+    eval_seconds = t.eval_seconds + time.perf_counter() - s
+    steps = t.cfg.train.steps
     tr.metrics(fin.metrics, steps)
     for key, points in fin.series.items():
         for i, v in points:
             tr.metric(key, v, i)
-    tr.set_tags({TAG_REGIME: fin.regime, tracking.TAG_FINAL_FINGERPRINT: fingerprint(m.net)})
-    log_outputs(tr, fin, m.net, m.ended.env.feature_dim, m.cfg)
+    tr.set_tags({TAG_REGIME: fin.regime, tracking.TAG_FINAL_FINGERPRINT: fingerprint(t.net)})
+    log_outputs(tr, fin, t.net, ended.env.feature_dim, t.cfg)
     summary = {
-        "final_loss": m.final_loss,
+        "final_loss": final_loss,
         "final_reward": fin.metrics["final_reward"],
         "regime": fin.regime,
-        "train_seconds": m.ended.train_seconds,
+        "train_seconds": ended.train_seconds,
         "eval_seconds": eval_seconds,
         "tracking_seconds": tr.seconds,
     }
@@ -593,14 +538,14 @@ def _finish(tr: tracking.TrackedRun, m: _Member) -> dict[str, Any]:
     )
     log.info(
         "%s: final loss %.3g, reward %.3g, regime %s, %.1f s training (run %s)",
-        m.name,
-        m.final_loss,
+        t.name,
+        final_loss,
         fin.metrics["final_reward"],
         summary["regime"],
-        m.ended.train_seconds,
+        ended.train_seconds,
         tr.run_id,
     )
-    return {"run_id": tr.run_id, "name": m.name, **summary}
+    return {"run_id": tr.run_id, "name": t.name, **summary}
 
 
 def name_of(cfg: Config, parent: Parent | None = None) -> str:

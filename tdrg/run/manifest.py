@@ -45,6 +45,13 @@ def _methods(d: Any) -> list[str]:
     return str(swept).split(",") if swept else [str(d.method.name)]
 
 
+def _sweep(d: Any) -> dict[str, list[str]]:
+    """The preset's own sweep beside its methods and seeds (e.g. `method.target_period`), each
+    key with its values: every trial runs once per method and combination of these."""
+    params = d.hydra.sweeper.get("params") or {}
+    return {str(k): str(v).split(",") for k, v in params.items() if k not in ("method", "seed")}
+
+
 def build() -> dict[str, Any]:
     """Every preset (paper, studies, beyond) × scale × method, and every base config."""
     presets: dict[str, Any] = {}
@@ -59,6 +66,7 @@ def build() -> dict[str, Any]:
                     params.setdefault(scale, {})[m] = p
         presets[name] = {
             "methods": methods,
+            "sweep": _sweep(d),
             "seed_base": str(d.experiment.seed_base),
             "trials": {k: int(v) for k, v in d.experiment.trials.items()},
             "stack": int(d.trials),

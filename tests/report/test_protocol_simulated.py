@@ -289,6 +289,18 @@ def test_almost_all_counts_each_alpha_above_zero():
     assert not stats.almost_all(np.full((1, 5), np.nan), b)[0]
 
 
+def test_a_tie_at_the_reward_floor_is_not_above():
+    """The settled tie rule: where both policies sit at the reward floor (Grid World's -1 at
+    the largest alphas) TD is not "higher", and that alpha counts against the pair. TD above at
+    the 8 smaller of 11 alphas and tied at the floor at the 3 largest: 8/11 < 80 %, not counted;
+    tied at 2 only: 9/11, counted."""
+    rg = np.full((1, 11), -1.0)
+    td = np.where(np.arange(11) < 8, 0.95, -1.0)[None]
+    assert not stats.almost_all(td, rg)[0]
+    td[0, 8] = 0.5
+    assert stats.almost_all(td, rg)[0]
+
+
 def _noise_pairs(g, n: int, gap: np.ndarray, sd: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
     """n pairs of reward curves over 12 alphas > 0: TD = RG + gap (per alpha) + noise."""
     rg = g.normal(0, 1, (n, 1)) + g.normal(0, sd, (n, gap.size))

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from tdrg import identity
+from tdrg import catalog, identity
 from tdrg.report import claims, study
 from tdrg.report.__main__ import main as report
 from tdrg.report.query import ReportError
@@ -189,6 +189,19 @@ def test_a_follow_up_study_declares_its_own_trials(tmp_path: Path, capsys) -> No
     assert e["trials"] == 30 and e["seeds"] == [7000, 7029]
     assert report([*args, "td_vs_rg_gridworld", "--seed-base", "8000", "--trials", "0"]) == 1
     assert "--trials must be at least 1" in capsys.readouterr().err
+
+
+def test_the_declared_line_counts_every_run_of_a_presets_own_sweep(tmp_path: Path, capsys) -> None:
+    """baird_target sweeps four target periods for one method: 4 runs a trial, not 1; Grid
+    World's slip sweep three slips for three methods: 9 (bq-1's line said 240 where 420 ran)."""
+    assert catalog.runs_per_trial("td_vs_rg_gridworld") == 2
+    assert catalog.runs_per_trial("baird_target") == 4
+    assert catalog.runs_per_trial("gridworld_slip") == 9
+    assert catalog.runs_per_trial("nope") == 0
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    args = ["--uri", uri, "--declare", "b1", "--scale", "quick", "--only", "baird_target"]
+    assert report([*args, "--seed-base", "700", "--trials", "3"]) == 0
+    assert "quick scale, 12 runs on seeds from 700" in capsys.readouterr().out
 
 
 def test_a_study_of_a_preset_beyond_the_paper_plans_the_presets_swept_within_it() -> None:

@@ -94,10 +94,11 @@ def test_members_waiting_to_be_finished_keep_a_fresh_heartbeat(
     beats: list[list[int]] = []  # at each member's turn: the stored heartbeat of every member
     finish = job._finish
 
-    def slow_finish(tr, *args):  # noqa: ANN001, ANN202 - the real _finish, after a look
-        runs = client.search_runs([tr.run.info.experiment_id], order_by=["attributes.run_name"])
+    def slow_finish(trial, *args):  # noqa: ANN001, ANN202 - the real _finish, after a look
+        exp = trial.run.run.info.experiment_id
+        runs = client.search_runs([exp], order_by=["attributes.run_name"])
         beats.append([int(r.data.tags[liveness.TAG_HEARTBEAT]) for r in runs])
-        return finish(tr, *args)
+        return finish(trial, *args)
 
     monkeypatch.setattr(job, "_finish", slow_finish)
     monkeypatch.chdir(tmp_path)
