@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1] / "tdrg"
 
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("config", ("tdrg.config", "tdrg.identity", "tdrg.catalog")),
+    ("config", ("tdrg.config", "tdrg.identity", "tdrg.catalog", "tdrg.handover")),
     ("envs", ("tdrg.envs",)),
     ("data", ("tdrg.data",)),
     ("training", ("tdrg.training",)),

@@ -16,6 +16,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from tdrg import handover
 from tdrg.config import (
     MAX_RETRY_SECONDS,
     ConfigError,
@@ -25,10 +26,9 @@ from tdrg.config import (
     to_config,
 )
 from tdrg.run.progress import start_sweep
-from tdrg.run.shutdown import OUTPUT_ENV, URI_ENV
 from tdrg.tracking import sweeps
 from tdrg.tracking.liveness import reap
-from tdrg.tracking.names import SWEEP_ENV, TrackingError
+from tdrg.tracking.names import TrackingError
 from tdrg.tracking.runs import experiment_id, open_store
 
 log = logging.getLogger(__name__)
@@ -66,11 +66,11 @@ class StoreCallback(Callback):
     def _prepare(self, config: DictConfig, output_dir: str) -> None:
         uri = OmegaConf.select(config, "tracking.uri")
         seconds = OmegaConf.select(config, "tracking.retry_seconds") or 30.0
-        os.environ[OUTPUT_ENV] = output_dir  # what a signal's last line looks in (shutdown.py)
+        handover.put(output_root=output_dir)  # what a signal's last line looks in (shutdown.py)
         if not 0 < float(seconds) <= MAX_RETRY_SECONDS:  # before retry_plan divides by it
             refuse(f"tracking.retry_seconds must be in (0, {MAX_RETRY_SECONDS}], got {seconds}")
         if uri:
-            os.environ[URI_ENV] = str(uri)
+            handover.put(store_uri=str(uri))
             try:
                 client = open_store(str(uri), max(float(seconds), 1.0))
             except TrackingError as e:  # stop before any job starts (or is submitted)
@@ -78,11 +78,11 @@ class StoreCallback(Callback):
             reap(client)  # runs of killed processes: KILLED, before any job looks for its own
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        os.environ[SWEEP_ENV] = f"single-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
+        handover.put(id=f"single-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}")
         self._prepare(config, str(config.hydra.run.dir))
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        os.environ[SWEEP_ENV] = f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
+        handover.put(id=f"sweep-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}")
         params = OmegaConf.select(config, "hydra.sweeper.params") or {}
         params = OmegaConf.to_container(params, resolve=True) if params else {}
         overrides = list(OmegaConf.select(config, "hydra.overrides.task") or [])
@@ -107,7 +107,7 @@ def _sweep_parent(config: DictConfig, overrides: list[str], params: dict) -> Non
             str(OmegaConf.select(config, "tracking.experiment")),
             OmegaConf.select(config, "tracking.artifact_root"),
         )
-        sweeps.start(client, exp, os.environ[SWEEP_ENV], overrides, params)
+        sweeps.start(client, exp, handover.get("id"), overrides, params)
     except Exception as e:  # the sweep goes on; its runs are not nested
         log.warning("no sweep parent run: %s", e)
 

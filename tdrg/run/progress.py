@@ -14,10 +14,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from tdrg import handover
+
 log = logging.getLogger("tdrg.sweep")
 
-ENV_TOTAL = "TDRG_SWEEP_JOBS"
-ENV_START = "TDRG_SWEEP_START"
 COUNTER = ".tdrg-finished"
 KEPT, RAN = "kept", "ran"
 """A counter line's mark: the job's runs were FINISHED already, or it trained."""
@@ -48,8 +48,7 @@ def sweep_overrides(params: dict[str, Any], overrides: list[str]) -> list[str]:
 def start_sweep(params: dict[str, Any], overrides: list[str]) -> None:
     """Record the sweep's size and start time for its jobs (they inherit the environment)."""
     total = count_jobs(sweep_overrides(params, overrides))
-    os.environ[ENV_TOTAL] = str(total or 0)
-    os.environ[ENV_START] = repr(time.time())
+    handover.put(jobs=int(total or 0), start=time.time())
 
 
 def _clock(seconds: float) -> str:
@@ -74,8 +73,8 @@ def job_done(sweep_dir: str | None, lines: list[str], kept: bool = False) -> Non
             f.write(f"{os.getpid()} {KEPT if kept else RAN}\n")
         marks = path.read_text().splitlines()
         done, ran = len(marks), sum(not m.endswith(KEPT) for m in marks)
-    total = int(os.environ.get(ENV_TOTAL, "0") or 0)
-    start = float(os.environ.get(ENV_START, "nan"))
+    total = int(handover.get("jobs", 0))
+    start = float(handover.get("start", math.nan))
     elapsed = time.time() - start
     eta = elapsed / ran * (total - done) if ran and total else 0.0 if done == total else math.nan
     count = f"{done}/{total}" if total else f"{done}"

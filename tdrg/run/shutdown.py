@@ -9,16 +9,12 @@ import os
 import signal
 from pathlib import Path
 
+from tdrg import handover
 from tdrg.tracking import replay, spool
 from tdrg.tracking.liveness import gone_reason
-from tdrg.tracking.names import SWEEP_ENV, TAG_COMMIT, TAG_PID, TAG_REASON, TAG_SWEEP
+from tdrg.tracking.names import TAG_COMMIT, TAG_PID, TAG_REASON, TAG_SWEEP
 
 log = logging.getLogger(__name__)
-
-URI_ENV = "TDRG_STORE_URI"
-"""The command's tracking store (set by the store callback, before any job)."""
-OUTPUT_ENV = "TDRG_OUTPUT_ROOT"
-"""The command's output folder: the sweep's, or the single run's (where spools are written)."""
 
 
 def stopped_line(signum: int, spooled: list[Path] | None = None) -> str:
@@ -30,7 +26,7 @@ def stopped_line(signum: int, spooled: list[Path] | None = None) -> str:
 
 
 def _runs_said() -> str:
-    uri, sweep = os.environ.get(URI_ENV), os.environ.get(SWEEP_ENV)
+    uri, sweep = handover.get("store_uri"), handover.get("id")
     if not uri or not sweep:
         return "no MLflow run was created"
     try:
@@ -83,7 +79,7 @@ def _describe(runs: list[tuple[str, str]]) -> str:
 
 def _unsent(spooled: list[Path] | None) -> Path | None:
     """Spool folders of this command not replayed yet: one folder to replay them from."""
-    root = os.environ.get(OUTPUT_ENV)
+    root = handover.get("output_root")
     dirs = list(spooled or [])
     if root and Path(root).is_dir():
         dirs += spool.find(root)
@@ -103,7 +99,7 @@ def mark_worker_runs(pid: int, reason: str, stopped: bool = False) -> list[str]:
     from tdrg.tracking.names import TAG_HOST
     from tdrg.tracking.runs import open_store
 
-    uri = os.environ.get(URI_ENV)
+    uri = handover.get("store_uri")
     if not uri:
         return []
     statuses = ("RUNNING", "KILLED") if stopped else ("RUNNING",)

@@ -17,10 +17,10 @@ import time
 from collections.abc import Iterator
 from types import FrameType
 
+from tdrg import handover
+
 GRACE_SECONDS = 20.0
 """How long a sweep's parent waits for its workers to write checkpoints and close runs."""
-PID_ENV = "TDRG_CLI_PID"
-"""The pid of the command's first process (set by the CLI; workers inherit it)."""
 HANDLED = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
 
 ECHO_SECONDS = 2.0
@@ -131,7 +131,8 @@ def install() -> None:
     """Handle SIGTERM, SIGINT and SIGHUP in this process (main thread only; else a no-op)."""
     global _requested, _parent
     _requested = None
-    os.environ.setdefault(PID_ENV, str(os.getpid()))
+    if handover.get("cli_pid") is None:  # the command's first process; workers inherit it
+        handover.put(cli_pid=os.getpid())
     _parent = os.getppid() if in_worker() else None
     for s in HANDLED:
         with contextlib.suppress(ValueError):  # not the main thread
@@ -149,7 +150,7 @@ def stop_listening() -> None:
 
 def in_worker() -> bool:
     """Whether this process is a worker started by the command (a launcher's child)."""
-    return os.environ.get(PID_ENV, str(os.getpid())) != str(os.getpid())
+    return int(handover.get("cli_pid", os.getpid())) != os.getpid()
 
 
 def exit_worker(e: Interrupted) -> None:

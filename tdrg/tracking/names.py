@@ -10,11 +10,6 @@ from collections.abc import Iterator
 from pathlib import Path
 from urllib.parse import unquote
 
-SWEEP_ENV = "TDRG_SWEEP_ID"
-PARENT_ENV = "TDRG_SWEEP_PARENT_RUN"
-"""The environment variable holding the sweep's parent run id (tdrg/tracking/sweeps.py)."""
-"""The environment variable holding the sweep id that every job of a sweep tags its runs with."""
-
 TAG_SWEEP = "tdrg.sweep"
 TAG_COMMIT = "tdrg.git_commit"
 """The git commit the run was trained from ('+dirty' with changes, 'unknown' without git):

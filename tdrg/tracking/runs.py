@@ -9,7 +9,6 @@ import functools
 import hashlib
 import logging
 import math
-import os
 import subprocess
 import time
 import traceback
@@ -21,6 +20,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
+from tdrg import handover
 from tdrg.tracking import spool, store_setup
 from tdrg.tracking.names import (
     DATASET_RETRIES,
@@ -34,7 +34,6 @@ from tdrg.tracking.names import (
     PARAM_BATCH,
     REPORT_EXPERIMENT,
     STUDIES_EXPERIMENT,
-    SWEEP_ENV,
     TAG_EXPERIMENT_KIND,
     TAG_HEARTBEAT,
     TAG_NOTE,
@@ -208,7 +207,7 @@ def git_commit() -> str:
 
 def sweep_id() -> str:
     """The id of the current Hydra multirun (set by StoreCallback), or a fresh single-run id."""
-    return os.environ.get(SWEEP_ENV) or f"single-{time.strftime('%Y%m%d-%H%M%S')}"
+    return handover.get("id") or f"single-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
 class TrackedRun:

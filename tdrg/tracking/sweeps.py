@@ -5,11 +5,10 @@ overrides and, at the end, how many runs it made and how they ended."""
 from __future__ import annotations
 
 import logging
-import os
 from typing import Any
 
+from tdrg import handover
 from tdrg.tracking.names import (
-    PARENT_ENV,
     TAG_NOTE,
     TAG_PARENT,
     TAG_SWEEP,
@@ -25,7 +24,7 @@ _open: list[tuple[Any, str]] = []
 
 def parent_tags() -> dict[str, str]:
     """The tag a job's run gets inside a sweep: its parent (none outside a sweep)."""
-    parent = os.environ.get(PARENT_ENV)
+    parent = handover.get("parent_run")
     return {TAG_PARENT: parent} if parent else {}
 
 
@@ -46,7 +45,7 @@ def start(client: Any, experiment_id: str, sweep: str, overrides: list[str], swe
     client.log_param(rid, "overrides", what[:6000])
     for key, values in sorted(swept.items()):
         client.log_param(rid, f"sweep.{key}", str(values)[:6000])
-    os.environ[PARENT_ENV] = rid
+    handover.put(parent_run=rid)
     _open.append((client, rid))
     return rid
 

@@ -3,6 +3,7 @@ where they cannot garble each other."""
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from pathlib import Path
@@ -10,6 +11,7 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
+from tdrg import handover
 from tdrg.run import progress
 
 
@@ -32,8 +34,7 @@ def test_command_line_overrides_replace_the_presets_sweep() -> None:
 def test_each_finished_job_logs_its_count_and_eta(
     tmp_path: Path, monkeypatch, caplog: pytest.LogCaptureFixture
 ) -> None:
-    monkeypatch.setenv(progress.ENV_TOTAL, "4")
-    monkeypatch.setenv(progress.ENV_START, "0")
+    monkeypatch.setenv(handover.VAR, json.dumps({"jobs": 4, "start": 0.0}))
     with caplog.at_level(logging.INFO, logger="tdrg.sweep"):
         progress.job_done(str(tmp_path), ["a FINISHED"])
         progress.job_done(str(tmp_path), ["b FINISHED", "b2 FINISHED"])
@@ -48,8 +49,7 @@ def test_jobs_kept_from_an_earlier_command_count_as_done_but_not_towards_the_rat
 ) -> None:
     """A resumed sweep of 10 jobs, 4 kept in no time, then 1 trained in 100 s: 5 left at
     100 s each is 500 s, not the 5 × 20 s that counting the kept ones would say."""
-    monkeypatch.setenv(progress.ENV_TOTAL, "10")
-    monkeypatch.setenv(progress.ENV_START, repr(time.time() - 100.0))
+    monkeypatch.setenv(handover.VAR, json.dumps({"jobs": 10, "start": time.time() - 100.0}))
     with caplog.at_level(logging.INFO, logger="tdrg.sweep"):
         for i in range(4):
             progress.job_done(str(tmp_path), [f"k{i} FINISHED"], kept=True)
