@@ -493,6 +493,16 @@ claims:
     reading: "td_small_loss_gridworld and rg_small_loss_gridworld both reproduced at one code version"
     kind: conjunction
     of: [td_small_loss_gridworld, rg_small_loss_gridworld]
+  - id: bsg_dominates_terminals_gridworld
+    experiment: td_vs_rg_gridworld
+    figure: F11
+    quote: "Moreover, TD does not use the gradient at the terminal state to update the parameter, therefore, the backward-semi gradient dominates the value change in terminal states."
+    line: 565
+    reading: "most RG runs: of the first-order change RG's full-batch gradient makes to the goal's and the traps' values, the backward-semi part's share |c_bsg| / (|c_semi| + |c_bsg|), averaged over the four cells and over the evaluation points, is above one half (terminal_share.py)"
+    kind: typical
+    method: rg
+    condition: "terminal_bsg_share_mean > 0.5"
+    paper: {k: 1, n: 1}  # stated in general, from the gradients' form, not counted
   # --- Fig. 5: gamma 0.85 ------------------------------------------------------------------
   - id: rg_at_threshold_gamma085
     experiment: gridworld_gamma085

@@ -71,6 +71,7 @@ FINAL_METRICS = (
     "slip_success_rate",
     "slip_success_gap",
     "slip_success_model_gap",
+    "terminal_bsg_share_mean",
 )
 """Quantities that are a run's last logged value of the metric of that name (docs/mlflow.md)."""
 GRID_QUANTITIES = (

@@ -9,6 +9,7 @@ their parts' verdicts at one code version.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -161,6 +162,13 @@ def _paper(c: claims_mod.Claim) -> str:
     if c.kind == "trend":
         return c.direction
     return "all of " + ", ".join(c.of)
+
+
+def _unlogged(q: pd.DataFrame, cond: str) -> list[str]:
+    """The final metrics a condition reads that none of the runs `q` has (their code did not
+    log them yet)."""
+    names = set(re.findall(r"[A-Za-z_]\w*", cond)) & set(claims_mod.FINAL_METRICS)
+    return sorted(n for n in names if len(q) and (n not in q or q[n].isna().all()))
 
 
 def _holds(q: pd.DataFrame, cond: str) -> pd.Series:
@@ -424,6 +432,10 @@ def _count(r: _Row) -> tuple[int, int]:
     diverged runs' rule goes on the row."""
     c = r.c
     rids = _given(r, _method_runs(r))
+    unlogged = _unlogged(r.q.loc[rids], c.condition)
+    if unlogged:  # code older than the metric: judged on none, not counted as failing it
+        r.excl.append(f"{', '.join(unlogged)} not logged by these runs' code version")
+        return 0, 0
     hold = _holds(r.q.loc[rids], c.condition)
     got = [_fails(c, x, r.div, hold) for x in rids]
     k = sum(1 for t in got if t)

@@ -25,6 +25,7 @@ from tdrg.envs.gridworld import GridWorld
 from tdrg.evaluation.measurements import GridCells, Measurement, TerminalProbe, ValueSnapshots
 from tdrg.evaluation.pbe import ProjectedBellmanError
 from tdrg.evaluation.slip import SlipRollouts
+from tdrg.evaluation.terminal_share import TerminalShare
 from tdrg.evaluation.weights import WeightGrowth
 
 SLIP_EPISODES = 1000
@@ -84,7 +85,10 @@ def _baird_weights(env: Baird, cfg: Config) -> list[Measurement]:
 def _grid_cells(env: GridWorld, cfg: Config) -> list[Measurement]:
     """Per-cell values, V* distance, policy agreement, pictures, goal reached."""
     horizon = cfg.eval.horizon or env.horizon
-    cells: list[Measurement] = [GridCells(env, cfg.gamma, cfg.method.terminal, horizon)]
+    cells: list[Measurement] = [
+        GridCells(env, cfg.gamma, cfg.method.terminal, horizon),
+        TerminalShare(env, cfg.gamma, cfg.method.terminal),
+    ]
     if env.slip > 0:  # the dataset again (deterministic): the model TD trains on
         data = _grid_data(env, cfg.data) if cfg.setting.name == "offline" else None
         cells.append(SlipRollouts(env, cfg.gamma, SLIP_EPISODES, horizon, data))

@@ -133,6 +133,7 @@ EVAL_METRICS = (
     "weight_norm",
     "value_error",
     "pbe",
+    "terminal_bsg_share",
 )
 BAIRD_FINALS = (
     "final_weight_norm",
@@ -160,6 +161,7 @@ FINAL_METRICS = (
     "slip_success_gap",
     "slip_success_model",
     "slip_success_model_gap",
+    "terminal_bsg_share_mean",
 )
 TIME_METRICS = ("train_seconds", "eval_seconds", "tracking_seconds")
 NOT_LOGGED = ("robust_reward",)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats as sps
 
@@ -447,3 +448,15 @@ def test_a_later_study_of_the_same_claim_is_marked_a_replication():
     verdicts._mark_replications(rows, plans)
     assert rows[0].replicates == "early" and "replication of study early" in rows[0].reason
     assert rows[1].replicates == "" and rows[2].replicates == ""
+
+
+def test_a_condition_on_a_metric_the_runs_never_logged_is_judged_on_none():
+    """Runs of code older than a metric have no value for it: such a run is not counted as
+    failing the condition (which would read "contradicted"); the group is judged on none."""
+    from tdrg.report import verdicts
+
+    q = pd.DataFrame({"final_reward": [1.0, 0.5]}, index=["r1", "r2"])
+    assert verdicts._unlogged(q, "terminal_bsg_share_mean > 0.5") == ["terminal_bsg_share_mean"]
+    q["terminal_bsg_share_mean"] = [np.nan, 0.7]
+    assert verdicts._unlogged(q, "terminal_bsg_share_mean > 0.5") == []  # logged by one: judged
+    assert verdicts._unlogged(q, "final_reward > 0") == []

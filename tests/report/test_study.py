@@ -50,10 +50,10 @@ def test_the_plan_fixes_claims_code_seeds_and_family(tmp_path: Path, capsys) -> 
     assert plan["family"] == len(tested)
     assert plan["expected_false_verdicts"] == pytest.approx(0.05 * len(tested))
     assert [claims.from_plan(r) for r in plan["claims"]] == mine  # each claim whole, as it stood
-    # power after multiplicity: at 0.05 / 44, the plan's Bonferroni level over its Holm family
+    # power after multiplicity: at 0.05 / 46, the plan's Bonferroni level over its Holm family
     # (2 tests a claim). 38/80 within ±0.15 is out of reach within 5000 runs there (210 alone),
     # "all" at the bound 0.05 with 1.25 % exceptions needs 390 (160 alone): said, not hidden
-    assert plan["family_tests"] == 2 * len(tested) == 44
+    assert plan["family_tests"] == 2 * len(tested) == 46
     assert plan["out_of_reach"] == [
         "td_higher_under_noise_gridworld",
         "rg_values_at_threshold_gridworld",
@@ -66,7 +66,7 @@ def test_the_plan_fixes_claims_code_seeds_and_family(tmp_path: Path, capsys) -> 
     assert by["rg_bad_count_gridworld"]["runs_needed"] is None
     assert by["td_bad_count_gridworld"]["runs_needed"] == 390
     assert by["central_thesis_gridworld"]["runs_needed"] == 43  # the paper's 38/80 vs 0.2
-    assert "0.05 / 44" in by["central_thesis_gridworld"]["power_basis"]
+    assert "0.05 / 46" in by["central_thesis_gridworld"]["power_basis"]
     assert by["loss_not_policy_gridworld"]["reachable"] is None  # the paper gives no rho
     assert declare(uri, "gw1", 6000) == 1  # a name is declared once
     assert "already declared" in capsys.readouterr().err
