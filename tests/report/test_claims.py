@@ -91,10 +91,10 @@ def test_plan_needs_no_store(capsys):
     out = capsys.readouterr().out
     for c in claims.load():
         assert c.id in out
-    # an all-or-none claim planned at 5 % exceptions (bound 0.2): 37 runs alone, 84 at 0.05 / 44,
-    # the Holm family of a study of its experiment (22 claims, 2 tests each)
+    # an all-or-none claim planned at 5 % exceptions (bound 0.2): 37 runs alone, 84 at 0.05 / 46,
+    # the Holm family of a study of its experiment (23 claims, 2 tests each)
     line = next(x for x in out.splitlines() if "td_small_loss_gridworld " in x)
-    assert "84 runs" in line and "0.05 / 44" in line
+    assert "84 runs" in line and "0.05 / 46" in line
 
 
 PAPER = [
