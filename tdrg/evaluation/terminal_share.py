@@ -19,7 +19,8 @@ from torch import nn
 
 from tdrg.data.transitions import DistinctStates
 from tdrg.evaluation.measurements import Measurement, Outputs, Point
-from tdrg.training.gradients import MethodWeights, bellman_loss
+from tdrg.training.gradients import MethodWeights
+from tdrg.training.offline import OfflineProblem
 
 SEMI, BACKWARD = MethodWeights(1.0, 0.0), MethodWeights(0.0, 1.0)
 
@@ -39,24 +40,12 @@ def terminal_parts(
     backward-semi gradient) of the Bellman loss over `data`, at `net`'s parameters."""
     params = [p for p in net.parameters()]
     dtype, device = params[0].dtype, params[0].device
-
-    def t(a: np.ndarray, dt: torch.dtype = dtype) -> torch.Tensor:
-        return torch.as_tensor(a, dtype=dt, device=device)
-
+    problem = OfflineProblem.build(data, world, gamma, terminal, device, dtype)
     cells = np.flatnonzero(world.terminal_mask)
+    x_cells = torch.as_tensor(world.features(world.as_states(cells)), dtype=dtype, device=device)
     with torch.enable_grad():
-        q = net(t(world.features(data.states)))
-        q_sa = q[t(data.s_idx, torch.long), t(data.actions, torch.long)]
-        q_next = q[t(data.next_idx, torch.long)]
-        rewards = t(data.rewards)
-        mask = t(1.0 - data.terminated.astype(np.float64)) if terminal == "mask" else None
-        grads = [
-            torch.autograd.grad(
-                bellman_loss(q_sa, q_next, rewards, gamma, w, mask), params, retain_graph=True
-            )
-            for w in (SEMI, BACKWARD)
-        ]
-        v = net(t(world.features(world.as_states(cells)))).max(dim=-1).values
+        grads = [torch.autograd.grad(problem.loss(net, w), params) for w in (SEMI, BACKWARD)]
+        v = net(x_cells).max(dim=-1).values
         out = np.zeros((len(cells), 2))
         for i in range(len(cells)):
             dv = torch.autograd.grad(v[i], params, retain_graph=True)
