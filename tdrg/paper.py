@@ -18,6 +18,7 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from tdrg.catalog import EXPERIMENTS, RUNNABLE
@@ -190,6 +191,13 @@ def _parser() -> argparse.ArgumentParser:
         help="run the confirmatory study NAME exactly as declared (python -m tdrg.report "
         "--declare NAME ...): its scale, experiments and seeds, its runs tagged tdrg.study",
     )
+    ap.add_argument(
+        "--results",
+        metavar="DIR",
+        type=Path,
+        help="with --study: the study's committed results (docs/results/NAME): restore its plan "
+        "into a store that lost it, and train only the runs runs.csv has not FINISHED",
+    )
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for every experiment")
     return ap
 
@@ -210,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.seed_base < 0:
             return _error(f"--seed-base must be non-negative, got {args.seed_base}")
         args.overrides = [f"experiment.seed_base={args.seed_base}", *args.overrides]
-    why = _from_study(args) if args.study else ""
+    why = _study_args(args)
     if why:
         return _error(why)
     import torch
@@ -241,11 +249,19 @@ STUDY_OVERRIDES = ("tracking.", "checkpoint.", "hydra", "device=", "threads=", "
 """What a study's command may add: where it runs and logs, never what defines its numbers."""
 
 
+def _study_args(args: argparse.Namespace) -> str:
+    """The reason --study/--results cannot run as given, or "" (args set from the plan)."""
+    args.remaining = None
+    if args.results is not None and not args.study:
+        return "--results continues a study: name it with --study NAME"
+    return _from_study(args) if args.study else ""
+
+
 def _from_study(args: argparse.Namespace) -> str:
     """Set scale, experiments and seeds from the declared plan; the reason it cannot run, or ""."""
     from tdrg.config import DEFAULT_STORE_URI
     from tdrg.identity import code_version
-    from tdrg.tracking import TrackingError, open_store, studies
+    from tdrg.tracking import TrackingError, committed, open_store, studies
 
     bad = [o for o in args.overrides if not o.startswith(STUDY_OVERRIDES)]
     if bad or args.only or args.seed_base is not None:
@@ -255,8 +271,13 @@ def _from_study(args: argparse.Namespace) -> str:
         )
     uris = [o.split("=", 1)[1] for o in args.overrides if o.startswith("tracking.uri=")]
     try:
-        plan = studies.load(open_store(uris[-1] if uris else DEFAULT_STORE_URI), args.study)
-    except TrackingError as e:
+        client = open_store(uris[-1] if uris else DEFAULT_STORE_URI)
+        if args.results is not None:
+            line = committed.restore(client, args.results, args.study)
+            if line:
+                print(f"tdrg.paper: {line}")
+        plan = studies.load(client, args.study)
+    except (TrackingError, committed.CommittedError) as e:
         return str(e)
     if plan is None:
         return (
@@ -283,6 +304,18 @@ def _from_study(args: argparse.Namespace) -> str:
         *([f"experiment.trials.{plan['scale']}={trials.pop()}"] if len(trials) == 1 else []),
         *args.overrides,
     ]
+    if args.results is not None:
+        try:
+            done = committed.finished(args.results, plan["code_version"])
+        except committed.CommittedError as e:
+            return str(e)
+        args.remaining = committed.remaining(plan, done)
+        held = sum(sum(by_seed.values()) for by_seed in done.values())
+        left = sum(len(seeds) * len(m.split(",")) for _, m, seeds in args.remaining)
+        print(
+            f"tdrg.paper: {args.results}/runs.csv holds {held} FINISHED runs of code "
+            f"{plan['code_version']}; {left} (seed, method) cells left to train"
+        )
     return ""
 
 
@@ -338,9 +371,16 @@ def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
             print(f"{head}: already FINISHED for code {code} at {args.scale} scale, skipped")
             total -= work[p.name]
             continue
+        commands = _commands(p, args)
+        if not commands:
+            print(f"{head}: every run FINISHED in {args.results}/runs.csv, skipped")
+            total -= work[p.name]
+            continue
         print(f"{head} ...", flush=True)
         t = time.time()
-        rc = subprocess.call(_command(p, args))
+        rc = 0
+        for c in commands:
+            rc = rc or subprocess.call(c)
         done_work += work[p.name]
         elapsed = time.time() - t0
         eta = elapsed / done_work * (total - done_work) if done_work else math.nan
@@ -365,7 +405,19 @@ def seed_range(cfg: Any, scale: str) -> str:
     return f"seeds {base}-{base + cfg.experiment.trials[scale] - 1}"
 
 
-def _command(p: Plan, args: argparse.Namespace) -> list[str]:
+def _commands(p: Plan, args: argparse.Namespace) -> list[list[str]]:
+    """The experiment's sweep; with --results, one sweep per set of methods over the seeds
+    the committed table still lacks (none when it lacks none)."""
+    if args.remaining is None:
+        return [_command(p, args)]
+    return [
+        _command(p, args, [f"method={m}", f"seed={','.join(map(str, seeds))}"])
+        for e, m, seeds in args.remaining
+        if e == p.name
+    ]
+
+
+def _command(p: Plan, args: argparse.Namespace, cells: list[str] | None = None) -> list[str]:
     """The sweep of one experiment: `python -m tdrg.train -m +experiment=... scale=...`."""
     extra = [f"trials={p.cfg.experiment.trials[args.scale]}"] if args.stack else []
     return [
@@ -377,6 +429,7 @@ def _command(p: Plan, args: argparse.Namespace) -> list[str]:
         f"scale={args.scale}",
         *extra,
         *args.overrides,
+        *(cells or []),
     ]
 
 

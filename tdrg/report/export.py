@@ -2,13 +2,14 @@
 results as data, small enough to commit: its plan, its verdicts, and one row per run.
 
 `runs.csv` holds each run's identity (run id, run key, code version, config hash, seed, method,
-init fingerprint, status), every per-run quantity the claims read (tdrg/report/quantities.py:
-the final metrics, trends, the reward at each noise scale, the Grid World values) and its
-greedy reward at every evaluation (`eval_reward`, `step:value` pairs), and where the report put
-it (`group`, `group_label`, `experiments`, `counted`), so a referee can re-judge the study
-without the store or retraining: `python -m tdrg.report.rejudge DIR` (tdrg/report/rejudge.py).
-`verdicts.json` is the report's rows for the study (judged by its plan's claims); `plan.json`
-the plan as declared. Numbers are written at full precision: a re-judgement is exact.
+the preset it ran for, init fingerprint, status), every per-run quantity the claims read
+(tdrg/report/quantities.py: the final metrics, trends, the reward at each noise scale, the Grid
+World values) and its greedy reward at every evaluation (`eval_reward`, `step:value` pairs), and
+where the report put it (`group`, `group_label`, `experiments`, `counted`), so a referee can
+re-judge the study without the store or retraining: `python -m tdrg.report.rejudge DIR`
+(tdrg/report/rejudge.py). `verdicts.json` is the report's rows for the study (judged by its
+plan's claims); `plan.json` the plan as declared. Numbers are written at full precision: a
+re-judgement is exact.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from tdrg.report.query import ReportError
 from tdrg.tracking.names import (
     TAG_CODE_VERSION,
     TAG_CONFIG_HASH,
+    TAG_EXPERIMENT,
     TAG_INIT_RUN,
     TAG_REASON,
     TAG_RUN_KEY,
@@ -44,6 +46,7 @@ IDENTITY = {
     column(TAG_CONFIG_HASH): "config_hash",
     "params.seed": "seed",
     "params.method.name": "method",
+    column(TAG_EXPERIMENT): "experiment",
     "params.init_fingerprint": "init_fingerprint",
     column(TAG_REASON): "status_reason",
     column(TAG_INIT_RUN): "init_run",

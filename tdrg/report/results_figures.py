@@ -1,0 +1,116 @@
+"""`python -m tdrg.report.results_figures docs/results/NAME`: a study's figures from its
+committed table alone, for a study whose store is gone (or was never at hand).
+
+`runs.csv` keeps each run's greedy reward at every evaluation (`eval_reward`), so two figures
+need nothing else: the reward during training per method (F2's panel: runs, mean and a 95 %
+bootstrap band, as the report draws it) and, on the deterministic Grid World, the share of
+trials with a bad policy at each step (bad_share.py's curve, Clopper–Pearson bands, the paper's
+counts). The greedy outcome there is read from the reward: with the paper's rewards (−0.01 a
+move, +1 the goal, −1 a trap, 100 moves at most) a rollout reaches the goal if and only if its
+reward is above 0 (the shortest path pays 0.95, a miss at most −1), so `success_rate` is
+`reward > 0`. Only the counted runs of the study's groups are drawn.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from tdrg import catalog  # noqa: E402
+from tdrg.report import bad_share, claims, rejudge  # noqa: E402
+from tdrg.report import figures as figs  # noqa: E402
+from tdrg.report.export import IDENTITY  # noqa: E402
+from tdrg.report.query import ReportError, Store  # noqa: E402
+from tdrg.tracking.names import TAG_METHOD, column  # noqa: E402
+
+GRID_REWARDS = {"env.name": "gridworld", "env.slip": 0.0}
+"""A preset whose greedy outcome its reward tells: the deterministic Grid World."""
+
+
+def history(text: object) -> tuple[np.ndarray, np.ndarray]:
+    """'0:-1 500:0.95' -> (steps, values)."""
+    pairs = [p.split(":") for p in str(text).split()] if isinstance(text, str) else []
+    steps = np.array([int(s) for s, _ in pairs], dtype=np.int64)
+    return steps, np.array([float(v) for _, v in pairs], dtype=float)
+
+
+def outcome_from_reward(experiment: str, scale: str) -> bool:
+    """Whether a run's reward tells its greedy outcome (the deterministic Grid World)."""
+    p = catalog.preset(experiment) or {}
+    params = next(iter(p.get("params", {}).get(scale, {}).values()), {})
+    return params.get("env.name") == GRID_REWARDS["env.name"] and float(
+        params.get("env.slip", 0.0)
+    ) == float(GRID_REWARDS["env.slip"])
+
+
+def table_store(table: pd.DataFrame, with_outcome: bool) -> tuple[Store, pd.DataFrame]:
+    """A Store over the table's counted runs: each run's `reward` history and, where the
+    reward tells it, its `success_rate` (reward > 0); the runs in the store's column names."""
+    runs = table[table["counted"] == 1].rename(columns={v: k for k, v in IDENTITY.items()})
+    runs = runs.reset_index(drop=True)
+    runs[column(TAG_METHOD)] = runs["params.method.name"]
+    hist = {}
+    for rid, text in zip(runs["run_id"], runs["eval_reward"], strict=True):
+        steps, rewards = history(text)
+        hist[rid] = {"reward": (steps, rewards)}
+        if with_outcome:
+            hist[rid][bad_share.KEY] = (steps, (rewards > 0).astype(float))
+    return Store(uri="", runs=runs, histories=hist), runs
+
+
+def draw(folder: Path) -> list[tuple[str, str]]:
+    """Draw the study's figures into `folder`; (file, caption) for each."""
+    plan, table, _ = rejudge.read(folder)
+    experiments = [e["experiment"] for e in plan["experiments"]]
+    out = []
+    for e in experiments:
+        mine = table[[e in str(x).split(";") for x in table["experiments"].fillna("")]]
+        grid = outcome_from_reward(e, plan["scale"])
+        store, runs = table_store(mine, grid)
+        if runs.empty:
+            continue
+        what = f"{e} · {plan['scale']} scale · study {plan['study']}"
+        fig, ax = plt.subplots(figsize=(6.4, 3.8))
+        figs.training_panel(ax, store, runs, "reward", "accumulated reward", log=False)
+        ax.set_title(f"Reward of the greedy policy during training\n{what}", fontsize=10)
+        fig.tight_layout()
+        name = f"{e}_reward.png"
+        fig.savefig(folder / name, dpi=figs.DPI)
+        plt.close(fig)
+        out.append((name, f"{figs.BAND}. {figs.caption(runs, what)}"))
+        if grid:
+            cur = bad_share.curve(store, runs)
+            judged = [claims.from_plan(r) for r in plan["claims"]]
+            marks = bad_share.paper_marks(judged, int(cur["step"].max()))
+            name = f"{e}_bad_share.png"
+            title = f"Bad policies over training\n{what}"
+            out.append((name, bad_share.figure(cur, marks, title, folder / name)))
+    if not out:
+        raise ReportError(f"{folder}: no counted runs of {', '.join(experiments)} to draw")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m tdrg.report.results_figures", description=__doc__)
+    p.add_argument("folder", type=Path, help="an exported study (docs/results/NAME)")
+    a = p.parse_args(argv)
+    try:
+        drawn = draw(a.folder)
+    except ReportError as e:
+        print(f"tdrg.report.results_figures: {e}", file=sys.stderr)
+        return 1
+    for name, cap in drawn:
+        print(f"{a.folder / name}: {cap}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
