@@ -1,14 +1,15 @@
 """`python -m tdrg.report.results_figures docs/results/NAME`: a study's figures from its
 committed table alone, for a study whose store is gone (or was never at hand).
 
-`runs.csv` keeps each run's greedy reward at every evaluation (`eval_reward`), so two figures
-need nothing else: the reward during training per method (F2's panel: runs, mean and a 95 %
-bootstrap band, as the report draws it) and, on the deterministic Grid World, the share of
-trials with a bad policy at each step (bad_share.py's curve, Clopper–Pearson bands, the paper's
-counts). The greedy outcome there is read from the reward: with the paper's rewards (−0.01 a
-move, +1 the goal, −1 a trap, 100 moves at most) a rollout reaches the goal if and only if its
-reward is above 0 (the shortest path pays 0.95, a miss at most −1), so `success_rate` is
-`reward > 0`. Only the counted runs of the study's groups are drawn.
+`runs.csv` keeps each run's greedy reward at every evaluation (`eval_reward`) and under noise,
+so three figures need nothing else: the reward during training per method (F2's panel: runs,
+mean and a 95 % bootstrap band, as the report draws it), the reward under parameter noise at
+each α > 0 (F3's panel, from the `robust_at_<j>` columns) and, on the deterministic Grid World,
+the share of trials with a bad policy at each step (bad_share.py's curve, Clopper–Pearson
+bands, the paper's counts). The greedy outcome there is read from the reward: with the paper's
+rewards (−0.01 a move, +1 the goal, −1 a trap, 100 moves at most) a rollout reaches the goal if
+and only if its reward is above 0 (the shortest path pays 0.95, a miss at most −1), so
+`success_rate` is `reward > 0`. Only the counted runs of the study's groups are drawn.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from tdrg import catalog  # noqa: E402
-from tdrg.report import bad_share, claims, rejudge  # noqa: E402
+from tdrg.report import bad_share, claims, quantities, rejudge  # noqa: E402
 from tdrg.report import figures as figs  # noqa: E402
 from tdrg.report.export import IDENTITY  # noqa: E402
 from tdrg.report.query import ReportError, Store  # noqa: E402
@@ -66,6 +67,37 @@ def table_store(table: pd.DataFrame, with_outcome: bool) -> tuple[Store, pd.Data
     return Store(uri="", runs=runs, histories=hist), runs
 
 
+def alphas(experiment: str, scale: str) -> list[float]:
+    """The preset's noise scales at `scale` (`eval.alphas`), [] if it has none."""
+    p = catalog.preset(experiment) or {}
+    params = next(iter(p.get("params", {}).get(scale, {}).values()), {})
+    text = params.get("eval.alphas", "[]")
+    return [float(a) for a in text.strip("[]").split(",") if a.strip()]
+
+
+def robustness(runs: pd.DataFrame, table: pd.DataFrame, al: list[float], what: str, path: Path):
+    """F3's panel: the reward of θ + α·ε at each α > 0 (`robust_at_<j>`) per method, runs and
+    mean with its 95 % bootstrap band, α on a log axis; the caption, or "" without the columns."""
+    cols = [f"{quantities.NOISY}{j}" for j in range(1, len(al))]
+    if len(al) < 2 or not set(cols) <= set(table.columns):
+        return ""
+    q = table.set_index("run_id").loc[runs["run_id"], cols].to_numpy(float)
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    meth = runs["params.method.name"].to_numpy()
+    for m in sorted(set(meth)):
+        figs._band(ax, np.array(al[1:]), q[meth == m], m)
+    ax.set_xscale("log")
+    ax.set_xlabel("noise scale α (θ + α·ε, ε ~ N(0, I))")
+    ax.set_ylabel("accumulated reward")
+    ax.set_title(f"Reward under parameter noise at the end of training\n{what}", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=figs.DPI)
+    plt.close(fig)
+    return f"{figs.BAND}; α > 0 only, {len(cols)} scales from {al[1]:g} to {al[-1]:g}."
+
+
 def draw(folder: Path) -> list[tuple[str, str]]:
     """Draw the study's figures into `folder`; (file, caption) for each."""
     plan, table, _ = rejudge.read(folder)
@@ -86,6 +118,10 @@ def draw(folder: Path) -> list[tuple[str, str]]:
         fig.savefig(folder / name, dpi=figs.DPI)
         plt.close(fig)
         out.append((name, f"{figs.BAND}. {figs.caption(runs, what)}"))
+        name = f"{e}_robustness.png"
+        cap = robustness(runs, mine, alphas(e, plan["scale"]), what, folder / name)
+        if cap:
+            out.append((name, cap))
         if grid:
             cur = bad_share.curve(store, runs)
             judged = [claims.from_plan(r) for r in plan["claims"]]

@@ -84,6 +84,14 @@ def test_the_bad_share_counts_each_step_of_the_simulated_runs(tmp_path: Path) ->
     ]
     assert "rg 2/3 bad at step 1000" in drawn[1][1] and "td 0/2 bad at step 1000" in drawn[1][1]
     assert all((tmp_path / "s" / n).stat().st_size > 10_000 for n, _ in drawn)
+    al = results_figures.alphas("td_vs_rg_gridworld", "paper")
+    assert al[0] == 0 and len(al) == 12  # eval.alphas of the preset; robust_at_<j> for j >= 1
+    t = pd.read_csv(tmp_path / "s" / "runs.csv")
+    for j in range(1, len(al)):
+        t[f"robust_at_{j}"] = 0.95 - j / 10
+    t.to_csv(tmp_path / "s" / "runs.csv", index=False)
+    drawn = dict(results_figures.draw(tmp_path / "s"))
+    assert "11 scales from 0.0001 to 1" in drawn["td_vs_rg_gridworld_robustness.png"]
 
 
 def test_a_table_with_no_counted_runs_is_one_line(tmp_path: Path, capsys) -> None:
