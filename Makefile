@@ -25,7 +25,7 @@ PG_DATA          ?= $(if $(filter 0,$(shell id -u)),/var/lib/tdrg/postgres,$(HOM
 PG_PORT          ?= 5433
 PG_STORE         := postgresql+psycopg2://tdrg@127.0.0.1:$(PG_PORT)/tdrg
 
-.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper paper-gridworld confirm-quick gridworld-sensitivity beyond-quick clean postgres postgres-stop
+.PHONY: help install browser demo test test-fast lint format ui server report bench paper-quick paper-mid paper paper-gridworld paper-gridworld-rest confirm-quick gridworld-sensitivity beyond-quick clean postgres postgres-stop
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -74,6 +74,23 @@ paper-gridworld: $(STAMP)  ## paper-scale td_vs_rg_gridworld as a declared confi
 	  --only td_vs_rg_gridworld --seed-base $(GW_SEEDS) --if-new
 	$(BIN)/python -m tdrg.paper --study $(GW_STUDY) tracking.uri=$(STUDY_URI) \
 	  checkpoint.dir=$(STUDY_DIR)/checkpoints $(PAPER_ARGS)
+
+# `make paper-gridworld-rest`: the other Grid World presets at paper scale as the confirmatory
+# study $(GW2_STUDY), its record in docs/results/$(GW2_STUDY): declared once (the plan then goes
+# into that folder, to commit), continued on any machine from what the folder holds, and each
+# finished run merged into its table.
+GW2_STUDY ?= gw-paper-2
+GW2_SEEDS ?= 11000
+GW2_DIR   := docs/results/$(GW2_STUDY)
+GW2_URI   := sqlite:///$(STUDY_DIR)/$(GW2_STUDY).db
+GW2_EXPERIMENTS := gridworld_gamma085,gridworld_online,rg_then_td,bsg_gridworld
+paper-gridworld-rest: $(STAMP)  ## the other Grid World presets at paper scale as a study recorded in docs/results (70 runs, ~3.6 h)
+	mkdir -p $(STUDY_DIR)
+	test -f $(GW2_DIR)/plan.json || $(BIN)/python -m tdrg.report --uri $(GW2_URI) \
+	  --declare $(GW2_STUDY) --scale paper --only $(GW2_EXPERIMENTS) --seed-base $(GW2_SEEDS) --if-new
+	$(BIN)/python -m tdrg.paper --study $(GW2_STUDY) --results $(GW2_DIR) tracking.uri=$(GW2_URI) \
+	  checkpoint.dir=$(STUDY_DIR)/checkpoints-$(GW2_STUDY) $(PAPER_ARGS); \
+	  rc=$$?; $(BIN)/python -m tdrg.report.merge --uri $(GW2_URI) --study $(GW2_STUDY) --into $(GW2_DIR) && exit $$rc
 
 # `make confirm-quick`: every paper experiment at quick scale as the confirmatory study
 # $(QC_STUDY) on fresh seeds from $(QC_SEEDS), declared before its runs, in its own store beside

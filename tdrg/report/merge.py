@@ -27,6 +27,7 @@ from tdrg.config import DEFAULT_STORE_URI
 from tdrg.report import export, query, rejudge, verdicts
 from tdrg.report import groups as groups_mod
 from tdrg.report.query import ReportError
+from tdrg.tracking import TrackingError, committed, open_store, studies
 from tdrg.tracking.names import TAG_STUDY, column
 
 FINISHED = "FINISHED"
@@ -96,7 +97,7 @@ def merge(old: pd.DataFrame, new: pd.DataFrame) -> Merged:
     stale = old[(old["status"] != FINISHED) & old["run_key"].isin(set(new["run_key"]))]
     kept = old.drop(index=stale.index)
     kept = kept[~((kept["status"] != FINISHED) & kept["run_key"].isin(finished_new))]
-    table = pd.concat([kept, added[kept.columns]], ignore_index=True)
+    table = pd.concat([kept, added], ignore_index=True)  # columns of either side kept
     table = table.sort_values(["method", "seed"], key=lambda s: s.astype(str), kind="stable")
     return Merged(
         kept=int((kept["status"] == FINISHED).sum()),
@@ -112,28 +113,54 @@ def _write(path: Path, text: str) -> None:
     tmp.replace(path)
 
 
+def _committed(folder: Path, study: str) -> tuple[dict, pd.DataFrame | None]:
+    """The folder's plan and run table (None before its first merge)."""
+    try:
+        plan = committed.plan(folder, study)
+    except committed.CommittedError as e:
+        raise ReportError(str(e)) from e
+    if not (folder / "runs.csv").exists():
+        return plan, None
+    _, table, _ = rejudge.read(folder)
+    return plan, table
+
+
+def _store_table(uri: str, study: str) -> pd.DataFrame | None:
+    """The store's runs of `study` as runs.csv rows (through CSV, read as the committed rows
+    are: the same types, NaN where they have NaN); None when it has none."""
+    store = query.load(uri)
+    if store.runs.empty or column(TAG_STUDY) not in store.runs:
+        return None
+    mine = store.runs[store.runs[column(TAG_STUDY)] == study]
+    if mine.empty:
+        return None
+    grs = [g for g in groups_mod.groups(store) if g.fields.get("study") == study]
+    text = export.run_table(store, mine, grs).to_csv(index=False)
+    return pd.read_csv(io.StringIO(text), dtype={c: str for c in rejudge.STRINGS})
+
+
 def merge_into(uri: str, study: str, folder: Path) -> Merged:
     """Merge the store's runs of `study` into its results folder and judge it anew there."""
-    plan, old, _ = rejudge.read(folder)
-    if plan.get("study") != study:
-        raise ReportError(f"{folder}/plan.json is the plan of {plan.get('study')!r}, not {study!r}")
-    store = query.load(uri)
-    if store.plans.get(study) != plan:
+    plan, old = _committed(folder, study)
+    try:
+        declared = studies.load(open_store(uri, write=False), study)
+    except TrackingError as e:
+        raise ReportError(str(e)) from e
+    if declared != plan:
         raise ReportError(
             f"the store's plan of {study!r} is not {folder}/plan.json: "
             "restore it with python -m tdrg.paper --study NAME --results FOLDER"
         )
-    mine = store.runs[store.runs.get(column(TAG_STUDY)) == study]
-    grs = [g for g in groups_mod.groups(store) if g.fields.get("study") == study]
-    # through CSV, as the committed rows were read: the same types, NaN where they have NaN
-    text = export.run_table(store, mine, grs).to_csv(index=False)
-    new = pd.read_csv(io.StringIO(text), dtype={c: str for c in rejudge.STRINGS})
-    m = merge(old, new)
+    new = _store_table(uri, study)
+    if old is None and new is None:
+        raise ReportError(f"no runs of {study!r} yet, in {uri} or in {folder}")
+    old = new.iloc[0:0] if old is None else old
+    m = merge(old, old.iloc[0:0] if new is None else new)
     rows = [verdicts.as_row(v) for v in rejudge.rejudge(plan, m.table)]
-    _write(folder / "verdicts.json", json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
     tmp = folder / "runs.csv.tmp"
     m.table.to_csv(tmp, index=False)
     tmp.replace(folder / "runs.csv")
+    _write(folder / "verdicts.json", json.dumps(rows, indent=1, ensure_ascii=False) + "\n")
     return m
 
 

@@ -2,7 +2,8 @@
 
 A store can be lost with its machine; the plan (`plan.json`) and the FINISHED runs (`runs.csv`)
 committed beside the code are not. `restore` writes the committed plan into a store that has
-none (a store with another plan of that name is refused), and `remaining` says which seeds of
+none (a store with another plan of that name is refused; a folder without a plan gets the
+store's, to commit), and `remaining` says which seeds of
 each method the table has not FINISHED yet, so a study resumes without retraining them
 (`python -m tdrg.paper --study NAME --results DIR`; `python -m tdrg.report.merge` then adds the
 new runs to the table).
@@ -38,10 +39,20 @@ def plan(folder: Path, study: str) -> dict[str, Any]:
 
 
 def restore(client: Any, folder: Path, study: str) -> str:
-    """Write the committed plan into a store without one ("" if it holds this very plan
-    already; the line saying it was restored otherwise)."""
-    want = plan(folder, study)
+    """Give the store and the folder the same plan: the committed plan written into a store
+    without one, or the store's plan written into a folder without one ("" if both hold it
+    already; else the line saying what was written)."""
     have = studies.load(client, study)
+    if not (folder / studies.PLAN).exists():
+        if have is None:
+            raise CommittedError(
+                f"no plan of {study!r} in the store or in {folder}: declare it first "
+                f"(python -m tdrg.report --declare {study} ...)"
+            )
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / studies.PLAN).write_text(json.dumps(have, indent=1) + "\n")
+        return f"wrote the plan of {study} to {folder / studies.PLAN}: commit it"
+    want = plan(folder, study)
     if have is not None:
         if have != want:
             raise CommittedError(

@@ -102,6 +102,27 @@ def test_a_plan_is_restored_once_and_another_plan_is_refused(tmp_path: Path) -> 
         committed.restore(other, res, "gw1")
     with pytest.raises(committed.CommittedError, match="is the plan of 'gw1'"):
         committed.restore(client, res, "gw2")
+    fresh = tmp_path / "fresh"  # a study declared in the store, its folder not yet written
+    assert committed.restore(client, fresh, "gw1").startswith("wrote the plan of gw1 to ")
+    assert json.loads((fresh / "plan.json").read_text()) == plan
+    with pytest.raises(committed.CommittedError, match="declare it first"):
+        committed.restore(client, tmp_path / "none", "gw3")
+
+
+def test_a_first_merge_before_any_run_is_one_line(tmp_path: Path, capsys) -> None:
+    plan = json.loads(json.dumps(study.build_plan("gw1", "paper", ["td_vs_rg_gridworld"], 5000)))
+    uri = f"sqlite:///{tmp_path}/s.db"
+    studies.write(open_store(uri), plan)
+    res = tmp_path / "res"
+    assert committed.restore(open_store(uri), res, "gw1").startswith("wrote the plan")
+    assert merge.main(["--uri", uri, "--study", "gw1", "--into", str(res)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f"tdrg.report.merge: no runs of 'gw1' yet, in {uri} or in {res}"
+    other = f"sqlite:///{tmp_path}/other.db"
+    studies.write(open_store(other), {**plan, "declared": "2026-01-01T00:00:00Z"})
+    assert merge.main(["--uri", other, "--study", "gw1", "--into", str(res)]) == 1
+    assert "the store's plan of 'gw1' is not" in capsys.readouterr().err
+    assert sorted(p.name for p in res.iterdir()) == ["plan.json"]  # nothing else written
 
 
 def test_the_paper_command_trains_only_the_cells_the_table_lacks(tmp_path: Path, capsys) -> None:
