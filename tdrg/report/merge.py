@@ -77,8 +77,9 @@ def merge(old: pd.DataFrame, new: pd.DataFrame) -> Merged:
     """The committed table `old` with the store's rows `new`: old FINISHED rows stay, new rows
     fill the keys old has not FINISHED; a key FINISHED on both sides must agree exactly."""
     done = old[old["status"] == FINISHED].set_index("run_key")
-    if done.index.duplicated().any():
-        raise ReportError(f"the table has two FINISHED rows of run key {done.index[0]}")
+    twice = done.index[done.index.duplicated()]
+    if len(twice):
+        raise ReportError(f"the table has two FINISHED rows of run key {twice[0]}")
     numbers = _numbers(old)
     checked, wrong = 0, []
     for _, row in new[new["status"] == FINISHED].iterrows():
@@ -94,9 +95,8 @@ def merge(old: pd.DataFrame, new: pd.DataFrame) -> Merged:
         )
     added = new[~new["run_key"].isin(done.index)]
     finished_new = set(added.loc[added["status"] == FINISHED, "run_key"])
-    stale = old[(old["status"] != FINISHED) & old["run_key"].isin(set(new["run_key"]))]
-    kept = old.drop(index=stale.index)
-    kept = kept[~((kept["status"] != FINISHED) & kept["run_key"].isin(finished_new))]
+    # an open row gives way to the store's run of its key, whatever that run's status now
+    kept = old[(old["status"] == FINISHED) | ~old["run_key"].isin(set(new["run_key"]))]
     table = pd.concat([kept, added], ignore_index=True)  # columns of either side kept
     table = table.sort_values(["method", "seed"], key=lambda s: s.astype(str), kind="stable")
     return Merged(

@@ -36,6 +36,13 @@ def test_the_table_split_in_two_merges_back_to_the_same_verdicts() -> None:
     assert rejudge.compare(rows, rejudge.rejudge(plan, m.table)) == []
 
 
+def test_a_table_with_two_finished_rows_of_one_key_is_refused() -> None:
+    _, table, _ = qc2()
+    twice = pd.concat([table, table.iloc[[3]]], ignore_index=True)
+    with pytest.raises(ReportError, match=f"two FINISHED rows of run key {table['run_key'][3]}"):
+        merge.merge(twice, table.iloc[0:0])
+
+
 def test_a_rerun_that_differs_is_refused_and_names_what_differs() -> None:
     _, table, _ = qc2()
     again = table[table["name"] == table["name"].iloc[0]].copy()
