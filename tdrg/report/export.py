@@ -107,17 +107,22 @@ def export(uri: str, study: str, out: Path) -> dict[str, int]:
     return {"runs": len(table), "finished": int((table["status"] == "FINISHED").sum())}
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tdrg.report.export", description=__doc__)
+def study_parser(prog: str, description: str | None) -> argparse.ArgumentParser:
+    """A study command's parser, --uri (the store) and --study NAME; MLflow's download bar off
+    (it would cut into the command's lines)."""
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
+    p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument("--uri", default=DEFAULT_STORE_URI)
     p.add_argument("--study", required=True)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = study_parser("python -m tdrg.report.export", __doc__)
     p.add_argument("--out", required=True, type=Path)
     a = p.parse_args(argv)
-    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
-    try:
-        n = export(a.uri, a.study, a.out)
-    except ReportError as e:
-        print(f"tdrg.report.export: {e}", file=sys.stderr)
+    n = query.or_line("tdrg.report.export", export, a.uri, a.study, a.out)
+    if n is None:
         return 1
     print(f"{a.out}: {n['runs']} runs ({n['finished']} FINISHED), verdicts and plan of {a.study}")
     return 0

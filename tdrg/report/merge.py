@@ -12,18 +12,15 @@ and `runs.csv` and `verdicts.json` are written anew; `plan.json` must be the sto
 
 from __future__ import annotations
 
-import argparse
 import io
 import json
 import math
-import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-from tdrg.config import DEFAULT_STORE_URI
 from tdrg.report import export, query, rejudge, verdicts
 from tdrg.report import groups as groups_mod
 from tdrg.report.query import ReportError
@@ -165,16 +162,11 @@ def merge_into(uri: str, study: str, folder: Path) -> Merged:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tdrg.report.merge", description=__doc__)
-    p.add_argument("--uri", default=DEFAULT_STORE_URI)
-    p.add_argument("--study", required=True)
+    p = export.study_parser("python -m tdrg.report.merge", __doc__)
     p.add_argument("--into", required=True, type=Path, help="the study's results folder")
     a = p.parse_args(argv)
-    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
-    try:
-        m = merge_into(a.uri, a.study, a.into)
-    except ReportError as e:
-        print(f"tdrg.report.merge: {e}", file=sys.stderr)
+    m = query.or_line("tdrg.report.merge", merge_into, a.uri, a.study, a.into)
+    if m is None:
         return 1
     finished = int((m.table["status"] == FINISHED).sum())
     print(

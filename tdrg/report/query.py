@@ -4,10 +4,13 @@ report relies on"). Nothing here touches training code."""
 from __future__ import annotations
 
 import sqlite3
+import sys
 import tempfile
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -36,8 +39,20 @@ reads the tag columns, filled from the params."""
 ROBUSTNESS = "tables/robustness.csv"
 
 
+T = TypeVar("T")
+
+
 class ReportError(RuntimeError):
     """A condition the report states in one line (empty store, unknown experiment, ...)."""
+
+
+def or_line(prog: str, fn: Callable[..., T], *args: Any) -> T | None:
+    """fn(*args); on a ReportError its one line on stderr as `prog: ...`, and None."""
+    try:
+        return fn(*args)
+    except ReportError as e:
+        print(f"{prog}: {e}", file=sys.stderr)
+        return None
 
 
 @dataclass

@@ -29,7 +29,7 @@ from tdrg import catalog  # noqa: E402
 from tdrg.report import bad_share, claims, quantities, rejudge  # noqa: E402
 from tdrg.report import figures as figs  # noqa: E402
 from tdrg.report.export import IDENTITY  # noqa: E402
-from tdrg.report.query import ReportError, Store  # noqa: E402
+from tdrg.report.query import ReportError, Store, or_line  # noqa: E402
 from tdrg.tracking.names import TAG_METHOD, column  # noqa: E402
 
 GRID_REWARDS = {"env.name": "gridworld", "env.slip": 0.0}
@@ -86,15 +86,11 @@ def robustness(runs: pd.DataFrame, table: pd.DataFrame, al: list[float], what: s
     meth = runs["params.method.name"].to_numpy()
     for m in sorted(set(meth)):
         figs._band(ax, np.array(al[1:]), q[meth == m], m)
-    ax.set_xscale("log")
-    ax.set_xlabel("noise scale α (θ + α·ε, ε ~ N(0, I))")
-    ax.set_ylabel("accumulated reward")
+    ax.set(xscale="log", xlabel="noise scale α (θ + α·ε, ε ~ N(0, I))", ylabel="accumulated reward")
     ax.set_title(f"Reward under parameter noise at the end of training\n{what}", fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=figs.DPI)
-    plt.close(fig)
+    figs._save(fig, path)
     return f"{figs.BAND}; α > 0 only, {len(cols)} scales from {al[1]:g} to {al[-1]:g}."
 
 
@@ -113,10 +109,8 @@ def draw(folder: Path) -> list[tuple[str, str]]:
         fig, ax = plt.subplots(figsize=(6.4, 3.8))
         figs.training_panel(ax, store, runs, "reward", "accumulated reward", log=False)
         ax.set_title(f"Reward of the greedy policy during training\n{what}", fontsize=10)
-        fig.tight_layout()
         name = f"{e}_reward.png"
-        fig.savefig(folder / name, dpi=figs.DPI)
-        plt.close(fig)
+        figs._save(fig, folder / name)
         out.append((name, f"{figs.BAND}. {figs.caption(runs, what)}"))
         name = f"{e}_robustness.png"
         cap = robustness(runs, mine, alphas(e, plan["scale"]), what, folder / name)
@@ -138,10 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m tdrg.report.results_figures", description=__doc__)
     p.add_argument("folder", type=Path, help="an exported study (docs/results/NAME)")
     a = p.parse_args(argv)
-    try:
-        drawn = draw(a.folder)
-    except ReportError as e:
-        print(f"tdrg.report.results_figures: {e}", file=sys.stderr)
+    drawn = or_line("tdrg.report.results_figures", draw, a.folder)
+    if drawn is None:
         return 1
     for name, cap in drawn:
         print(f"{a.folder / name}: {cap}")
