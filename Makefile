@@ -62,18 +62,23 @@ gridworld-sensitivity: $(STAMP)  ## RG's Grid World bad share under 7 settings, 
 	$(BIN)/python -m tdrg.train -m +experiment=gridworld_sensitivity $(SENSITIVITY_ARGS)
 
 # `make paper-gridworld`: the paper's Grid World at its own scale (30000 steps, 80 trials x TD/RG)
-# as the confirmatory study $(GW_STUDY) on seeds from $(GW_SEEDS), declared before its runs; the
-# store lives outside the work tree so that a later command (or session) resumes it there.
+# as the confirmatory study $(GW_STUDY) on seeds from $(GW_SEEDS), declared before its runs, its
+# record in docs/results/$(GW_STUDY) (the plan, then each finished run merged into its table, to
+# commit); the store lives outside the work tree, and a lost store continues from the folder.
+# `device=cuda` trains the trials stacked on the GPU (--stack).
 GW_STUDY   ?= gw-paper-1
 GW_SEEDS   ?= 5000
+GW_DIR     := docs/results/$(GW_STUDY)
 STUDY_DIR  ?= $(HOME)/.local/share/tdrg/studies
 STUDY_URI  := sqlite:///$(STUDY_DIR)/mlflow.db
-paper-gridworld: $(STAMP)  ## paper-scale td_vs_rg_gridworld as a declared confirmatory study (160 runs, resumable; ~3.2 h on 2 cores)
+STACK_ARGS := $(if $(filter cuda,$(device)),--stack device=cuda,$(if $(device),device=$(device),))
+paper-gridworld: $(STAMP)  ## paper-scale td_vs_rg_gridworld as a declared confirmatory study (160 runs, resumable; ~6 h on 2 cores)
 	mkdir -p $(STUDY_DIR)
-	$(BIN)/python -m tdrg.report --uri $(STUDY_URI) --declare $(GW_STUDY) --scale paper \
-	  --only td_vs_rg_gridworld --seed-base $(GW_SEEDS) --if-new
-	$(BIN)/python -m tdrg.paper --study $(GW_STUDY) tracking.uri=$(STUDY_URI) \
-	  checkpoint.dir=$(STUDY_DIR)/checkpoints $(PAPER_ARGS)
+	test -f $(GW_DIR)/plan.json || $(BIN)/python -m tdrg.report --uri $(STUDY_URI) \
+	  --declare $(GW_STUDY) --scale paper --only td_vs_rg_gridworld --seed-base $(GW_SEEDS) --if-new
+	$(BIN)/python -m tdrg.paper --study $(GW_STUDY) --results $(GW_DIR) tracking.uri=$(STUDY_URI) \
+	  checkpoint.dir=$(STUDY_DIR)/checkpoints $(STACK_ARGS) $(PAPER_ARGS); \
+	  rc=$$?; $(BIN)/python -m tdrg.report.merge --uri $(STUDY_URI) --study $(GW_STUDY) --into $(GW_DIR) && exit $$rc
 
 # `make paper-gridworld-rest`: the other Grid World presets at paper scale as the confirmatory
 # study $(GW2_STUDY), its record in docs/results/$(GW2_STUDY): declared once (the plan then goes
@@ -89,7 +94,7 @@ paper-gridworld-rest: $(STAMP)  ## the other Grid World presets at paper scale a
 	test -f $(GW2_DIR)/plan.json || $(BIN)/python -m tdrg.report --uri $(GW2_URI) \
 	  --declare $(GW2_STUDY) --scale paper --only $(GW2_EXPERIMENTS) --seed-base $(GW2_SEEDS) --if-new
 	$(BIN)/python -m tdrg.paper --study $(GW2_STUDY) --results $(GW2_DIR) tracking.uri=$(GW2_URI) \
-	  checkpoint.dir=$(STUDY_DIR)/checkpoints-$(GW2_STUDY) $(PAPER_ARGS); \
+	  checkpoint.dir=$(STUDY_DIR)/checkpoints-$(GW2_STUDY) $(STACK_ARGS) $(PAPER_ARGS); \
 	  rc=$$?; $(BIN)/python -m tdrg.report.merge --uri $(GW2_URI) --study $(GW2_STUDY) --into $(GW2_DIR) && exit $$rc
 
 # `make confirm-quick`: every paper experiment at quick scale as the confirmatory study

@@ -92,8 +92,14 @@ def preset(name: str) -> dict[str, Any] | None:
     return manifest().get("presets", {}).get(name)
 
 
-def runs_per_trial(name: str) -> int:
-    """How many runs one trial of preset `name` makes: a run per method and per combination of
+def continuation(name: str) -> str:
+    """The method that continues each run of preset `name` from its trained model (`then`:
+    rg_then_td's TD), or "" where its runs have no second stage."""
+    return str((preset(name) or {}).get("then") or "")
+
+
+def jobs_per_trial(name: str) -> int:
+    """How many jobs one trial of preset `name` makes: one per method and per combination of
     the values it sweeps beside them (0: unknown preset)."""
     p = preset(name)
     if p is None:
@@ -102,6 +108,12 @@ def runs_per_trial(name: str) -> int:
     for values in p.get("sweep", {}).values():
         n *= len(values)
     return n
+
+
+def runs_per_trial(name: str) -> int:
+    """How many runs one trial of preset `name` makes: each job's run, and its continuation's
+    where the preset has one (0: unknown preset)."""
+    return jobs_per_trial(name) * (2 if continuation(name) else 1)
 
 
 def preset_params(name: str, scale: str, method: str) -> dict[str, str] | None:

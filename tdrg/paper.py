@@ -214,13 +214,11 @@ def main(argv: list[str] | None = None) -> int:
 
         print(f"tdrg.paper: wrote {manifest.write()}")
         return 0
-    if args.seed_base is not None:
-        if args.seed_base < 0:
-            return _error(f"--seed-base must be non-negative, got {args.seed_base}")
-        args.overrides = [f"experiment.seed_base={args.seed_base}", *args.overrides]
-    why = _study_args(args)
+    why = _seed_base_args(args) or _study_args(args)
     if why:
         return _error(why)
+    if args.remaining == []:
+        return 0  # --results: the committed table holds every run of the plan
     import torch
 
     only = [n for n in args.only.split(",") if n]
@@ -247,6 +245,16 @@ def main(argv: list[str] | None = None) -> int:
 
 STUDY_OVERRIDES = ("tracking.", "checkpoint.", "hydra", "device=", "threads=", "train.progress=")
 """What a study's command may add: where it runs and logs, never what defines its numbers."""
+
+
+def _seed_base_args(args: argparse.Namespace) -> str:
+    """--seed-base as its override; the reason it cannot be, or ""."""
+    if args.seed_base is None:
+        return ""
+    if args.seed_base < 0:
+        return f"--seed-base must be non-negative, got {args.seed_base}"
+    args.overrides = [f"experiment.seed_base={args.seed_base}", *args.overrides]
+    return ""
 
 
 def _study_args(args: argparse.Namespace) -> str:
@@ -284,6 +292,13 @@ def _from_study(args: argparse.Namespace) -> str:
             f"no study {args.study!r} is declared in this store: declare it first "
             f"(python -m tdrg.report --declare {args.study} --scale S --only E --seed-base B)"
         )
+    if args.results is not None:
+        try:
+            args.remaining = _left(args, plan)
+        except committed.CommittedError as e:
+            return str(e)
+        if not args.remaining:
+            return ""  # a finished study needs no checkout of its code to say so
     if plan["code_version"] != code_version():
         at = plan.get("commit", "").removesuffix("+dirty")
         where = (
@@ -304,19 +319,27 @@ def _from_study(args: argparse.Namespace) -> str:
         *([f"experiment.trials.{plan['scale']}={trials.pop()}"] if len(trials) == 1 else []),
         *args.overrides,
     ]
-    if args.results is not None:
-        try:
-            done = committed.finished(args.results, plan["code_version"])
-        except committed.CommittedError as e:
-            return str(e)
-        args.remaining = committed.remaining(plan, done)
-        held = sum(sum(by_seed.values()) for by_seed in done.values())
-        left = sum(len(seeds) * len(m.split(",")) for _, m, seeds in args.remaining)
-        print(
-            f"tdrg.paper: {args.results}/runs.csv holds {held} FINISHED runs of code "
-            f"{plan['code_version']}; {left} (seed, method) cells left to train"
-        )
     return ""
+
+
+def _left(args: argparse.Namespace, plan: dict[str, Any]) -> list[tuple[str, str, list[int]]]:
+    """The (experiment, methods, seeds) cells of `plan` that the committed table under
+    --results has not FINISHED, said in one line."""
+    from tdrg.tracking import committed
+
+    done = committed.finished(args.results, plan["code_version"])
+    left = committed.remaining(plan, done)
+    held = sum(sum(by_seed.values()) for by_seed in done.values())
+    cells = sum(len(seeds) * len(m.split(",")) for _, m, seeds in left)
+    table = f"{args.results}/runs.csv"
+    print(
+        f"tdrg.paper: {table} holds every run of study {args.study!r} FINISHED (code "
+        f"{plan['code_version']}): nothing to train"
+        if not left
+        else f"tdrg.paper: {table} holds {held} FINISHED runs of code {plan['code_version']}; "
+        f"{cells} (seed, method) cells left to train"
+    )
+    return left
 
 
 def _plans(
@@ -407,19 +430,42 @@ def seed_range(cfg: Any, scale: str) -> str:
 
 def _commands(p: Plan, args: argparse.Namespace) -> list[list[str]]:
     """The experiment's sweep; with --results, one sweep per set of methods over the seeds
-    the committed table still lacks (none when it lacks none)."""
+    the committed table still lacks (none when it lacks none). With --stack too, one stacked
+    job per run of consecutive seeds (`seed=A trials=N` trains seeds A..A+N-1), so no seed
+    outside those left is trained."""
     if args.remaining is None:
         return [_command(p, args)]
-    return [
-        _command(p, args, [f"method={m}", f"seed={','.join(map(str, seeds))}"])
-        for e, m, seeds in args.remaining
-        if e == p.name
-    ]
+    out = []
+    for e, m, seeds in args.remaining:
+        if e != p.name:
+            continue
+        if not args.stack:
+            out.append(_command(p, args, [f"method={m}", f"seed={','.join(map(str, seeds))}"]))
+            continue
+        for first, n in consecutive(seeds):
+            out.append(_command(p, args, [f"method={m}", f"seed={first}"], trials=n))
+    return out
 
 
-def _command(p: Plan, args: argparse.Namespace, cells: list[str] | None = None) -> list[str]:
-    """The sweep of one experiment: `python -m tdrg.train -m +experiment=... scale=...`."""
-    extra = [f"trials={p.cfg.experiment.trials[args.scale]}"] if args.stack else []
+def consecutive(seeds: list[int]) -> list[tuple[int, int]]:
+    """`seeds` as runs of consecutive values, (first, length) each: [3, 4, 5, 9] → [(3, 3),
+    (9, 1)]."""
+    out: list[tuple[int, int]] = []
+    for s in sorted(set(seeds)):
+        if out and s == out[-1][0] + out[-1][1]:
+            out[-1] = (out[-1][0], out[-1][1] + 1)
+        else:
+            out.append((s, 1))
+    return out
+
+
+def _command(
+    p: Plan, args: argparse.Namespace, cells: list[str] | None = None, trials: int | None = None
+) -> list[str]:
+    """The sweep of one experiment: `python -m tdrg.train -m +experiment=... scale=...`; with
+    --stack, its trials as one stacked job (`trials` of them, default the preset's count)."""
+    n = trials if trials is not None else p.cfg.experiment.trials[args.scale]
+    extra = [f"trials={n}"] if args.stack else []
     return [
         sys.executable,
         "-m",

@@ -70,6 +70,7 @@ def build() -> dict[str, Any]:
             "seed_base": str(d.experiment.seed_base),
             "trials": {k: int(v) for k, v in d.experiment.trials.items()},
             "stack": int(d.trials),
+            "then": str(d.then.method or ""),
             "params": params,
         }
     base: dict[str, dict[str, str]] = {}

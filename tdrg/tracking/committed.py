@@ -73,9 +73,14 @@ def _experiments(row: dict[str, str]) -> list[str]:
     return [e for e in (row.get("experiments") or "").split(";") if e]
 
 
+CONTINUED = "then:"
+"""Prefix of the method key under which `finished` counts a second stage's runs (rows with an
+`init_run`: rg_then_td's `td-s7000-from-rg` counts as `then:td`)."""
+
+
 def finished(folder: Path, code_version: str) -> dict[tuple[str, str], dict[int, int]]:
     """{(experiment, method): {seed: FINISHED rows}} of the committed table, for runs of
-    `code_version`."""
+    `code_version`; a continuation's rows under `then:<method>`."""
     path = folder / "runs.csv"
     if not path.exists():
         return {}
@@ -85,8 +90,11 @@ def finished(folder: Path, code_version: str) -> dict[tuple[str, str], dict[int,
             for row in csv.DictReader(f):
                 if row["status"] != "FINISHED" or row["code_version"] != code_version:
                     continue
+                method = row["method"]
+                if row.get("init_run"):
+                    method = CONTINUED + method
                 for e in _experiments(row):
-                    by_seed = out.setdefault((e, row["method"]), {})
+                    by_seed = out.setdefault((e, method), {})
                     by_seed[int(row["seed"])] = by_seed.get(int(row["seed"]), 0) + 1
     except (OSError, KeyError, ValueError) as e:
         raise CommittedError(f"{path}: not a study's run table ({e})") from e
@@ -98,17 +106,23 @@ def remaining(
 ) -> list[tuple[str, str, list[int]]]:
     """Per experiment of plan `p` and set of methods, the seeds still to train:
     [('td_vs_rg_gridworld', 'td,rg', [5055, ...]), ('td_vs_rg_gridworld', 'rg', [5054])]. A
-    (seed, method) is done when the table holds every run of it (a preset may sweep more)."""
+    (seed, method) is done when the table holds every run of it (a preset may sweep more); where
+    the preset continues each run (rg_then_td), a seed whose continuations are not all there is
+    trained again with all its methods (its finished first stage is then found, not retrained,
+    in the same store, or retrained to the same numbers in a new one)."""
     out = []
     for e in p["experiments"]:
-        methods = list(e["methods"])
-        per_method = max(1, catalog.runs_per_trial(e["experiment"]) // max(1, len(methods)))
+        name, methods = e["experiment"], list(e["methods"])
+        per_method = max(1, catalog.jobs_per_trial(name) // max(1, len(methods)))
+        then = catalog.continuation(name)
         lo, hi = e["seeds"]
         todo: dict[tuple[str, ...], list[int]] = {}
         for s in range(lo, hi + 1):
-            left = tuple(
-                m for m in methods if done.get((e["experiment"], m), {}).get(s, 0) < per_method
-            )
+            left = tuple(m for m in methods if done.get((name, m), {}).get(s, 0) < per_method)
+            if then and done.get((name, CONTINUED + then), {}).get(s, 0) < per_method * len(
+                methods
+            ):
+                left = tuple(methods)
             if left:
                 todo.setdefault(left, []).append(s)
         out += [(e["experiment"], ",".join(m), seeds) for m, seeds in todo.items()]

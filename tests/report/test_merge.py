@@ -11,6 +11,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from tdrg import catalog
 from tdrg.report import export, merge, rejudge, study, verdicts
 from tdrg.report.query import ReportError
 from tdrg.tracking import committed, open_store, studies
@@ -67,10 +68,21 @@ def test_an_open_row_is_replaced_by_its_finished_run_and_labels_name_the_merged_
     assert set(m.table["group_label"]) == {label}
 
 
-def write_table(folder: Path, cells: list[tuple[str, int, str]], code: str = "c0") -> None:
+def write_table(
+    folder: Path, cells: list[tuple[str, int, str]], code: str = "c0", experiment: str = "x"
+) -> None:
+    """A runs.csv of `cells` (method, seed, status); a method `then:M` is a continuation of
+    method M (a row with an init_run)."""
     folder.mkdir(parents=True, exist_ok=True)
     rows = [
-        {"status": st, "code_version": code, "method": m, "seed": s, "experiment": "x"}
+        {
+            "status": st,
+            "code_version": code,
+            "method": m.removeprefix("then:"),
+            "seed": s,
+            "experiment": experiment,
+            "init_run": "r0" if m.startswith("then:") else "",
+        }
         for m, s, st in cells
     ]
     pd.DataFrame(rows).to_csv(folder / "runs.csv", index=False)
@@ -90,6 +102,21 @@ def test_remaining_cells_are_what_the_table_has_not_finished(tmp_path: Path) -> 
     assert committed.remaining(plan, done) == [("x", "rg", [11, 12]), ("x", "td,rg", [13])]
     assert committed.finished(tmp_path, "other code") == {}  # another code's runs count for none
     assert committed.remaining(plan, {}) == [("x", "td,rg", [10, 11, 12, 13])]
+
+
+def test_a_seed_whose_continuation_did_not_finish_is_trained_again(tmp_path: Path) -> None:
+    """rg_then_td: each RG run is continued by TD; the seed is done only with both."""
+    assert (catalog.jobs_per_trial("rg_then_td"), catalog.runs_per_trial("rg_then_td")) == (1, 2)
+    assert (
+        catalog.continuation("rg_then_td") == "td" and catalog.continuation("bsg_gridworld") == ""
+    )
+    plan = {"experiments": [{"experiment": "rg_then_td", "methods": ["rg"], "seeds": [10, 13]}]}
+    cells = [("rg", 10, "FINISHED"), ("then:td", 10, "FINISHED"), ("rg", 11, "FINISHED")]
+    cells += [("then:td", 11, "KILLED"), ("rg", 12, "FINISHED")]
+    write_table(tmp_path, cells, experiment="rg_then_td")
+    done = committed.finished(tmp_path, "c0")
+    assert done == {("rg_then_td", "rg"): {10: 1, 11: 1, 12: 1}, ("rg_then_td", "then:td"): {10: 1}}
+    assert committed.remaining(plan, done) == [("rg_then_td", "rg", [11, 12, 13])]
 
 
 def test_a_plan_is_restored_once_and_another_plan_is_refused(tmp_path: Path) -> None:
@@ -154,8 +181,42 @@ def test_the_paper_command_trains_only_the_cells_the_table_lacks(tmp_path: Path,
     p = paper.plan("td_vs_rg_gridworld", "paper", args.overrides)
     tails = [c[-2:] for c in paper._commands(p, args)]
     assert tails == [["method=rg", "seed=5078"], ["method=td,rg", "seed=5079"]]
+    args.stack = True  # stacked: one job per run of consecutive seeds, no seed beyond them
+    stacked = [[c[6], *c[-2:]] for c in paper._commands(p, args)]
+    assert stacked == [
+        ["trials=1", "method=rg", "seed=5078"],
+        ["trials=1", "method=td,rg", "seed=5079"],
+    ]
+    args.remaining = [("td_vs_rg_gridworld", "td,rg", [3, 4, 5, 9])]
+    stacked = [[c[6], *c[-2:]] for c in paper._commands(p, args)]
+    assert stacked == [
+        ["trials=3", "method=td,rg", "seed=3"],
+        ["trials=1", "method=td,rg", "seed=9"],
+    ]
     args = paper._parser().parse_args(["--results", str(res)])
     assert "name it with --study" in paper._study_args(args)
+
+
+def test_a_finished_study_of_older_code_trains_nothing(tmp_path: Path, capsys) -> None:
+    """Every cell FINISHED in the table: nothing to train, and no checkout of its code needed;
+    one cell short: the command asks for that code."""
+    from tdrg import paper
+
+    res = tmp_path / "res"
+    plan = json.loads(json.dumps(study.build_plan("gw1", "paper", ["td_vs_rg_gridworld"], 5000)))
+    plan["code_version"], plan["commit"] = "0123456789abcdef", "abc1234"
+    (res / "plan.json").parent.mkdir(parents=True)
+    (res / "plan.json").write_text(json.dumps(plan))
+    cells = [(m, s, "FINISHED") for s in range(5000, 5080) for m in ("td", "rg")]
+    write_table(res, cells, "0123456789abcdef", "td_vs_rg_gridworld")
+    argv = ["--study", "gw1", "--results", str(res), f"tracking.uri=sqlite:///{tmp_path}/new.db"]
+    assert paper.main(argv) == 0
+    assert "holds every run of study 'gw1' FINISHED (code 0123456789abcdef)" in (
+        capsys.readouterr().out
+    )
+    write_table(res, cells[:-1], "0123456789abcdef", "td_vs_rg_gridworld")
+    assert paper.main(argv) == 2
+    assert "git worktree add DIR abc1234" in capsys.readouterr().err
 
 
 @pytest.mark.slow
