@@ -33,7 +33,34 @@ PRELOAD = (
     "gymnasium",
     "psutil",
     "sqlalchemy",
+    "mlflow.store.tracking.sqlalchemy_store",
 )
+
+
+def _warm() -> None:
+    """What every run's first model save pays once per process (torch.export's set-up, MLflow's
+    check of the requirements against the installed packages, about 1 s here), paid here once
+    instead of in each child: the same `mlflow.pytorch.save_model` call tdrg makes, on a
+    throwaway net in a folder removed at once. Tiny tensors only: no OpenMP thread pool exists
+    before a fork."""
+    import tempfile
+
+    import mlflow.pytorch
+    import torch
+    from mlflow.models import infer_signature
+
+    net = torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.ReLU(), torch.nn.Linear(2, 2))
+    x = torch.zeros(2, 2)
+    with torch.no_grad():
+        y = net(x)
+    with tempfile.TemporaryDirectory(prefix="tdrg-fork-warm-") as d:
+        mlflow.pytorch.save_model(
+            net,
+            f"{d}/model",
+            signature=infer_signature(x.numpy(), y.numpy()),
+            input_example=x.numpy(),
+            pip_requirements=[f"torch=={torch.__version__.split('+')[0]}"],
+        )
 
 
 def _become(req: dict) -> None:
@@ -125,6 +152,7 @@ def _reap(status: dict[int, str]) -> None:
 def main() -> None:
     for name in PRELOAD:
         __import__(name)
+    _warm()
     print("ready", flush=True)
     status: dict[int, str] = {}
     buf = b""

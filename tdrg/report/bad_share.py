@@ -25,6 +25,7 @@ from scipy import stats  # noqa: E402
 from tdrg.report import groups as groups_mod  # noqa: E402
 from tdrg.report.query import Store  # noqa: E402
 from tdrg.report.verdicts import method_of  # noqa: E402
+from tdrg.tracking.names import TAG_EXPERIMENT, column  # noqa: E402
 
 KEY = "success_rate"
 """The per-step greedy outcome the curve reads (Grid World: 1 if the start reaches the goal)."""
@@ -172,22 +173,32 @@ def final_share(store: Store, runs: pd.DataFrame, method: str = "rg") -> tuple[i
 def settings(store: Store, grs: list, paper_share: float) -> list[Setting]:
     """Each sensitivity group (runs tagged gridworld_sensitivity) with its RG bad share,
     labelled by what it changes that not every setting changes."""
-    from tdrg.tracking.names import TAG_EXPERIMENT, column
-
     mine = []
     for g in grs:
         tags = set(g.runs.get(column(TAG_EXPERIMENT), pd.Series(dtype=str)).dropna())
         k, n = final_share(store, g.runs) if tags == {"gridworld_sensitivity"} else (0, 0)
         if n:
             mine.append((g, k, n))
-    shared = set.intersection(*(set(g.overrides.items()) for g, _, _ in mine)) if mine else set()
+    # what each changes from the study's own preset (a setting may be judged as another's)
+    over = {id(g): _from_study_preset(g) for g, _, _ in mine}
+    shared = set.intersection(*(set(over[id(g)].items()) for g, _, _ in mine)) if mine else set()
     out = []
     for g, k, n in mine:
         lo, hi = clopper_pearson(k, n)
-        own = [f"{a}={b}" for a, b in g.overrides.items() if (a, b) not in shared]
+        own = [f"{a}={b}" for a, b in over[id(g)].items() if (a, b) not in shared]
         reaches = lo <= paper_share <= hi and hi < PAPER_SHARE_FAR
         out.append(Setting(", ".join(own) or "the quick preset", k, n, lo, hi, reaches))
     return out
+
+
+def _from_study_preset(g) -> dict[str, str]:
+    """The params of sensitivity group `g` that differ from gridworld_sensitivity's own preset
+    at its runs' scale (its overrides are against the preset it is judged as, if any)."""
+    scale = g.fields.get(groups_mod.SCALE_TAG, g.fields.get("scale", "quick"))
+    ref = groups_mod.preset_params("gridworld_sensitivity", scale, "rg")
+    if ref is None:
+        return dict(g.overrides)
+    return groups_mod.differences(groups_mod.number_params(g.runs.iloc[0]), ref)
 
 
 def sentence(rows: list[Setting], paper: Mark | None) -> str:
@@ -224,8 +235,14 @@ def _paper_steps() -> int:
 
 
 def _latest(grs: list, experiment: str):
+    """The newest first-stage group of `experiment`: of its own runs (tagged with it) if any,
+    before groups of other presets' runs judged as it (a sensitivity setting)."""
     mine = [g for g in grs if experiment in g.experiments and g.fields.get("stage") == "first"]
-    return max(mine, key=lambda g: g.runs["start_time"].max()) if mine else None
+
+    def own(g) -> bool:
+        return experiment in set(g.runs.get(column(TAG_EXPERIMENT), pd.Series(dtype=str)).dropna())
+
+    return max(mine, key=lambda g: (own(g), g.runs["start_time"].max())) if mine else None
 
 
 def sensitivity_figure(rows: list[Setting], paper: Mark | None, path: Path) -> None:

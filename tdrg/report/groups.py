@@ -235,40 +235,66 @@ def groups(
 
 
 def _group(f: dict, g_runs: pd.DataFrame, cands: list[str], by_run: dict[str, Group]) -> Group:
-    """The group of runs `g_runs` (key fields `f`), matched and labelled."""
+    """The group of runs `g_runs` (key fields `f`), matched and labelled. A first-stage group
+    is judged as each preset whose config at some scale is its own (its tagged scale first):
+    a sensitivity setting that is the paper-scale preset's config is judged at paper scale."""
     row = g_runs.iloc[0]
     ours = number_params(row)
     method = str(row.get("params.method.name", "td"))
-    if _tagged_elsewhere(g_runs, cands):
-        matched = []  # a study of its own (e.g. gridworld_sensitivity): no paper claim applies
-    elif f["stage"] == "first":
+    if f["stage"] == "first":
         methods = set(g_runs.get("params.method.name", pd.Series(dtype=str)).dropna())
-        matched = [
-            e
-            for e in cands
-            if methods <= set(preset_methods(e))
-            and (ref := preset_params(e, f["scale"], method)) is not None
-            and not differences(ours, ref)
-            # a preset's runs are its own, even where configs agree (or a preset its sweep covers)
-            and (f["preset"] in ("", e) or e in catalog.SWEPT_WITHIN.get(f["preset"], ()))
-        ]
+        own = [] if _tagged_elsewhere(g_runs, cands) else [f["preset"]]
+        matched, at = _matches(f, ours, method, methods, cands, own)
+        if at != f["scale"]:
+            f = {**f, "scale": at, SCALE_TAG: f["scale"]}
     else:  # continued runs: the experiments of the runs they continue
         parents = g_runs[column(TAG_INIT_RUN)].map(by_run.get)
         matched = sorted({e for p in parents.dropna() for e in p.experiments})
     ref = _reference(f, matched, row, cands, method)
     over = differences(ours, ref) if ref is not None else {}
+    if SCALE_TAG in f:
+        over.pop("scale.name", None)  # the tag's name, not a number
     return Group(
         key=f"{f['env']}-{f['setting']}-g{f['gamma']}-{f['scale']}-{short(f['code'])}"
         f"-{f['stage']}-{f['config']}"
         + ("" if f["seeds"] in ("0", POOLED) else f"-s{f['seeds']}")
         + (f"-{f['preset']}" if f["preset"] else "")
-        + (f"-study-{f['study']}" if f.get("study") else ""),
+        + (f"-study-{f['study']}" if f.get("study") else "")
+        + (f"-as-{f['scale']}" if SCALE_TAG in f else ""),
         label=label(f, matched, over, seeds_of(g_runs)),
         runs=g_runs,
         fields=f,
         overrides=over,
         experiments=matched,
     )
+
+
+SCALE_TAG = "scale_tag"
+"""A group's field holding its runs' own `tdrg.scale` tag, where their config is another
+scale's preset config (the group's `scale` is then the one it is judged at)."""
+
+
+def _matches(
+    f: dict, ours: dict[str, str], method: str, methods: set, cands: list[str], own: list[str]
+) -> tuple[list[str], str]:
+    """The candidate presets whose config at one scale is `ours` (the scale tag aside), and
+    that scale: the runs' tagged scale first, then the others in catalog order. A run tagged
+    with a candidate preset matches that preset alone (`own`: [tag], or [""] untagged; [] for
+    a preset of its own such as gridworld_sensitivity, which any candidate may match)."""
+    mine = {k: v for k, v in ours.items() if k != "scale.name"}
+    for scale in dict.fromkeys([f["scale"], *catalog.SCALES]):
+        matched = []
+        for e in cands:
+            if not methods <= set(preset_methods(e)):
+                continue
+            if own and own[0] not in ("", e) and e not in catalog.SWEPT_WITHIN.get(own[0], ()):
+                continue  # a preset's runs are its own, even where configs agree
+            ref = preset_params(e, scale, method)
+            if ref is not None and not differences(mine, ref):
+                matched.append(e)
+        if matched:
+            return matched, scale
+    return [], f["scale"]
 
 
 def _tagged_elsewhere(g_runs: pd.DataFrame, cands: list[str]) -> bool:
@@ -299,10 +325,13 @@ def _reference(
 def _excluded_like(g: Group, other: pd.DataFrame, pool_seeds: bool = False) -> pd.DataFrame:
     if other.empty:
         return other
+    key = dict(g.fields)
+    if SCALE_TAG in key:  # judged at another scale: its runs' own fields have their tag's
+        key["scale"] = key.pop(SCALE_TAG)
     same = [
         i
         for i, r in other.iterrows()
-        if _key_fields(r, pool_seeds) == g.fields and "params.seed" in other
+        if _key_fields(r, pool_seeds) == key and "params.seed" in other
     ]
     return other.loc[same]
 
@@ -331,7 +360,10 @@ def seeds_of(runs: pd.DataFrame) -> str:
 def label(f: dict, matched: list[str], over: dict[str, str], seeds: str = "") -> str:
     """'td_vs_rg_gridworld · gridworld offline γ=0.95 · quick · seeds 0-7 · 5ad4066ac989'."""
     what = " + ".join(matched) if matched else "no preset"
-    parts = [what, f"{f['env']} {f['setting']} γ={f['gamma']}", f"{f['scale']} scale"]
+    at = f"{f['scale']} scale"
+    if SCALE_TAG in f:
+        at += f" (its runs tagged {f[SCALE_TAG]}: their config is the {f['scale']} preset's)"
+    parts = [what, f"{f['env']} {f['setting']} γ={f['gamma']}", at]
     if seeds:
         parts.append(seeds + (" (seed bases pooled)" if f.get("seeds") == POOLED else ""))
     parts.append(short(f["code"]))

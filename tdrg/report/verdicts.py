@@ -677,6 +677,8 @@ def conjunctions(c: claims_mod.Claim, vs: list[Verdict]) -> list[Verdict]:
         missing = [i for i, r in rows.items() if len(r) != 1]
         v = Verdict(c, ver, INCONCLUSIVE, "", _paper(c), version=ver, group_key=f"conj:{ver}")
         v.study = next((r[0].study for r in rows.values() if len(r) == 1), "")
+        scales = sorted({r[0].scale for r in rows.values() if len(r) == 1})
+        v.scale = " + ".join(scales) if scales else v.scale  # its parts' scale, not a default
         if missing:
             v.ours = "; ".join(f"{i}: {len(rows[i])} judged groups" for i in missing)
             v.reason = f"each part needs exactly one judged group at this version ({missing[0]})"

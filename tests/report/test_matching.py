@@ -4,9 +4,11 @@ matches that preset; an override makes it another config. Holm and the power lin
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
-from tdrg.report import claims, groups, power, stats, verdicts
+from tdrg.report import bad_share, claims, groups, power, stats, verdicts
+from tdrg.report.query import Store
 from tdrg.run import manifest
 
 
@@ -185,3 +187,51 @@ def test_the_slip_sweeps_runs_at_each_p_are_that_ps_preset(slip, experiment):
     f["preset"] = "gridworld_slip"
     g = groups._group(f, runs, list(groups.catalog.BEYOND_EXPERIMENTS), {})
     assert g.experiments == [experiment]
+
+
+def _runs_of(params: dict[str, str], seeds: range, **tags: str) -> pd.DataFrame:
+    """Counted runs with `params` (one per seed) and the given `tdrg.*` tags."""
+    rows = []
+    for s in seeds:
+        row = {f"params.{k}": v for k, v in params.items()} | {"params.seed": str(s)}
+        row |= {"run_id": f"r{s}", "status": "FINISHED", "tags.tdrg.run_key": f"k{s}{params}"}
+        row |= {"start_time": pd.Timestamp(s, unit="s")}
+        row |= {f"tags.tdrg.{k}": v for k, v in tags.items()}
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_a_sensitivity_setting_with_a_presets_config_is_judged_as_that_preset() -> None:
+    """Issue 33: gridworld_sensitivity's steps_paper runs (quick tag, train.steps=30000) have
+    the paper-scale td_vs_rg_gridworld config: judged as it at paper scale; its base setting as
+    the quick preset; a setting no preset has (lr_high) as none."""
+    from tdrg import catalog
+
+    quick = catalog.preset_params("gridworld_sensitivity", "quick", "rg")
+    tags = {"experiment": "gridworld_sensitivity", "scale": "quick", "seed_base": "100"}
+    settings = {
+        "steps_paper": quick | {"train.steps": "30000"},
+        "base": quick,
+        "lr_high": quick | {"train.lr": "0.0003"},
+    }
+    frames = [
+        _runs_of(p, range(100 + 10 * i, 102 + 10 * i), **tags, code_version=f"c{i}")
+        for i, p in enumerate(settings.values())
+    ]
+    by_steps = {
+        g.runs["params.train.steps"].iloc[0] + g.runs["params.train.lr"].iloc[0]: g
+        for g in groups.groups(Store("sqlite:///unused.db", pd.concat(frames, ignore_index=True)))
+    }
+    paper, base, lr = by_steps["300000.0001"], by_steps["200000.0001"], by_steps["200000.0003"]
+    both = ["td_vs_rg_gridworld", "rg_then_td"]  # RG's config is also rg_then_td's first stage
+    assert paper.experiments == both and paper.fields["scale"] == "paper"
+    assert paper.overrides == {} and "tagged quick" in paper.label
+    assert base.experiments == both and base.fields["scale"] == "quick"
+    assert lr.experiments == [] and lr.fields["scale"] == "quick"
+    # the sensitivity figure names what each setting changes from its own preset
+    changes = [bad_share._from_study_preset(g) for g in (paper, base, lr)]
+    assert changes == [{"train.steps": "30000"}, {}, {"train.lr": "0.0003"}]
+    # a paper preset's own runs, with an override that makes them its paper-scale config
+    own = _runs_of(quick | {"train.steps": "30000"}, range(3), experiment="td_vs_rg_gridworld")
+    (g,) = groups.groups(Store("sqlite:///unused.db", own.assign(**{"tags.tdrg.scale": "quick"})))
+    assert g.experiments == ["td_vs_rg_gridworld"] and g.fields["scale"] == "paper"

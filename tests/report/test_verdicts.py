@@ -83,3 +83,22 @@ def test_the_claims_beyond_the_paper_are_tallied_apart_from_the_papers() -> None
     assert "inconclusive: 1" in paper and "reproduced: 1" in paper
     assert "reproduced: 1" in beyond and "inconclusive" not in beyond
     assert " · " not in html.split_tally(rows[:2])  # no beyond rows: one tally
+
+
+def test_a_conjunction_row_carries_its_parts_scale() -> None:
+    """Its parts judged at paper scale: the conjunction's row says paper, not a default."""
+    from tdrg.report import claims, stats, verdicts
+
+    cs = {c.id: c for c in claims.load()}
+    conj = next(c for c in cs.values() if c.kind == "conjunction")
+    parts = []
+    for i in conj.of:
+        v = verdicts.Verdict(cs[i], "g", stats.REPRODUCED, "", "", group_key=i, version="c0")
+        v.decision = stats.Decision(stats.REPRODUCED, p_reproduce=0.001, p_contradict=1.0)
+        v.scale, v.p_holm, v.p_holm_rep = "paper", 1.0, 0.001
+        parts.append(v)
+    (row,) = verdicts.conjunctions(conj, parts)
+    assert row.scale == "paper" and row.verdict == stats.REPRODUCED
+    parts[0].scale = "quick"
+    (row,) = verdicts.conjunctions(conj, parts)
+    assert row.scale == "paper + quick"
