@@ -245,9 +245,19 @@ def f4(store, exp_runs, path, q=None):
         return not_run(path, "F4 · Grid World, TD beside RG from one init", [e])
     runs, group = exp_runs[e]
     q = q if q is not None else quantities.per_run(store, runs)
+    drawn = f4_pair(store, runs, q, path)
+    if drawn is None:
+        return not_run(path, "F4 · no TD/RG pair shares an init_fingerprint", [e])
+    return f"{drawn} {caption(runs, group)}"
+
+
+def f4_pair(store, runs, q, path, outcomes=None) -> str | None:
+    """F4 from `runs` of the store (`pick_f4`'s pair; q: their goal_reached by run_id), its
+    outcome panel over `outcomes` (runs, q) when given (a study's whole table), else over
+    `runs`; the caption's first sentence, or None without a matched pair."""
     pick = pick_f4(runs, q)
     if pick is None:
-        return not_run(path, "F4 · no TD/RG pair shares an init_fingerprint", [e])
+        return None
     t, r, why = pick
     lay = quantities.layout(r)
     fig, axes = plt.subplots(2, 3, figsize=(15, 7))
@@ -257,13 +267,12 @@ def f4(store, exp_runs, path, q=None):
     _f4_loss(axes[0, 2], store, pair)
     for ax, (run, meth) in zip(axes[1, :2], pair, strict=True):
         _f4_dynamics(ax, store, run, meth, lay)
-    _f4_outcomes(axes[1, 2], runs, q)
+    _f4_outcomes(axes[1, 2], *(outcomes or (runs, q)))
     fig.suptitle(
         f"F4 · Grid World, TD beside RG from one init ({why}; init {r['params.init_fingerprint']})"
     )
     _save(fig, path)
-    seed = r["params.seed"]
-    return f"Pair: seed {seed} ({why}, matched by init_fingerprint). {caption(runs, group)}"
+    return f"Pair: seed {r['params.seed']} ({why}, matched by init_fingerprint)."
 
 
 def _f4_map(ax, store, run, meth: str, lay) -> None:
@@ -322,13 +331,13 @@ def _f4_outcomes(ax, runs: pd.DataFrame, q: pd.DataFrame) -> None:
         ax.text(i, good[i] + bad[i], f"{bad[i]}/{good[i] + bad[i]} bad", ha="center", va="bottom")
     ax.set_xticks(x, labels)
     ax.set_ylabel("trials")
-    ax.set_ylim(0, max([g + b for g, b in zip(good, bad, strict=True)] + [1]) * 1.35)
+    ax.set_ylim(0, max([g + b for g, b in zip(good, bad, strict=True)] + [1]) * 1.5)
     ax.set_title("policy outcome over all trials", fontsize=10)
     handles = [  # one swatch per meaning, not the first bar's colour (RG's red beside TD's blue)
         *(Patch(facecolor=color(lbl.lower()), label=f"{lbl}: goal reached") for lbl in labels),
         Patch(facecolor="#cccccc", hatch="//", label="bad policy"),
     ]
-    ax.legend(handles=handles, fontsize=8, loc="upper right")
+    ax.legend(handles=handles, fontsize=8, loc="upper center", ncol=3)  # above the bars
 
 
 def value_dynamics(store, exp_runs, path, e, title):

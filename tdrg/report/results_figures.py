@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from tdrg import catalog  # noqa: E402
-from tdrg.report import bad_share, claims, quantities, rejudge  # noqa: E402
+from tdrg.report import bad_share, claims, quantities, query, rejudge  # noqa: E402
 from tdrg.report import figures as figs  # noqa: E402
 from tdrg.report.export import IDENTITY  # noqa: E402
 from tdrg.report.query import ReportError, Store, or_line  # noqa: E402
@@ -94,8 +94,37 @@ def robustness(runs: pd.DataFrame, table: pd.DataFrame, al: list[float], what: s
     return f"{figs.BAND}; α > 0 only, {len(cols)} scales from {al[1]:g} to {al[-1]:g}."
 
 
-def draw(folder: Path) -> list[tuple[str, str]]:
-    """Draw the study's figures into `folder`; (file, caption) for each."""
+F4_EXPERIMENT = "td_vs_rg_gridworld"
+"""The preset whose one-init panels (F4: values, policy, loss, value dynamics) need a store."""
+
+
+def f4_from_store(uri: str, plan: dict, table: pd.DataFrame, path: Path) -> str | None:
+    """F4 for the study's `td_vs_rg_gridworld`: its pair from the runs of the table that the
+    store at `uri` still holds (value and loss histories are not in the table), its outcome
+    panel over every counted run of the table; the caption, or None without a pair there."""
+    mine = table[
+        (table["counted"] == 1) & table["experiments"].fillna("").str.contains(F4_EXPERIMENT)
+    ]
+    store = query.load(uri, [F4_EXPERIMENT])
+    held = store.runs[store.runs["run_id"].isin(set(mine["run_id"]))]
+    if held.empty:
+        return None
+    q = mine[["run_id", "goal_reached"]].reset_index(drop=True)
+    everyone = mine.rename(columns={v: k for k, v in IDENTITY.items()})
+    everyone[column(TAG_METHOD)] = everyone["params.method.name"]
+    got = figs.f4_pair(store, held, q, path, (everyone, q))
+    if got is None:
+        return None
+    return (
+        f"{got} {len(held)} of the table's {len(mine)} runs are in the store ({uri}); the "
+        f"outcome panel counts all {len(mine)} from the table. Study {plan['study']}, "
+        f"{plan['scale']} scale."
+    )
+
+
+def draw(folder: Path, uri: str | None = None) -> list[tuple[str, str]]:
+    """Draw the study's figures into `folder`; (file, caption) for each. With `uri`, a store
+    holding some of its runs, F4 too."""
     plan, table, _ = rejudge.read(folder)
     experiments = [e["experiment"] for e in plan["experiments"]]
     out = []
@@ -123,6 +152,10 @@ def draw(folder: Path) -> list[tuple[str, str]]:
             name = f"{e}_bad_share.png"
             title = f"Bad policies over training\n{what}"
             out.append((name, bad_share.figure(cur, marks, title, folder / name)))
+    if uri and F4_EXPERIMENT in experiments:
+        cap = f4_from_store(uri, plan, table, folder / f"{F4_EXPERIMENT}_F4.png")
+        if cap:
+            out.append((f"{F4_EXPERIMENT}_F4.png", cap))
     if not out:
         raise ReportError(f"{folder}: no counted runs of {', '.join(experiments)} to draw")
     return out
@@ -131,8 +164,14 @@ def draw(folder: Path) -> list[tuple[str, str]]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m tdrg.report.results_figures", description=__doc__)
     p.add_argument("folder", type=Path, help="an exported study (docs/results/NAME)")
+    p.add_argument(
+        "--store",
+        metavar="URI",
+        help="a tracking store holding some of the study's runs: F4 (one init's values, "
+        "policy, loss and value dynamics) from its first qualifying pair",
+    )
     a = p.parse_args(argv)
-    drawn = or_line("tdrg.report.results_figures", draw, a.folder)
+    drawn = or_line("tdrg.report.results_figures", draw, a.folder, a.store)
     if drawn is None:
         return 1
     for name, cap in drawn:

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from tdrg import catalog
-from tdrg.report import export, merge, rejudge, study, verdicts
+from tdrg.report import export, merge, rejudge, results_figures, study, verdicts
 from tdrg.report.query import ReportError
 from tdrg.tracking import committed, open_store, studies
 from tests.test_train_cli import TINY, cli
@@ -256,6 +256,14 @@ def test_a_lost_store_continues_from_its_committed_results(tmp_path: Path) -> No
     again = [verdicts.as_row(v) for v in rejudge.rejudge(plan, m)]
     assert rejudge.compare(again, intact) == []  # the merged study judged as the intact one
     assert rejudge.main([str(res)]) == 0
+    drawn = tmp_path / "drawn"  # F4 from the runs the new store holds, outcomes from the table
+    shutil.copytree(res, drawn)
+    m.to_csv(drawn / "runs.csv", index=False)
+    caps = dict(results_figures.draw(drawn, uri))
+    assert (drawn / "td_vs_rg_gridworld_F4.png").stat().st_size > 10_000
+    assert "Pair: seed 1 " in caps["td_vs_rg_gridworld_F4.png"]
+    assert "2 of the table's 4 runs are in the store" in caps["td_vs_rg_gridworld_F4.png"]
+    assert "td_vs_rg_gridworld_F4.png" not in dict(results_figures.draw(drawn))  # no store
 
     out = cli(b, *base, "seed=0", f"tracking.uri={uri}")  # a rerun of committed rows
     assert out.returncode == 0, out.stderr[-2000:]
