@@ -371,6 +371,23 @@ def _plans(
     return plans, ""
 
 
+def _stopped(rc: int) -> bool:
+    """Whether a sweep's exit status says a signal stopped it (tdrg.train: 128 + signal)."""
+    return rc < 0 or rc > 128
+
+
+def _sweeps(commands: list[list[str]]) -> int:
+    """Run each sweep in turn, the next one after a failed one too (its cells are others);
+    the first non-zero exit status. A sweep stopped by a signal stops the rest."""
+    rc = 0
+    for c in commands:
+        got = subprocess.call(c)
+        rc = rc or got
+        if _stopped(got):
+            return got
+    return rc
+
+
 def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
     """Each experiment not yet FINISHED for this code version, as one sweep; a line each."""
     from tdrg.identity import code_version
@@ -401,9 +418,7 @@ def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
             continue
         print(f"{head} ...", flush=True)
         t = time.time()
-        rc = 0
-        for c in commands:
-            rc = rc or subprocess.call(c)
+        rc = _sweeps(commands)
         done_work += work[p.name]
         elapsed = time.time() - t0
         eta = elapsed / done_work * (total - done_work) if done_work else math.nan
@@ -415,6 +430,8 @@ def _run_all(plans: list[Plan], args: argparse.Namespace) -> int:
         )
         if rc != 0:
             failed.append(p.name)
+        if _stopped(rc):  # a signal stopped the sweep: it stops the whole command too
+            return rc
     tail = f"; failed: {', '.join(failed)}" if failed else ""
     minutes = (time.time() - t0) / 60
     ok = len(plans) - len(failed)

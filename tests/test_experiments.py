@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
@@ -260,3 +261,19 @@ def test_mid_scale_is_offline_cart_pole_trained_longer(capsys) -> None:
     assert mid.seed == mid.experiment.seed_base == 10  # past the tuning seeds 0-9
     assert paper.main(["--scale", "mid", "--only", "td_vs_rg_gridworld", "--estimate"]) == 2
     assert "no mid preset for td_vs_rg_gridworld" in capsys.readouterr().err
+
+
+def test_a_failed_sweep_does_not_skip_the_next_but_a_signal_stops_them(tmp_path: Path) -> None:
+    """tdrg.paper's sweeps of one experiment (--results: one per set of methods)."""
+    from tdrg import paper
+
+    def touch(name: str, code: str = "") -> list[str]:
+        return [sys.executable, "-c", f"open({str(tmp_path / name)!r}, 'w'); {code or 'pass'}"]
+
+    quit_ = "import sys; sys.exit(1)"
+    assert paper._sweeps([touch("a", quit_), touch("b")]) == 1
+    assert (tmp_path / "b").exists()  # the sweep after the failed one ran
+    term = "import os, signal; os.kill(os.getpid(), signal.SIGTERM)"
+    assert paper._sweeps([touch("c", term), touch("d")]) == -15
+    assert (tmp_path / "c").exists() and not (tmp_path / "d").exists()
+    assert paper._stopped(128 + 15) and not paper._stopped(1)
