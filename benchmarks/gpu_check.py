@@ -5,7 +5,9 @@
 1. trains TD and RG on Grid World and Cart Pole (paper width, float32, TF32 off) for --steps
    steps on the CPU and on CUDA from the same initial parameters and compares the losses;
 2. times paper-size full-batch steps per env on CUDA (TF32 off and on), one by one and as
-   stacked trials (`trials=K`), and prints a table.
+   stacked trials (`trials=K`), and prints a table;
+3. times `make paper-gridworld device=cuda`'s stacked jobs (80 Grid World trials a method) and
+   prints the study's training time.
 Exits non-zero if CUDA is absent or results differ.
 """
 
@@ -128,7 +130,27 @@ def main() -> int:
             )
     steps = {"gridworld": 30000, "cartpole": 50000, "mountaincar": 50000, "acrobot": 50000}
     print("\n  paper runs: seconds per trial = steps / (trial-steps/s) above;", steps)
+    stacked_study(cuda, args, small)
     return 0 if ok else 1
+
+
+def stacked_study(device: torch.device, args: argparse.Namespace, small: tuple[str, ...]) -> None:
+    """`make paper-gridworld device=cuda`'s cost: each method's 80 paper-scale Grid World
+    trials as one stacked job (`trials=80`), from timed steps of that stack."""
+    k = 8 if args.smoke else 80
+    cfg, env, data = setup("gridworld", small)
+    print(f"\n3. paper-scale Grid World study stacked: K={k} trials per method, one job each")
+    total = 0.0
+    for method in ("td", "rg"):
+        try:
+            per = timed(device, cfg, env, data, method, args.time_steps, k) * k  # one stack step
+        except torch.cuda.OutOfMemoryError:
+            print(f"  {method:<4} K={k}: out of memory")
+            continue
+        job = per * cfg.train.steps
+        total += job
+        print(f"  {method:<4} {per * 1e3:8.2f} ms a stacked step, {job / 60:7.1f} min a job")
+    print(f"  both methods' {2 * k} runs, one job after the other: {total / 60:.1f} min")
 
 
 if __name__ == "__main__":

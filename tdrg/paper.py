@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tdrg import catalog
 from tdrg.catalog import EXPERIMENTS, RUNNABLE
 
 
@@ -141,9 +142,10 @@ EFFICIENCY = 0.5
 1.3-1.5x the floor for paper-size steps on the CPU, i.e. about 0.7; 0.5 leaves room)."""
 
 
-def estimate(plans: list[Plan], device: str) -> None:
+def estimate(plans: list[Plan], device: str, stack: bool = False) -> None:
     """The cost table; every dataset is built (its progress bar shown) before the table is
-    printed, so no bar lands inside it."""
+    printed, so no bar lands inside it. Stacked (--stack), the same FLOPs run as one job per
+    cell; the table says so, and how many jobs that is."""
     costs = [cost(p) for p in plans]
     name, peak = device_flops(device)
     print(f"estimate on {name}: fp32 matmul {peak / 1e12:.2f} TFLOP/s, {EFFICIENCY:.0%} of it")
@@ -153,7 +155,15 @@ def estimate(plans: list[Plan], device: str) -> None:
         hours = p.runs * flops / (peak * EFFICIENCY) / 3600
         total += hours
         print(f"{p.name:<22}{p.runs:>6}{rows:>8}{flops / 1e12:>11.1f}{hours:>8.2f}")
-    print(f"{'total':<22}{'':>25}{total:>8.2f} h (one run at a time; parallel jobs divide it)")
+    if not stack:
+        print(f"{'total':<22}{'':>25}{total:>8.2f} h (one run at a time; parallel jobs divide it)")
+        return
+    jobs = sum(catalog.jobs_per_trial(p.name) or 1 for p in plans)  # all of a cell's trials in one
+    print(
+        f"{'total':<22}{'':>25}{total:>8.2f} h of FLOPs at {EFFICIENCY:.0%} of the peak, in {jobs} "
+        "stacked jobs (each cell's trials as one job; the stacked step's real efficiency on this "
+        "device is what benchmarks/gpu_check.py measures)"
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -237,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
             "pass device=cpu (or device=auto) to run or estimate on this machine"
         )
     if args.scale == "paper" or args.estimate:
-        estimate(plans, device)
+        estimate(plans, device, args.stack)
         if args.estimate:
             return 0
     return _run_all(plans, args)

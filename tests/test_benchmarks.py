@@ -66,6 +66,7 @@ def test_fixed_cost_prints_the_single_run_and_the_cost_of_one_more_run(tmp_path:
 def test_gpu_check_smoke_runs_every_path_on_the_cpu(tmp_path: Path) -> None:
     text = script("gpu_check.py", "--smoke", "--steps", "20", "--time-steps", "2", cwd=tmp_path)
     assert "CPU (smoke run)" in text
+    assert "3. paper-scale Grid World study stacked: K=8" in text and "min a job" in text
 
 
 @pytest.mark.slow

@@ -243,6 +243,18 @@ def test_paper_on_a_machine_without_cuda_says_so_in_one_line(tmp_path: Path) -> 
     assert not (tmp_path / "mlruns").exists()
 
 
+def test_the_stacked_estimate_counts_one_job_per_cell(capsys) -> None:
+    """--stack (`make paper-gridworld device=cuda`): 160 runs as 2 stacked jobs, said so."""
+    from tdrg import paper
+
+    argv = ["--scale", "paper", "--only", "td_vs_rg_gridworld", "--estimate", "device=cpu"]
+    assert paper.main([*argv, "--stack"]) == 0
+    stacked = capsys.readouterr().out
+    assert "td_vs_rg_gridworld       160" in stacked and "in 2 stacked jobs" in stacked
+    assert paper.main(argv) == 0
+    assert "one run at a time" in capsys.readouterr().out
+
+
 def test_mid_scale_is_offline_cart_pole_trained_longer(capsys) -> None:
     from tdrg import paper
 
