@@ -153,9 +153,20 @@ def preflight(loader: Any, cfg: Any, job_overrides: Sequence[Sequence[str]]) -> 
         HydraConfig.instance().cfg = here
 
 
-PRELOAD = ("torch", "torch._dynamo", "torch.optim", "mlflow", "mlflow.pytorch", "hydra", "pandas")
+PRELOAD = (
+    "torch",
+    "torch._dynamo",
+    "torch.optim",
+    "mlflow",
+    "mlflow.pytorch",
+    "mlflow.store.tracking.sqlalchemy_store",
+    "hydra",
+    "pandas",
+)
 """What the sweep's fork server imports once, so that each worker it forks starts in a fraction
-of a second instead of paying these imports (about 6 s here, docs/performance.md) itself."""
+of a second instead of paying these imports (about 6 s here, docs/performance.md) itself; the
+SQL store's module (SQLAlchemy, alembic: about 1 s more) is what each worker's first opening of
+a local store imported."""
 
 
 def worker_context() -> Any:
