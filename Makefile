@@ -89,7 +89,7 @@ GW2_SEEDS ?= 11000
 GW2_DIR   := docs/results/$(GW2_STUDY)
 GW2_URI   := sqlite:///$(STUDY_DIR)/$(GW2_STUDY).db
 GW2_EXPERIMENTS := gridworld_gamma085,gridworld_online,rg_then_td,bsg_gridworld
-paper-gridworld-rest: $(STAMP)  ## the other Grid World presets at paper scale as a study recorded in docs/results (70 runs, ~3.9 h)
+paper-gridworld-rest: $(STAMP)  ## the other Grid World presets at paper scale as a study recorded in docs/results (70 runs, ~3.7 h)
 	mkdir -p $(STUDY_DIR)
 	test -f $(GW2_DIR)/plan.json || $(BIN)/python -m tdrg.report --uri $(GW2_URI) \
 	  --declare $(GW2_STUDY) --scale paper --only $(GW2_EXPERIMENTS) --seed-base $(GW2_SEEDS) --if-new
