@@ -94,6 +94,11 @@ def robustness(runs: pd.DataFrame, table: pd.DataFrame, al: list[float], what: s
     return f"{figs.BAND}; α > 0 only, {len(cols)} scales from {al[1]:g} to {al[-1]:g}."
 
 
+def of_experiment(table: pd.DataFrame, experiment: str) -> pd.Series:
+    """The table's rows whose group was judged as `experiment` (`experiments`: ';'-joined)."""
+    return table["experiments"].fillna("").map(lambda x: experiment in str(x).split(";"))
+
+
 F4_EXPERIMENT = "td_vs_rg_gridworld"
 """The preset whose one-init panels (F4: values, policy, loss, value dynamics) need a store."""
 
@@ -102,9 +107,7 @@ def f4_from_store(uri: str, plan: dict, table: pd.DataFrame, path: Path) -> str 
     """F4 for the study's `td_vs_rg_gridworld`: its pair from the runs of the table that the
     store at `uri` still holds (value and loss histories are not in the table), its outcome
     panel over every counted run of the table; the caption, or None without a pair there."""
-    mine = table[
-        (table["counted"] == 1) & table["experiments"].fillna("").str.contains(F4_EXPERIMENT)
-    ]
+    mine = table[(table["counted"] == 1) & of_experiment(table, F4_EXPERIMENT)]
     store = query.load(uri, [F4_EXPERIMENT])
     held = store.runs[store.runs["run_id"].isin(set(mine["run_id"]))]
     if held.empty:
@@ -129,7 +132,7 @@ def draw(folder: Path, uri: str | None = None) -> list[tuple[str, str]]:
     experiments = [e["experiment"] for e in plan["experiments"]]
     out = []
     for e in experiments:
-        mine = table[[e in str(x).split(";") for x in table["experiments"].fillna("")]]
+        mine = table[of_experiment(table, e)]
         grid = outcome_from_reward(e, plan["scale"])
         store, runs = table_store(mine, grid)
         if runs.empty:
