@@ -15,6 +15,7 @@ and only if its reward is above 0 (the shortest path pays 0.95, a miss at most â
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -101,14 +102,24 @@ def of_experiment(table: pd.DataFrame, experiment: str) -> pd.Series:
 
 F4_EXPERIMENT = "td_vs_rg_gridworld"
 """The preset whose one-init panels (F4: values, policy, loss, value dynamics) need a store."""
+STORE_FIGURES = {"gridworld_gamma085": "F5", "gridworld_online": "F6", "rg_then_td": "F7"}
+STORE_FIGURES["bsg_gridworld"] = "F11"
+"""The other presets whose paper figure needs histories the table lacks (values of each cell,
+loss), drawn by the report's own figure function over the table's runs that a store holds."""
+
+
+def _held(uri: str, table: pd.DataFrame, experiment: str) -> tuple[pd.DataFrame, Store]:
+    """The table's counted runs of `experiment` and the store's runs among them."""
+    mine = table[(table["counted"] == 1) & of_experiment(table, experiment)]
+    store = query.load(uri, [experiment])
+    return mine, store
 
 
 def f4_from_store(uri: str, plan: dict, table: pd.DataFrame, path: Path) -> str | None:
     """F4 for the study's `td_vs_rg_gridworld`: its pair from the runs of the table that the
     store at `uri` still holds (value and loss histories are not in the table), its outcome
     panel over every counted run of the table; the caption, or None without a pair there."""
-    mine = table[(table["counted"] == 1) & of_experiment(table, F4_EXPERIMENT)]
-    store = query.load(uri, [F4_EXPERIMENT])
+    mine, store = _held(uri, table, F4_EXPERIMENT)
     held = store.runs[store.runs["run_id"].isin(set(mine["run_id"]))]
     if held.empty:
         return None
@@ -125,9 +136,26 @@ def f4_from_store(uri: str, plan: dict, table: pd.DataFrame, path: Path) -> str 
     )
 
 
+def figure_from_store(
+    uri: str, plan: dict, table: pd.DataFrame, experiment: str, path: Path
+) -> str | None:
+    """The report's figure of `experiment` (STORE_FIGURES) over the table's counted runs that
+    the store at `uri` holds (a continuation's first stage too: F7 reads its parent); the
+    caption, or None where the store holds none of them."""
+    mine, store = _held(uri, table, experiment)
+    ids = set(mine["run_id"])
+    held = store.runs[store.runs["run_id"].isin(ids)].reset_index(drop=True)
+    if held.empty:
+        return None
+    what = f"study {plan['study']}, {plan['scale']} scale"
+    draw_one = figs.FIGURES[STORE_FIGURES[experiment]]
+    got = draw_one(store, {experiment: (held, what)}, path)
+    return f"{got} {len(held)} of the table's {len(mine)} runs are in the store ({uri})."
+
+
 def draw(folder: Path, uri: str | None = None) -> list[tuple[str, str]]:
     """Draw the study's figures into `folder`; (file, caption) for each. With `uri`, a store
-    holding some of its runs, F4 too."""
+    holding some of its runs, F4, F5, F6, F7 and F11 too (where their presets ran)."""
     plan, table, _ = rejudge.read(folder)
     experiments = [e["experiment"] for e in plan["experiments"]]
     out = []
@@ -159,6 +187,11 @@ def draw(folder: Path, uri: str | None = None) -> list[tuple[str, str]]:
         cap = f4_from_store(uri, plan, table, folder / f"{F4_EXPERIMENT}_F4.png")
         if cap:
             out.append((f"{F4_EXPERIMENT}_F4.png", cap))
+    for e in [e for e in experiments if uri and e in STORE_FIGURES]:
+        name = f"{e}_{STORE_FIGURES[e]}.png"
+        cap = figure_from_store(uri, plan, table, e, folder / name)  # type: ignore[arg-type]
+        if cap:
+            out.append((name, cap))
     if not out:
         raise ReportError(f"{folder}: no counted runs of {', '.join(experiments)} to draw")
     return out
@@ -171,9 +204,11 @@ def main(argv: list[str] | None = None) -> int:
         "--store",
         metavar="URI",
         help="a tracking store holding some of the study's runs: F4 (one init's values, "
-        "policy, loss and value dynamics) from its first qualifying pair",
+        "policy, loss and value dynamics) from its first qualifying pair, and F5, F6, F7, F11 "
+        "(value dynamics, loss) over the runs it holds",
     )
     a = p.parse_args(argv)
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")  # a list of captions
     drawn = or_line("tdrg.report.results_figures", draw, a.folder, a.store)
     if drawn is None:
         return 1

@@ -3,11 +3,11 @@ joblib launcher, where one dead worker is not the whole sweep's end.
 
 joblib's loky pool treats a worker killed from outside (the OOM killer's SIGKILL) as a broken
 pool: it kills every other worker, healthy ones mid-run without a checkpoint, and drops the
-jobs not started. Here `n_jobs` workers take the jobs one after another, each forked from a
-fork server that imported torch and MLflow once (each pays the store's opening once, not once
-per job). When one dies, its job's
-runs are marked KILLED with the reason, a replacement is spawned for the jobs still to come,
-the other workers go on, and the sweep then ends with one line that counts the dead
+jobs not started. Here `n_jobs` workers take the jobs one after another, each forked from the
+sweep's parent once it has imported torch and MLflow (`worker_context`): a worker starts with
+nothing to import and pays the store's opening once, not once per job. When one dies, its
+job's runs are marked KILLED with the reason, a replacement is spawned for the jobs still to
+come, the other workers go on, and the sweep then ends with one line that counts the dead
 (`WorkerDied`); the same command resumes.
 """
 
@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import importlib
 import logging
 import multiprocessing
 import os
 import signal
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
@@ -30,6 +32,7 @@ from hydra_plugins.hydra_joblib_launcher._core import execute_job
 
 from tdrg.run.failures import WorkerDied
 from tdrg.run.shutdown import mark_worker_runs
+from tdrg.tracking import fork_safe
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +57,9 @@ def _serve(conn: Connection) -> None:
     import cloudpickle  # joblib's loky pickles jobs with it too (an MLflow dependency)
 
     _leave_fork_server()
+    for s in (signal.SIGTERM, signal.SIGHUP):  # a forked worker had its parent's handlers:
+        signal.signal(s, signal.SIG_DFL)  # it starts as a fork server's worker does
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
     while True:
         try:
@@ -87,8 +93,7 @@ def launch(
     n_jobs = int(launcher.joblib.get("n_jobs") or -1)
     n_jobs = (os.cpu_count() or 1) if n_jobs < 1 else n_jobs
     log.info("Launching %d jobs on %d worker processes", len(job_overrides), n_jobs)
-    mp = worker_context()
-    if mp.get_start_method() == "forkserver":
+    if worker_context().get_start_method() == "forkserver":
         import multiprocessing.forkserver
 
         multiprocessing.forkserver.ensure_running()  # its imports overlap the preflight
@@ -101,7 +106,7 @@ def launch(
     for idx, overrides, _ in todo:
         log.info("\t#%d : %s", idx, " ".join(filter_overrides(overrides)))
     preflight(ctx.config_loader, cfg, job_overrides)
-    returns = _run_all(todo, n_jobs, mp)
+    returns = _run_all(todo, n_jobs)
     _explain_deaths(returns, len(todo))
     return [returns[idx] for idx, _, _ in todo]
 
@@ -163,32 +168,41 @@ PRELOAD = (
     "hydra",
     "pandas",
 )
-"""What the sweep's fork server imports once, so that each worker it forks starts in a fraction
-of a second instead of paying these imports (about 6 s here, docs/performance.md) itself; the
-SQL store's module (SQLAlchemy, alembic: about 1 s more) is what each worker's first opening of
-a local store imported."""
+"""What the sweep's parent (or fork server) imports once before it forks workers, so that each
+starts in a fraction of a second instead of paying these imports (about 6 s here,
+docs/performance.md) itself; the SQL store's module (SQLAlchemy, alembic: about 1 s more) is
+what each worker's first opening of a local store imported."""
 
 
 def worker_context() -> Any:
-    """Workers forked from a fork server that has imported PRELOAD (it starts with the first
-    worker and ends with the sweep); a fresh interpreter each where there is no fork server.
-    Each worker is still a process of its own: a dead one is replaced, the others go on."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
+    """How the next worker starts. Forked from this process, once it has imported PRELOAD,
+    where it runs no thread but the main one: the worker then starts in a fraction of a second
+    with nothing to import (the store's pools hand it connections of its own: fork_safe). Else
+    forked from multiprocessing's fork server, which imports PRELOAD once per sweep (a process
+    with other threads is not forked); a fresh interpreter where neither exists. Each worker
+    is a process of its own: a dead one is replaced, the others go on."""
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        for name in PRELOAD:
+            importlib.import_module(name)
+        if threading.active_count() == 1:
+            fork_safe.install()
+            return multiprocessing.get_context("fork")
+    if "forkserver" not in methods:
         return multiprocessing.get_context("spawn")
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(list(PRELOAD))
     return ctx
 
 
-def _run_all(
-    todo: list[tuple[int, Sequence[str], bytes]], n_jobs: int, ctx: Any
-) -> dict[int, JobReturn]:
-    """The jobs on at most `n_jobs` workers of `ctx`, each taking the next job when it is done;
+def _run_all(todo: list[tuple[int, Sequence[str], bytes]], n_jobs: int) -> dict[int, JobReturn]:
+    """The jobs on at most `n_jobs` workers, each taking the next job when it is done;
     a job whose worker died without an answer gets a FAILED return holding `WorkerDied`
     (message filled in later), and a new worker takes the jobs that dead one would have."""
     pending, idle, busy, out = list(todo), [], [], {}
 
     def spawn() -> _Worker:
+        ctx = worker_context()
         here, there = ctx.Pipe()
         proc = ctx.Process(target=_serve, args=(there,), name="tdrg-worker")
         proc.start()

@@ -149,6 +149,15 @@ _down: dict[str, str] = {}
 _written: list[Path] = []
 
 
+def _forget() -> None:
+    """A forked child (a sweep's worker) finds servers down and spools written for itself."""
+    _down.clear()
+    _written.clear()
+
+
+os.register_at_fork(after_in_child=_forget)
+
+
 def mark_down(uri: str, error: BaseException) -> None:
     _down.setdefault(uri, first_line(error))
 

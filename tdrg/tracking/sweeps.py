@@ -5,6 +5,7 @@ overrides and, at the end, how many runs it made and how they ended."""
 from __future__ import annotations
 
 import logging
+import os
 from typing import Any
 
 from tdrg import handover
@@ -20,6 +21,7 @@ STATUSES = ("FINISHED", "FAILED", "KILLED", "RUNNING")
 log = logging.getLogger(__name__)
 _open: list[tuple[Any, str]] = []
 """(client, run id) of the parent runs this process started and has not ended."""
+os.register_at_fork(after_in_child=_open.clear)  # a forked worker started none of them
 
 
 def parent_tags() -> dict[str, str]:

@@ -17,6 +17,7 @@ from tdrg import tracking
 from tdrg.report import claims, figures, groups, query
 from tdrg.report.__main__ import main
 from tdrg.tracking.names import sqlite_path
+from tests import forkrun
 
 from . import browser, tiny_store
 
@@ -137,35 +138,14 @@ def test_rebuild_is_idempotent(store, report, tmp_path):
 
 
 def test_clear_line_on_empty_store_or_unknown_experiment(tmp_path, store):
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "tdrg.report",
-            "--uri",
-            f"sqlite:///{tmp_path}/none.db",
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
+    r = forkrun.run(
+        "tdrg.report",
+        ["--uri", f"sqlite:///{tmp_path}/none.db", "--out", str(tmp_path / "o")],
+        tmp_path,
     )
     assert r.returncode == 1 and "Traceback" not in r.stderr and len(r.stderr.splitlines()) == 1
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "tdrg.report",
-            "--uri",
-            store,
-            "--experiment",
-            "nope",
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    args = ["--uri", store, "--experiment", "nope", "--out", str(tmp_path / "o")]
+    r = forkrun.run("tdrg.report", args, tmp_path)
     assert r.returncode == 1 and "Traceback" not in r.stderr and "nope" in r.stderr
 
 
@@ -247,12 +227,8 @@ def test_a_report_over_a_read_only_store_is_written_and_says_it_was_not_logged(s
     if subprocess.run(["chattr", "+i", str(ro / "mlflow.db"), str(ro)]).returncode != 0:
         pytest.skip("chattr +i is refused here")
     try:
-        r = subprocess.run(
-            [sys.executable, "-m", "tdrg.report", "--uri", f"sqlite:///{ro / 'mlflow.db'}"]
-            + ["--out", str(tmp_path / "o")],
-            capture_output=True,
-            text=True,
-        )
+        args = ["--uri", f"sqlite:///{ro / 'mlflow.db'}", "--out", str(tmp_path / "o")]
+        r = forkrun.run("tdrg.report", args, tmp_path)
     finally:
         subprocess.run(["chattr", "-i", str(ro / "mlflow.db"), str(ro)], check=True)
     assert r.returncode == 0, r.stderr[-2000:]

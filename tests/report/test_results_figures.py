@@ -103,3 +103,37 @@ def test_a_table_with_no_counted_runs_is_one_line(tmp_path: Path, capsys) -> Non
     err = capsys.readouterr().err
     assert err.startswith("tdrg.report.results_figures: ") and "no counted runs" in err
     assert json.loads((tmp_path / "s" / "verdicts.json").read_text()) == []
+
+
+def test_with_a_store_each_presets_paper_figure_is_drawn_over_the_runs_it_holds(
+    tmp_path: Path,
+) -> None:
+    """A study of gridworld_gamma085 (one TD/RG pair) and bsg_gridworld (one run), trained into
+    a real store and exported: with the store, F5 and F11 are the report's figures over the
+    table's runs it holds; without it, neither."""
+    from tdrg.report import export, study
+    from tdrg.tracking import open_store, studies
+    from tests.test_train_cli import TINY, cli
+
+    names = ["gridworld_gamma085", "bsg_gridworld"]
+    plan = json.loads(json.dumps(study.build_plan("sf", "paper", names, 0)))
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    studies.write(open_store(uri), plan)
+    for e in names:
+        args = ["-m", f"+experiment={e}", "experiment.study=sf", "seed=0", *TINY, "eval.every=10"]
+        out = cli(tmp_path, *args, "hydra/launcher=basic", f"tracking.uri={uri}")
+        assert out.returncode == 0, out.stderr[-2000:]
+    res = tmp_path / "res"
+    assert export.main(["--uri", uri, "--study", "sf", "--out", str(res)]) == 0
+    _, table, _ = rejudge.read(res)
+    table["experiments"] = table["experiment"]  # toy runs match no preset: judged as theirs
+    table["counted"] = 1
+    table.to_csv(res / "runs.csv", index=False)
+    caps = dict(results_figures.draw(res, uri))
+    assert (res / "gridworld_gamma085_F5.png").stat().st_size > 10_000
+    assert "2 runs (rg: 1, td: 1 trials)" in caps["gridworld_gamma085_F5.png"]
+    assert "2 of the table's 2 runs are in the store" in caps["gridworld_gamma085_F5.png"]
+    assert "1 of the table's 1 runs are in the store" in caps["bsg_gridworld_F11.png"]
+    assert not {"gridworld_gamma085_F5.png", "bsg_gridworld_F11.png"} & set(
+        dict(results_figures.draw(res))
+    )
