@@ -51,3 +51,9 @@ def store_uri(request: pytest.FixtureRequest, tmp_path: Path) -> str:
     if request.param == "postgres":
         return request.getfixturevalue("postgres_uri")
     return f"sqlite:///{tmp_path / 'mlruns' / 'mlflow.db'}"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Slow tests first (in their own order), so that the suite's last minutes are short tests
+    that keep both workers busy instead of one long test that leaves the other idle."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

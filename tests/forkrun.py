@@ -8,7 +8,8 @@ exit status, stdout and stderr, its own folder and environment) that runs the mo
 `python -m` does. Only the interpreter's start-up is skipped.
 
 `run` stands in for `subprocess.run([sys.executable, "-m", ...], capture_output=True,
-text=True)`, `popen` for `subprocess.Popen(..., stdout=PIPE, stderr=PIPE, text=True)`.
+text=True)`, `popen` for `subprocess.Popen(..., stdout=PIPE, stderr=PIPE, text=True)`; a
+`module` that is a path ending in `.py` is run as a script (`python PATH ...`).
 A command whose environment sets PYTHON* variables otherwise than the server's, and every
 command where `TDRG_TEST_FORK=0`, gets a fresh interpreter instead.
 """
@@ -96,7 +97,8 @@ class Forked:
         server.stdin.write(json.dumps(req) + "\n")
         server.stdin.flush()
         self.pid = int(server.stdout.readline())
-        self.args = [sys.executable, "-m", module, *args]
+        self.args = [sys.executable, *([module] if module.endswith(".py") else ["-m", module])]
+        self.args += args
         self.returncode: int | None = None
 
     def poll(self) -> int | None:
@@ -143,7 +145,7 @@ def popen(
     if forking(env):
         return Forked(module, args, cwd, env, start_new_session)
     return subprocess.Popen(
-        [sys.executable, "-m", module, *args],
+        [sys.executable, *([module] if module.endswith(".py") else ["-m", module]), *args],
         cwd=cwd,
         env=env,
         stdout=subprocess.PIPE,

@@ -1,5 +1,6 @@
 """The fork server of tests/forkrun.py: imports the heavy libraries once, then forks one real
-process per request and runs `python -m MODULE ARGS` in it, as a fresh interpreter would.
+process per request and runs `python -m MODULE ARGS` (or `python SCRIPT.py ARGS`) in it, as a
+fresh interpreter would.
 
 Requests are JSON lines on stdin; the answer to each is the child's pid, one line on stdout.
 When a child ends, its exit status (as subprocess reports it: -N for signal N) is written to
@@ -83,8 +84,12 @@ def _become(req: dict) -> None:
     sys.stderr = sys.__stderr__ = open(  # noqa: SIM115
         2, "w", encoding="utf-8", errors="backslashreplace", buffering=1, closefd=False
     )
-    sys.path[0] = os.getcwd()  # what `python -m` puts first
-    sys.argv = ["-m", *req["args"]]
+    if req["module"].endswith(".py"):  # a script: `python PATH ARGS`
+        sys.path[0] = os.path.dirname(os.path.abspath(req["module"]))
+        sys.argv = [req["module"], *req["args"]]
+    else:
+        sys.path[0] = os.getcwd()  # what `python -m` puts first
+        sys.argv = ["-m", *req["args"]]
     if "numpy" in sys.modules:
         sys.modules["numpy"].random.seed()  # a fresh interpreter's own global state
 
@@ -100,9 +105,13 @@ def _exit_code(e: SystemExit) -> int:
 
 
 def _run(module: str) -> int:
-    """Run `module` as __main__; its exit status, after what the interpreter does at exit."""
+    """Run `module` (or a script's path) as __main__; its exit status, after what the
+    interpreter does at exit."""
     try:
-        runpy.run_module(module, run_name="__main__", alter_sys=True)
+        if module.endswith(".py"):
+            runpy.run_path(module, run_name="__main__")
+        else:
+            runpy.run_module(module, run_name="__main__", alter_sys=True)
         code = 0
     except SystemExit as e:
         code = _exit_code(e)

@@ -3,23 +3,19 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from tests import forkrun
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def script(name: str, *args: str, cwd: Path) -> str:
-    out = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / name), *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    """`python benchmarks/NAME ARGS` in `cwd` (forked from a warm interpreter: the commands it
+    times start fresh interpreters of their own); its stdout."""
+    out = forkrun.run(str(ROOT / "benchmarks" / name), list(args), cwd, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     return out.stdout
 
