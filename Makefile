@@ -126,10 +126,10 @@ paper: $(STAMP)  ## every paper experiment at paper scale, for a GPU (prints its
 	$(BIN)/python -m tdrg.paper --scale paper --stack device=cuda $(PAPER_ARGS)
 
 test: $(STAMP) lint  ## lint and format check, then the whole suite, slow tests included (one worker per core)
-	$(BIN)/pytest -n auto --dist worksteal --durations=25
+	$(BIN)/pytest -n auto --maxschedchunk 1 --durations=25
 
 test-fast: $(STAMP) lint  ## lint, then the suite without the slow tests
-	$(BIN)/pytest -n auto --dist worksteal -m "not slow"
+	$(BIN)/pytest -n auto --maxschedchunk 1 -m "not slow"
 
 lint: $(STAMP)  ## ruff lint (complexity rules included) and format check
 	$(BIN)/ruff check .

@@ -54,6 +54,7 @@ def store_uri(request: pytest.FixtureRequest, tmp_path: Path) -> str:
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Slow tests first (in their own order), so that the suite's last minutes are short tests
-    that keep both workers busy instead of one long test that leaves the other idle."""
+    """Slow tests first (in their own order): handed out one at a time (`make test` passes
+    `--maxschedchunk 1`), the longest go first and the suite's last minutes are short tests
+    that keep both workers busy, instead of one long test that leaves the other idle."""
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)

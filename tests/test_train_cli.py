@@ -185,6 +185,7 @@ def test_training_into_a_real_mlflow_server_on_loopback(tmp_path: Path) -> None:
             "1",
         ],
         cwd=tmp_path,
+        env={**os.environ, "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false"},  # no job runner
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )

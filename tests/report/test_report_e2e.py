@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import socket
@@ -185,6 +186,7 @@ def test_mlflow_ui_lists_the_runs(store, tmp_path):
     mlflow = str(Path(sys.executable).with_name("mlflow"))
     ui = subprocess.Popen(
         [mlflow, "ui", "--backend-store-uri", store, "--host", "127.0.0.1", "--port", str(port)],
+        env={**os.environ, "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false"},  # no job runner
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
