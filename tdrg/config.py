@@ -235,8 +235,18 @@ class TrackingConfig:
     retry_seconds: float = 30.0
     """On a server (http URI): give up on a call after about this long (MLflow's HTTP retries
     and timeouts are set from it); the run then spools its data locally (docs/server.md)."""
-    system_metrics: bool = True
-    """Log MLflow's system metrics (`system/…`: CPU, memory, disk, network, GPU) every 10 s."""
+    system_metrics: bool | None = None
+    """Log MLflow's system metrics (`system/…`: CPU, memory, disk, network, GPU) every 10 s.
+    None: only where they tell something, off on quick scale into a local store, on at mid
+    and paper scale or on a tracking server (`system_metrics_on`)."""
+
+
+def system_metrics_on(tracking: TrackingConfig, scale: str) -> bool:
+    """Whether a run logs system metrics: as set, else on except at quick scale into a local
+    store (minutes-long runs on a laptop, where the run page would list them first)."""
+    if tracking.system_metrics is not None:
+        return bool(tracking.system_metrics)
+    return scale != "quick" or tracking.uri.startswith(("http://", "https://"))
 
 
 @dataclass

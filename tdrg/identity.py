@@ -29,10 +29,11 @@ NUMBERS = (
     "evaluation",
     "run/registry.py",
     "run/torch_setup.py",
-    "run/warm_start.py",
 )
 """The modules (files, or folders of them) whose code defines a run's numbers. Tracking, the
-report, progress, signals and checkpoint files do not: changing them trains nothing anew."""
+report, progress, signals, checkpoint files and where a warm start's weights are read from
+(run/warm_start.py; copying them in is training/qnet.py's) do not: changing them trains nothing
+anew."""
 
 NOT_NUMBERS = (
     "tracking.",

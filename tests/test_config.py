@@ -138,3 +138,20 @@ def test_online_presets_and_checks() -> None:
         to_config(composed("setting=online", "setting.epsilon=1.5"))
     with pytest.raises(Exception, match="online_mountaincar_quick"):
         composed("setting=online", "env=mountaincar")
+
+
+@pytest.mark.parametrize(
+    ("setting", "scale", "uri", "on"),
+    [
+        (None, "quick", "sqlite:///mlruns/mlflow.db", False),  # a laptop's minutes-long run
+        (None, "paper", "sqlite:///mlruns/mlflow.db", True),
+        (None, "mid", "sqlite:///mlruns/mlflow.db", True),
+        (None, "quick", "http://127.0.0.1:5000", True),  # a server: a cluster's runs
+        (True, "quick", "sqlite:///mlruns/mlflow.db", True),
+        (False, "paper", "http://127.0.0.1:5000", False),
+    ],
+)
+def test_system_metrics_are_off_on_quick_local_runs_unless_set(setting, scale, uri, on) -> None:
+    from tdrg.config import TrackingConfig, system_metrics_on
+
+    assert system_metrics_on(TrackingConfig(uri=uri, system_metrics=setting), scale) is on

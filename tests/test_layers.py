@@ -21,7 +21,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("evaluation", ("tdrg.evaluation",)),
     ("tracking", ("tdrg.tracking",)),
     ("run", ("tdrg.run", "tdrg.train", "tdrg.paper")),
-    ("report", ("tdrg.report", "tdrg.summary")),
+    ("report", ("tdrg.report", "tdrg.summary", "tdrg.register")),
 ]
 """Top to bottom: a module may import its own layer and those above it, never one below."""
 FREE = ("tdrg",)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 import requests
-from mlflow.entities import Metric
+from mlflow.entities import LoggedModelStatus, Metric
 from mlflow.exceptions import MlflowException, RestException
 from mlflow.tracking import MlflowClient
 
@@ -347,7 +347,18 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
             out |= files(rid, f.path) if f.is_dir else {f.path}
         return out
 
-    assert files(run_id) == files(ref_run.info.run_id) >= {"config.yaml", "model/MLmodel"}
+    assert files(run_id) == files(ref_run.info.run_id) >= {"config.yaml", "tables/robustness.csv"}
+    assert "logged model m-" in line  # the spooled model, logged by the replay
+    (model,) = client.search_logged_models(
+        [after.info.experiment_id], filter_string=f"source_run_id = '{run_id}'"
+    )
+    (ref_model,) = client.search_logged_models(
+        [ref_run.info.experiment_id], filter_string=f"source_run_id = '{ref_run.info.run_id}'"
+    )
+    assert model.status == ref_model.status == LoggedModelStatus.READY
+    assert {m.key: m.value for m in model.metrics} == {m.key: m.value for m in ref_model.metrics}
+    assert "final/loss" in {m.key for m in model.metrics}
+    assert [o.model_id for o in after.outputs.model_outputs] == [model.model_id]
     assert [d.dataset.digest for d in after.inputs.dataset_inputs] == [
         d.dataset.digest for d in ref_run.inputs.dataset_inputs
     ]
@@ -358,6 +369,9 @@ def test_server_killed_mid_run_spools_and_replay_restores_every_point(
     assert forced.returncode == 0, forced.stderr[-3000:]
     assert "0 metric points sent" in forced.stdout and "0 params sent" in forced.stdout
     assert _points(client, run_id) == reference
+    assert [m.model_id for m in client.search_logged_models([after.info.experiment_id])] == [
+        model.model_id
+    ]  # replayed again: still the one model
 
 
 @pytest.mark.slow

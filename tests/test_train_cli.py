@@ -67,13 +67,10 @@ def test_cartpole_sweep_leaves_one_finished_run_per_job(tmp_path: Path) -> None:
         for r in runs
     )
     assert any((tmp_path / "multirun").iterdir())
-    artifacts = {
-        f.path
-        for f in MlflowClient(f"sqlite:///{tmp_path}/mlruns/mlflow.db").list_artifacts(
-            runs[0].info.run_id
-        )
-    }
-    assert {"config.yaml", "model"} <= artifacts
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlruns/mlflow.db")
+    assert "config.yaml" in {f.path for f in client.list_artifacts(runs[0].info.run_id)}
+    logged = client.search_logged_models([runs[0].info.experiment_id])
+    assert sorted(m.source_run_id for m in logged) == sorted(r.info.run_id for r in runs)
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,7 @@ from typing import Any
 import torch
 
 from tdrg import identity, tracking
-from tdrg.config import Config, InitConfig, ThenConfig, flatten
+from tdrg.config import Config, InitConfig, ThenConfig, flatten, system_metrics_on
 from tdrg.data.cache import content_digest
 from tdrg.data.transitions import DistinctStates, Transitions, distinct
 from tdrg.envs.base import PaperEnv
@@ -66,7 +66,7 @@ def _run(cfg: Config, output_dir: str | None, progress: bool) -> list[dict[str, 
     env = registry.make_env(cfg.env)
     bounds.check_fits(cfg, env.feature_dim, env.n_actions, device, dtype)
     data = registry.dataset(env, cfg.data) if api.stacks(cfg) else None
-    store = tracking.open_experiment(cfg.tracking)
+    store = tracking.open_experiment(cfg.tracking, system_metrics_on(cfg.tracking, cfg.scale.name))
     job = _Job(env, data, store, device, dtype, output_dir, progress)
     try:
         return _stages(job, cfg)
@@ -519,12 +519,12 @@ def _finish(t: Trial, final_loss: float, ended: _Ended) -> dict[str, Any]:
     fin = t.evaluator.final(t.net, ended.data, final_loss)
     eval_seconds = t.eval_seconds + time.perf_counter() - s
     steps = t.cfg.train.steps
-    tr.metrics(fin.metrics, steps)
+    tr.set_tags({TAG_REGIME: fin.regime, tracking.TAG_FINAL_FINGERPRINT: fingerprint(t.net)})
+    model_id = log_outputs(tr, fin, t.net, ended.env.feature_dim, t.cfg)
+    tr.metrics(fin.metrics, steps, model_id)  # the final metrics, linked to the logged model
     for key, points in fin.series.items():
         for i, v in points:
             tr.metric(key, v, i)
-    tr.set_tags({TAG_REGIME: fin.regime, tracking.TAG_FINAL_FINGERPRINT: fingerprint(t.net)})
-    log_outputs(tr, fin, t.net, ended.env.feature_dim, t.cfg)
     summary = {
         "final_loss": final_loss,
         "final_reward": fin.metrics["final_reward"],

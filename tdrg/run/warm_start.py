@@ -12,12 +12,13 @@ import torch
 from torch import nn
 
 from tdrg.config import ConfigError
-from tdrg.training.qnet import state_fingerprint
+from tdrg.tracking import models as logged_models
+from tdrg.training.qnet import load_weights, state_fingerprint
 
 MODEL_DIR = "model"
 """A run's MLflow pytorch model (`runs:/<id>/model`)."""
-MODEL_FILE = "model/state_dict.pt"
-"""Where runs logged before the MLflow model keep their weights."""
+STATE_FILE = "state_dict.pt"
+"""Where runs logged before the MLflow model keep their weights (in `model/`)."""
 
 
 @dataclass(frozen=True)
@@ -60,21 +61,28 @@ def load_parent(spec: str, client: Any) -> Parent:
 
 def _run_model(client: Any, run_id: str, spec: str) -> dict[str, torch.Tensor]:
     """The weights of a run's MLflow model, loaded as `mlflow.pytorch.load_model` loads
-    `runs:/<id>/model`; a run from before the MLflow model: its `model/state_dict.pt`."""
+    `runs:/<id>/model`: the run's logged model; a run stored before logged models: its
+    `model/` artifacts (or, older still, `model/state_dict.pt`)."""
     import mlflow.pytorch
+    from mlflow.artifacts import download_artifacts
     from mlflow.exceptions import MlflowException
 
-    names = {f.path for f in client.list_artifacts(run_id, MODEL_DIR)}
+    run = client.get_run(run_id)
+    model = logged_models.find(client, run.info.experiment_id, run_id)
     with tempfile.TemporaryDirectory() as d:
         try:
-            if f"{MODEL_DIR}/MLmodel" in names:
-                local = client.download_artifacts(run_id, MODEL_DIR, d)
-                net = mlflow.pytorch.load_model(local, map_location="cpu")
-                return {k: v.detach().clone() for k, v in net.state_dict().items()}
-            local = client.download_artifacts(run_id, MODEL_FILE, d)
+            if model is not None:
+                local = Path(download_artifacts(artifact_uri=model.artifact_location, dst_path=d))
+            else:
+                local = Path(client.download_artifacts(run_id, MODEL_DIR, d))
         except (MlflowException, OSError):
             raise ConfigError(f"init.from_run: run {run_id} has no model ({MODEL_DIR}/)") from None
-        return _load(Path(local), spec)
+        if (local / "MLmodel").is_file():
+            net = mlflow.pytorch.load_model(str(local), map_location="cpu")
+            return {k: v.detach().clone() for k, v in net.state_dict().items()}
+        if not (local / STATE_FILE).is_file():
+            raise ConfigError(f"init.from_run: run {run_id} has no model ({MODEL_DIR}/)")
+        return _load(local / STATE_FILE, spec)
 
 
 def _load(path: Path, spec: str) -> dict[str, torch.Tensor]:
@@ -89,12 +97,9 @@ def _load(path: Path, spec: str) -> dict[str, torch.Tensor]:
 
 def start_from(net: nn.Module, parent: Parent) -> None:
     """Copy the parent's parameters into `net` (same architecture, checked)."""
-    mine = {k: tuple(v.shape) for k, v in net.state_dict().items()}
-    theirs = {k: tuple(v.shape) for k, v in parent.state.items()}
-    if mine != theirs:
+    try:
+        load_weights(net, parent.state)
+    except ValueError as e:
         raise ConfigError(
-            f"init.from_run: the model of {parent.run_id or 'the file'} has another shape "
-            f"({theirs}) than this run's network ({mine})"
-        )
-    ref = next(iter(net.state_dict().values()))
-    net.load_state_dict({k: v.to(ref.dtype) for k, v in parent.state.items()})
+            f"init.from_run: the model of {parent.run_id or 'the file'} has {e}"
+        ) from None

@@ -1,5 +1,5 @@
 """A run's files: tables, figures, the robustness curve, and the trained net as an MLflow
-pytorch model (`model/`), plus the run's one-line outcome (its description)."""
+logged model (`runs:/<id>/model`), plus the run's one-line outcome (its description)."""
 
 from __future__ import annotations
 
@@ -15,17 +15,15 @@ import torch
 from matplotlib.figure import Figure
 
 from tdrg.evaluation.figures import save
-from tdrg.tracking.names import TAG_LOG_MODEL, TAG_NOTE
+from tdrg.tracking.names import TAG_NOTE
 
-MODEL_DIR = "model"
-"""`runs:/<id>/model`: what `mlflow.pytorch.load_model` and `init.from_run` load."""
 ROBUSTNESS_TABLE = "tables/robustness.csv"
 ROBUSTNESS_FIGURE = "figures/robustness.png"
 
 
-def log_outputs(tr: Any, fin: Any, net: torch.nn.Module, in_dim: int, cfg: Any) -> None:
+def log_outputs(tr: Any, fin: Any, net: torch.nn.Module, in_dim: int, cfg: Any) -> str | None:
     """Write `fin`'s tables and figures, the robustness figure, the trained model and the
-    run's outcome line into the run `tr`."""
+    run's outcome line into the run `tr`; the logged model's id (None: spooled)."""
     figures = dict(fin.figures)
     if ROBUSTNESS_TABLE in fin.tables:
         figures[ROBUSTNESS_FIGURE] = robustness_figure(fin.tables[ROBUSTNESS_TABLE])
@@ -41,8 +39,9 @@ def log_outputs(tr: Any, fin: Any, net: torch.nn.Module, in_dim: int, cfg: Any) 
         for rel, fig in figures.items():
             path = save(fig, Path(d) / rel)
             tr.artifact(path, str(Path(rel).parent))
-        log_model(tr, net, in_dim, cfg, Path(d) / "mlflow-model")
+        model_id = log_model(tr, net, in_dim, cfg, Path(d) / "mlflow-model")
     tr.set_tags({TAG_NOTE: outcome(cfg, fin)})
+    return model_id
 
 
 def model_spec(net: torch.nn.Module, in_dim: int, cfg: Any) -> dict[str, Any]:
@@ -60,11 +59,10 @@ def model_spec(net: torch.nn.Module, in_dim: int, cfg: Any) -> dict[str, Any]:
     }
 
 
-def log_model(tr: Any, net: torch.nn.Module, in_dim: int, cfg: Any, where: Path) -> None:
-    """The trained net as an MLflow pytorch model under `model/` (signature: features →
-    Q-values; the config and the net's spec as metadata), file by file through the run (so a
-    spooled run keeps it too), and the `mlflow.log-model.history` tag the UI's Models column
-    reads."""
+def log_model(tr: Any, net: torch.nn.Module, in_dim: int, cfg: Any, where: Path) -> str | None:
+    """The trained net as the run's MLflow logged model `model` (tdrg/tracking/models.py:
+    signature features → Q-values, the net's spec as metadata and `model.json`, the config's
+    numbers-defining params and the run's identity tags); its id (None: spooled)."""
     import mlflow.pytorch
     from mlflow.models import infer_signature
 
@@ -82,15 +80,17 @@ def log_model(tr: Any, net: torch.nn.Module, in_dim: int, cfg: Any, where: Path)
         metadata={"tdrg": spec},
     )
     (where / "model.json").write_text(json.dumps(spec, indent=2))
-    for f in sorted(p for p in where.rglob("*") if p.is_file()):
-        rel = f.relative_to(where).parent
-        tr.artifact(f, str(Path(MODEL_DIR) / rel) if str(rel) != "." else MODEL_DIR)
-    mlmodel = (where / "MLmodel").read_text()
-    entry = {"run_id": tr.run_id, "artifact_path": MODEL_DIR, "flavors": {"pytorch": {}}}
-    if "utc_time_created:" in mlmodel:
-        created = mlmodel.split("utc_time_created:")[1].splitlines()[0].strip().strip("'")
-        entry["utc_time_created"] = created
-    tr.set_tags({TAG_LOG_MODEL: json.dumps([entry])})
+    params = {
+        "env": cfg.env.name,
+        "method": cfg.method.name,
+        "gamma": f"{cfg.gamma:g}",
+        "setting": cfg.setting.name,
+        "seed": str(cfg.seed),
+        "hidden": ",".join(str(h) for h in cfg.train.hidden),
+        "steps": str(cfg.train.steps),
+    }
+    tags = {k: v for k, v in tr.identity().items() if v}
+    return tr.model(where, int(cfg.train.steps), params, tags)
 
 
 def _cpu_copy(net: torch.nn.Module) -> torch.nn.Module:

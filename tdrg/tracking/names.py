@@ -54,6 +54,17 @@ TAG_MACHINE = PROCESS + "machine"
 """Boot id and PID namespace of the owning process: where its pid can be looked up."""
 TAG_LEASE = PROCESS + "lease"
 """The epoch of the lease its owner holds on the run key (tdrg/tracking/lease.py)."""
+IDENTITY_TAGS = (
+    TAG_CODE_VERSION,
+    TAG_CONFIG_HASH,
+    TAG_STAGE,
+    TAG_EXPERIMENT,
+    TAG_SEED_BASE,
+    TAG_STUDY,
+    TAG_INIT_RUN,
+    TAG_COMMIT,
+)
+"""What a run is (docs/mlflow.md), also set on its logged model."""
 OLD_TAGS = {
     TAG_RUN_KEY: "tdrg.run_key",
     TAG_HOST: "tdrg.host",
@@ -74,8 +85,6 @@ REPORT_EXPERIMENT = "tdrg-report"
 STUDIES_EXPERIMENT = "tdrg-studies"
 """The experiment holding each declared study's plan (tdrg/tracking/studies.py)."""
 """A run's (or experiment's) description in the MLflow UI."""
-TAG_LOG_MODEL = "mlflow.log-model.history"
-"""The models a run logged (the UI's Models column)."""
 TAG_PARENT = "mlflow.parentRunId"
 """A sweep's job runs point to the sweep's parent run (the UI nests them)."""
 TAG_VIEW = "mlflow.sharedViewState."

@@ -18,9 +18,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tdrg.tracking import models
 from tdrg.tracking.names import METRIC_BATCH, PARAM_BATCH, TAG_REASON, TAG_SPOOLED, TrackingError
 from tdrg.tracking.runs import experiment_id, open_store
-from tdrg.tracking.spool import ARTIFACTS, EVENTS, PLACEHOLDER, Spooled, find, read
+from tdrg.tracking.spool import ARTIFACTS, EVENTS, MODEL, PLACEHOLDER, Spooled, find, read
 
 REPLAYED = "replayed.json"
 """Written into a spool folder once its replay succeeded; a later replay skips the folder."""
@@ -44,6 +45,8 @@ class Replayed:
     metrics_present: int = 0
     artifacts: int = 0
     datasets: int = 0
+    model: str = ""
+    """The id of the logged model the replay sent ("" if the spool held none)."""
     status: str = ""
     dropped: int = 0
     """Torn lines at the spool's end, left out (spool.complete_records)."""
@@ -61,7 +64,9 @@ class Replayed:
             f"{self.run_name} ({self.run_id}, {how}): {self.params} params sent "
             f"({self.params_present} already there{conflict}), {self.tags} tags, "
             f"{self.metrics} metric points sent ({self.metrics_present} already there), "
-            f"{self.artifacts} artifact files, {self.datasets} datasets, status {self.status}"
+            f"{self.artifacts} artifact files, {self.datasets} datasets, "
+            + (f"logged model {self.model}, " if self.model else "")
+            + f"status {self.status}"
             + (" (the store's, kept)" if self.kept else "")
             + (
                 f"; {self.dropped} torn line(s) after the last complete record dropped"
@@ -110,7 +115,25 @@ def _send_data(client: Any, run: Any, sp: Spooled, created: bool) -> Replayed:
         client.log_artifact(run_id, str(sp.root / ARTIFACTS / rel), artifact_path)
         out.artifacts += 1
     _send_datasets(client, run_id, sp, out)
+    if sp.model is not None:
+        _send_model(client, run, sp, out)
     return out
+
+
+def _send_model(client: Any, run: Any, sp: Spooled, out: Replayed) -> None:
+    """The spooled logged model, with the run's final/ metrics at its step linked to it (as a
+    live run links them)."""
+    from mlflow.entities import Metric
+
+    m, run_id = sp.model or {}, run.info.run_id
+    model_id = models.log(
+        client, run_id, run.info.experiment_id, sp.root / MODEL, m["step"], m["params"], m["tags"]
+    )
+    finals = [
+        Metric(k, v, t, s) for k, v, t, s in sp.metrics if s == m["step"] and k.startswith("final/")
+    ]
+    models.link_metrics(client, run_id, model_id, finals)
+    out.model = model_id
 
 
 def _close(client: Any, run: Any, sp: Spooled, out: Replayed) -> None:

@@ -21,10 +21,11 @@ from typing import Any
 from omegaconf import OmegaConf
 
 from tdrg import handover
-from tdrg.tracking import spool, store_setup
+from tdrg.tracking import models, spool, store_setup
 from tdrg.tracking.names import (
     DATASET_RETRIES,
     EXPERIMENT_KIND,
+    IDENTITY_TAGS,
     M_FINAL_LOG10_LOSS,
     M_FINAL_LOSS,
     M_LOG10_LOSS,
@@ -331,9 +332,10 @@ class TrackedRun:
                 lambda s, b=batch: s.tags({t.key: t.value for t in b}),
             )
 
-    def metric(self, key: str, value: float, step: int = 0) -> None:
+    def metric(self, key: str, value: float, step: int = 0, model_id: str | None = None) -> None:
         """Queue one metric point under its logged name (names.metric_name: a legacy `loss` is
-        `train/loss`; `final_loss` also gives `final/log10_loss`); points go in batches."""
+        `train/loss`; `final_loss` also gives `final/log10_loss`), linked to the logged model
+        `model_id` if given; points go in batches."""
         from mlflow.entities import Metric
 
         name = metric_name(key)
@@ -342,20 +344,41 @@ class TrackedRun:
         value = logged_value(key, float(value))
         if self._skip and int(step) <= self._skip.get(name, -1):
             return  # a resumed run already has this point
-        now = int(time.time() * 1000)
-        self._metrics.append(Metric(name, value, now, int(step)))
+        now, step = int(time.time() * 1000), int(step)
+        self._metrics.append(Metric(name, value, now, step, model_id=model_id))
         if name == M_FINAL_LOSS:
             log10 = round(math.log10(value), 3) if value > 0 else float("nan")
-            self._metrics.append(Metric(M_FINAL_LOG10_LOSS, log10, now, int(step)))
+            self._metrics.append(Metric(M_FINAL_LOG10_LOSS, log10, now, step, model_id=model_id))
         if name == M_LOSS:
             log10 = round(math.log10(value), 4) if value > 0 else float("nan")
-            self._metrics.append(Metric(M_LOG10_LOSS, log10, now, int(step)))
+            self._metrics.append(Metric(M_LOG10_LOSS, log10, now, step))
         if len(self._metrics) >= METRIC_BATCH:
             self.flush()
 
-    def metrics(self, values: dict[str, float], step: int = 0) -> None:
+    def metrics(self, values: dict[str, float], step: int = 0, model_id: str | None = None) -> None:
         for k, v in values.items():
-            self.metric(k, v, step)
+            self.metric(k, v, step, model_id)
+
+    def identity(self) -> dict[str, str]:
+        """The run's identity tags as it was started with them (names.IDENTITY_TAGS)."""
+        tags = self._start[3]
+        return {k: tags[k] for k in IDENTITY_TAGS if k in tags}
+
+    def model(
+        self, where: Path, step: int, params: dict[str, str], tags: dict[str, str]
+    ) -> str | None:
+        """Log the saved MLflow model folder `where` as the run's logged model (models.log),
+        or into its spool once the server is gone (a replay logs it); the model's id, or None
+        when spooled."""
+        model_id: list[str] = []
+
+        def send() -> None:
+            model_id.append(
+                models.log(self.client, self.run_id, self._start[0], where, step, params, tags)
+            )
+
+        self._send(send, lambda s: s.model(where, step, params, tags))
+        return model_id[0] if model_id else None
 
     def flush(self) -> None:
         while self._metrics:
@@ -631,14 +654,15 @@ class Experiment:
         return None
 
 
-def open_experiment(cfg: Any) -> Experiment:
-    """The experiment named by a TrackingConfig, in its store (both created if missing)."""
+def open_experiment(cfg: Any, system_metrics: bool = False) -> Experiment:
+    """The experiment named by a TrackingConfig, in its store (both created if missing), whose
+    runs log MLflow's system metrics if `system_metrics`."""
     client = open_store(cfg.uri, getattr(cfg, "retry_seconds", 30.0))
     # MLflow logs each database error with its traceback before raising it; a training job
     # says a broken store's cause in one line (store_setup.store_cause), so those are noise
     logging.getLogger("mlflow.store.db.utils").setLevel(logging.CRITICAL)
     exp_id = experiment_id(client, cfg.experiment, cfg.artifact_root)
-    return Experiment(client, exp_id, cfg.experiment, getattr(cfg, "system_metrics", False))
+    return Experiment(client, exp_id, cfg.experiment, system_metrics)
 
 
 def config_yaml(cfg: Any) -> str:

@@ -35,6 +35,8 @@ log = logging.getLogger(__name__)
 
 EVENTS = "events.jsonl"
 ARTIFACTS = "artifacts"
+MODEL = "model"
+"""The spooled logged model's folder (an MLflow model, as `mlflow.pytorch.save_model` wrote it)."""
 PLACEHOLDER = "unsent-"
 """Prefix of the local id of a run the server never created."""
 
@@ -314,6 +316,13 @@ class Spool:
         parent = Path(artifact_file).parent.as_posix()
         self.write("artifact", file=artifact_file, artifact_path=None if parent == "." else parent)
 
+    def model(self, where: Path, step: int, params: dict[str, str], tags: dict[str, str]) -> None:
+        """A copy of the saved MLflow model folder the run logs as its logged model."""
+        dst = self.root / MODEL
+        with _writing(dst):
+            shutil.copytree(where, dst, dirs_exist_ok=True)
+        self.write("model", step=step, params=params, tags=tags)
+
     def dataset(self, name: str, digest: str, source: str, profile: str, context: str) -> None:
         self.write(
             "dataset", name=name, digest=digest, source=source, profile=profile, context=context
@@ -335,6 +344,8 @@ class Spooled:
     artifacts: dict[str, str | None] = field(default_factory=dict)
     """Spooled file (relative to artifacts/) -> its artifact_path; the last write wins."""
     datasets: list[dict[str, str]] = field(default_factory=list)
+    model: dict[str, Any] | None = None
+    """The logged model's step, params and tags (its files are in MODEL), if one was spooled."""
     status: str | None = None
     end_time: int | None = None
     dropped: int = 0
@@ -378,6 +389,8 @@ def read(root: str | Path) -> Spooled:
             out.artifacts[e["file"]] = e["artifact_path"]
         elif kind == "dataset":
             out.datasets.append({k: v for k, v in e.items() if k != "event"})
+        elif kind == "model":
+            out.model = {k: v for k, v in e.items() if k != "event"}
         elif kind == "status":
             out.status, out.end_time = e["status"], e["end_time"]
     return out

@@ -312,8 +312,9 @@ def rehome(db: Path) -> list[tuple[str, str]]:
     """A store that was moved or copied (its folder with mlflow.db and artifacts/): point each
     experiment whose location is another store's folder at `<db folder>/artifacts/<its
     name>`, so new runs write into this store's own folder; where the artifacts were copied
-    along, the runs' artifact URIs move too (MLflow keeps absolute locations: this is what
-    makes a copied `mlruns/` open every artifact). Returns (old, new) per experiment."""
+    along, the runs' and logged models' artifact URIs move too (MLflow keeps absolute
+    locations: this is what makes a copied `mlruns/` open every artifact). Returns (old, new)
+    per experiment."""
     if not db.exists():
         return []
     moved = []
@@ -338,6 +339,12 @@ def rehome(db: Path) -> list[tuple[str, str]]:
                     con.execute(
                         "UPDATE runs SET artifact_uri = ? || substr(artifact_uri, ?) "
                         "WHERE experiment_id = ? AND substr(artifact_uri, 1, ?) = ?",
+                        (new_uri, len(old_uri) + 1, exp_id, len(old_uri), old_uri),
+                    )
+                    con.execute(
+                        "UPDATE logged_models SET artifact_location = ? || "
+                        "substr(artifact_location, ?) WHERE experiment_id = ? AND "
+                        "substr(artifact_location, 1, ?) = ?",
                         (new_uri, len(old_uri) + 1, exp_id, len(old_uri), old_uri),
                     )
             moved.append((old_uri, new_uri))

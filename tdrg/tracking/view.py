@@ -16,6 +16,7 @@ from tdrg.tracking.names import (
     BAIRD_FINALS,
     FINAL_METRICS,
     LEGACY_METRICS,
+    TAG_COMMIT,
     TAG_REGIME,
     TAG_VIEW,
     TIME_METRICS,
@@ -41,9 +42,11 @@ OWN_FINALS = {
 TAG_LIMIT = 20000
 """MLflow's longest experiment tag value (mlflow.utils.validation)."""
 
-COLUMN_WIDTH = 84
-"""Pixels per column: the comparison fits a laptop screen beside the run names."""
 CLASSIC = ("cartpole", "mountaincar", "acrobot")
+CHAR_PX, HEADER_PAD, MODELS_PX = 6.2, 30, 90
+"""A header's width: its text at the UI's 12 px font (about 6.2 px a character) plus padding and
+the sort icon, so that no header is cut (`header_width`); the Models cell holds an icon and a
+link."""
 
 
 def _col(kind: str, key: str) -> str:
@@ -51,13 +54,13 @@ def _col(kind: str, key: str) -> str:
 
 
 def columns(env: str) -> list[str]:
-    """The comparison's columns in their order: method, seed, γ, setting, regime, goal reached
-    (Grid World), final reward, final log10 loss, V_O/V_pT/V_T (classic control), the model."""
+    """The comparison's columns in their order: method, seed, regime, goal reached (Grid World),
+    final reward, final log10 loss, V_O/V_pT/V_T (classic control), the model; then γ and the
+    setting, which a preset holds constant (they come last, so that the comparison fits a
+    1366-pixel screen)."""
     cols = [
         _col("params", "method.name"),
         _col("params", "seed"),
-        _col("params", "gamma"),
-        _col("params", "setting.name"),
         _col("tags", TAG_REGIME),
     ]
     if env not in CLASSIC:
@@ -65,20 +68,28 @@ def columns(env: str) -> list[str]:
     cols += [_col("metrics", "final/reward"), _col("metrics", "final/log10_loss")]
     if env != "gridworld":
         cols += [_col("metrics", f"eval/{v}") for v in ("V_O", "V_pT", "V_T")]
-    return [*cols, _col("attributes", "Models")]
+    return [*cols, _col("attributes", "Models"), *CONSTANT]
 
 
-LEADING = {_col("attributes", "Run Name"): 140, "runDateAndNestInfo": 120, "duration": 70}
+CONSTANT = [_col("params", "gamma"), _col("params", "setting.name")]
+LEADING = {_col("attributes", "Run Name"): 110, "runDateAndNestInfo": 120, "duration": 70}
 """The table's own first columns (the UI's column ids: name, created, duration) and
-their widths in pixels; the comparison's columns follow, COLUMN_WIDTH each."""
+their widths in pixels; the comparison's columns follow, each as wide as its header."""
+
+
+def header_width(column: str) -> int:
+    """Pixels for a column's header (the key after its kind: "seed") to read whole."""
+    if column == _col("attributes", "Models"):
+        return MODELS_PX
+    text = column.split(".", 1)[1].strip("`")
+    return int(len(text) * CHAR_PX + HEADER_PAD)
 
 
 def column_state(env: str) -> tuple[list[str], dict[str, int]]:
-    """(column order, widths): the comparison right after the run name, narrow enough to fit a
-    1920-pixel screen beside MLflow's assistant panel."""
+    """(column order, widths): the comparison right after the run name, each column as wide as
+    its header."""
     cols = columns(env)
-    widths = {**LEADING, **dict.fromkeys(cols, COLUMN_WIDTH)}
-    widths[_col("attributes", "Models")] = 90
+    widths = {**LEADING, **{c: header_width(c) for c in cols}}
     return [*LEADING, *cols], widths
 
 
@@ -143,14 +154,20 @@ def charts(env: str = "") -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     return cards, sections
 
 
+TRAINING_RUNS = f"tags.`{TAG_COMMIT}` LIKE '%'"
+"""The view's search filter: the training runs (a sweep's parent run carries no commit tag and
+no results; clear the filter to see it)."""
+
+
 def view_state(env: str) -> dict[str, Any]:
-    """The runs-table view of an experiment of `env`: its columns, sorted by method."""
+    """The runs-table view of an experiment of `env`: its training runs and columns, sorted by
+    method."""
     cards, sections = charts(env)
     order, widths = column_state(env)
     return {
         "orderByKey": _col("params", "method.name"),
         "orderByAsc": True,
-        "searchFilter": "",
+        "searchFilter": TRAINING_RUNS,
         "startTime": "ALL",
         "lifecycleFilter": "Active",
         "datasetsFilter": [],

@@ -61,3 +61,14 @@ def state_fingerprint(state: dict[str, torch.Tensor]) -> str:
         h.update(name.encode())
         h.update(p.detach().cpu().contiguous().numpy().tobytes())
     return h.hexdigest()[:16]
+
+
+def load_weights(net: nn.Module, state: dict[str, torch.Tensor]) -> None:
+    """Copy `state` into `net` at the net's dtype (a warm start: `init.from_run`); ValueError
+    naming both shapes when the architectures differ."""
+    mine = {k: tuple(v.shape) for k, v in net.state_dict().items()}
+    theirs = {k: tuple(v.shape) for k, v in state.items()}
+    if mine != theirs:
+        raise ValueError(f"another shape ({theirs}) than this run's network ({mine})")
+    ref = next(iter(net.state_dict().values()))
+    net.load_state_dict({k: v.to(ref.dtype) for k, v in state.items()})

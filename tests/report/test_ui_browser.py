@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -18,6 +19,7 @@ from mlflow.tracking import MlflowClient
 
 from tdrg.report import ui
 from tdrg.report.__main__ import main as report
+from tdrg.tracking import view
 
 from . import browser, tiny_store
 from .cdp import Page
@@ -31,6 +33,12 @@ HEADERS = (
     "h.getBoundingClientRect().right]))"
 )
 GRID_RIGHT = "document.querySelector('.ag-body-viewport, .ag-root').getBoundingClientRect().right"
+DATA_ROWS = ".ag-center-cols-container [role=row]"
+CLOSE_ASSISTANT = (
+    "(() => { const b = Array.from(document.querySelectorAll('[data-assistant-ui] button'))"
+    ".find(b => (b.getAttribute('aria-label') || '').toLowerCase().includes('close'));"
+    " if (b) b.click(); return !!b; })()"
+)
 IMAGES = "JSON.stringify(Array.from(document.images).map(i => i.complete ? i.naturalWidth : -1))"
 
 
@@ -77,22 +85,107 @@ def served(tmp_path_factory):
 
 
 def test_the_printed_link_shows_the_comparison_without_a_click(served):
+    """At 1366 x 768, once MLflow's Assistant panel is closed (it opens by itself on a
+    browser's first visit to a local server, and MLflow remembers it closed), every comparison
+    column is on screen with its whole header; the sweep's parent run is filtered out."""
     uri, base = served
     (link,) = [url for name, url in ui.links(uri, base) if name == "tdrg-gridworld"]
     assert "workflowType=machine_learning&viewStateShareKey=" in link
-    with Page(1920, 1080) as p:
+    with Page(1366, 768) as p:
         p.goto(link)
-        p.wait("document.querySelectorAll('[role=row]').length >= 5", 90)  # 4 runs, the sweep
+        p.wait(f"document.querySelectorAll('{DATA_ROWS}').length >= 4", 90)
         time.sleep(2)
+        p.eval(CLOSE_ASSISTANT)
+        p.wait(f"{GRID_RIGHT} > 1300", 20)
         headers = {t: (left, right) for t, left, right in json.loads(p.eval(HEADERS))}
         right_edge = p.eval(GRID_RIGHT)
         for name in WANTED:
             assert name in headers, (name, sorted(headers))
             left, right = headers[name]
             assert left >= 0 and right <= right_edge + 1, (name, left, right, right_edge)
+            assert right - left >= view.header_width(_column(name)) - 1, name
         text = p.eval("document.body.innerText")
         assert "td-s0" in text and "rg-s1" in text
+        assert p.eval(f"document.querySelectorAll('{DATA_ROWS}').length") == 4  # no parent
         p.screenshot(browser.ARTIFACTS / "runs-table.png")
+
+
+def _column(header: str) -> str:
+    (col,) = [c for c in view.columns("gridworld") if c.split(".", 1)[1].strip("`") == header]
+    return col
+
+
+def test_the_loss_chart_reads_in_decades(served):
+    """The view's first chart is `train/log10_loss` on a linear axis: its tick labels are the
+    decades themselves, where MLflow's log axis of `train/loss` prints small losses as "0"."""
+    uri, base = served
+    (link,) = [url for name, url in ui.links(uri, base) if name == "tdrg-gridworld"]
+    with Page(1600, 1000) as p:
+        p.goto(link + "&compareRunsMode=CHART")
+        ticks = json.loads(
+            p.wait(
+                "(() => { const t = Array.from(document.querySelectorAll('.js-plotly-plot'))"
+                ".map(pl => Array.from(pl.querySelectorAll('.ytick text'))"
+                ".map(x => x.textContent));"
+                " return t.length >= 2 && t[0].length >= 2 && JSON.stringify(t); })()",
+                90,
+            )
+        )
+        text = p.eval("document.body.innerText")  # legends name their metric: "td-s0 (key)"
+        first = re.search(r"\((train/[^)]+)\)", text)
+        assert first and first[1] == "train/log10_loss", text[:500]
+        values = [float(t.replace("\u2212", "-")) for t in ticks[0]]
+        assert len(set(values)) == len(values) >= 2 and min(values) < 0, ticks[0]
+        p.screenshot(browser.ARTIFACTS / "loss-chart.png")
+
+
+def test_a_run_opened_from_the_table_keeps_model_training_once_chosen(served):
+    """MLflow 3.18 takes the mode from the link's `workflowType`, else from what the browser
+    chose last (localStorage `mlflow.workflowType`, GenAI until then): its own run links carry
+    no mode, so a run opened from the printed table is in Model-training mode once the
+    sidebar's "Model training" was clicked on a page without the parameter (docs/mlflow.md)."""
+    uri, base = served
+    exp = MlflowClient(uri).get_experiment_by_name("tdrg-gridworld").experiment_id
+    (link,) = [url for name, url in ui.links(uri, base) if name == "tdrg-gridworld"]
+    with Page(1600, 900) as p:
+        p.goto(f"{base}/#/experiments/{exp}/runs")
+        p.wait("document.body.innerText.includes('Model training')", 60)
+        p.eval(
+            "Array.from(document.querySelectorAll('span'))"
+            ".find(s => s.innerText && s.innerText.trim() === 'Model training').click()"
+        )
+        p.wait("localStorage.getItem('mlflow.workflowType_v1') !== null", 20)
+        p.goto(link)
+        p.wait(f"document.querySelectorAll('{DATA_ROWS}').length >= 4", 90)
+        p.eval(
+            "Array.from(document.querySelectorAll('a'))"
+            ".find(a => a.innerText.trim() === 'td-s0').click()"
+        )
+        p.wait("location.href.includes('/runs/') && document.body.innerText.includes('td-s0')", 30)
+        time.sleep(2)
+        text = p.eval("document.body.innerText")
+        assert "workflowType" not in p.eval("location.href")  # MLflow's own link
+        assert "Model registry" in text and "Judges" not in text  # the model-training sidebar
+        p.screenshot(browser.ARTIFACTS / "run-page.png")
+
+
+def test_the_models_tab_lists_every_training_runs_model(served):
+    uri, base = served
+    client = MlflowClient(uri)
+    exp = client.get_experiment_by_name("tdrg-gridworld")
+    url = f"{base}/#/experiments/{exp.experiment_id}/models?workflowType=machine_learning"
+    names = ["td-s0", "td-s1", "rg-s0", "rg-s1"]
+    with Page(1366, 768) as p:
+        p.goto(url)
+        p.wait(
+            "(() => { const t = document.body.innerText; return "
+            + " && ".join(f"t.includes({n!r})" for n in names)
+            + "; })()",
+            90,
+        )
+        text = p.eval("document.body.innerText")
+        assert text.count("Ready") >= 4
+        p.screenshot(browser.ARTIFACTS / "models-tab.png")
 
 
 def test_the_report_renders_inside_mlflow(served, tmp_path):
@@ -133,8 +226,9 @@ def test_every_training_run_holds_a_model(served):
     exp = client.get_experiment_by_name("tdrg-gridworld")
     runs = [r for r in client.search_runs([exp.experiment_id]) if "tdrg.git_commit" in r.data.tags]
     assert len(runs) == 4
+    logged = {m.source_run_id: m for m in client.search_logged_models([exp.experiment_id])}
+    assert sorted(logged) == sorted(r.info.run_id for r in runs)
     mlflow.set_tracking_uri(uri)
     for r in runs:
-        assert "model/MLmodel" in {f.path for f in client.list_artifacts(r.info.run_id, "model")}
-        assert r.data.tags["mlflow.log-model.history"]
+        assert [o.model_id for o in r.outputs.model_outputs] == [logged[r.info.run_id].model_id]
         mlflow.pytorch.load_model(f"runs:/{r.info.run_id}/model")
