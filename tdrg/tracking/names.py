@@ -92,7 +92,9 @@ TAG_VIEW = "mlflow.sharedViewState."
 VIEW_KEY = "tdrg-comparison"
 TAG_EXPERIMENT_KIND = "mlflow.experimentKind"
 EXPERIMENT_KIND = "custom_model_development"
-"""The MLflow UI opens experiments of this kind on their runs table (not the GenAI onboarding)."""
+"""What the experiment holds, for MLflow (its kind once the UI's mode switch is off). The mode a
+page opens in comes from the link's `workflowType`, else the browser's last choice (MLflow
+3.18: docs/mlflow.md), not from this tag."""
 
 METRIC_BATCH = 1000  # MLflow's limit of metrics per log_batch call
 PARAM_BATCH = 100  # ... and of params

@@ -218,6 +218,56 @@ def test_the_report_renders_inside_mlflow(served, tmp_path):
     assert Path(runs_read).stat().st_size > 100
 
 
+def test_report_links_land_where_they_should(served, tmp_path):
+    """As a file, a run link of the report (built with `--ui-url` the served UI) opens that
+    run's page in Model-training mode; inside MLflow's artifact viewer an in-page anchor
+    scrolls its frame to the group it names, the frame staying on the report."""
+    uri, base = served
+    out = tmp_path / "report"
+    assert report(["--uri", uri, "--out", str(out), "--ui-url", base, "--no-mlflow"]) == 0
+    client = MlflowClient(uri)
+    with Page(1366, 768) as p:
+        p.goto((out / "index.html").as_uri())
+        p.wait("document.querySelector('a[href*=\"/runs/\"]') !== null", 30)
+        href = p.eval(
+            "(() => { const a = document.querySelector('a[href*=\"/runs/\"]');"
+            " a.removeAttribute('target'); a.click(); return a.href; })()"
+        )  # in this tab: the report opens it in a new one
+        run_id = re.search(r"/runs/([0-9a-f]{32})", href)[1]
+        name = client.get_run(run_id).info.run_name
+        p.wait(
+            f"document.body.innerText.includes({name!r}) && location.href.includes('/runs/')", 60
+        )
+        assert p.eval("location.href").startswith(base) and "workflowType=machine_learning" in href
+        p.wait("document.body.innerText.includes('Model registry')", 30)  # model-training mode
+    exp = client.get_experiment_by_name("tdrg-report")
+    run = client.search_runs([exp.experiment_id])[0]
+    url = f"{base}/#/experiments/{exp.experiment_id}/runs/{run.info.run_id}/artifacts/index.html"
+    with Page(1366, 768) as p:
+        p.goto(url)
+        p.wait("document.querySelector('iframe') !== null", 90)
+        child = p.wait(
+            "(() => { const f = document.querySelector('iframe'); return f && f.src; })()", 30
+        )
+        (frame,) = [f for f in p.frames()[1:] if f.get("url", "") == child]
+        ctx = p.frame_context(frame["id"])
+        p.wait("document.querySelector('a[href^=\"#g-\"]') !== null", 30, ctx)
+        target = p.eval(
+            "(() => { const a = Array.from(document.querySelectorAll('a[href^=\"#g-\"]')).pop();"
+            " const id = decodeURIComponent(a.getAttribute('href').slice(1));"
+            " window.scrollTo(0, 0); a.click(); return id; })()",
+            ctx,
+        )
+        top = p.wait(
+            f"(() => {{ const r = document.getElementById({target!r}).getBoundingClientRect();"
+            " return Math.abs(r.top) < 5 && String(r.top); })()",
+            10,
+            ctx,
+        )
+        assert abs(float(top)) < 5
+        assert p.eval("location.href", ctx) == child  # scrolled, not navigated
+
+
 def test_every_training_run_holds_a_model(served):
     import mlflow
 
