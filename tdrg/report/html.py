@@ -249,7 +249,8 @@ def page(
     out += _left_out(left_out)
     out.append(ANCHORS)
     out.append("</body></html>")
-    return "\n".join(out)
+    page = "\n".join(out)
+    return page.replace(CONTENTS, contents(page), 1)
 
 
 def sections(judged) -> list[str]:
@@ -344,6 +345,24 @@ def family_line(m: int) -> str:
     )
 
 
+CONTENTS = "<!-- contents -->"
+SECTIONS = (
+    ("glance", "at a glance"),
+    ("verdicts", "verdicts"),
+    ("groups", "groups"),
+    ("figures", "figures"),
+    ("not-run", "not run"),
+    ("left-out", "runs left out"),
+)
+
+
+def contents(page: str) -> str:
+    """In-page links to the sections the page has (they scroll by script inside MLflow's
+    viewer: ANCHORS)."""
+    links = [f"<a href='#{i}'>{t}</a>" for i, t in SECTIONS if f"<h2 id='{i}'>" in page]
+    return f"<p class='meta'>Contents: {' · '.join(links)}</p>"
+
+
 def _head(meta: dict, rows, left_out, groups, m: int = 0) -> list[str]:
     """From the doctype to the verdict table's header: store, filters, counts, the rules."""
     e = html.escape
@@ -357,6 +376,7 @@ def _head(meta: dict, rows, left_out, groups, m: int = 0) -> list[str]:
         f"left out · {len(groups)} groups · Monte Carlo seed {meta['seed']} · every test at 5 %."
         "</p>",
         f"<p class='summary'>{split_tally(rows)}</p>",
+        CONTENTS,
         "<h2 id='verdicts'>Verdicts</h2>",
         "<p class='meta'>One row per claim of <code>tdrg/conf/claims.yaml</code> and group of runs "
         "whose config is the claim's experiment (one code version, one config; no statistic "

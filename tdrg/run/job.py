@@ -519,12 +519,14 @@ def _finish(t: Trial, final_loss: float, ended: _Ended) -> dict[str, Any]:
     fin = t.evaluator.final(t.net, ended.data, final_loss)
     eval_seconds = t.eval_seconds + time.perf_counter() - s
     steps = t.cfg.train.steps
-    tr.set_tags({TAG_REGIME: fin.regime, tracking.TAG_FINAL_FINGERPRINT: fingerprint(t.net)})
-    model_id = log_outputs(tr, fin, t.net, ended.env.feature_dim, t.cfg)
-    tr.metrics(fin.metrics, steps, model_id)  # the final metrics, linked to the logged model
+    tr.metrics(fin.metrics, steps)  # queued first: they reach the store if an artifact fails
     for key, points in fin.series.items():
         for i, v in points:
             tr.metric(key, v, i)
+    tr.set_tags({TAG_REGIME: fin.regime, tracking.TAG_FINAL_FINGERPRINT: fingerprint(t.net)})
+    model_id = log_outputs(tr, fin, t.net, ended.env.feature_dim, t.cfg)
+    if model_id is not None:
+        tr.link_to_model(model_id, steps)  # the run's metrics at the model's step are its
     summary = {
         "final_loss": final_loss,
         "final_reward": fin.metrics["final_reward"],

@@ -121,16 +121,16 @@ def _send_data(client: Any, run: Any, sp: Spooled, created: bool) -> Replayed:
 
 
 def _send_model(client: Any, run: Any, sp: Spooled, out: Replayed) -> None:
-    """The spooled logged model, with the run's final/ metrics at its step linked to it (as a
-    live run links them)."""
+    """The spooled logged model, with the run's metrics at its step linked to it (as a live
+    run links them)."""
     from mlflow.entities import Metric
 
     m, run_id = sp.model or {}, run.info.run_id
     model_id = models.log(
         client, run_id, run.info.experiment_id, sp.root / MODEL, m["step"], m["params"], m["tags"]
     )
-    finals = [
-        Metric(k, v, t, s) for k, v, t, s in sp.metrics if s == m["step"] and k.startswith("final/")
+    finals = [  # the time/ ones are logged after the model, so a live run does not link them
+        Metric(k, v, t, s) for k, v, t, s in sp.metrics if s == m["step"] and k[:5] != "time/"
     ]
     models.link_metrics(client, run_id, model_id, finals)
     out.model = model_id

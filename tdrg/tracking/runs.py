@@ -237,6 +237,8 @@ class TrackedRun:
         tags = {TAG_USER: current_user(), **parent_tags(), **tags, **liveness.owner_tags()}
         self._skip: dict[str, int] = {}
         self._metrics: list[Any] = []
+        self._top: list[Any] = []
+        """The points already sent at the highest step so far (`link_to_model`)."""
         self._error: BaseException | None = None
         self._beat = time.monotonic()
         self._beats = 0
@@ -332,10 +334,9 @@ class TrackedRun:
                 lambda s, b=batch: s.tags({t.key: t.value for t in b}),
             )
 
-    def metric(self, key: str, value: float, step: int = 0, model_id: str | None = None) -> None:
+    def metric(self, key: str, value: float, step: int = 0) -> None:
         """Queue one metric point under its logged name (names.metric_name: a legacy `loss` is
-        `train/loss`; `final_loss` also gives `final/log10_loss`), linked to the logged model
-        `model_id` if given; points go in batches."""
+        `train/loss`; `final_loss` also gives `final/log10_loss`); points go in batches."""
         from mlflow.entities import Metric
 
         name = metric_name(key)
@@ -345,19 +346,33 @@ class TrackedRun:
         if self._skip and int(step) <= self._skip.get(name, -1):
             return  # a resumed run already has this point
         now, step = int(time.time() * 1000), int(step)
-        self._metrics.append(Metric(name, value, now, step, model_id=model_id))
+        self._metrics.append(Metric(name, value, now, step))
         if name == M_FINAL_LOSS:
             log10 = round(math.log10(value), 3) if value > 0 else float("nan")
-            self._metrics.append(Metric(M_FINAL_LOG10_LOSS, log10, now, step, model_id=model_id))
+            self._metrics.append(Metric(M_FINAL_LOG10_LOSS, log10, now, step))
         if name == M_LOSS:
             log10 = round(math.log10(value), 4) if value > 0 else float("nan")
             self._metrics.append(Metric(M_LOG10_LOSS, log10, now, step))
         if len(self._metrics) >= METRIC_BATCH:
             self.flush()
 
-    def metrics(self, values: dict[str, float], step: int = 0, model_id: str | None = None) -> None:
+    def metrics(self, values: dict[str, float], step: int = 0) -> None:
         for k, v in values.items():
-            self.metric(k, v, step, model_id)
+            self.metric(k, v, step)
+
+    def link_to_model(self, model_id: str, step: int) -> None:
+        """Link the run's metric points at `step` (its logged model's) to the model: queued ones
+        go with the link, ones already sent are sent again with it (the store keeps an identical
+        point of a run once and adds the model's)."""
+        from mlflow.entities import Metric
+
+        self._metrics = [
+            Metric(m.key, m.value, m.timestamp, m.step, model_id=model_id) if m.step == step else m
+            for m in self._metrics
+        ]
+        sent = [m for m in self._top if m.step == step]
+        if sent:
+            self._send(lambda: models.link_metrics(self.client, self.run_id, model_id, sent), _no)
 
     def identity(self) -> dict[str, str]:
         """The run's identity tags as it was started with them (names.IDENTITY_TAGS)."""
@@ -383,10 +398,20 @@ class TrackedRun:
     def flush(self) -> None:
         while self._metrics:
             batch, self._metrics = self._metrics[:METRIC_BATCH], self._metrics[METRIC_BATCH:]
+            self._remember_top(batch)
             self._send(
                 lambda b=batch: self.client.log_batch(self.run_id, metrics=b),
                 lambda s, b=batch: s.metrics(b),
             )
+
+    def _remember_top(self, batch: list[Any]) -> None:
+        """Keep the sent points of the highest step so far (a model logged there links them)."""
+        top = max((m.step for m in batch), default=-1)
+        if self._top and top < self._top[0].step:
+            return
+        if not self._top or top > self._top[0].step:
+            self._top = []
+        self._top += [m for m in batch if m.step == top]
 
     def heartbeat(self, force: bool = False) -> None:
         """Count the run's heartbeat up (at most every liveness.heartbeat_seconds())."""
@@ -570,6 +595,10 @@ TRIED: dict[str, str] = {}
 """Run id -> the status this process tried to end it with (what an unrecorded end says)."""
 NOT_RECORDED: dict[str, list[str]] = {}
 """Run id -> what of its end the store refused (what a failure's last line must not claim)."""
+
+
+def _no(_spool: spool.Spool) -> None:
+    """Nothing to spool: a spooled run's replay links its model's metrics itself."""
 
 
 def ending(run_id: str) -> str:

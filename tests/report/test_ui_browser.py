@@ -251,9 +251,9 @@ def test_report_links_land_where_they_should(served, tmp_path):
         )
         (frame,) = [f for f in p.frames()[1:] if f.get("url", "") == child]
         ctx = p.frame_context(frame["id"])
-        p.wait("document.querySelector('a[href^=\"#g-\"]') !== null", 30, ctx)
+        p.wait("document.querySelector('a[href=\"#figures\"]') !== null", 30, ctx)
         target = p.eval(
-            "(() => { const a = Array.from(document.querySelectorAll('a[href^=\"#g-\"]')).pop();"
+            "(() => { const a = document.querySelector('a[href=\"#figures\"]');"
             " const id = decodeURIComponent(a.getAttribute('href').slice(1));"
             " window.scrollTo(0, 0); a.click(); return id; })()",
             ctx,
