@@ -12,6 +12,7 @@ import json
 import uuid
 from typing import Any
 
+from tdrg.config import METHODS
 from tdrg.tracking.names import (
     BAIRD_FINALS,
     FINAL_METRICS,
@@ -72,7 +73,7 @@ def columns(env: str) -> list[str]:
 
 
 CONSTANT = [_col("params", "gamma"), _col("params", "setting.name")]
-LEADING = {_col("attributes", "Run Name"): 110, "runDateAndNestInfo": 120, "duration": 70}
+LEADING = {_col("attributes", "Run Name"): 140, "runDateAndNestInfo": 100, "duration": 70}
 """The table's own first columns (the UI's column ids: name, created, duration) and
 their widths in pixels; the comparison's columns follow, each as wide as its header."""
 
@@ -154,14 +155,21 @@ def charts(env: str = "") -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     return cards, sections
 
 
+GROUP_BY = {
+    "groupByKeys": [{"mode": "param", "groupByData": "method.name"}],
+    "aggregateFunction": "average",
+}
+"""Runs grouped by method (the UI's `RunsGroupByConfig`): each chart draws a method's mean with
+its band, TD against RG; the table's groups open (`groupsExpanded`, one key per method) and
+show each group's averages above its runs."""
 TRAINING_RUNS = f"tags.`{TAG_COMMIT}` LIKE '%'"
 """The view's search filter: the training runs (a sweep's parent run carries no commit tag and
 no results; clear the filter to see it)."""
 
 
 def view_state(env: str) -> dict[str, Any]:
-    """The runs-table view of an experiment of `env`: its training runs and columns, sorted by
-    method."""
+    """The runs-table view of an experiment of `env`: its training runs and columns, grouped
+    and sorted by method."""
     cards, sections = charts(env)
     order, widths = column_state(env)
     return {
@@ -181,8 +189,8 @@ def view_state(env: str) -> dict[str, Any]:
         "isAccordionReordered": True,
         "hideEmptyCharts": True,
         "useGroupedValuesInCharts": True,
-        "groupBy": None,
-        "groupsExpanded": {},
+        "groupBy": GROUP_BY,
+        "groupsExpanded": {f"param.method.name.{m}": True for m in METHODS},
         "viewMaximized": False,
         "runListHidden": False,
         "globalLineChartConfig": {"xAxisKey": "step", "lineSmoothness": 0},

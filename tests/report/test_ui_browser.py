@@ -34,6 +34,9 @@ HEADERS = (
 )
 GRID_RIGHT = "document.querySelector('.ag-body-viewport, .ag-root').getBoundingClientRect().right"
 DATA_ROWS = ".ag-center-cols-container [role=row]"
+ROW_TEXTS = (
+    f"JSON.stringify(Array.from(document.querySelectorAll('{DATA_ROWS}')).map(r => r.innerText))"
+)
 CLOSE_ASSISTANT = (
     "(() => { const b = Array.from(document.querySelectorAll('[data-assistant-ui] button'))"
     ".find(b => (b.getAttribute('aria-label') || '').toLowerCase().includes('close'));"
@@ -87,7 +90,8 @@ def served(tmp_path_factory):
 def test_the_printed_link_shows_the_comparison_without_a_click(served):
     """At 1366 x 768, once MLflow's Assistant panel is closed (it opens by itself on a
     browser's first visit to a local server, and MLflow remembers it closed), every comparison
-    column is on screen with its whole header; the sweep's parent run is filtered out."""
+    column is on screen with its whole header; the runs are grouped by method, groups open;
+    the sweep's parent run is filtered out."""
     uri, base = served
     (link,) = [url for name, url in ui.links(uri, base) if name == "tdrg-gridworld"]
     assert "workflowType=machine_learning&viewStateShareKey=" in link
@@ -106,7 +110,10 @@ def test_the_printed_link_shows_the_comparison_without_a_click(served):
             assert right - left >= view.header_width(_column(name)) - 1, name
         text = p.eval("document.body.innerText")
         assert "td-s0" in text and "rg-s1" in text
-        assert p.eval(f"document.querySelectorAll('{DATA_ROWS}').length") == 4  # no parent
+        rows = json.loads(p.eval(ROW_TEXTS))
+        groups = [r for r in rows if "(average)" in r]  # a group's row holds its averages
+        assert len(groups) == 2 and len(rows) == 6, rows  # td, rg and their runs; no parent
+        assert "sweep-" not in text
         p.screenshot(browser.ARTIFACTS / "runs-table.png")
 
 
@@ -155,6 +162,8 @@ def test_a_run_opened_from_the_table_keeps_model_training_once_chosen(served):
             ".find(s => s.innerText && s.innerText.trim() === 'Model training').click()"
         )
         p.wait("localStorage.getItem('mlflow.workflowType_v1') !== null", 20)
+        p.wait("location.href.includes('workflowType=machine_learning')", 20)  # MLflow's own
+        p.goto("about:blank")  # a fresh load of the link, not a hash change racing MLflow's
         p.goto(link)
         p.wait(f"document.querySelectorAll('{DATA_ROWS}').length >= 4", 90)
         p.eval(
@@ -188,22 +197,27 @@ def test_the_models_tab_lists_every_training_runs_model(served):
         p.screenshot(browser.ARTIFACTS / "models-tab.png")
 
 
+def _report_frame(p: Page, client: MlflowClient, base: str) -> tuple[int, str]:
+    """Open the report run's index.html in MLflow's artifact viewer: the execution context of
+    the frame it renders in, and the frame's URL."""
+    exp = client.get_experiment_by_name("tdrg-report")
+    run = client.search_runs([exp.experiment_id])[0]
+    p.goto(f"{base}/#/experiments/{exp.experiment_id}/runs/{run.info.run_id}/artifacts/index.html")
+    p.wait("document.querySelector('iframe') !== null", 90)
+    child = p.wait(
+        "(() => { const f = document.querySelector('iframe'); return f && f.src; })()", 30
+    )
+    (frame,) = [f for f in p.frames()[1:] if f.get("url", "") == child]
+    return p.frame_context(frame["id"]), child
+
+
 def test_the_report_renders_inside_mlflow(served, tmp_path):
     uri, base = served
     client = MlflowClient(uri)
-    exp = client.get_experiment_by_name("tdrg-report")
-    (run,) = client.search_runs([exp.experiment_id])
-    url = f"{base}/#/experiments/{exp.experiment_id}/runs/{run.info.run_id}/artifacts/index.html"
+    (run,) = client.search_runs([client.get_experiment_by_name("tdrg-report").experiment_id])
     with Page(1600, 1000) as p:
-        p.goto(url)
-        p.wait("document.querySelector('iframe') !== null", 90)
-        frames = p.wait(
-            "(() => { const f = document.querySelector('iframe'); return f && f.src; })()", 30
-        )
-        assert frames
-        child = [f for f in p.frames()[1:] if f.get("url", "").startswith("blob:")]
-        assert child, p.frames()
-        ctx = p.frame_context(child[0]["id"])
+        ctx, child = _report_frame(p, client, base)
+        assert child.startswith("blob:")
         p.wait("document.images.length > 5", 30, ctx)
         widths = p.wait(
             f"(() => {{ const w = {IMAGES}; return JSON.parse(w).every(x => x > 0) && w; }})()",
@@ -240,17 +254,8 @@ def test_report_links_land_where_they_should(served, tmp_path):
         )
         assert p.eval("location.href").startswith(base) and "workflowType=machine_learning" in href
         p.wait("document.body.innerText.includes('Model registry')", 30)  # model-training mode
-    exp = client.get_experiment_by_name("tdrg-report")
-    run = client.search_runs([exp.experiment_id])[0]
-    url = f"{base}/#/experiments/{exp.experiment_id}/runs/{run.info.run_id}/artifacts/index.html"
     with Page(1366, 768) as p:
-        p.goto(url)
-        p.wait("document.querySelector('iframe') !== null", 90)
-        child = p.wait(
-            "(() => { const f = document.querySelector('iframe'); return f && f.src; })()", 30
-        )
-        (frame,) = [f for f in p.frames()[1:] if f.get("url", "") == child]
-        ctx = p.frame_context(frame["id"])
+        ctx, child = _report_frame(p, client, base)
         p.wait("document.querySelector('a[href=\"#figures\"]') !== null", 30, ctx)
         target = p.eval(
             "(() => { const a = document.querySelector('a[href=\"#figures\"]');"
