@@ -40,6 +40,8 @@ def find_run(client: Any, spec: str) -> Any:
 
 def register(client: Any, spec: str, name: str | None = None) -> tuple[str, str, str]:
     """Register the run's logged model; (registered name, version, model id)."""
+    import mlflow
+
     run = find_run(client, spec)
     model = logged_models.find(client, run.info.experiment_id, run.info.run_id)
     if model is None:
@@ -49,8 +51,6 @@ def register(client: Any, spec: str, name: str | None = None) -> tuple[str, str,
         )
     params = model.params or {}
     name = name or f"tdrg-{params.get('env', 'model')}-{params.get('method', 'net')}"
-    import mlflow
-
     mlflow.set_tracking_uri(client.tracking_uri)  # the registry resolves models:/ through it
     if not _exists(client, name):
         client.create_registered_model(name)

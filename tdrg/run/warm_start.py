@@ -15,8 +15,8 @@ from tdrg.config import ConfigError
 from tdrg.tracking import models as logged_models
 from tdrg.training.qnet import load_weights, state_fingerprint
 
-MODEL_DIR = "model"
-"""A run's MLflow pytorch model (`runs:/<id>/model`)."""
+MODEL_DIR = logged_models.MODEL_NAME
+"""A run's MLflow pytorch model (`runs:/<id>/model`; older runs' artifact folder of it)."""
 STATE_FILE = "state_dict.pt"
 """Where runs logged before the MLflow model keep their weights (in `model/`)."""
 

@@ -7,6 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from tdrg.tracking.names import METRIC_BATCH
+
 MODEL_NAME = "model"
 """The logged model's name: MLflow resolves `runs:/<run>/model` to the run's model of this
 name (its RunsArtifactRepository), so `init.from_run` and `mlflow.pytorch.load_model` find it."""
@@ -60,5 +62,5 @@ def link_metrics(client: Any, run_id: str, model_id: str, metrics: list[Any]) ->
     from mlflow.entities import Metric
 
     linked = [Metric(m.key, m.value, m.timestamp, m.step, model_id=model_id) for m in metrics]
-    for i in range(0, len(linked), 1000):
-        client.log_batch(run_id, metrics=linked[i : i + 1000])
+    for i in range(0, len(linked), METRIC_BATCH):
+        client.log_batch(run_id, metrics=linked[i : i + METRIC_BATCH])
